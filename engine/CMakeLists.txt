@@ -1,0 +1,29 @@
+add_library(keypose_engine STATIC
+  autograd.cpp
+  context.cpp
+  device_info.cpp
+  functional.cpp
+  kernel.cpp
+  layers.cpp
+  memory.cpp
+  optim.cpp
+  peak.cpp
+  storage.cpp
+  stream.cpp
+  tensor.cpp
+  vk_check.cpp
+  ops/batchnorm.cpp
+  ops/concat.cpp
+  ops/conv2d.cpp
+  ops/launch.cpp
+  ops/pointwise.cpp
+  ops/reduce.cpp
+  ops/spatial.cpp
+  ref/reference.cpp
+  ref/conv2d_ref.cpp
+  ref/batchnorm_ref.cpp
+  ref/spatial_ref.cpp
+  ref/optim_ref.cpp
+)
+target_include_directories(keypose_engine PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(keypose_engine PUBLIC Vulkan::Vulkan Threads::Threads PRIVATE keypose_shaders)

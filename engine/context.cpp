@@ -1,0 +1,212 @@
+#include "engine/context.h"
+
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+#include <unistd.h>
+
+#include "engine/error.h"
+#include "engine/instance.h"
+#include "engine/vk_check.h"
+
+namespace kp {
+
+namespace {
+
+constexpr VkDeviceSize kBlockBytes = 64ull << 20;
+constexpr VkDeviceSize kAlignment = 256;
+
+// The memory type for tensors: device-local in the largest device-local heap. On a discrete GPU
+// we avoid host-visible (BAR) types; elsewhere (lavapipe, integrated) host-visible lets uploads
+// and downloads skip the staging copy.
+std::uint32_t pick_memory_type(const VkPhysicalDeviceMemoryProperties& mem, std::uint32_t allowed, bool want_host,
+                               bool for_staging) {
+  int best = -1;
+  int best_score = -1;
+  for (std::uint32_t i = 0; i < mem.memoryTypeCount; ++i) {
+    if (!(allowed & (1u << i))) continue;
+    const auto f = mem.memoryTypes[i].propertyFlags;
+    const bool host = (f & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) && (f & VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+    const bool local = f & VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT;
+    const double heap_gib = static_cast<double>(mem.memoryHeaps[mem.memoryTypes[i].heapIndex].size) / (1 << 30);
+    int score;
+    if (for_staging) {
+      if (!host) continue;
+      score = 10 + ((f & VK_MEMORY_PROPERTY_HOST_CACHED_BIT) ? 5 : 0);
+    } else {
+      if (!local) continue;
+      score = static_cast<int>(heap_gib * 4) + (host == want_host ? 1 : 0);
+    }
+    if (score > best_score) {
+      best_score = score;
+      best = static_cast<int>(i);
+    }
+  }
+  KP_REQUIRE(best >= 0, "the device offers no ", for_staging ? "host-visible" : "device-local",
+             " memory type usable for storage buffers");
+  return static_cast<std::uint32_t>(best);
+}
+
+std::string cache_dir() {
+  if (const char* x = std::getenv("KEYPOSE_CACHE_DIR"); x && *x) return x;
+  if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) return std::string(x) + "/keypose";
+  if (const char* h = std::getenv("HOME"); h && *h) return std::string(h) + "/.cache/keypose";
+  return "";
+}
+
+}  // namespace
+
+Context::Context(const ContextOptions& options) {
+  instance_ = create_instance();
+  try {
+    auto pds = physical_devices(instance_);
+    std::vector<DeviceInfo> infos;
+    for (std::uint32_t i = 0; i < pds.size(); ++i) infos.push_back(describe_device(pds[i], i));
+    info_ = choose_device(infos, options.device);
+    physical_ = pds[info_.index];
+
+    float priority = 1.0f;
+    VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+    qci.queueFamilyIndex = info_.compute_queue_family;
+    qci.queueCount = 1;
+    qci.pQueuePriorities = &priority;
+    VkPhysicalDeviceVulkan12Features f12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
+    f12.bufferDeviceAddress = VK_TRUE;
+    VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+    dci.pNext = &f12;
+    dci.queueCreateInfoCount = 1;
+    dci.pQueueCreateInfos = &qci;
+    vk_check(vkCreateDevice(physical_, &dci, nullptr, &device_), "vkCreateDevice");
+    vkGetDeviceQueue(device_, info_.compute_queue_family, 0, &queue_);
+
+    // Pipeline cache, persisted per device so a GPU driver's shader compiles happen once.
+    std::vector<char> blob;
+    if (auto dir = cache_dir(); !dir.empty()) {
+      pipeline_cache_path_ = detail::concat(dir, "/pipelines-", std::hex, info_.vendor_id, "-", info_.device_id, ".bin");
+      std::ifstream in(pipeline_cache_path_, std::ios::binary);
+      if (in) blob.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    VkPipelineCacheCreateInfo pcci{VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO};
+    pcci.initialDataSize = blob.size();
+    pcci.pInitialData = blob.empty() ? nullptr : blob.data();
+    if (vkCreatePipelineCache(device_, &pcci, nullptr, &pipeline_cache_) != VK_SUCCESS) {
+      pcci.initialDataSize = 0;  // a stale or foreign cache file: start empty
+      pcci.pInitialData = nullptr;
+      vk_check(vkCreatePipelineCache(device_, &pcci, nullptr, &pipeline_cache_), "vkCreatePipelineCache");
+    }
+
+    // Memory types allowed for our buffers, read off a probe buffer.
+    VkBufferCreateInfo bci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+    bci.size = 4096;
+    bci.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
+                VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT;
+    VkBuffer probe;
+    vk_check(vkCreateBuffer(device_, &bci, nullptr, &probe), "vkCreateBuffer");
+    VkMemoryRequirements req;
+    vkGetBufferMemoryRequirements(device_, probe, &req);
+    vkDestroyBuffer(device_, probe, nullptr);
+    VkPhysicalDeviceMemoryProperties mem;
+    vkGetPhysicalDeviceMemoryProperties(physical_, &mem);
+    const std::uint32_t dev_type = pick_memory_type(mem, req.memoryTypeBits, !info_.discrete, false);
+    const std::uint32_t stage_type = pick_memory_type(mem, req.memoryTypeBits, true, true);
+    const auto host_flags = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+    const bool dev_host = (mem.memoryTypes[dev_type].propertyFlags & host_flags) == host_flags;
+    const VkDeviceSize max_alloc = info_.max_allocation_bytes ? info_.max_allocation_bytes : (1ull << 30);
+    device_pool_ = std::make_shared<MemoryPool>("device", device_, dev_type, dev_host, kBlockBytes, max_alloc, kAlignment);
+    staging_pool_ = std::make_shared<MemoryPool>("staging", device_, stage_type, true, kBlockBytes, max_alloc, kAlignment);
+
+    kernels_ = std::make_unique<KernelCache>(device_, pipeline_cache_);
+    stream_ = std::make_unique<Stream>(device_, queue_, info_, *kernels_);
+    stream_->set_profiling(options.profile);
+  } catch (...) {
+    stream_.reset();
+    kernels_.reset();
+    device_pool_.reset();
+    staging_pool_.reset();
+    if (pipeline_cache_) vkDestroyPipelineCache(device_, pipeline_cache_, nullptr);
+    if (device_) vkDestroyDevice(device_, nullptr);
+    vkDestroyInstance(instance_, nullptr);
+    throw;
+  }
+}
+
+Context::~Context() {
+  stream_.reset();  // waits for recorded work
+  if (device_) vkDeviceWaitIdle(device_);
+  // Save the pipeline cache atomically: a partly written file must never be read back.
+  if (!pipeline_cache_path_.empty()) {
+    std::size_t size = 0;
+    if (vkGetPipelineCacheData(device_, pipeline_cache_, &size, nullptr) == VK_SUCCESS && size > 0) {
+      std::vector<char> data(size);
+      if (vkGetPipelineCacheData(device_, pipeline_cache_, &size, data.data()) == VK_SUCCESS) {
+        std::error_code ec;
+        std::filesystem::create_directories(std::filesystem::path(pipeline_cache_path_).parent_path(), ec);
+        const std::string tmp = pipeline_cache_path_ + ".tmp" + std::to_string(::getpid());
+        {
+          std::ofstream out(tmp, std::ios::binary);
+          if (out) out.write(data.data(), static_cast<std::streamsize>(size));
+        }
+        std::filesystem::rename(tmp, pipeline_cache_path_, ec);
+        if (ec) std::filesystem::remove(tmp, ec);
+      }
+    }
+  }
+  kernels_.reset();
+  // Tensors that outlive the Context keep their pools as bookkeeping only; the Vulkan objects go now.
+  device_pool_->destroy_all();
+  staging_pool_->destroy_all();
+  vkDestroyPipelineCache(device_, pipeline_cache_, nullptr);
+  vkDestroyDevice(device_, nullptr);
+  vkDestroyInstance(instance_, nullptr);
+}
+
+std::shared_ptr<Storage> Context::allocate(std::size_t bytes) {
+  return std::make_shared<Storage>(device_pool_, bytes, this, next_storage_id());
+}
+
+void Context::write(const std::shared_ptr<Storage>& dst, std::size_t offset, const void* src, std::size_t bytes) {
+  KP_REQUIRE(offset + bytes <= dst->bytes(), "write of ", bytes, " bytes at offset ", offset, " overruns a storage of ",
+             dst->bytes(), " bytes");
+  if (bytes == 0) return;
+  if (dst->mapped() && !stream_->references(*dst)) {
+    std::memcpy(static_cast<char*>(dst->mapped()) + offset, src, bytes);
+    return;
+  }
+  auto staging = std::make_shared<Storage>(staging_pool_, bytes, this, next_storage_id());
+  std::memcpy(staging->mapped(), src, bytes);
+  stream_->copy(staging, 0, dst, offset, bytes);
+}
+
+void Context::read(const std::shared_ptr<Storage>& src, std::size_t offset, void* dst, std::size_t bytes) {
+  KP_REQUIRE(offset + bytes <= src->bytes(), "read of ", bytes, " bytes at offset ", offset, " overruns a storage of ",
+             src->bytes(), " bytes");
+  if (bytes == 0) return;
+  flush();
+  if (src->mapped()) {
+    std::memcpy(dst, static_cast<const char*>(src->mapped()) + offset, bytes);
+    return;
+  }
+  auto staging = std::make_shared<Storage>(staging_pool_, bytes, this, next_storage_id());
+  stream_->copy(src, offset, staging, 0, bytes);
+  flush();
+  std::memcpy(dst, staging->mapped(), bytes);
+}
+
+void Context::trim_memory() {
+  device_pool_->trim();
+  staging_pool_->trim();
+}
+
+std::array<std::uint32_t, 3> Context::grid(std::uint64_t items) const {
+  const std::uint64_t max_x = info_.max_workgroup_count[0];
+  if (items <= max_x) return {static_cast<std::uint32_t>(items), 1, 1};
+  const std::uint64_t y = (items + max_x - 1) / max_x;
+  KP_REQUIRE(y <= info_.max_workgroup_count[1], "a launch of ", items, " workgroups exceeds the device's grid");
+  const std::uint64_t x = (items + y - 1) / y;
+  return {static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y), 1};
+}
+
+}  // namespace kp

@@ -1,0 +1,81 @@
+// The Context owns everything device-side: the Vulkan instance and logical device, its one compute
+// queue, the memory pools, the pipelines and the command stream. Ops record into ctx.stream();
+// reading a tensor back (or calling flush()) submits what was recorded and waits.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <initializer_list>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "engine/device_info.h"
+#include "engine/kernel.h"
+#include "engine/memory.h"
+#include "engine/storage.h"
+#include "engine/stream.h"
+
+namespace kp {
+
+struct ContextOptions {
+  // Index or name substring; empty: $KEYPOSE_DEVICE, else the first discrete GPU, else device 0.
+  std::string device;
+  // Record a device timestamp after every command (see Stream::set_profiling).
+  bool profile = false;
+};
+
+class Context {
+ public:
+  explicit Context(const ContextOptions& options = {});
+  ~Context();
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+
+  const DeviceInfo& info() const { return info_; }
+  Stream& stream() { return *stream_; }
+  // Submits everything recorded so far and waits for it.
+  void flush() { stream_->submit_and_wait(); }
+
+  const Kernel& kernel(std::string_view shader, std::array<std::uint32_t, 3> local,
+                       std::initializer_list<std::int32_t> spec = {}) {
+    return kernels_->get(shader, local, spec);
+  }
+
+  // Device memory for tensors.
+  std::shared_ptr<Storage> allocate(std::size_t bytes);
+  // Host -> device. Ordered after the work recorded so far (staged through a copy when the memory
+  // is not host-visible or a recorded command still uses it).
+  void write(const std::shared_ptr<Storage>& dst, std::size_t offset, const void* src, std::size_t bytes);
+  // Device -> host. Flushes recorded work first.
+  void read(const std::shared_ptr<Storage>& src, std::size_t offset, void* dst, std::size_t bytes);
+
+  MemoryStats memory_stats() const { return device_pool_->stats(); }
+  void reset_peak_memory() { device_pool_->reset_peak(); }
+  // Frees device memory blocks that hold no tensor.
+  void trim_memory();
+
+  // Rounds a 1-D launch of `items` workgroups into the device's grid limits: {x, y, 1} with
+  // x * y >= items. Shaders recover the flat index with kp_flat_group() (shaders/common.glsl).
+  std::array<std::uint32_t, 3> grid(std::uint64_t items) const;
+
+ private:
+  std::uint64_t next_storage_id() { return ++storage_ids_; }
+
+  DeviceInfo info_;
+  VkInstance instance_ = VK_NULL_HANDLE;
+  VkPhysicalDevice physical_ = VK_NULL_HANDLE;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkQueue queue_ = VK_NULL_HANDLE;
+  VkPipelineCache pipeline_cache_ = VK_NULL_HANDLE;
+  std::string pipeline_cache_path_;
+  std::shared_ptr<MemoryPool> device_pool_, staging_pool_;
+  std::unique_ptr<KernelCache> kernels_;
+  std::unique_ptr<Stream> stream_;
+  std::atomic<std::uint64_t> storage_ids_{0};
+};
+
+}  // namespace kp

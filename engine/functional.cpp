@@ -1,0 +1,168 @@
+#include "engine/functional.h"
+
+#include "engine/ops/batchnorm.h"
+#include "engine/ops/concat.h"
+#include "engine/ops/conv2d.h"
+#include "engine/ops/pointwise.h"
+#include "engine/ops/reduce.h"
+#include "engine/ops/spatial.h"
+
+namespace kp::fn {
+
+namespace {
+bool wants(const Var& v) { return v && v->requires_grad; }
+}  // namespace
+
+Var conv2d(Tape& tape, const Var& x, const Var& w, const Var& bias, int dilation) {
+  Var y = make_var(ops::conv2d(x->value, w->value, bias ? bias->value : Tensor(), dilation));
+  if (needs_grad(tape, {&x, &w, &bias})) {
+    std::vector<Var> inputs{x, w};
+    if (bias) inputs.push_back(bias);
+    tape.record("conv2d", inputs, y, [x, w, bias, y, dilation] {
+      if (wants(x)) ops::conv2d_backward_data(y->grad, w->value, dilation, Tape::grad_of(x));
+      if (wants(w)) ops::conv2d_backward_weight(x->value, y->grad, dilation, Tape::grad_of(w));
+      if (wants(bias)) ops::conv2d_backward_bias(y->grad, Tape::grad_of(bias));
+    });
+  }
+  return y;
+}
+
+Var batch_norm(Tape& tape, const Var& x, const Var& gamma, const Var& beta, BatchNormState& state, bool training) {
+  ops::BatchNormArgs args{gamma ? gamma->value : Tensor(), beta->value, state.running_mean, state.running_var,
+                          state.momentum, state.eps};
+  Var y = make_var(Tensor::empty(x->value.ctx(), x->value.shape()));
+  ops::BatchNormSaved saved = training ? ops::batch_norm_train(x->value, args, y->value)
+                                       : ops::batch_norm_eval(x->value, args, y->value);
+  if (needs_grad(tape, {&x, &gamma, &beta})) {
+    std::vector<Var> inputs{x, beta};
+    if (gamma) inputs.push_back(gamma);
+    tape.record("batch_norm", inputs, y, [x, gamma, beta, y, args, saved, training] {
+      ops::Out dx = wants(x) ? Tape::grad_of(x) : ops::Out{};
+      ops::Out dgamma = wants(gamma) ? Tape::grad_of(gamma) : ops::Out{};
+      ops::Out dbeta = wants(beta) ? Tape::grad_of(beta) : ops::Out{};
+      // dgamma comes out of the same kernel as dbeta: give it a scratch dbeta if beta is frozen.
+      if (dgamma.t.defined() && !dbeta.t.defined()) dbeta.t = Tensor::empty(beta->value.ctx(), beta->value.shape());
+      ops::batch_norm_backward(x->value, y->grad, args, saved, training, dx, dgamma, dbeta);
+    });
+  }
+  return y;
+}
+
+Var leaky_relu(Tape& tape, const Var& x, float slope) {
+  Var y = make_var(ops::leaky_relu(x->value, slope));
+  if (needs_grad(tape, {&x}))
+    tape.record("leaky_relu", {x}, y, [x, y, slope] {
+      ops::leaky_relu_backward(x->value, y->grad, slope, Tape::grad_of(x));
+    });
+  return y;
+}
+
+Var concat_channels(Tape& tape, const std::vector<Var>& parts) {
+  std::vector<Tensor> values;
+  bool any = false;
+  for (auto& p : parts) {
+    values.push_back(p->value);
+    any = any || wants(p);
+  }
+  Var y = make_var(ops::concat_channels(values));
+  if (tape.enabled() && any)
+    tape.record("concat_channels", parts, y, [parts, y] {
+      std::int64_t c0 = 0;
+      for (auto& p : parts) {
+        const std::int64_t c = p->value.dim(1);
+        if (wants(p)) ops::copy_channels(y->grad, c0, Tape::grad_of(p), 0, c);
+        c0 += c;
+      }
+    });
+  return y;
+}
+
+Var spatial_softmax(Tape& tape, const Var& x) {
+  Var y = make_var(ops::spatial_softmax(x->value));
+  if (needs_grad(tape, {&x}))
+    tape.record("spatial_softmax", {x}, y, [x, y] {
+      ops::spatial_softmax_backward(y->value, y->grad, Tape::grad_of(x));
+    });
+  return y;
+}
+
+Var expect_grid(Tape& tape, const Var& prob) {
+  Var y = make_var(ops::expect_grid(prob->value));
+  if (needs_grad(tape, {&prob}))
+    tape.record("expect_grid", {prob}, y, [prob, y] { ops::expect_grid_backward(y->grad, Tape::grad_of(prob)); });
+  return y;
+}
+
+Var expect_map(Tape& tape, const Var& prob, const Var& m) {
+  Var y = make_var(ops::expect_map(prob->value, m->value));
+  if (needs_grad(tape, {&prob, &m}))
+    tape.record("expect_map", {prob, m}, y, [prob, m, y] {
+      ops::expect_map_backward(prob->value, m->value, y->grad, wants(prob) ? Tape::grad_of(prob) : ops::Out{},
+                               wants(m) ? Tape::grad_of(m) : ops::Out{});
+    });
+  return y;
+}
+
+Var spatial_mean(Tape& tape, const Var& x) {
+  Var y = make_var(ops::spatial_mean(x->value));
+  if (needs_grad(tape, {&x}))
+    tape.record("spatial_mean", {x}, y, [x, y] { ops::spatial_mean_backward(y->grad, Tape::grad_of(x)); });
+  return y;
+}
+
+Var add(Tape& tape, const Var& a, const Var& b) {
+  Var y = make_var(ops::add(a->value, b->value));
+  if (needs_grad(tape, {&a, &b}))
+    tape.record("add", {a, b}, y, [a, b, y] {
+      if (wants(a)) ops::axpby(y->grad, 1.0f, {}, 0.0f, Tape::grad_of(a));
+      if (wants(b)) ops::axpby(y->grad, 1.0f, {}, 0.0f, Tape::grad_of(b));
+    });
+  return y;
+}
+
+Var sub(Tape& tape, const Var& a, const Var& b) {
+  Var y = make_var(ops::sub(a->value, b->value));
+  if (needs_grad(tape, {&a, &b}))
+    tape.record("sub", {a, b}, y, [a, b, y] {
+      if (wants(a)) ops::axpby(y->grad, 1.0f, {}, 0.0f, Tape::grad_of(a));
+      if (wants(b)) ops::axpby(y->grad, -1.0f, {}, 0.0f, Tape::grad_of(b));
+    });
+  return y;
+}
+
+Var mul(Tape& tape, const Var& a, const Var& b) {
+  Var y = make_var(ops::mul(a->value, b->value));
+  if (needs_grad(tape, {&a, &b}))
+    tape.record("mul", {a, b}, y, [a, b, y] {
+      if (wants(a)) ops::mul_into(y->grad, b->value, 1.0f, Tape::grad_of(a));
+      if (wants(b)) ops::mul_into(y->grad, a->value, 1.0f, Tape::grad_of(b));
+    });
+  return y;
+}
+
+Var scale(Tape& tape, const Var& a, float alpha) {
+  Var y = make_var(ops::scale(a->value, alpha));
+  if (needs_grad(tape, {&a}))
+    tape.record("scale", {a}, y, [a, y, alpha] { ops::axpby(y->grad, alpha, {}, 0.0f, Tape::grad_of(a)); });
+  return y;
+}
+
+Var sum(Tape& tape, const Var& x) {
+  Var y = make_var(ops::sum(x->value));
+  if (needs_grad(tape, {&x}))
+    tape.record("sum", {x}, y, [x, y] {
+      ops::broadcast_rows(y->grad, {}, std::max<std::int64_t>(x->value.numel(), 1), 1.0f, Tape::grad_of(x));
+    });
+  return y;
+}
+
+Var sum_squares(Tape& tape, const Var& x) {
+  Var y = make_var(ops::sum_squares(x->value));
+  if (needs_grad(tape, {&x}))
+    tape.record("sum_squares", {x}, y, [x, y] {
+      ops::broadcast_rows(y->grad, x->value, std::max<std::int64_t>(x->value.numel(), 1), 2.0f, Tape::grad_of(x));
+    });
+  return y;
+}
+
+}  // namespace kp::fn

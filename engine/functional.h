@@ -1,0 +1,37 @@
+// Differentiable functions on Vars: each computes its forward with the GPU ops (engine/ops/) and,
+// when an input requires a gradient, records its backward on the tape. Forward and backward of
+// one function sit side by side in functional.cpp.
+#pragma once
+
+#include <vector>
+
+#include "engine/autograd.h"
+
+namespace kp::fn {
+
+// bias may be null.
+Var conv2d(Tape& tape, const Var& x, const Var& w, const Var& bias, int dilation);
+
+struct BatchNormState {
+  Tensor running_mean, running_var;  // [C], updated in training mode
+  float momentum = 0.999f;
+  float eps = 1e-8f;
+};
+// gamma may be null (centre only, the reference model's setting).
+Var batch_norm(Tape& tape, const Var& x, const Var& gamma, const Var& beta, BatchNormState& state, bool training);
+
+Var leaky_relu(Tape& tape, const Var& x, float slope);
+Var concat_channels(Tape& tape, const std::vector<Var>& parts);
+Var spatial_softmax(Tape& tape, const Var& x);
+Var expect_grid(Tape& tape, const Var& prob);              // [N, C, 2]
+Var expect_map(Tape& tape, const Var& prob, const Var& m);  // [N, C]
+Var spatial_mean(Tape& tape, const Var& x);                 // [N, C]
+
+Var add(Tape& tape, const Var& a, const Var& b);
+Var sub(Tape& tape, const Var& a, const Var& b);
+Var mul(Tape& tape, const Var& a, const Var& b);
+Var scale(Tape& tape, const Var& a, float alpha);
+Var sum(Tape& tape, const Var& x);          // [1]
+Var sum_squares(Tape& tape, const Var& x);  // [1]
+
+}  // namespace kp::fn

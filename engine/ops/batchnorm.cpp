@@ -1,0 +1,136 @@
+#include "engine/ops/batchnorm.h"
+
+#include "engine/ops/reduce.h"
+
+namespace kp::ops {
+
+namespace {
+
+enum NormMode : std::int32_t { kNormalize = 0, kBackwardBatch = 1, kBackwardRunning = 2 };
+enum StatsMode : std::int32_t { kMean = 0, kFinalize = 1, kEval = 2, kGrads = 3 };
+
+struct NormPush {
+  std::uint64_t x, dy, o, mean, invstd, gamma, beta, sums;
+  std::uint32_t n, hw, channels, accumulate;
+};
+
+struct StatsPush {
+  std::uint64_t sums, mean, invstd, running_mean, running_var, dgamma, dbeta;
+  std::uint32_t channels;
+  float count, eps, momentum;
+  std::uint32_t update_running, has_gamma, accumulate, accumulate_gamma;
+};
+
+void check(const char* op, const Tensor& x, const BatchNormArgs& a, const Tensor& y) {
+  common_context(op, {{"x", &x}, {"gamma", &a.gamma}, {"beta", &a.beta}, {"running_mean", &a.running_mean},
+                      {"running_var", &a.running_var}, {"y", &y}});
+  require_rank(op, "x", x, 4);
+  const Shape c{x.dim(1)};
+  if (a.gamma.defined()) require_shape(op, "gamma", a.gamma, c);
+  require_shape(op, "beta", a.beta, c);
+  require_shape(op, "running_mean", a.running_mean, c);
+  require_shape(op, "running_var", a.running_var, c);
+  if (y.defined()) require_shape(op, "y", y, x.shape());
+  KP_REQUIRE(a.eps >= 0 && a.momentum >= 0 && a.momentum <= 1, op, ": eps ", a.eps, " and momentum ", a.momentum,
+             " must satisfy eps >= 0, 0 <= momentum <= 1");
+}
+
+void stats(Context& ctx, StatsMode mode, const Tensor& sums, const BatchNormSaved& s, const BatchNormArgs& a,
+           float count, bool update_running, const Out& dgamma, const Out& dbeta) {
+  const std::int64_t c = s.mean.numel();
+  StatsPush p{addr(sums), addr(s.mean), addr(s.invstd), addr(a.running_mean), addr(a.running_var),
+              addr(dgamma.t), addr(dbeta.t), static_cast<std::uint32_t>(c), count, a.eps, a.momentum,
+              update_running, dgamma.t.defined(), dbeta.accumulate, dgamma.accumulate};
+  Accesses acc;
+  acc.read(sums);
+  switch (mode) {
+    case kMean: acc.write(s.mean); break;
+    case kFinalize:
+      acc.read(s.mean).write(s.invstd);
+      if (update_running) acc.write(a.running_mean).write(a.running_var);
+      break;
+    case kEval: acc.read(a.running_mean).read(a.running_var).write(s.mean).write(s.invstd); break;
+    case kGrads: acc.read(s.invstd).write(dgamma.t).write(dbeta.t); break;
+  }
+  if (mode == kGrads && dbeta.accumulate) acc.read(dbeta.t);
+  if (mode == kGrads && dgamma.accumulate) acc.read(dgamma.t);
+  launch_1d(ctx, "batchnorm_stats", {mode}, p, c, acc, "batch_norm_stats");
+}
+
+void normalize(const Tensor& x, const BatchNormArgs& a, const BatchNormSaved& s, const Tensor& y) {
+  Context& ctx = x.ctx();
+  NormPush p{addr(x), 0, addr(y), addr(s.mean), addr(s.invstd), addr(a.gamma), addr(a.beta), 0,
+             u32("batch_norm", x.numel()), u32("batch_norm", x.dim(2) * x.dim(3)), u32("batch_norm", x.dim(1)), 0};
+  Accesses acc;
+  acc.read(x).read(s.mean).read(s.invstd).read(a.gamma).read(a.beta).write(y);
+  launch_1d(ctx, "batchnorm", {kNormalize, a.gamma.defined() ? 1 : 0}, p, x.numel(), acc, "batch_norm");
+}
+
+}  // namespace
+
+BatchNormSaved batch_norm_train(const Tensor& x, const BatchNormArgs& a, const Tensor& y, bool update_running) {
+  check("batch_norm_train", x, a, y);
+  Context& ctx = x.ctx();
+  const std::int64_t c = x.dim(1);
+  const float count = static_cast<float>(x.dim(0) * x.dim(2) * x.dim(3));
+  KP_REQUIRE(count > 0, "batch_norm_train: x of shape ", x.shape().str(), " has no elements per channel");
+  BatchNormSaved s{Tensor::empty(ctx, {c}), Tensor::empty(ctx, {c})};
+  // Two passes (mean, then squared deviations): stable where E[x^2] - E[x]^2 is not.
+  Tensor sums = Tensor::empty(ctx, {c});
+  channel_reduce(RowReduce::sum, x, {}, {}, {sums});
+  stats(ctx, kMean, sums, s, a, count, false, {}, {});
+  Tensor sq = Tensor::empty(ctx, {c});
+  channel_reduce(RowReduce::centered_squares, x, {}, s.mean, {sq});
+  stats(ctx, kFinalize, sq, s, a, count, update_running, {}, {});
+  normalize(x, a, s, y);
+  return s;
+}
+
+BatchNormSaved batch_norm_eval(const Tensor& x, const BatchNormArgs& a, const Tensor& y) {
+  check("batch_norm_eval", x, a, y);
+  Context& ctx = x.ctx();
+  const std::int64_t c = x.dim(1);
+  BatchNormSaved s{Tensor::empty(ctx, {c}), Tensor::empty(ctx, {c})};
+  stats(ctx, kEval, a.running_mean, s, a, 1.0f, false, {}, {});
+  normalize(x, a, s, y);
+  return s;
+}
+
+void batch_norm_backward(const Tensor& x, const Tensor& dy, const BatchNormArgs& a, const BatchNormSaved& s,
+                         bool training, const Out& dx, const Out& dgamma, const Out& dbeta) {
+  const char* op = "batch_norm_backward";
+  check(op, x, a, Tensor());
+  common_context(op, {{"x", &x}, {"dy", &dy}, {"dx", &dx.t}, {"dgamma", &dgamma.t}, {"dbeta", &dbeta.t}});
+  require_shape(op, "dy", dy, x.shape());
+  if (dx.t.defined()) require_shape(op, "dx", dx.t, x.shape());
+  Context& ctx = x.ctx();
+  const std::int64_t c = x.dim(1);
+  const bool need_sums = training ? dx.t.defined() || dgamma.t.defined() || dbeta.t.defined()
+                                  : dgamma.t.defined() || dbeta.t.defined();
+  Tensor sums;  // [2, C]: sum dy, sum dy*(x - mean)
+  if (need_sums) {
+    sums = Tensor::empty(ctx, {2, c});
+    channel_reduce(RowReduce::sum, dy, {}, {}, {sums.slice(0, 1).reshape({c})});
+    channel_reduce(RowReduce::centered_dot, x, dy, s.mean, {sums.slice(1, 1).reshape({c})});
+  }
+  if (dgamma.t.defined() || dbeta.t.defined()) {
+    KP_REQUIRE(dbeta.t.defined(), op, ": dgamma is computed together with dbeta; pass both");
+    if (dgamma.t.defined()) {
+      require_shape(op, "dgamma", dgamma.t, {c});
+      KP_REQUIRE(a.gamma.defined(), op, ": dgamma asked for a batch norm without gamma");
+    }
+    require_shape(op, "dbeta", dbeta.t, {c});
+    stats(ctx, kGrads, sums, s, a, 1.0f, false, dgamma, dbeta);
+  }
+  if (dx.t.defined()) {
+    const NormMode mode = training ? kBackwardBatch : kBackwardRunning;
+    NormPush p{addr(x), addr(dy), addr(dx.t), addr(s.mean), addr(s.invstd), addr(a.gamma), 0, addr(sums),
+               u32(op, x.numel()), u32(op, x.dim(2) * x.dim(3)), u32(op, c), dx.accumulate};
+    Accesses acc;
+    acc.read(x).read(dy).read(s.mean).read(s.invstd).read(a.gamma).read(sums).write(dx.t);
+    if (dx.accumulate) acc.read(dx.t);
+    launch_1d(ctx, "batchnorm", {mode, a.gamma.defined() ? 1 : 0}, p, x.numel(), acc, op);
+  }
+}
+
+}  // namespace kp::ops

@@ -1,0 +1,34 @@
+// Batch normalization over N, H, W per channel of an NCHW tensor (shaders/batchnorm*.comp).
+// Training uses batch statistics (biased variance to normalize) and moves the running statistics
+// by running = momentum*running + (1-momentum)*batch (unbiased variance); inference uses the
+// running statistics. gamma (scale) is optional; beta (centre) is always there.
+#pragma once
+
+#include "engine/ops/launch.h"
+
+namespace kp::ops {
+
+struct BatchNormSaved {
+  Tensor mean;    // [C] the statistics the forward normalized with
+  Tensor invstd;  // [C] 1/sqrt(var + eps)
+};
+
+struct BatchNormArgs {
+  Tensor gamma;  // [C] or undefined (no scale)
+  Tensor beta;   // [C]
+  Tensor running_mean, running_var;  // [C]
+  float momentum = 0.999f;
+  float eps = 1e-8f;
+};
+
+// Training forward; updates the running statistics when update_running.
+BatchNormSaved batch_norm_train(const Tensor& x, const BatchNormArgs& args, const Tensor& y, bool update_running = true);
+// Inference forward with the running statistics.
+BatchNormSaved batch_norm_eval(const Tensor& x, const BatchNormArgs& args, const Tensor& y);
+
+// Backward of either mode (training: through the batch statistics). Any of dx, dgamma, dbeta may
+// be undefined to skip it.
+void batch_norm_backward(const Tensor& x, const Tensor& dy, const BatchNormArgs& args, const BatchNormSaved& saved,
+                         bool training, const Out& dx, const Out& dgamma, const Out& dbeta);
+
+}  // namespace kp::ops

@@ -1,0 +1,184 @@
+#include "engine/ops/conv2d.h"
+
+#include <algorithm>
+
+#include "engine/ops/reduce.h"
+
+namespace kp::ops {
+
+namespace {
+
+struct PackPush {
+  std::uint64_t w, packed;
+  std::uint32_t cout, cin, kk, out_pad;
+};
+
+struct ForwardPush {
+  std::uint64_t x, w4, w1, bias, y;
+  std::uint32_t n, cin, cout, h, width;
+  std::int32_t dilation;
+  std::uint32_t cout_pad, has_bias, accumulate;
+};
+
+struct WeightPush {
+  std::uint64_t x, dy, part;
+  std::uint32_t n, cin, cout, h, width;
+  std::int32_t dilation;
+  std::uint32_t pixels_per_chunk, pixel_begin, pixel_end;
+};
+
+std::int64_t round_up(std::int64_t v, std::int64_t m) { return (v + m - 1) / m * m; }
+
+// Validates w [Cout, Cin, K, K] against an input with `cin` channels; returns K.
+int check_weights(const char* op, const Tensor& w, std::int64_t cin, const Tensor& x, const char* xname, int dilation) {
+  require_rank(op, "w", w, 4);
+  const std::int64_t k = w.dim(2);
+  KP_REQUIRE(w.dim(3) == k && (k == 1 || k == 3), op, ": w has shape ", w.shape().str(),
+             "; supported kernels are [Cout, Cin, 3, 3] and [Cout, Cin, 1, 1]");
+  KP_REQUIRE(w.dim(1) == cin, op, ": w ", w.shape().str(), " expects ", w.dim(1), " input channels but ", xname, " ",
+             x.shape().str(), " has ", cin, "; w must be [Cout, Cin, K, K] with Cin = C of ", xname);
+  KP_REQUIRE(dilation >= 1, op, ": dilation must be >= 1, got ", dilation);
+  KP_REQUIRE(std::max(w.dim(0), cin) * k * k <= kMaxLoopTrips, op, ": ", std::max(w.dim(0), cin),
+             " channels exceed the kernels' limit of ", kMaxLoopTrips / (k * k), " for ", k, "x", k, " convolutions");
+  return static_cast<int>(k);
+}
+
+void check_config(const char* op, const ConvForwardConfig& c) {
+  KP_REQUIRE(c.cob >= 4 && c.cob % 4 == 0 && c.cob <= 128 && c.pb >= 1 && c.pb <= 16 && c.lx >= 1 && c.lx <= 1024 &&
+                 c.sg >= 0 && (c.sg == 0 || (c.cob % c.sg == 0 && c.lx % c.sg == 0)),
+             op, ": bad kernel config cob=", c.cob, " pb=", c.pb, " lx=", c.lx, " sg=", c.sg,
+             " (cob a multiple of 4 up to 128, pb 1-16, lx 1-1024, cob and lx multiples of sg)");
+}
+
+bool use_subgroups(const DeviceInfo& d) { return d.type == "CPU" && d.subgroup_shuffle && d.subgroup_size >= 4; }
+
+// Packs w for the forward kernel ("transpose" for backward data) and runs it: out (+)= conv(in).
+void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor& bias, int dilation, int k,
+                 bool transpose, const Out& out, const ConvForwardConfig& requested) {
+  Context& ctx = in.ctx();
+  const ConvForwardConfig cfg = conv2d_defaults(ctx.info(), requested);
+  check_config(op, cfg);
+  const std::int64_t n = in.dim(0), cin = in.dim(1), h = in.dim(2), wd = in.dim(3);
+  const std::int64_t cout = out.t.dim(1);
+  const std::int64_t pad = round_up(cout, cfg.cob);
+  const std::int64_t kk = k * k;
+  Tensor packed = Tensor::empty(ctx, {cin * kk * pad});
+  PackPush pp{addr(w), addr(packed), u32(op, w.dim(0)), u32(op, w.dim(1)), u32(op, kk), u32(op, pad)};
+  Accesses pa;
+  pa.read(w).write(packed);
+  launch_1d(ctx, "conv2d_pack", {transpose ? 1 : 0}, pp, packed.numel(), pa, "conv2d_pack");
+
+  ForwardPush fp{addr(in),       addr(packed),   addr(packed),   addr(bias),    addr(out.t),   u32(op, n),
+                 u32(op, cin),   u32(op, cout),  u32(op, h),     u32(op, wd),   dilation,
+                 u32(op, pad),   bias.defined(), out.accumulate};
+  Accesses fa;
+  fa.read(in).read(packed).read(bias).write(out.t);
+  if (out.accumulate) fa.read(out.t);
+  const auto& kernel = ctx.kernel("conv2d", {static_cast<std::uint32_t>(cfg.lx), 1, 1}, {k, cfg.cob, cfg.pb, cfg.sg});
+  const std::array<std::uint32_t, 3> groups{ceil_div(wd, cfg.lx), ceil_div(h, cfg.pb),
+                                            u32(op, n * (pad / cfg.cob))};
+  launch(ctx, kernel, fp, groups, fa, op);
+}
+
+}  // namespace
+
+ConvForwardConfig conv2d_defaults(const DeviceInfo& d, ConvForwardConfig c) {
+  const bool sub = use_subgroups(d);
+  if (c.sg < 0) c.sg = sub ? static_cast<int>(d.subgroup_size) : 0;
+  if (c.cob == 0) c.cob = c.sg > 0 ? std::max(32, c.sg) : 16;
+  if (c.pb == 0) c.pb = 4;
+  if (c.lx == 0) c.lx = 64;
+  return c;
+}
+
+ConvWeightConfig conv2d_defaults(const DeviceInfo& d, ConvWeightConfig c) {
+  const bool sub = use_subgroups(d);
+  if (c.sg < 0) c.sg = sub ? static_cast<int>(d.subgroup_size) : 0;
+  if (c.cob == 0) c.cob = c.sg > 0 ? std::max(16, c.sg) : 8;
+  return c;
+}
+
+double conv2d_flops(const Shape& x, const Shape& w) {
+  return 2.0 * static_cast<double>(x[0]) * x[2] * x[3] * w[0] * w[1] * w[2] * w[3];
+}
+
+void conv2d_forward(const Tensor& x, const Tensor& w, const Tensor& bias, int dilation, const Out& y,
+                    const ConvForwardConfig& cfg) {
+  const char* op = "conv2d";
+  common_context(op, {{"x", &x}, {"w", &w}, {"bias", &bias}, {"y", &y.t}});
+  require_rank(op, "x", x, 4);
+  const int k = check_weights(op, w, x.dim(1), x, "x", dilation);
+  if (bias.defined()) require_shape(op, "bias", bias, {w.dim(0)});
+  require_shape(op, "y", y.t, {x.dim(0), w.dim(0), x.dim(2), x.dim(3)});
+  run_forward(op, x, w, bias, dilation, k, false, y, cfg);
+}
+
+Tensor conv2d(const Tensor& x, const Tensor& w, const Tensor& bias, int dilation) {
+  require_rank("conv2d", "x", x, 4);
+  require_rank("conv2d", "w", w, 4);
+  Tensor y = Tensor::empty(x.ctx(), {x.dim(0), w.dim(0), x.dim(2), x.dim(3)});
+  conv2d_forward(x, w, bias, dilation, {y});
+  return y;
+}
+
+void conv2d_backward_data(const Tensor& dy, const Tensor& w, int dilation, const Out& dx, const ConvForwardConfig& cfg) {
+  const char* op = "conv2d_backward_data";
+  common_context(op, {{"dy", &dy}, {"w", &w}, {"dx", &dx.t}});
+  require_rank(op, "dy", dy, 4);
+  require_rank(op, "dx", dx.t, 4);
+  const int k = check_weights(op, w, dx.t.dim(1), dx.t, "dx", dilation);
+  require_shape(op, "dy", dy, {dx.t.dim(0), w.dim(0), dx.t.dim(2), dx.t.dim(3)});
+  run_forward(op, dy, w, Tensor(), dilation, k, true, dx, cfg);
+}
+
+void conv2d_backward_weight(const Tensor& x, const Tensor& dy, int dilation, const Out& dw,
+                            const ConvWeightConfig& requested) {
+  const char* op = "conv2d_backward_weight";
+  Context& ctx = common_context(op, {{"x", &x}, {"dy", &dy}, {"dw", &dw.t}});
+  require_rank(op, "x", x, 4);
+  const int k = check_weights(op, dw.t, x.dim(1), x, "x", dilation);
+  require_shape(op, "dy", dy, {x.dim(0), dw.t.dim(0), x.dim(2), x.dim(3)});
+  const ConvWeightConfig cfg = conv2d_defaults(ctx.info(), requested);
+  KP_REQUIRE(cfg.cob >= 1 && cfg.cob <= 64 && cfg.sg >= 0 && (cfg.sg == 0 || cfg.cob % cfg.sg == 0), op,
+             ": bad kernel config cob=", cfg.cob, " sg=", cfg.sg, " (cob 1-64, a multiple of sg)");
+  const std::int64_t n = x.dim(0), cin = x.dim(1), cout = dw.t.dim(0), h = x.dim(2), wd = x.dim(3);
+  const std::int64_t pixels = n * h * wd;
+  if (pixels == 0) {  // no pixels: a zero gradient
+    if (!dw.accumulate) dw.t.fill(0.0f);
+    return;
+  }
+  const std::int64_t lane_step = std::max(8, cfg.sg);
+  const std::uint32_t lx = static_cast<std::uint32_t>(std::clamp<std::int64_t>(round_up(cin, lane_step), lane_step, 64));
+  const std::uint32_t gx = ceil_div(cin, lx), gy = ceil_div(cout, cfg.cob);
+  // Enough chunks to keep a GPU busy, few enough that each has real work; a chunk's pixel loop
+  // stays under the loop-trip bound and at most kMaxChunks partial sums exist at once, so very
+  // large inputs run as several slices that accumulate into dw.
+  constexpr std::int64_t kMaxChunkPixels = kMaxLoopTrips / 4, kMaxChunks = 256;
+  const std::int64_t want = std::clamp<std::int64_t>(256 / (gx * gy), 1, std::max<std::int64_t>(1, pixels / 64));
+  const std::int64_t per_chunk = std::min((pixels + want - 1) / want, kMaxChunkPixels);
+  const std::int64_t chunks = (pixels + per_chunk - 1) / per_chunk;
+  const std::int64_t slice_chunks = std::min(chunks, kMaxChunks);
+  Tensor part = Tensor::empty(ctx, {slice_chunks, dw.t.numel()});
+  const auto& kernel = ctx.kernel("conv2d_bwd_weight", {lx, 1, 1}, {k, cfg.cob, cfg.sg});
+  for (std::int64_t begin = 0, slice = 0; begin < pixels; begin += slice_chunks * per_chunk, ++slice) {
+    const std::int64_t end = std::min(pixels, begin + slice_chunks * per_chunk);
+    const std::int64_t used = (end - begin + per_chunk - 1) / per_chunk;
+    WeightPush p{addr(x),      addr(dy),   addr(part),  u32(op, n),         u32(op, cin),
+                 u32(op, cout), u32(op, h), u32(op, wd), dilation,           u32(op, per_chunk),
+                 u32(op, begin), u32(op, end)};
+    Accesses acc;
+    acc.read(x).read(dy).write(part);
+    launch(ctx, kernel, p, {gx, gy, u32(op, used)}, acc, op);
+    reduce_leading(part.slice(0, used), 1.0f, {dw.t, dw.accumulate || slice > 0});
+  }
+}
+
+void conv2d_backward_bias(const Tensor& dy, const Out& db) {
+  const char* op = "conv2d_backward_bias";
+  common_context(op, {{"dy", &dy}, {"db", &db.t}});
+  require_rank(op, "dy", dy, 4);
+  require_shape(op, "db", db.t, {dy.dim(1)});
+  channel_reduce(RowReduce::sum, dy, {}, {}, db);
+}
+
+}  // namespace kp::ops

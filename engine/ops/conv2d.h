@@ -1,0 +1,43 @@
+// 2-D convolution, stride 1, 'same' zero padding, any dilation, K = 3 or 1 (1x1), optional bias
+// (shaders/conv2d*.comp). x [N, Cin, H, W], w [Cout, Cin, K, K], bias [Cout], y [N, Cout, H, W].
+// Backward data runs the forward kernel on flipped, transposed weights; backward weight sums
+// per-chunk partial products.
+#pragma once
+
+#include "engine/ops/launch.h"
+
+namespace kp::ops {
+
+// Register blocking of the forward kernel: cob output channels x pb rows per invocation, lx
+// invocations along a row per workgroup; sg > 0 shares weight loads across subgroups of sg lanes
+// (see shaders/conv2d.comp). Zeros mean "the device's default" (conv2d_defaults).
+struct ConvForwardConfig {
+  int cob = 0;
+  int pb = 0;
+  int lx = 0;
+  int sg = -1;
+};
+// Of the weight-gradient kernel: cob output channels per invocation (all K*K taps), sg as above.
+struct ConvWeightConfig {
+  int cob = 0;
+  int sg = -1;
+};
+
+// The variants chosen for a device: subgroup-shared loads where loads are expensive and shuffles
+// cheap (CPU devices), uniform loads elsewhere. Fields already set in `requested` are kept.
+ConvForwardConfig conv2d_defaults(const DeviceInfo& device, ConvForwardConfig requested = {});
+ConvWeightConfig conv2d_defaults(const DeviceInfo& device, ConvWeightConfig requested = {});
+
+Tensor conv2d(const Tensor& x, const Tensor& w, const Tensor& bias, int dilation);
+void conv2d_forward(const Tensor& x, const Tensor& w, const Tensor& bias, int dilation, const Out& y,
+                    const ConvForwardConfig& config = {});
+void conv2d_backward_data(const Tensor& dy, const Tensor& w, int dilation, const Out& dx,
+                          const ConvForwardConfig& config = {});
+void conv2d_backward_weight(const Tensor& x, const Tensor& dy, int dilation, const Out& dw,
+                            const ConvWeightConfig& config = {});
+void conv2d_backward_bias(const Tensor& dy, const Out& db);
+
+// FLOP of one forward (2 per multiply-add); backward data and weight cost the same.
+double conv2d_flops(const Shape& x, const Shape& w);
+
+}  // namespace kp::ops

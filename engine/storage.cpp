@@ -1,0 +1,10 @@
+#include "engine/storage.h"
+
+namespace kp {
+
+Storage::Storage(std::shared_ptr<MemoryPool> pool, std::size_t bytes, Context* ctx, std::uint64_t id)
+    : pool_(std::move(pool)), alloc_(pool_->allocate(bytes)), bytes_(bytes), ctx_(ctx), id_(id) {}
+
+Storage::~Storage() { pool_->release(alloc_); }
+
+}  // namespace kp

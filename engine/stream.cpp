@@ -1,0 +1,177 @@
+#include "engine/stream.h"
+
+#include <chrono>
+#include <cstdlib>
+
+#include "engine/error.h"
+#include "engine/vk_check.h"
+
+namespace kp {
+
+Stream::Stream(VkDevice device, VkQueue queue, const DeviceInfo& info, const KernelCache& kernels)
+    : device_(device), queue_(queue), info_(info), kernels_(kernels) {
+  VkCommandPoolCreateInfo pci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  pci.flags = VK_COMMAND_POOL_CREATE_TRANSIENT_BIT;
+  pci.queueFamilyIndex = info.compute_queue_family;
+  vk_check(vkCreateCommandPool(device_, &pci, nullptr, &pool_), "vkCreateCommandPool");
+  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+  ai.commandPool = pool_;
+  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  ai.commandBufferCount = 1;
+  vk_check(vkAllocateCommandBuffers(device_, &ai, &cmd_), "vkAllocateCommandBuffers");
+  VkFenceCreateInfo fci{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+  vk_check(vkCreateFence(device_, &fci, nullptr, &fence_), "vkCreateFence");
+  if (info.timestamps) {
+    query_capacity_ = 8192;
+    VkQueryPoolCreateInfo qci{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+    qci.queryType = VK_QUERY_TYPE_TIMESTAMP;
+    qci.queryCount = query_capacity_;
+    vk_check(vkCreateQueryPool(device_, &qci, nullptr, &queries_), "vkCreateQueryPool");
+  }
+  if (const char* t = std::getenv("KEYPOSE_GPU_TIMEOUT_S"); t && *t) timeout_s_ = std::atof(t);
+}
+
+Stream::~Stream() {
+  try {
+    submit_and_wait();
+  } catch (...) {
+    // Destruction must not throw; the device is being torn down anyway.
+  }
+  if (queries_) vkDestroyQueryPool(device_, queries_, nullptr);
+  vkDestroyFence(device_, fence_, nullptr);
+  vkDestroyCommandPool(device_, pool_, nullptr);
+}
+
+void Stream::begin_if_needed() {
+  if (recording_) return;
+  VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+  vk_check(vkBeginCommandBuffer(cmd_, &bi), "vkBeginCommandBuffer");
+  recording_ = true;
+  profile_labels_.clear();
+  if (queries_) {
+    vkCmdResetQueryPool(cmd_, queries_, 0, query_capacity_);
+    vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries_, 0);
+  }
+}
+
+void Stream::barrier() {
+  VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+  mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_READ_BIT |
+                     VK_ACCESS_TRANSFER_WRITE_BIT;
+  const VkPipelineStageFlags stages = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
+  vkCmdPipelineBarrier(cmd_, stages, stages, 0, 1, &mb, 0, nullptr, 0, nullptr);
+  written_.clear();
+  read_.clear();
+}
+
+void Stream::track(std::span<const Access> accesses) {
+  bool hazard = false;
+  for (auto& a : accesses) {
+    const auto id = a.storage->id();
+    if (written_.count(id) || (a.write && read_.count(id))) hazard = true;
+  }
+  if (hazard) barrier();
+  for (auto& a : accesses) {
+    const auto id = a.storage->id();
+    (a.write ? written_ : read_).insert(id);
+    if (keep_ids_.insert(id).second) keep_.push_back(a.storage);
+  }
+}
+
+void Stream::after_command(std::string_view label) {
+  ++recorded_;
+  if (!profiling_) return;
+  const auto q = static_cast<std::uint32_t>(profile_labels_.size() + 1);
+  if (q >= query_capacity_) return;  // more commands than queries: the rest go unprofiled
+  barrier();
+  vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries_, q);
+  profile_labels_.emplace_back(label);
+}
+
+void Stream::dispatch(const Kernel& kernel, const void* push, std::uint32_t push_bytes,
+                      std::array<std::uint32_t, 3> groups, std::span<const Access> accesses,
+                      std::string_view label) {
+  KP_REQUIRE(push_bytes <= kPushConstantBytes && push_bytes % 4 == 0, label, ": push constants of ", push_bytes,
+             " bytes (at most ", kPushConstantBytes, ", a multiple of 4)");
+  for (int i = 0; i < 3; ++i)
+    KP_REQUIRE(groups[i] <= info_.max_workgroup_count[i], label, ": ", groups[i], " workgroups in dimension ", i,
+               " exceed the device limit ", info_.max_workgroup_count[i]);
+  if (groups[0] == 0 || groups[1] == 0 || groups[2] == 0) return;  // empty tensor: nothing to do
+  begin_if_needed();
+  track(accesses);
+  vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, kernel.pipeline);
+  if (push_bytes) vkCmdPushConstants(cmd_, kernels_.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, push);
+  vkCmdDispatch(cmd_, groups[0], groups[1], groups[2]);
+  after_command(label);
+}
+
+void Stream::copy(const std::shared_ptr<Storage>& src, VkDeviceSize src_offset, const std::shared_ptr<Storage>& dst,
+                  VkDeviceSize dst_offset, VkDeviceSize bytes) {
+  if (bytes == 0) return;
+  begin_if_needed();
+  const Access acc[] = {{src, false}, {dst, true}};
+  track(acc);
+  VkBufferCopy region{src->offset() + src_offset, dst->offset() + dst_offset, bytes};
+  vkCmdCopyBuffer(cmd_, src->buffer(), dst->buffer(), 1, &region);
+  after_command("copy");
+}
+
+void Stream::fill(const std::shared_ptr<Storage>& dst, VkDeviceSize offset, VkDeviceSize bytes, std::uint32_t pattern) {
+  if (bytes == 0) return;
+  KP_REQUIRE(bytes % 4 == 0 && offset % 4 == 0, "fill: offset and size must be multiples of 4 bytes");
+  begin_if_needed();
+  const Access acc[] = {{dst, true}};
+  track(acc);
+  vkCmdFillBuffer(cmd_, dst->buffer(), dst->offset() + offset, bytes, pattern);
+  after_command("fill");
+}
+
+bool Stream::references(const Storage& s) const { return keep_ids_.count(s.id()) > 0; }
+
+void Stream::submit_and_wait() {
+  if (!recording_) return;
+  recording_ = false;
+  vk_check(vkEndCommandBuffer(cmd_), "vkEndCommandBuffer");
+  VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+  si.commandBufferCount = 1;
+  si.pCommandBuffers = &cmd_;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto cleanup = [&] {
+    keep_.clear();
+    keep_ids_.clear();
+    written_.clear();
+    read_.clear();
+    recorded_ = 0;
+    vkResetCommandPool(device_, pool_, 0);
+  };
+  VkResult r = vkQueueSubmit(queue_, 1, &si, fence_);
+  ++submits_;
+  if (r != VK_SUCCESS) {
+    cleanup();
+    vk_check(r, "vkQueueSubmit");
+  }
+  const auto timeout_ns = static_cast<std::uint64_t>(timeout_s_ * 1e9);
+  r = vkWaitForFences(device_, 1, &fence_, VK_TRUE, timeout_ns);
+  if (r == VK_TIMEOUT)
+    throw Error(detail::concat("the device did not finish the submitted work within ", timeout_s_,
+                               " s (KEYPOSE_GPU_TIMEOUT_S); the GPU may be hung or the step too large for it"));
+  vk_check(r, "vkWaitForFences");
+  last_submit_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  vkResetFences(device_, 1, &fence_);
+
+  last_profile_.clear();
+  if (queries_ && !profile_labels_.empty()) {
+    const auto n = static_cast<std::uint32_t>(profile_labels_.size() + 1);
+    std::vector<std::uint64_t> ticks(n);
+    vk_check(vkGetQueryPoolResults(device_, queries_, 0, n, n * sizeof(std::uint64_t), ticks.data(),
+                                   sizeof(std::uint64_t), VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+             "vkGetQueryPoolResults");
+    for (std::uint32_t i = 1; i < n; ++i)
+      last_profile_.push_back({profile_labels_[i - 1], (ticks[i] - ticks[i - 1]) * info_.timestamp_period_ns * 1e-6});
+  }
+  cleanup();
+}
+
+}  // namespace kp

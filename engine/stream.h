@@ -1,0 +1,96 @@
+// Command recording. Everything an op does (dispatches, copies, fills) is recorded into one
+// command buffer; a barrier is inserted only where a command touches memory that an earlier,
+// unbarriered command wrote (or writes memory an earlier one read). submit_and_wait() sends the
+// whole step at once and waits. Storages used by recorded commands are kept alive until then, so
+// temporaries may be dropped by the host while the GPU still needs them.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <array>
+#include <cstdint>
+#include <initializer_list>
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+#include <unordered_set>
+#include <vector>
+
+#include "engine/device_info.h"
+#include "engine/kernel.h"
+#include "engine/storage.h"
+
+namespace kp {
+
+struct Access {
+  std::shared_ptr<Storage> storage;
+  bool write = false;
+};
+
+struct DispatchTime {
+  std::string label;
+  double ms = 0;  // device time
+};
+
+class Stream {
+ public:
+  Stream(VkDevice device, VkQueue queue, const DeviceInfo& info, const KernelCache& kernels);
+  ~Stream();
+  Stream(const Stream&) = delete;
+  Stream& operator=(const Stream&) = delete;
+
+  void dispatch(const Kernel& kernel, const void* push, std::uint32_t push_bytes,
+                std::array<std::uint32_t, 3> groups, std::span<const Access> accesses,
+                std::string_view label);
+  void copy(const std::shared_ptr<Storage>& src, VkDeviceSize src_offset, const std::shared_ptr<Storage>& dst,
+            VkDeviceSize dst_offset, VkDeviceSize bytes);
+  // Fills bytes (a multiple of 4) with the 32-bit pattern.
+  void fill(const std::shared_ptr<Storage>& dst, VkDeviceSize offset, VkDeviceSize bytes, std::uint32_t pattern);
+
+  bool empty() const { return recorded_ == 0; }
+  std::size_t recorded() const { return recorded_; }
+  bool references(const Storage& s) const;
+
+  // Submits what was recorded (nothing when empty) and waits for it.
+  void submit_and_wait();
+
+  // With profiling on, every command is followed by a barrier and a timestamp, so the per-command
+  // device times in last_profile() do not overlap.
+  void set_profiling(bool on) { profiling_ = on && info_.timestamps; }
+  bool profiling() const { return profiling_; }
+  const std::vector<DispatchTime>& last_profile() const { return last_profile_; }
+  // Host wall time of the last submit_and_wait, in ms.
+  double last_submit_ms() const { return last_submit_ms_; }
+  // Queue submissions so far (tests check that a training step is one submit).
+  std::uint64_t submits() const { return submits_; }
+
+ private:
+  void begin_if_needed();
+  void track(std::span<const Access> accesses);
+  void after_command(std::string_view label);
+  void barrier();
+
+  VkDevice device_;
+  VkQueue queue_;
+  const DeviceInfo& info_;
+  const KernelCache& kernels_;
+  VkCommandPool pool_ = VK_NULL_HANDLE;
+  VkCommandBuffer cmd_ = VK_NULL_HANDLE;
+  VkFence fence_ = VK_NULL_HANDLE;
+  VkQueryPool queries_ = VK_NULL_HANDLE;
+  std::uint32_t query_capacity_ = 0;
+  bool recording_ = false;
+  std::size_t recorded_ = 0;
+  std::vector<std::shared_ptr<Storage>> keep_;
+  std::unordered_set<std::uint64_t> keep_ids_;
+  std::unordered_set<std::uint64_t> written_, read_;  // since the last barrier
+  bool profiling_ = false;
+  std::vector<std::string> profile_labels_;
+  std::vector<DispatchTime> last_profile_;
+  double last_submit_ms_ = 0;
+  std::uint64_t submits_ = 0;
+  double timeout_s_ = 600;
+};
+
+}  // namespace kp

@@ -1,0 +1,103 @@
+// Batch norm: training forward (batch statistics, running-stat update), inference forward, both
+// backwards, with and without scale; GPU against the reference, reference against finite
+// differences.
+#include "engine/ops/batchnorm.h"
+
+#include "tests/engine/test_util.h"
+
+namespace kp::test {
+namespace {
+
+struct BnCase {
+  Shape shape;
+  bool scale;
+};
+
+void PrintTo(const BnCase& c, std::ostream* os) { *os << c.shape.str() << (c.scale ? " with scale" : ""); }
+
+class BatchNorm : public ::testing::TestWithParam<BnCase> {};
+
+TEST_P(BatchNorm, TrainingForwardBackwardAndRunningStats) {
+  const auto [shape, scale] = GetParam();
+  const std::int64_t c = shape[1];
+  const double eps = 1e-5, momentum = 0.9;
+  auto x = random_array(shape, 2.0f);
+  for (auto& v : x.v) v += 0.5;  // a non-zero mean, so centring matters
+  const auto gamma = random_array({c}), beta = random_array({c}), dy = random_array(shape);
+  auto rm = random_array({c}), rv = random_array({c});
+  for (auto& v : rv.v) v = std::abs(v) + 0.5;
+
+  Tensor tg = scale ? to_device(gamma) : Tensor();
+  ops::BatchNormArgs args{tg, to_device(beta), to_device(rm), to_device(rv), static_cast<float>(momentum),
+                          static_cast<float>(eps)};
+  Tensor y = poisoned(shape);
+  const auto saved = ops::batch_norm_train(to_device(x), args, y);
+  Tensor dx = poisoned(shape), dg = poisoned({c}), db = poisoned({c});
+  ops::batch_norm_backward(to_device(x), to_device(dy), args, saved, true, {dx}, {scale ? dg : Tensor()}, {db});
+
+  const auto f = ref::batch_norm_train(x, scale ? &gamma : nullptr, beta, eps);
+  const auto g = ref::batch_norm_backward_train(x, scale ? &gamma : nullptr, f, dy);
+  ref::batch_norm_update_running(rm, rv, f, momentum, shape[0] * shape[2] * shape[3]);
+  EXPECT_CLOSE(y, f.y);
+  EXPECT_CLOSE(saved.mean, f.mean);
+  EXPECT_CLOSE(saved.invstd, f.invstd);
+  EXPECT_CLOSE(args.running_mean, rm);
+  EXPECT_CLOSE(args.running_var, rv);
+  EXPECT_CLOSE(dx, g.dx);
+  EXPECT_CLOSE(db, g.dbeta);
+  if (scale) EXPECT_CLOSE(dg, g.dgamma);
+}
+
+TEST_P(BatchNorm, InferenceForwardAndBackward) {
+  const auto [shape, scale] = GetParam();
+  const std::int64_t c = shape[1];
+  const double eps = 1e-3;
+  const auto x = random_array(shape), gamma = random_array({c}), beta = random_array({c}), dy = random_array(shape);
+  const auto rm = random_array({c});
+  auto rv = random_array({c});
+  for (auto& v : rv.v) v = std::abs(v) + 0.1;
+  Tensor tg = scale ? to_device(gamma) : Tensor();
+  ops::BatchNormArgs args{tg, to_device(beta), to_device(rm), to_device(rv), 0.99f, static_cast<float>(eps)};
+  Tensor y = poisoned(shape);
+  const auto saved = ops::batch_norm_eval(to_device(x), args, y);
+  Tensor dx = poisoned(shape), dg = poisoned({c}), db = poisoned({c});
+  ops::batch_norm_backward(to_device(x), to_device(dy), args, saved, false, {dx}, {scale ? dg : Tensor()}, {db});
+  EXPECT_CLOSE(y, ref::batch_norm_eval(x, scale ? &gamma : nullptr, beta, rm, rv, eps));
+  const auto g = ref::batch_norm_backward_eval(x, scale ? &gamma : nullptr, rm, rv, eps, dy);
+  EXPECT_CLOSE(dx, g.dx);
+  EXPECT_CLOSE(db, g.dbeta);
+  if (scale) EXPECT_CLOSE(dg, g.dgamma);
+  // Inference leaves the running statistics alone.
+  EXPECT_CLOSE(args.running_mean, rm);
+  EXPECT_CLOSE(args.running_var, rv);
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, BatchNorm,
+                         ::testing::Values(BnCase{{1, 3, 5, 7}, false}, BnCase{{3, 4, 5, 7}, true},
+                                           BnCase{{3, 5, 33, 17}, false}, BnCase{{1, 6, 120, 180}, true},
+                                           BnCase{{3, 2, 120, 180}, false}));
+
+TEST(BatchNormReference, GradientsMatchFiniteDifferences) {
+  const Shape s{2, 3, 4, 5};
+  const auto x = random_array(s), gamma = random_array({3}), beta = random_array({3}), dy = random_array(s);
+  const double eps = 1e-3;
+  const auto f = ref::batch_norm_train(x, &gamma, beta, eps);
+  const auto g = ref::batch_norm_backward_train(x, &gamma, f, dy);
+  auto y_of_x = [&](const ref::Array& v) { return ref::batch_norm_train(v, &gamma, beta, eps).y; };
+  auto y_of_g = [&](const ref::Array& v) { return ref::batch_norm_train(x, &v, beta, eps).y; };
+  auto y_of_b = [&](const ref::Array& v) { return ref::batch_norm_train(x, &gamma, v, eps).y; };
+  EXPECT_LT(gradient_error(y_of_x, x, dy, g.dx, 200), 1e-6);
+  EXPECT_LT(gradient_error(y_of_g, gamma, dy, g.dgamma), 1e-6);
+  EXPECT_LT(gradient_error(y_of_b, beta, dy, g.dbeta), 1e-6);
+
+  ref::Array rm = random_array({3}), rv = random_array({3});
+  for (auto& v : rv.v) v = std::abs(v) + 0.1;
+  const auto ge = ref::batch_norm_backward_eval(x, &gamma, rm, rv, eps, dy);
+  auto e_of_x = [&](const ref::Array& v) { return ref::batch_norm_eval(v, &gamma, beta, rm, rv, eps); };
+  auto e_of_g = [&](const ref::Array& v) { return ref::batch_norm_eval(x, &v, beta, rm, rv, eps); };
+  EXPECT_LT(gradient_error(e_of_x, x, dy, ge.dx), 1e-6);
+  EXPECT_LT(gradient_error(e_of_g, gamma, dy, ge.dgamma), 1e-6);
+}
+
+}  // namespace
+}  // namespace kp::test

@@ -1,0 +1,101 @@
+// conv2d forward, backward data, backward weight and bias: GPU against the CPU reference at odd
+// sizes, at the model's 180x120, for batch 1 and 3, dilations 1..32 (also larger than the image),
+// 3x3 and 1x1, with and without bias, for both weight-load variants; and the reference's
+// gradients against finite differences.
+#include "engine/ops/conv2d.h"
+
+#include "tests/engine/test_util.h"
+
+namespace kp::test {
+namespace {
+
+struct ConvCase {
+  std::int64_t n, cin, cout, h, w;
+  int k, dilation;
+  bool bias;
+};
+
+std::string name(const ConvCase& c) {
+  return detail::concat("n", c.n, "_", c.cin, "to", c.cout, "_", c.h, "x", c.w, "_k", c.k, "_d", c.dilation,
+                        c.bias ? "_bias" : "");
+}
+
+void PrintTo(const ConvCase& c, std::ostream* os) { *os << name(c); }
+
+class Conv2d : public ::testing::TestWithParam<std::tuple<ConvCase, int>> {};
+
+TEST_P(Conv2d, ForwardAndBackwardMatchReference) {
+  const auto [c, sg] = GetParam();
+  if (sg > 0 && !ctx().info().subgroup_shuffle) GTEST_SKIP() << "device has no subgroup shuffle";
+  const ops::ConvForwardConfig fcfg{0, 0, 0, sg};
+  const ops::ConvWeightConfig wcfg{0, sg};
+  const auto x = random_array({c.n, c.cin, c.h, c.w});
+  const auto w = random_array({c.cout, c.cin, c.k, c.k}, 0.3f);
+  const auto b = random_array({c.cout});
+  const auto dy = random_array({c.n, c.cout, c.h, c.w});
+
+  const Tensor tx = to_device(x), tw = to_device(w), tb = c.bias ? to_device(b) : Tensor(), tdy = to_device(dy);
+  Tensor y = poisoned({c.n, c.cout, c.h, c.w});
+  ops::conv2d_forward(tx, tw, tb, c.dilation, {y}, fcfg);
+  Tensor dx = poisoned(x.shape), dw = poisoned(w.shape), db = poisoned(b.shape);
+  ops::conv2d_backward_data(tdy, tw, c.dilation, {dx}, fcfg);
+  ops::conv2d_backward_weight(tx, tdy, c.dilation, {dw}, wcfg);
+  ops::conv2d_backward_bias(tdy, {db});
+
+  const auto ref_y = ref::conv2d(x, w, c.bias ? &b : nullptr, c.dilation);
+  const auto g = ref::conv2d_backward(x, w, dy, c.dilation);
+  EXPECT_CLOSE(y, ref_y);
+  EXPECT_CLOSE(dx, g.dx);
+  EXPECT_CLOSE(dw, g.dw);
+  EXPECT_CLOSE(db, g.db);
+}
+
+const ConvCase kCases[] = {
+    {1, 3, 5, 5, 7, 3, 1, true},      {3, 3, 5, 5, 7, 3, 2, false},    {1, 4, 6, 5, 7, 3, 8, true},  // d > image
+    {3, 4, 6, 33, 17, 3, 1, false},   {1, 4, 6, 33, 17, 3, 3, true},   {3, 5, 9, 33, 17, 3, 16, false},
+    {1, 6, 8, 33, 17, 3, 32, true},   {1, 6, 8, 120, 180, 3, 1, true}, {3, 6, 8, 120, 180, 3, 4, false},
+    {1, 8, 4, 120, 180, 3, 32, false}, {3, 7, 10, 33, 17, 1, 1, true}, {1, 16, 3, 120, 180, 1, 1, true},
+    {1, 40, 36, 17, 23, 3, 2, false},
+};
+
+INSTANTIATE_TEST_SUITE_P(Cases, Conv2d, ::testing::Combine(::testing::ValuesIn(kCases), ::testing::Values(0, 8)),
+                         [](const auto& info) {
+                           return name(std::get<0>(info.param)) + "_sg" + std::to_string(std::get<1>(info.param));
+                         });
+
+TEST(Conv2dOp, AccumulateAddsIntoOutput) {
+  const auto x = random_array({2, 3, 9, 11});
+  const auto w = random_array({4, 3, 3, 3});
+  const auto base = random_array({2, 4, 9, 11});
+  Tensor y = to_device(base);
+  ops::conv2d_forward(to_device(x), to_device(w), {}, 2, {y, true});
+  auto expect = ref::conv2d(x, w, nullptr, 2);
+  for (std::size_t i = 0; i < expect.v.size(); ++i) expect.v[i] += base.v[i];
+  EXPECT_CLOSE(y, expect);
+
+  const auto dy = random_array({2, 4, 9, 11});
+  const auto dw0 = random_array(w.shape);
+  Tensor dw = to_device(dw0);
+  ops::conv2d_backward_weight(to_device(x), to_device(dy), 2, {dw, true});
+  auto g = ref::conv2d_backward(x, w, dy, 2);
+  for (std::size_t i = 0; i < g.dw.v.size(); ++i) g.dw.v[i] += dw0.v[i];
+  EXPECT_CLOSE(dw, g.dw);
+}
+
+TEST(Conv2dReference, GradientsMatchFiniteDifferences) {
+  for (int k : {1, 3}) {
+    for (int d : {1, 2, 5}) {
+      const auto x = random_array({2, 3, 5, 6});
+      const auto w = random_array({4, 3, k, k});
+      const auto b = random_array({4});
+      const auto dy = random_array({2, 4, 5, 6});
+      const auto g = ref::conv2d_backward(x, w, dy, d);
+      EXPECT_LT(gradient_error([&](const ref::Array& v) { return ref::conv2d(v, w, &b, d); }, x, dy, g.dx), 1e-6);
+      EXPECT_LT(gradient_error([&](const ref::Array& v) { return ref::conv2d(x, v, &b, d); }, w, dy, g.dw), 1e-6);
+      EXPECT_LT(gradient_error([&](const ref::Array& v) { return ref::conv2d(x, w, &v, d); }, b, dy, g.db), 1e-6);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace kp::test

@@ -1,0 +1,140 @@
+// Elementwise ops, leaky ReLU, channel concat, reductions and the spatial (integral head) ops:
+// GPU against the reference on fresh random inputs at odd and model sizes, and the references'
+// gradients against finite differences.
+#include "engine/ops/concat.h"
+#include "engine/ops/pointwise.h"
+#include "engine/ops/reduce.h"
+#include "engine/ops/spatial.h"
+#include "tests/engine/test_util.h"
+
+namespace kp::test {
+namespace {
+
+const Shape kShapes[] = {{1, 3, 5, 7}, {3, 2, 33, 17}, {1, 4, 120, 180}, {3, 2, 120, 180}};
+
+class Pointwise : public ::testing::TestWithParam<Shape> {};
+
+TEST_P(Pointwise, ElementwiseOpsMatchReference) {
+  const Shape s = GetParam();
+  const auto a = random_array(s), b = random_array(s), dy = random_array(s);
+  const Tensor ta = to_device(a), tb = to_device(b);
+  EXPECT_CLOSE(ops::add(ta, tb), ref::axpby(a, 1, b, 1));
+  EXPECT_CLOSE(ops::sub(ta, tb), ref::axpby(a, 1, b, -1));
+  EXPECT_CLOSE(ops::mul(ta, tb), ref::mul(a, b));
+  EXPECT_CLOSE(ops::scale(ta, -2.5f), ref::axpby(a, -2.5, b, 0));
+  EXPECT_CLOSE(ops::leaky_relu(ta, 0.1f), ref::leaky_relu(a, 0.1));
+  Tensor dx = poisoned(s);
+  ops::leaky_relu_backward(ta, to_device(dy), 0.1f, {dx});
+  EXPECT_CLOSE(dx, ref::leaky_relu_backward(a, dy, 0.1));
+  // axpby accumulating into an existing tensor.
+  Tensor acc = to_device(b);
+  ops::axpby(ta, 2.0f, {}, 0.0f, {acc, true});
+  EXPECT_CLOSE(acc, ref::axpby(a, 2, b, 1));
+}
+
+TEST_P(Pointwise, ReductionsMatchReference) {
+  const Shape s = GetParam();
+  const auto x = random_array(s);
+  const Tensor tx = to_device(x);
+  EXPECT_CLOSE(ops::sum(tx), ref::Array::from({1}, std::vector<float>{static_cast<float>(ref::sum(x))}));
+  EXPECT_LT(std::abs(ops::sum_squares(tx).download()[0] - ref::sum_squares(x)) / ref::sum_squares(x), kTol);
+  EXPECT_CLOSE(ops::spatial_mean(tx), ref::spatial_mean(x));
+  ref::Array cs({s[1]});
+  for (std::int64_t n = 0; n < s[0]; ++n)
+    for (std::int64_t c = 0; c < s[1]; ++c)
+      for (std::int64_t y = 0; y < s[2]; ++y)
+        for (std::int64_t z = 0; z < s[3]; ++z) cs.v[static_cast<std::size_t>(c)] += x.at(n, c, y, z);
+  EXPECT_CLOSE(ops::channel_sum(tx), cs);
+  const auto dy = random_array({s[0], s[1]});
+  Tensor dx = poisoned(s);
+  ops::spatial_mean_backward(to_device(dy), {dx});
+  EXPECT_CLOSE(dx, ref::spatial_mean_backward(dy, s));
+}
+
+TEST_P(Pointwise, SpatialSoftmaxAndIntegralHeadMatchReference) {
+  const Shape s = GetParam();
+  const auto logits = random_array(s, 3.0f), m = random_array(s), dy = random_array(s);
+  const auto p = ref::spatial_softmax(logits);
+  const Tensor tl = to_device(logits);
+  const Tensor tp = ops::spatial_softmax(tl);
+  EXPECT_CLOSE(tp, p);
+  Tensor dx = poisoned(s);
+  ops::spatial_softmax_backward(tp, to_device(dy), {dx});
+  EXPECT_CLOSE(dx, ref::spatial_softmax_backward(p, dy));
+
+  const Tensor pd = to_device(p);
+  EXPECT_CLOSE(ops::expect_grid(pd), ref::expect_grid(p));
+  const auto duv = random_array({s[0], s[1], 2});
+  Tensor dp = poisoned(s);
+  ops::expect_grid_backward(to_device(duv), {dp});
+  EXPECT_CLOSE(dp, ref::expect_grid_backward(duv, s));
+
+  EXPECT_CLOSE(ops::expect_map(pd, to_device(m)), ref::expect_map(p, m));
+  const auto de = random_array({s[0], s[1]});
+  Tensor dpm = poisoned(s), dmm = poisoned(s);
+  ops::expect_map_backward(pd, to_device(m), to_device(de), {dpm}, {dmm});
+  const auto [rdp, rdm] = ref::expect_map_backward(p, m, de);
+  EXPECT_CLOSE(dpm, rdp);
+  EXPECT_CLOSE(dmm, rdm);
+}
+
+TEST_P(Pointwise, ConcatAndItsBackwardMatchReference) {
+  const Shape s = GetParam();
+  const auto a = random_array(s), b = random_array({s[0], 5, s[2], s[3]});
+  const Tensor out = ops::concat_channels({to_device(a), to_device(b)});
+  EXPECT_CLOSE(out, ref::concat_channels({a, b}));
+  const auto dy = random_array(out.shape());
+  const auto parts = ref::concat_channels_backward(dy, {s[1], 5});
+  Tensor da = poisoned(s), db = poisoned(b.shape);
+  const Tensor tdy = to_device(dy);
+  ops::copy_channels(tdy, 0, {da}, 0, s[1]);
+  ops::copy_channels(tdy, s[1], {db}, 0, 5);
+  EXPECT_CLOSE(da, parts[0]);
+  EXPECT_CLOSE(db, parts[1]);
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, Pointwise, ::testing::ValuesIn(kShapes),
+                         [](const auto& info) {
+                           const Shape& s = info.param;
+                           return detail::concat(s[0], "x", s[1], "x", s[2], "x", s[3]);
+                         });
+
+TEST(PointwiseReference, GradientsMatchFiniteDifferences) {
+  const Shape s{2, 3, 4, 5};
+  const auto x = random_array(s, 2.0f), m = random_array(s), dy = random_array(s);
+  EXPECT_LT(gradient_error([](const ref::Array& v) { return ref::leaky_relu(v, 0.1); }, x, dy,
+                           ref::leaky_relu_backward(x, dy, 0.1)),
+            1e-6);
+  const auto p = ref::spatial_softmax(x);
+  EXPECT_LT(gradient_error([](const ref::Array& v) { return ref::spatial_softmax(v); }, x, dy,
+                           ref::spatial_softmax_backward(p, dy)),
+            1e-6);
+  const auto duv = random_array({2, 3, 2});
+  EXPECT_LT(gradient_error([](const ref::Array& v) { return ref::expect_grid(v); }, p, duv,
+                           ref::expect_grid_backward(duv, s)),
+            1e-6);
+  const auto de = random_array({2, 3});
+  const auto [dp, dm] = ref::expect_map_backward(p, m, de);
+  EXPECT_LT(gradient_error([&](const ref::Array& v) { return ref::expect_map(v, m); }, p, de, dp), 1e-6);
+  EXPECT_LT(gradient_error([&](const ref::Array& v) { return ref::expect_map(p, v); }, m, de, dm), 1e-6);
+  EXPECT_LT(gradient_error([](const ref::Array& v) { return ref::spatial_mean(v); }, x, de,
+                           ref::spatial_mean_backward(de, s)),
+            1e-6);
+  const auto b = random_array(s);
+  EXPECT_LT(gradient_error([&](const ref::Array& v) { return ref::mul(v, b); }, x, dy, ref::mul(dy, b)), 1e-6);
+  const auto dyc = random_array({2, 5, 4, 5});
+  const auto other = random_array({2, 2, 4, 5});
+  EXPECT_LT(gradient_error([&](const ref::Array& v) { return ref::concat_channels({v, other}); }, x, dyc,
+                           ref::concat_channels_backward(dyc, {3, 2})[0]),
+            1e-6);
+  // sum and sum of squares: d/dx = 1 and 2x.
+  const ref::Array one({1}, 1.0);
+  ref::Array twice_x = ref::axpby(x, 2, x, 0);
+  EXPECT_LT(gradient_error([](const ref::Array& v) { return ref::Array({1}, ref::sum_squares(v)); }, x, one, twice_x),
+            1e-6);
+  EXPECT_LT(gradient_error([](const ref::Array& v) { return ref::Array({1}, ref::sum(v)); }, x, one, ref::Array(s, 1.0)),
+            1e-6);
+}
+
+}  // namespace
+}  // namespace kp::test

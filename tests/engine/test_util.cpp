@@ -1,0 +1,81 @@
+#include "tests/engine/test_util.h"
+
+#include <memory>
+
+namespace kp::test {
+
+Context& ctx() {
+  static std::unique_ptr<Context> c = std::make_unique<Context>();
+  return *c;
+}
+
+namespace {
+std::mt19937& rng() {
+  static std::mt19937 r(std::random_device{}());
+  return r;
+}
+}  // namespace
+
+std::vector<float> random_values(std::int64_t n, float scale) {
+  std::normal_distribution<float> d(0.0f, scale);
+  std::vector<float> v(static_cast<std::size_t>(n));
+  for (auto& x : v) x = d(rng());
+  return v;
+}
+
+ref::Array random_array(const Shape& s, float scale) { return ref::Array::from(s, random_values(s.numel(), scale)); }
+
+Tensor to_device(const ref::Array& a) { return Tensor::from(ctx(), a.shape, a.to_float()); }
+
+Tensor poisoned(const Shape& s) {
+  Tensor t = Tensor::empty(ctx(), s);
+  t.poison();
+  return t;
+}
+
+double rel_l2(const std::vector<float>& gpu, const ref::Array& ref) {
+  if (gpu.size() != ref.v.size()) return INFINITY;
+  double num = 0, den = 0;
+  for (std::size_t i = 0; i < gpu.size(); ++i) {
+    if (std::isnan(gpu[i])) return NAN;
+    const double d = gpu[i] - ref.v[i];
+    num += d * d;
+    den += ref.v[i] * ref.v[i];
+  }
+  if (den == 0) {
+    for (float g : gpu) den += static_cast<double>(g) * g;
+    return std::sqrt(den);
+  }
+  return std::sqrt(num / den);
+}
+
+double rel_l2(const Tensor& gpu, const ref::Array& ref) { return rel_l2(gpu.download(), ref); }
+
+double gradient_error(const std::function<ref::Array(const ref::Array&)>& f, const ref::Array& x,
+                      const ref::Array& dy, const ref::Array& analytic, int samples) {
+  auto loss = [&](const ref::Array& in) {
+    const ref::Array y = f(in);
+    double s = 0;
+    for (std::size_t i = 0; i < y.v.size(); ++i) s += y.v[i] * dy.v[i];
+    return s;
+  };
+  std::vector<std::size_t> idx;
+  if (x.numel() <= samples) {
+    for (std::size_t i = 0; i < x.v.size(); ++i) idx.push_back(i);
+  } else {
+    std::uniform_int_distribution<std::size_t> u(0, x.v.size() - 1);
+    for (int i = 0; i < samples; ++i) idx.push_back(u(rng()));
+  }
+  double worst = 0;
+  const double h = 1e-6;
+  for (std::size_t i : idx) {
+    ref::Array xp = x, xm = x;
+    xp.v[i] += h;
+    xm.v[i] -= h;
+    const double numeric = (loss(xp) - loss(xm)) / (2 * h);
+    worst = std::max(worst, std::abs(numeric - analytic.v[i]) / std::max(1.0, std::abs(numeric)));
+  }
+  return worst;
+}
+
+}  // namespace kp::test

@@ -1,0 +1,51 @@
+// Helpers shared by the engine tests: one lavapipe (or $KEYPOSE_DEVICE) context for the whole
+// run, random inputs, GPU-vs-reference comparison and finite differences.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <random>
+#include <vector>
+
+#include "engine/context.h"
+#include "engine/ref/reference.h"
+#include "engine/tensor.h"
+
+namespace kp {
+// Readable parameter names in test output.
+inline void PrintTo(const Shape& s, std::ostream* os) { *os << s.str(); }
+}  // namespace kp
+
+namespace kp::test {
+
+Context& ctx();
+
+// Fresh random values (normal, mean 0, sd 1) from a seed that differs per call.
+std::vector<float> random_values(std::int64_t n, float scale = 1.0f);
+ref::Array random_array(const Shape& s, float scale = 1.0f);
+// The same values on the device.
+Tensor to_device(const ref::Array& a);
+// A device tensor filled with NaN, for outputs: elements a kernel does not write fail the check.
+Tensor poisoned(const Shape& s);
+
+// ||gpu - ref|| / ||ref|| (or ||gpu|| when ref is zero); NaN when gpu has a NaN.
+double rel_l2(const std::vector<float>& gpu, const ref::Array& ref);
+double rel_l2(const Tensor& gpu, const ref::Array& ref);
+
+constexpr double kTol = 1e-4;  // GPU fp32 against the double reference
+
+#define EXPECT_CLOSE(gpu, ref)                               \
+  do {                                                       \
+    const double err_ = ::kp::test::rel_l2((gpu), (ref));    \
+    EXPECT_LT(err_, ::kp::test::kTol) << "relative L2 error " << err_; \
+  } while (0)
+
+// Checks analytic gradients of L(x) = sum(dy * f(x)) against central differences in double
+// precision at up to `samples` entries of x (all when x is small). Returns the worst relative
+// error (|numeric - analytic| / max(1, |numeric|)).
+double gradient_error(const std::function<ref::Array(const ref::Array&)>& f, const ref::Array& x,
+                      const ref::Array& dy, const ref::Array& analytic, int samples = 60);
+
+}  // namespace kp::test
