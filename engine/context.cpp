@@ -60,6 +60,8 @@ std::string cache_dir() {
 }  // namespace
 
 Context::Context(const ContextOptions& options) {
+  const char* poison_env = std::getenv("KEYPOSE_POISON");
+  poison_ = options.poison_new_tensors || (poison_env && std::string(poison_env) == "1");
   instance_ = create_instance();
   try {
     auto pds = physical_devices(instance_);

@@ -26,6 +26,9 @@ struct ContextOptions {
   std::string device;
   // Record a device timestamp after every command (see Stream::set_profiling).
   bool profile = false;
+  // Fill every new tensor with NaN (a recorded fill), so that an element an op fails to write
+  // shows up in its result. For tests; also set by KEYPOSE_POISON=1.
+  bool poison_new_tensors = false;
 };
 
 class Context {
@@ -36,6 +39,7 @@ class Context {
   Context& operator=(const Context&) = delete;
 
   const DeviceInfo& info() const { return info_; }
+  bool poison_new_tensors() const { return poison_; }
   Stream& stream() { return *stream_; }
   // Submits everything recorded so far and waits for it.
   void flush() { stream_->submit_and_wait(); }
@@ -76,6 +80,7 @@ class Context {
   std::unique_ptr<KernelCache> kernels_;
   std::unique_ptr<Stream> stream_;
   std::atomic<std::uint64_t> storage_ids_{0};
+  bool poison_ = false;
 };
 
 }  // namespace kp

@@ -110,25 +110,22 @@ Var spatial_mean(Tape& tape, const Var& x) {
   return y;
 }
 
-Var add(Tape& tape, const Var& a, const Var& b) {
-  Var y = make_var(ops::add(a->value, b->value));
+namespace {
+// a + beta*b, the body of add and sub.
+Var add_scaled(Tape& tape, const char* op, const Var& a, const Var& b, float beta) {
+  Var y = make_var(Tensor::empty(a->value.ctx(), a->value.shape()));
+  ops::axpby(a->value, 1.0f, b->value, beta, {y->value});
   if (needs_grad(tape, {&a, &b}))
-    tape.record("add", {a, b}, y, [a, b, y] {
+    tape.record(op, {a, b}, y, [a, b, y, beta] {
       if (wants(a)) ops::axpby(y->grad, 1.0f, {}, 0.0f, Tape::grad_of(a));
-      if (wants(b)) ops::axpby(y->grad, 1.0f, {}, 0.0f, Tape::grad_of(b));
+      if (wants(b)) ops::axpby(y->grad, beta, {}, 0.0f, Tape::grad_of(b));
     });
   return y;
 }
+}  // namespace
 
-Var sub(Tape& tape, const Var& a, const Var& b) {
-  Var y = make_var(ops::sub(a->value, b->value));
-  if (needs_grad(tape, {&a, &b}))
-    tape.record("sub", {a, b}, y, [a, b, y] {
-      if (wants(a)) ops::axpby(y->grad, 1.0f, {}, 0.0f, Tape::grad_of(a));
-      if (wants(b)) ops::axpby(y->grad, -1.0f, {}, 0.0f, Tape::grad_of(b));
-    });
-  return y;
-}
+Var add(Tape& tape, const Var& a, const Var& b) { return add_scaled(tape, "add", a, b, 1.0f); }
+Var sub(Tape& tape, const Var& a, const Var& b) { return add_scaled(tape, "sub", a, b, -1.0f); }
 
 Var mul(Tape& tape, const Var& a, const Var& b) {
   Var y = make_var(ops::mul(a->value, b->value));

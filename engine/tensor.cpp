@@ -52,6 +52,7 @@ Tensor Tensor::empty(Context& ctx, const Shape& shape, DType dtype) {
   t.storage_ = ctx.allocate(static_cast<std::size_t>(shape.numel()) * 4);
   t.shape_ = shape;
   t.dtype_ = dtype;
+  if (ctx.poison_new_tensors()) t.poison();
   return t;
 }
 

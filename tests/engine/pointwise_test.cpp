@@ -122,6 +122,11 @@ TEST(PointwiseReference, GradientsMatchFiniteDifferences) {
             1e-6);
   const auto b = random_array(s);
   EXPECT_LT(gradient_error([&](const ref::Array& v) { return ref::mul(v, b); }, x, dy, ref::mul(dy, b)), 1e-6);
+  // a - 2.5 b: d/da = dy, d/db = -2.5 dy (add, sub and scale are this with other constants).
+  EXPECT_LT(gradient_error([&](const ref::Array& v) { return ref::axpby(v, 1, b, -2.5); }, x, dy, dy), 1e-6);
+  EXPECT_LT(gradient_error([&](const ref::Array& v) { return ref::axpby(x, 1, v, -2.5); }, b, dy,
+                           ref::axpby(dy, -2.5, dy, 0)),
+            1e-6);
   const auto dyc = random_array({2, 5, 4, 5});
   const auto other = random_array({2, 2, 4, 5});
   EXPECT_LT(gradient_error([&](const ref::Array& v) { return ref::concat_channels({v, other}); }, x, dyc,

@@ -5,7 +5,8 @@
 namespace kp::test {
 
 Context& ctx() {
-  static std::unique_ptr<Context> c = std::make_unique<Context>();
+  // Every tensor an op allocates starts as NaN, so unwritten elements fail the comparisons.
+  static std::unique_ptr<Context> c = std::make_unique<Context>(ContextOptions{.poison_new_tensors = true});
   return *c;
 }
 

@@ -20,6 +20,7 @@ inline void PrintTo(const Shape& s, std::ostream* os) { *os << s.str(); }
 
 namespace kp::test {
 
+// The shared test context; it poisons every new tensor with NaN.
 Context& ctx();
 
 // Fresh random values (normal, mean 0, sd 1) from a seed that differs per call.
