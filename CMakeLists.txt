@@ -19,6 +19,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 add_subdirectory(shaders)
 add_subdirectory(engine)
+add_subdirectory(keypose)
 add_subdirectory(apps)
 
 include(CTest)

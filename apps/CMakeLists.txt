@@ -1,2 +1,3 @@
-add_executable(keypose main.cpp cmd_devices.cpp cmd_bench.cpp)
-target_link_libraries(keypose PRIVATE keypose_engine CLI11::CLI11 nlohmann_json::nlohmann_json)
+add_executable(keypose main.cpp cmd_devices.cpp cmd_bench.cpp cmd_bench_data.cpp cmd_data.cpp)
+target_link_libraries(keypose PRIVATE keypose_engine keypose_data keypose_model CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(keypose PRIVATE KEYPOSE_SAMPLE_DATA="${PROJECT_SOURCE_DIR}/tests/data/tod_sample")

@@ -12,5 +12,7 @@ struct GlobalOptions {
 
 void add_devices_command(CLI::App& app, const GlobalOptions& global);
 void add_bench_command(CLI::App& app, const GlobalOptions& global);
+void add_data_command(CLI::App& app);
+void add_bench_data_command(CLI::App& bench);
 
 }  // namespace kp::app

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
                  "else device 0)");
   kp::app::add_devices_command(app, global);
   kp::app::add_bench_command(app, global);
+  kp::app::add_data_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,38 @@
+find_package(Protobuf REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+
+# keypose/proto/tod.proto -> <build>/keypose/proto/tod.pb.{h,cc}, included as "keypose/proto/tod.pb.h".
+set(KEYPOSE_PROTO_OUT ${PROJECT_BINARY_DIR}/keypose/proto)
+file(MAKE_DIRECTORY ${KEYPOSE_PROTO_OUT})
+add_custom_command(
+  OUTPUT ${KEYPOSE_PROTO_OUT}/tod.pb.h ${KEYPOSE_PROTO_OUT}/tod.pb.cc
+  COMMAND protobuf::protoc --proto_path=${PROJECT_SOURCE_DIR} --cpp_out=${PROJECT_BINARY_DIR}
+          ${PROJECT_SOURCE_DIR}/keypose/proto/tod.proto
+  DEPENDS ${PROJECT_SOURCE_DIR}/keypose/proto/tod.proto
+  COMMENT "protoc keypose/proto/tod.proto"
+  VERBATIM)
+
+add_library(keypose_data STATIC
+  ${KEYPOSE_PROTO_OUT}/tod.pb.cc
+  data/augment.cpp
+  data/batch.cpp
+  data/config.cpp
+  data/crop.cpp
+  data/frame_cache.cpp
+  data/geometry.cpp
+  data/loader.cpp
+  data/model_camera.cpp
+  data/sample.cpp
+  data/targets.cpp
+  data/tod_io.cpp
+)
+target_include_directories(keypose_data PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(keypose_data PUBLIC protobuf::libprotobuf ${OpenCV_LIBS} Eigen3::Eigen yaml-cpp Threads::Threads)
+# engine/error.h only (no Vulkan): labeling and synth use this library without the engine.
+target_compile_options(keypose_data PRIVATE -Wno-deprecated-declarations)
+
+# The model side: data on the engine (the KeyPose network and training build on this).
+add_library(keypose_model STATIC batch_tensors.cpp)
+target_link_libraries(keypose_model PUBLIC keypose_data keypose_engine)

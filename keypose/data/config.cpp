@@ -1,0 +1,249 @@
+#include "keypose/data/config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "engine/error.h"
+
+namespace kp {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// Reads typed values from one YAML mapping, naming file and key in every error.
+class Reader {
+ public:
+  Reader(const YAML::Node& node, std::string file, std::string prefix)
+      : node_(node), file_(std::move(file)), prefix_(std::move(prefix)) {}
+
+  bool has(const char* key) const { return node_[key].IsDefined() && !node_[key].IsNull(); }
+
+  template <class T>
+  void get(const char* key, T& out) const {
+    if (!has(key)) return;
+    try {
+      out = node_[key].as<T>();
+    } catch (const YAML::Exception&) {
+      throw Error(detail::concat(file_, ": ", prefix_, key, ": expected ", type_name<T>(), ", got '",
+                                 dump(node_[key]), "'"));
+    }
+  }
+
+  Error bad(const char* key, const std::string& why) const {
+    return Error(detail::concat(file_, ": ", prefix_, key, " = ", dump(node_[key]), ": ", why));
+  }
+
+  void report_unknown(const std::set<std::string>& known, std::vector<std::string>& warnings) const {
+    for (const auto& kv : node_) {
+      const auto k = kv.first.as<std::string>();
+      if (!known.count(k)) warnings.push_back(detail::concat(file_, ": unknown key '", prefix_, k, "' (ignored)"));
+    }
+  }
+
+ private:
+  template <class T>
+  static const char* type_name() {
+    if constexpr (std::is_same_v<T, bool>) return "true or false";
+    else if constexpr (std::is_integral_v<T>) return "an integer";
+    else if constexpr (std::is_floating_point_v<T>) return "a number";
+    else if constexpr (std::is_same_v<T, std::string>) return "a string";
+    else return "a list of numbers";
+  }
+  static std::string dump(const YAML::Node& n) {
+    YAML::Emitter e;
+    e << YAML::Flow << n;
+    return e.c_str();
+  }
+
+  YAML::Node node_;
+  std::string file_, prefix_;
+};
+
+// key: [min, max] into lo, hi; [] switches the augmentation off (lo = hi = off).
+void read_range(const Reader& r, const char* key, double& lo, double& hi, double off) {
+  if (!r.has(key)) return;
+  std::vector<double> v;
+  r.get(key, v);
+  if (v.empty()) {
+    lo = hi = off;  // an empty list switches the augmentation off
+    return;
+  }
+  if (v.size() != 2 || v[0] > v[1]) throw r.bad(key, "expected [min, max] with min <= max, or [] to switch it off");
+  lo = v[0];
+  hi = v[1];
+}
+
+void apply_model_params(const YAML::Node& node, const std::string& file, TrainConfig& c,
+                        std::vector<std::string>& warnings) {
+  Reader r(node, file, "model_params.");
+  auto& m = c.model;
+  auto& a = c.augment;
+  if (r.has("batchnorm")) {
+    YAML::Node bn = node["batchnorm"];
+    if (!bn.IsSequence() || bn.size() != 3) throw r.bad("batchnorm", "expected [decay, epsilon, scale]");
+    try {
+      m.bn_momentum = bn[0].as<double>();
+      m.bn_eps = bn[1].as<double>();
+      m.bn_scale = bn[2].as<bool>();
+    } catch (const YAML::Exception&) {
+      throw r.bad("batchnorm", "expected [decay (number), epsilon (number), scale (true/false)]");
+    }
+    if (m.bn_momentum < 0 || m.bn_momentum >= 1 || m.bn_eps < 0) throw r.bad("batchnorm", "need 0 <= decay < 1, epsilon >= 0");
+  }
+  r.get("filter_size", m.filter_size);
+  if (m.filter_size != 3) throw r.bad("filter_size", "only 3x3 trunk filters are implemented");
+  r.get("num_filters", m.num_filters);
+  if (m.num_filters < 1) throw r.bad("num_filters", "must be positive");
+  r.get("max_dilation", m.max_dilation);
+  if (m.max_dilation < 1 || (m.max_dilation & (m.max_dilation - 1))) throw r.bad("max_dilation", "must be a power of two");
+  r.get("dilation_rep", m.dilation_rep);
+  if (m.dilation_rep < 0) throw r.bad("dilation_rep", "must be >= 0");
+  r.get("dilations", m.dilations);
+  for (int d : m.dilations)
+    if (d < 1) throw r.bad("dilations", "every dilation must be >= 1");
+  r.get("use_regress", m.use_regress);
+  r.get("use_stereo", m.use_stereo);
+  r.get("loss_kp", m.loss_kp);
+  r.get("loss_proj", m.loss_proj);
+  r.get("loss_prob", m.loss_prob);
+  r.get("loss_reg", m.loss_reg);
+  r.get("loss_onscreen", m.loss_onscreen);
+  if (m.loss_onscreen != 0) throw r.bad("loss_onscreen", "the on-screen loss is not implemented; set it to 0");
+  r.get("loss_kp_step", m.loss_kp_step);
+  r.get("loss_proj_step", m.loss_proj_step);
+  for (const char* k : {"loss_kp_step", "loss_proj_step"}) {
+    const auto& v = std::string(k) == "loss_kp_step" ? m.loss_kp_step : m.loss_proj_step;
+    if (v.size() != 2 || v[0] > v[1]) throw r.bad(k, "expected [start step, full-weight step]");
+  }
+  r.get("sym", m.sym);
+  if (r.has("crop")) {
+    std::vector<int> crop;
+    r.get("crop", crop);
+    if (crop.size() != 3 || crop[0] < 8 || crop[1] < 8 || crop[2] < 0) throw r.bad("crop", "expected [width, height, right offset]");
+    m.crop_width = crop[0];
+    m.crop_height = crop[1];
+    m.crop_offset = crop[2];
+  }
+
+  r.get("noise", a.noise);
+  if (a.noise < 0) throw r.bad("noise", "must be >= 0");
+  read_range(r, "gamma", a.gamma_min, a.gamma_max, 1.0);
+  read_range(r, "blur", a.blur_min, a.blur_max, 0.0);
+  std::vector<double> v;
+  r.get("occ_fraction", a.occ_fraction);
+  if (a.occ_fraction < 0 || a.occ_fraction > 1) throw r.bad("occ_fraction", "must be in [0, 1]");
+  if (r.has("rot")) {
+    v.clear();
+    r.get("rot", v);
+    if (v.empty()) v = {0, 0, 0};
+    if (v.size() != 3) throw r.bad("rot", "expected [x, y, z] in degrees");
+    if (v[1] != 0 || v[2] != 0)
+      throw r.bad("rot", "only rotation about the camera x axis keeps a stereo pair rectified; y and z must be 0");
+    a.rot_x_deg = v[0];
+  }
+  for (const char* k : {"motion", "shear", "scale"}) {
+    if (!r.has(k)) continue;
+    v.clear();
+    r.get(k, v);
+    for (double x : v)
+      if (x != 0) throw r.bad(k, "this augmentation is not implemented; leave it empty or zero");
+  }
+  r.get("mirror", a.mirror);
+  r.get("dither", a.dither);
+  r.get("hue", a.hue);
+  read_range(r, "saturation", a.saturation_min, a.saturation_max, 1.0);
+  read_range(r, "contrast", a.contrast_min, a.contrast_max, 1.0);
+  r.get("brightness", a.brightness);
+
+  r.report_unknown({"batchnorm", "filter_size", "loss_prob", "loss_onscreen", "loss_kp", "loss_kp_step", "loss_proj",
+                    "loss_proj_step", "loss_reg", "num_filters", "noise", "gamma", "motion", "blur", "occ_fraction", "rot",
+                    "shear", "scale", "max_dilation", "sym", "use_regress", "use_stereo", "dilation_rep", "crop",
+                    "dilations", "mirror", "dither", "hue", "saturation", "contrast", "brightness"},
+                   warnings);
+}
+
+void apply(const YAML::Node& root, const std::string& file, TrainConfig& c, std::vector<std::string>& warnings) {
+  Reader r(root, file, "");
+  r.get("batch_size", c.batch_size);
+  if (c.batch_size < 1) throw r.bad("batch_size", "must be positive");
+  r.get("steps", c.steps);
+  if (c.steps < 0) throw r.bad("steps", "must be >= 0");
+  r.get("learning_rate", c.learning_rate);
+  if (c.learning_rate.size() < 3 || c.learning_rate[0] > c.learning_rate[1])
+    throw r.bad("learning_rate", "expected [start step, end step, lr0, lr1, ...]");
+  r.get("dset_dir", c.dset_dir);
+  if (r.has("model_camera")) {
+    std::vector<double> mc;
+    r.get("model_camera", mc);
+    if (mc.size() != 3 || mc[0] < 16 || mc[1] < 16 || mc[2] <= 0) throw r.bad("model_camera", "expected [width, height, fx]");
+    c.model_camera = {static_cast<int>(mc[0]), static_cast<int>(mc[1]), mc[2]};
+  }
+  if (r.has("model_params")) {
+    if (!root["model_params"].IsMap()) throw r.bad("model_params", "expected a mapping");
+    apply_model_params(root["model_params"], file, c, warnings);
+  }
+  r.report_unknown({"batch_size", "learning_rate", "steps", "model_params", "default_file", "dset_dir", "model_camera"},
+                   warnings);
+}
+
+fs::path resolve_default(const std::string& name, const fs::path& base_dir, const std::string& file) {
+  const fs::path given(name);
+  for (const fs::path& p : {base_dir / given.filename(), base_dir / (given.filename().string() + ".yaml"), base_dir / given,
+                            base_dir / (name + ".yaml"), given, fs::path(name + ".yaml")})
+    if (fs::is_regular_file(p)) return p;
+  throw Error(detail::concat(file, ": default_file '", name, "' not found beside it (", (base_dir / given.filename()).string(),
+                             "[.yaml]) or as given"));
+}
+
+LoadedConfig parse_impl(const std::string& text, const std::string& name, const fs::path& base_dir, int depth) {
+  KP_REQUIRE(depth < 8, name, ": default_file chain deeper than 8 (a cycle?)");
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    throw Error(detail::concat(name, ":", e.mark.line + 1, ":", e.mark.column + 1, ": ", e.msg));
+  }
+  LoadedConfig out;
+  if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  KP_REQUIRE(root.IsMap(), name, ": expected a YAML mapping of keys at the top level");
+  if (root["default_file"].IsDefined()) {
+    const fs::path base = resolve_default(root["default_file"].as<std::string>(), base_dir, name);
+    std::ifstream in(base);
+    KP_REQUIRE(in, base.string(), ": cannot open the config file");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    out = parse_impl(ss.str(), base.string(), base.parent_path(), depth + 1);
+  }
+  apply(root, name, out.config, out.warnings);
+  out.files.insert(out.files.begin(), name);
+  return out;
+}
+
+}  // namespace
+
+LoadedConfig parse_config(const std::string& yaml, const std::string& name, const fs::path& base_dir) {
+  return parse_impl(yaml, name, base_dir, 0);
+}
+
+LoadedConfig load_config(const fs::path& file) {
+  std::ifstream in(file);
+  KP_REQUIRE(in, file.string(), ": cannot open the config file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_impl(ss.str(), file.string(), file.parent_path(), 0);
+}
+
+std::vector<int> trunk_dilations(const ModelConfig& m) {
+  if (!m.dilations.empty()) return m.dilations;
+  std::vector<int> d{1};
+  for (int r = 0; r <= m.dilation_rep; ++r)
+    for (int x = 1; x <= m.max_dilation; x *= 2) d.push_back(x);
+  d.push_back(1);
+  return d;
+}
+
+}  // namespace kp

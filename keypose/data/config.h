@@ -1,0 +1,75 @@
+// Training configuration in the reference's YAML format (configs/default_base.yaml and files that
+// name it with default_file), loaded into typed structs. Keys the reference uses but this
+// project does not implement must keep their neutral values; unknown keys are reported.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "keypose/data/model_camera.h"
+
+namespace kp {
+
+struct AugmentConfig {
+  double rot_x_deg = 5;       // rot: [x, y, z]; uniform in +-x about the camera x axis; 0: off
+  double occ_fraction = 0.2;  // occ_fraction: largest occluder area as a share of the crop; 0: off
+  double gamma_min = 0.8, gamma_max = 1.2;  // gamma: [min, max]; [] or [1, 1]: off
+  double noise = 4.0;                       // noise: Gaussian sd in 0..255 units; 0: off
+  double blur_min = 1.0, blur_max = 4.0;    // blur: [min, max] Gaussian sigma in px; []: off
+  // Colour jitter (this project's keys; the reference trainer hard-codes them).
+  double hue = 0.1;                          // hue: max shift as a fraction of the colour circle
+  double saturation_min = 0.6, saturation_max = 1.2;
+  double contrast_min = 0.7, contrast_max = 1.2;
+  double brightness = 32.0;  // in 0..255 units
+  bool mirror = false;       // mirror: swap left/right and mirror both about the vertical axis
+  double dither = 20;        // dither: crop centre jitter in px (training only)
+};
+
+struct ModelConfig {
+  int num_filters = 48;
+  int filter_size = 3;
+  int max_dilation = 32;
+  int dilation_rep = 1;
+  std::vector<int> dilations;  // dilations: explicit list (this project's key); empty: from max_dilation
+  double bn_momentum = 0.999, bn_eps = 1e-8;
+  bool bn_scale = false;
+  bool use_regress = true;  // regression head (else integral)
+  bool use_stereo = true;
+  double loss_kp = 1.0, loss_proj = 2.5, loss_prob = 0.001, loss_reg = 0.01, loss_onscreen = 0;
+  std::vector<double> loss_kp_step{0, 200}, loss_proj_step{5000, 10000};
+  std::vector<int> sym{0};  // symmetric keypoints: their cyclic permutations give equal losses
+  int crop_width = 180, crop_height = 120, crop_offset = 30;
+};
+
+struct TrainConfig {
+  int batch_size = 32;
+  int steps = 80000;
+  // learning_rate: [start, end, lr0, lr1, ...]: lr0 until `start`, then piecewise linear over
+  // lr1... spaced evenly up to `end`.
+  std::vector<double> learning_rate{20000, 70000, 0.001, 0.0005, 0.0005, 0.0001, 0.00001, 0.000005};
+  std::string dset_dir;
+  tod::ModelCamera model_camera;  // model_camera: [width, height, fx] (this project's key)
+  ModelConfig model;
+  AugmentConfig augment;
+};
+
+struct LoadedConfig {
+  TrainConfig config;
+  std::vector<std::string> warnings;  // unknown keys, with the file they are in
+  std::vector<std::filesystem::path> files;  // the file and the defaults it pulled in
+};
+
+// Reads a config file, following default_file (resolved beside the file, with or without
+// ".yaml", then as given). Throws kp::Error naming the file and key for a bad value.
+LoadedConfig load_config(const std::filesystem::path& file);
+// The same from YAML text (base_dir resolves default_file).
+LoadedConfig parse_config(const std::string& yaml, const std::string& name, const std::filesystem::path& base_dir);
+
+// The trunk's dilations: the explicit `dilations` list if given, else 1, then dilation_rep + 1
+// blocks of 1, 2, 4, ..., max_dilation, then 1: for the defaults the reference code's
+// 1,1,2,4,8,16,32,1,2,4,8,16,32,1 (14 layers). The paper's table (two blocks of 1,1,2,...,32, 15
+// layers) is `dilations: [1,1,2,4,8,16,32,1,1,2,4,8,16,32,1]`.
+std::vector<int> trunk_dilations(const ModelConfig& m);
+
+}  // namespace kp

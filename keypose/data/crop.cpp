@@ -1,0 +1,41 @@
+#include "keypose/data/crop.h"
+
+#include <cmath>
+
+#include "engine/error.h"
+
+namespace kp::tod {
+
+CropWindow crop_window(double u, double v, const CropSpec& s) {
+  CropWindow c;
+  c.width = s.width;
+  c.height = s.height;
+  c.left_x = static_cast<int>(std::lround(u - s.width / 2.0 - s.offset));
+  c.right_x = c.left_x - s.offset;
+  c.top = static_cast<int>(std::lround(v - s.height / 2.0));
+  return c;
+}
+
+CropWindow crop_window_for_box(double x, double y, double w, double h, const CropSpec& s) {
+  KP_REQUIRE(w > 0 && h > 0, "crop box ", x, ",", y, ",", w, ",", h, ": width and height must be positive");
+  return crop_window(x + w / 2.0, y + h / 2.0, s);
+}
+
+std::string crop_problem(const CropWindow& c, int image_width, int image_height, int margin) {
+  if (c.right_x < margin) return detail::concat("right crop starts at x ", c.right_x, ", within ", margin, " px of the left edge");
+  if (c.left_x + c.width > image_width - margin)
+    return detail::concat("left crop ends at x ", c.left_x + c.width, ", within ", margin, " px of the right edge (", image_width, ")");
+  if (c.top < margin) return detail::concat("crops start at y ", c.top, ", within ", margin, " px of the top");
+  if (c.top + c.height > image_height - margin)
+    return detail::concat("crops end at y ", c.top + c.height, ", within ", margin, " px of the bottom (", image_height, ")");
+  return {};
+}
+
+void extract_crops(const cv::Mat& left, const cv::Mat& right, const CropWindow& c, cv::Mat& lc, cv::Mat& rc) {
+  const std::string why = crop_problem(c, left.cols, left.rows, 0);
+  KP_REQUIRE(why.empty(), "crop outside the image: ", why);
+  left(cv::Rect(c.left_x, c.top, c.width, c.height)).copyTo(lc);
+  right(cv::Rect(c.right_x, c.top, c.width, c.height)).copyTo(rc);
+}
+
+}  // namespace kp::tod

@@ -1,0 +1,37 @@
+// The network's input window: a crop of the left model image placed by the keypoints' centroid
+// and a crop of the right image on the same rows, `offset` px further left (the object sits at a
+// disparity of tens of pixels, so both crops hold it). The left crop's left edge is at
+// centroid_u - width/2 - offset (120 px for 180x120 with offset 30), its top at centroid_v -
+// height/2. A sample is dropped when either crop comes within `margin` px of an image edge.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <string>
+
+namespace kp::tod {
+
+struct CropSpec {
+  int width = 180, height = 120;
+  int offset = 30;   // right crop shift to the left, px
+  int margin = 10;   // minimum distance from the image edges, px
+};
+
+struct CropWindow {
+  int left_x = 0;   // left crop's left edge in the model image
+  int right_x = 0;  // right crop's left edge (left_x - offset)
+  int top = 0;
+  int width = 0, height = 0;
+};
+
+// The window for an object centred at (u, v) in the left image (centroid or box centre).
+CropWindow crop_window(double u, double v, const CropSpec& spec);
+// Box x, y, w, h in the left image: the window for its centre.
+CropWindow crop_window_for_box(double x, double y, double w, double h, const CropSpec& spec);
+// Empty when both crops keep `margin` px from the edges of a width x height image; else why not.
+std::string crop_problem(const CropWindow& c, int image_width, int image_height, int margin);
+
+// The two crops, copied out of the model images (the window must fit).
+void extract_crops(const cv::Mat& left, const cv::Mat& right, const CropWindow& c, cv::Mat& left_crop,
+                   cv::Mat& right_crop);
+
+}  // namespace kp::tod

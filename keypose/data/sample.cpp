@@ -1,0 +1,75 @@
+#include "keypose/data/sample.h"
+
+#include "engine/error.h"
+
+namespace kp::tod {
+
+namespace {
+
+Eigen::Vector2d centroid(const View& v) {
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  for (const auto& k : v.keypoints) c += Eigen::Vector2d(k.u, k.v);
+  return c / static_cast<double>(std::max<std::size_t>(v.keypoints.size(), 1));
+}
+
+std::vector<View> first_proj(const std::vector<View>& proj) {
+  return {proj.begin(), proj.begin() + std::min<std::ptrdiff_t>(kProjViews, static_cast<std::ptrdiff_t>(proj.size()))};
+}
+
+}  // namespace
+
+CropSpec crop_spec(const ModelConfig& m) { return {m.crop_width, m.crop_height, m.crop_offset, 10}; }
+
+ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model) {
+  const StereoImages im = load_images(seq, frame);
+  ModelFrame f;
+  f.source = seq.object + "/" + seq.name + "/" + frame.id;
+  const ResizePlan plan = plan_resize(frame.left.kp_target.camera, model);
+  f.left = resize_image(im.left, plan);
+  f.right = resize_image(im.right, plan);
+  const FrameLabels labels = resize_labels(frame.left, model);
+  f.left_view = labels.kp_target;
+  f.proj = labels.proj_targets;
+  f.mirrored = labels.mirrored;
+  return f;
+}
+
+SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& cfg, const CropSpec& spec,
+                                  std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  const Augmentation a = draw_augmentation(cfg, spec, rng);
+  Sample s;
+  s.source = frame.source;
+  s.left_view = frame.left_view;
+  s.proj = first_proj(frame.proj);
+  s.mirrored = frame.mirrored != a.mirror;
+  const GeometricWarp g = augment_geometry(s.left_view, a.mirror, a.rot_x, frame.left.cols);
+  const Eigen::Vector2d c = centroid(s.left_view);
+  s.crop = crop_window(c.x() + a.dither_u, c.y() + a.dither_v, spec);
+  if (auto why = crop_problem(s.crop, frame.left.cols, frame.left.rows, spec.margin); !why.empty())
+    return {std::nullopt, frame.source + ": " + why};
+  const cv::Mat& left_src = g.swapped ? frame.right : frame.left;
+  const cv::Mat& right_src = g.swapped ? frame.left : frame.right;
+  s.left = warp_crop(left_src, g.left_from, s.crop.left_x, s.crop.top, s.crop.width, s.crop.height);
+  s.right = warp_crop(right_src, g.right_from, s.crop.right_x, s.crop.top, s.crop.width, s.crop.height);
+  photometric(s.left, s.right, a);
+  s.targets = make_targets(s.left_view, s.proj, s.crop);
+  return {std::move(s), {}};
+}
+
+SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& spec) {
+  Sample s;
+  s.source = frame.source;
+  s.left_view = frame.left_view;
+  s.proj = first_proj(frame.proj);
+  s.mirrored = frame.mirrored;
+  const Eigen::Vector2d c = centroid(s.left_view);
+  s.crop = crop_window(c.x(), c.y(), spec);
+  if (auto why = crop_problem(s.crop, frame.left.cols, frame.left.rows, spec.margin); !why.empty())
+    return {std::nullopt, frame.source + ": " + why};
+  extract_crops(frame.left, frame.right, s.crop, s.left, s.right);
+  s.targets = make_targets(s.left_view, s.proj, s.crop);
+  return {std::move(s), {}};
+}
+
+}  // namespace kp::tod

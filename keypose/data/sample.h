@@ -1,0 +1,53 @@
+// One network input: the two crops of a frame with their labels and targets, built from a frame
+// in the model camera. Training samples are augmented (keypose/data/augment.h) from a seed, so a
+// seed always gives the same sample.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "keypose/data/augment.h"
+#include "keypose/data/config.h"
+#include "keypose/data/crop.h"
+#include "keypose/data/model_camera.h"
+#include "keypose/data/targets.h"
+
+namespace kp::tod {
+
+// A frame in the model camera: its images and its left labels (the kp_target view and the other
+// views of its proj_targets).
+struct ModelFrame {
+  std::string source;  // "<object>/<sequence>/<frame id>"
+  cv::Mat left, right;  // BGR, model camera size
+  View left_view;
+  std::vector<View> proj;
+  bool mirrored = false;
+  std::size_t bytes() const { return left.total() * left.elemSize() + right.total() * right.elemSize(); }
+};
+
+ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model);
+
+struct Sample {
+  std::string source;
+  cv::Mat left, right;  // crops, BGR
+  CropWindow crop;
+  View left_view;         // after augmentation
+  std::vector<View> proj;
+  bool mirrored = false;
+  SampleTargets targets;
+};
+
+struct SampleResult {
+  std::optional<Sample> sample;
+  std::string dropped;  // why there is no sample (the edge rule)
+};
+
+SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& aug, const CropSpec& crop,
+                                  std::uint64_t seed);
+// Evaluation: crop at the labelled centroid, no dither, no augmentation (as the paper evaluates).
+SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& crop);
+
+CropSpec crop_spec(const ModelConfig& m);
+
+}  // namespace kp::tod

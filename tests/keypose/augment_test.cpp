@@ -1,0 +1,221 @@
+// Augmentations keep labels on the image content: dots rendered at the keypoints (left at u, right
+// at u - d) are found after augmentation where the updated labels say; rotation keeps rows equal
+// in left and right; mirroring round-trips; photometric changes leave labels alone; a seed
+// always gives the same sample.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "keypose/data/sample.h"
+
+namespace kp::tod {
+namespace {
+
+// A 756x424 model-camera frame: textured noise with a bright dot per keypoint in both images.
+ModelFrame dot_frame() {
+  ModelFrame f;
+  f.source = "synthetic/dots/000000";
+  f.left_view.camera = {400, 400, 371.3, 209.7, 0.12, 756, 424};
+  f.left_view.world_to_camera = Eigen::Matrix4d::Identity();
+  f.left_view.world_to_camera.topRightCorner<3, 1>() = Eigen::Vector3d(0.02, -0.01, 0.05);
+  f.left_view.keypoints = {{402.3, 221.6, 0.71, true}, {431.7, 262.2, 0.76, true}};
+  cv::RNG rng(5);
+  for (cv::Mat* m : {&f.left, &f.right}) {
+    *m = cv::Mat(424, 756, CV_8UC3);
+    rng.fill(*m, cv::RNG::UNIFORM, 20, 60);
+  }
+  for (const auto& k : f.left_view.keypoints) {
+    const double d = f.left_view.camera.disparity(k.z);
+    for (auto [img, u] : {std::pair{&f.left, k.u}, std::pair{&f.right, k.u - d}})
+      cv::circle(*img, cv::Point(static_cast<int>(u * 256), static_cast<int>(k.v * 256)), 4 * 256, cv::Scalar::all(255),
+                 cv::FILLED, cv::LINE_AA, 8);
+  }
+  // A second frame for the projection targets: the same world points seen from elsewhere.
+  View other = f.left_view;
+  other.world_to_camera.topRightCorner<3, 1>() += Eigen::Vector3d(0.1, 0, 0);
+  for (std::size_t i = 0; i < other.keypoints.size(); ++i) {
+    const Eigen::Vector3d c = apply(other.world_to_camera, f.left_view.world_point(i));
+    const Eigen::Vector3d uvd = other.camera.xyz_to_uvd(c);
+    other.keypoints[i] = {uvd.x(), uvd.y(), c.z(), true};
+  }
+  f.proj = {other};
+  return f;
+}
+
+// The brightness centroid of the dot nearest to `near` in a crop.
+cv::Point2d find_dot(const cv::Mat& crop, cv::Point2d near) {
+  cv::Mat gray;
+  cv::cvtColor(crop, gray, cv::COLOR_BGR2GRAY);
+  double sx = 0, sy = 0, sw = 0;
+  for (int y = std::max(0, static_cast<int>(near.y) - 12); y < std::min(gray.rows, static_cast<int>(near.y) + 13); ++y)
+    for (int x = std::max(0, static_cast<int>(near.x) - 12); x < std::min(gray.cols, static_cast<int>(near.x) + 13); ++x) {
+      const double w = std::max(0, gray.at<uchar>(y, x) - 90);
+      sx += w * x;
+      sy += w * y;
+      sw += w;
+    }
+  return sw > 0 ? cv::Point2d(sx / sw, sy / sw) : cv::Point2d(-1e9, -1e9);
+}
+
+AugmentConfig geometric_only(double rot, bool mirror) {
+  AugmentConfig a;
+  a.rot_x_deg = rot;
+  a.mirror = mirror;
+  a.occ_fraction = 0;
+  a.gamma_min = a.gamma_max = 1;
+  a.noise = 0;
+  a.blur_min = a.blur_max = 0;
+  a.hue = 0;
+  a.saturation_min = a.saturation_max = 1;
+  a.contrast_min = a.contrast_max = 1;
+  a.brightness = 0;
+  return a;
+}
+
+void expect_dots_at_labels(const Sample& s) {
+  for (std::size_t i = 0; i < s.targets.uvd.size(); ++i) {
+    const auto& t = s.targets.uvd[i];
+    const cv::Point2d left(t.x(), t.y());
+    const cv::Point2d right(t.x() + s.crop.left_x - s.crop.right_x - t.z(), t.y());  // u - d in right-crop px
+    const cv::Point2d fl = find_dot(s.left, left), fr = find_dot(s.right, right);
+    EXPECT_NEAR(fl.x, left.x, 0.35) << s.source << " kp " << i;
+    EXPECT_NEAR(fl.y, left.y, 0.35);
+    EXPECT_NEAR(fr.x, right.x, 0.35);
+    EXPECT_NEAR(fr.y, right.y, 0.35);
+    EXPECT_NEAR(fl.y, fr.y, 0.35) << "rows must stay epipolar";
+  }
+}
+
+TEST(Augment, UnaugmentedCropsHoldTheDotsAtTheLabels) {
+  const ModelFrame f = dot_frame();
+  const auto r = make_eval_sample(f, {});
+  ASSERT_TRUE(r.sample) << r.dropped;
+  expect_dots_at_labels(*r.sample);
+}
+
+TEST(Augment, RotationMovesLabelsWithTheImagesAndKeepsRowsEpipolar) {
+  const ModelFrame f = dot_frame();
+  int rotated = 0;
+  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+    const auto r = make_training_sample(f, geometric_only(5, false), {}, seed);
+    ASSERT_TRUE(r.sample) << r.dropped;
+    expect_dots_at_labels(*r.sample);
+    // The world does not move: crop UVD -> world is the same point.
+    const auto& t = r.sample->targets;
+    const Eigen::Vector4d c = t.crop_to_camera * t.uvd[1].homogeneous();
+    EXPECT_LT((apply(t.to_world, c.head<3>() / c.w()) - f.left_view.world_point(1)).norm(), 1e-9);
+    rotated += std::abs(r.sample->left_view.keypoints[0].v - f.left_view.keypoints[0].v) > 1.0;
+  }
+  EXPECT_GE(rotated, 6) << "the rotations drawn should move the keypoints";
+}
+
+TEST(Augment, MirroringSwapsAndFlipsConsistently) {
+  const ModelFrame f = dot_frame();
+  int mirrored = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    const auto r = make_training_sample(f, geometric_only(5, true), {}, seed);
+    ASSERT_TRUE(r.sample) << r.dropped;
+    expect_dots_at_labels(*r.sample);
+    mirrored += r.sample->mirrored;
+    // The projection into the other view still lands on its labels.
+    const auto& t = r.sample->targets;
+    for (std::size_t k = 0; k < 2; ++k) {
+      const Eigen::Vector4d c = t.crop_to_camera * t.uvd[k].homogeneous();
+      const Eigen::Vector4d p = t.proj[0] * apply(t.to_world, c.head<3>() / c.w()).homogeneous();
+      EXPECT_NEAR(p.x() / p.w(), t.proj_uv[0][k].x(), 1e-6);
+      EXPECT_NEAR(p.y() / p.w(), t.proj_uv[0][k].y(), 1e-6);
+    }
+  }
+  EXPECT_GE(mirrored, 2);
+  EXPECT_LE(mirrored, 8);
+}
+
+TEST(Augment, MirroringTwiceIsTheIdentity) {
+  const ModelFrame f = dot_frame();
+  const View once = mirror_view(f.left_view, 756);
+  const View twice = mirror_view(once, 756);
+  EXPECT_LT((twice.world_to_camera - f.left_view.world_to_camera).norm(), 1e-12);
+  EXPECT_NEAR(twice.camera.cx, f.left_view.camera.cx, 1e-12);
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_NEAR(twice.keypoints[i].u, f.left_view.keypoints[i].u, 1e-9);
+    EXPECT_LT((once.world_point(i) - f.left_view.world_point(i)).norm(), 1e-9) << "mirroring keeps the world";
+  }
+  const GeometricWarp g = augment_geometry(const_cast<View&>(once), false, 0, 756);
+  EXPECT_FALSE(g.swapped);
+  cv::Mat a = warp_crop(f.right, Eigen::Matrix3d{{-1, 0, 755}, {0, 1, 0}, {0, 0, 1}}, 0, 0, 756, 424);
+  cv::Mat b = warp_crop(a, Eigen::Matrix3d{{-1, 0, 755}, {0, 1, 0}, {0, 0, 1}}, 0, 0, 756, 424);
+  EXPECT_EQ(cv::norm(b, f.right, cv::NORM_INF), 0.0);
+}
+
+TEST(Augment, PhotometricChangesPixelsNotLabels) {
+  const ModelFrame f = dot_frame();
+  const auto plain = make_eval_sample(f, {});
+  AugmentConfig a = geometric_only(0, false);
+  a.dither = 0;
+  a.gamma_min = 0.8;
+  a.gamma_max = 1.2;
+  a.noise = 4;
+  a.hue = 0.1;
+  a.saturation_min = 0.6;
+  a.saturation_max = 1.2;
+  a.contrast_min = 0.7;
+  a.contrast_max = 1.2;
+  a.brightness = 32;
+  a.blur_min = 1;
+  a.blur_max = 2;
+  const auto r = make_training_sample(f, a, {}, 7);
+  ASSERT_TRUE(r.sample);
+  EXPECT_EQ(r.sample->crop.left_x, plain.sample->crop.left_x);
+  for (std::size_t i = 0; i < 2; ++i) EXPECT_LT((r.sample->targets.uvd[i] - plain.sample->targets.uvd[i]).norm(), 1e-12);
+  EXPECT_GT(cv::norm(r.sample->left, plain.sample->left, cv::NORM_L1), 0.0);
+  // The dots stay where they were (blur and noise blur the centroid only a little).
+  for (std::size_t i = 0; i < 2; ++i) {
+    const auto& t = plain.sample->targets.uvd[i];
+    const cv::Point2d p = find_dot(r.sample->left, {t.x(), t.y()});
+    EXPECT_NEAR(p.x, t.x(), 0.6);
+    EXPECT_NEAR(p.y, t.y(), 0.6);
+  }
+}
+
+TEST(Augment, OcclusionCoversTheSamePixelsInBothCrops) {
+  ModelFrame f = dot_frame();
+  AugmentConfig a = geometric_only(0, false);
+  a.occ_fraction = 0.2;
+  int seen = 0;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    const auto r = make_training_sample(f, a, {}, seed);
+    ASSERT_TRUE(r.sample);
+    cv::Mat gl, gr;
+    cv::inRange(r.sample->left, cv::Scalar::all(128), cv::Scalar::all(128), gl);
+    cv::inRange(r.sample->right, cv::Scalar::all(128), cv::Scalar::all(128), gr);
+    if (cv::countNonZero(gl) == 0) continue;
+    ++seen;
+    EXPECT_EQ(cv::countNonZero(gl != gr), 0) << "seed " << seed;
+    EXPECT_LE(cv::countNonZero(gl), 0.2 * 180 * 120 + 50);
+  }
+  EXPECT_GE(seen, 2);
+}
+
+TEST(Augment, GammaFollowsItsFormula) {
+  cv::Mat left(4, 4, CV_8UC3, cv::Scalar::all(100)), right = left.clone();
+  Augmentation a;
+  a.gamma = 1.2;
+  photometric(left, right, a);
+  EXPECT_EQ(left.at<cv::Vec3b>(0, 0)[0], cv::saturate_cast<uchar>(255 * std::pow(100 / 255.0, 1.2)));
+  EXPECT_EQ(cv::norm(left, right, cv::NORM_INF), 0.0);
+}
+
+TEST(Augment, ASeedAlwaysGivesTheSameSample) {
+  const ModelFrame f = dot_frame();
+  const AugmentConfig a;  // every augmentation of the reference defaults
+  const auto r1 = make_training_sample(f, a, {}, 42), r2 = make_training_sample(f, a, {}, 42),
+             r3 = make_training_sample(f, a, {}, 43);
+  ASSERT_TRUE(r1.sample && r2.sample && r3.sample);
+  EXPECT_EQ(cv::norm(r1.sample->left, r2.sample->left, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(r1.sample->right, r2.sample->right, cv::NORM_INF), 0.0);
+  EXPECT_EQ(r1.sample->crop.left_x, r2.sample->crop.left_x);
+  EXPECT_GT(cv::norm(r1.sample->left, r3.sample->left, cv::NORM_L1), 0.0);
+}
+
+}  // namespace
+}  // namespace kp::tod

@@ -1,0 +1,145 @@
+// The reference YAML configs load into the typed config; unknown keys are reported and bad
+// values named. The loader builds deterministic batches on threads from the real sample.
+#include <gtest/gtest.h>
+
+#include "engine/error.h"
+#include "keypose/data/loader.h"
+
+namespace kp {
+namespace {
+
+const std::filesystem::path kData = KEYPOSE_TEST_DATA;
+
+TEST(Config, ReferenceConfigsLoad) {
+  const LoadedConfig c = load_config(kData / "reference_configs/bottle_0_t5.yaml");
+  EXPECT_TRUE(c.warnings.empty()) << c.warnings[0];
+  ASSERT_EQ(c.files.size(), 2u);  // the file and its default_file
+  const TrainConfig& t = c.config;
+  EXPECT_EQ(t.batch_size, 32);
+  EXPECT_EQ(t.steps, 80000);
+  EXPECT_EQ(t.learning_rate, (std::vector<double>{20000, 70000, 0.001, 0.0005, 0.0005, 0.0001, 0.00001, 0.000005}));
+  EXPECT_EQ(t.dset_dir, "tfrecords/bottle_0_756x424_fl400_t5/tfrecords");
+  EXPECT_EQ(t.model.num_filters, 48);
+  EXPECT_DOUBLE_EQ(t.model.bn_momentum, 0.999);
+  EXPECT_DOUBLE_EQ(t.model.bn_eps, 1e-8);
+  EXPECT_FALSE(t.model.bn_scale);
+  EXPECT_DOUBLE_EQ(t.model.loss_proj, 2.5);
+  EXPECT_EQ(t.model.loss_proj_step, (std::vector<double>{5000, 10000}));
+  EXPECT_DOUBLE_EQ(t.model.loss_prob, 0.001);
+  EXPECT_TRUE(t.model.use_regress);
+  EXPECT_TRUE(t.model.use_stereo);
+  EXPECT_EQ(t.model.sym, (std::vector<int>{0}));
+  EXPECT_EQ(t.model.crop_width, 180);
+  EXPECT_EQ(t.model.crop_offset, 30);
+  EXPECT_DOUBLE_EQ(t.augment.rot_x_deg, 5);
+  EXPECT_DOUBLE_EQ(t.augment.noise, 4);
+  EXPECT_DOUBLE_EQ(t.augment.blur_max, 4);
+  EXPECT_DOUBLE_EQ(t.augment.occ_fraction, 0.2);
+  EXPECT_EQ(trunk_dilations(t.model), (std::vector<int>{1, 1, 2, 4, 8, 16, 32, 1, 2, 4, 8, 16, 32, 1}));
+}
+
+TEST(Config, UnknownKeysAreReported) {
+  const LoadedConfig c = parse_config("batch_size: 8\nbatchsize: 4\nmodel_params:\n  num_filter: 3\n", "x.yaml", ".");
+  EXPECT_EQ(c.config.batch_size, 8);
+  ASSERT_EQ(c.warnings.size(), 2u);
+  const std::string all = c.warnings[0] + "\n" + c.warnings[1];
+  EXPECT_NE(all.find("x.yaml: unknown key 'batchsize'"), std::string::npos) << all;
+  EXPECT_NE(all.find("unknown key 'model_params.num_filter'"), std::string::npos) << all;
+}
+
+TEST(Config, BadValuesNameFileAndKey) {
+  auto expect = [](const std::string& yaml, std::initializer_list<const char*> parts) {
+    try {
+      parse_config(yaml, "bad.yaml", ".");
+      ADD_FAILURE() << "no error for " << yaml;
+    } catch (const Error& e) {
+      for (const char* p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+    }
+  };
+  expect("batch_size: many\n", {"bad.yaml", "batch_size", "integer", "many"});
+  expect("model_params:\n  rot: [5, 3, 0]\n", {"model_params.rot", "x axis"});
+  expect("model_params:\n  gamma: [1.2, 0.8]\n", {"model_params.gamma", "min <= max"});
+  expect("model_params:\n  shear: [0.1]\n", {"model_params.shear", "not implemented"});
+  expect("model_params: [1, 2\n", {"bad.yaml:"});
+  expect("default_file: nowhere/none\n", {"default_file", "nowhere/none"});
+}
+
+TEST(Config, ExplicitDilationsAndSwitches) {
+  const auto c = parse_config("model_params:\n  dilations: [1, 2, 1]\n  gamma: []\n  mirror: true\n  rot: []\n", "x", ".");
+  EXPECT_EQ(trunk_dilations(c.config.model), (std::vector<int>{1, 2, 1}));
+  EXPECT_DOUBLE_EQ(c.config.augment.gamma_min, 1.0);
+  EXPECT_DOUBLE_EQ(c.config.augment.gamma_max, 1.0);
+  EXPECT_TRUE(c.config.augment.mirror);
+  EXPECT_DOUBLE_EQ(c.config.augment.rot_x_deg, 0.0);
+}
+
+TEST(Loader, TrainingBatchesAreDeterministicWhateverTheThreads) {
+  const tod::Dataset d = tod::read_dataset({kData / "tod_sample"});
+  TrainConfig cfg;
+  tod::LoaderOptions o;
+  o.batch_size = 4;
+  o.seed = 9;
+  std::vector<tod::HostBatch> runs[2];
+  for (int threads : {1, 2}) {
+    o.threads = threads;
+    tod::Loader l(d, cfg, o);
+    for (int b = 0; b < 3; ++b) runs[threads - 1].push_back(*l.next());
+  }
+  for (int b = 0; b < 3; ++b) {
+    const auto& x = runs[0][b];
+    const auto& y = runs[1][b];
+    ASSERT_EQ(x.size, 4);
+    EXPECT_EQ(x.images, y.images) << "batch " << b;
+    EXPECT_EQ(x.uvd, y.uvd);
+    EXPECT_EQ(x.sources, y.sources);
+    EXPECT_EQ(x.images.size(), 4u * 6 * 120 * 180);
+    EXPECT_EQ(x.proj.size(), 4u * 5 * 16);
+    EXPECT_EQ(x.proj_uv.size(), 4u * 5 * 2 * 2);
+  }
+  EXPECT_NE(runs[0][0].images, runs[0][1].images);
+}
+
+TEST(Loader, EvaluationWalksEveryFrameOnceAtTheCentroid) {
+  const tod::Dataset d = tod::read_dataset({kData / "tod_sample"});
+  tod::LoaderOptions o;
+  o.batch_size = 2;
+  o.training = false;
+  tod::Loader l(d, TrainConfig{}, o);
+  std::vector<std::string> seen;
+  while (auto b = l.next()) {
+    for (int i = 0; i < b->size; ++i) {
+      seen.push_back(b->sources[static_cast<std::size_t>(i)]);
+      // At the centroid without dither: the keypoints' mean sits 120 px from the left edge.
+      const float u = (b->uvd[static_cast<std::size_t>(i * 6)] + b->uvd[static_cast<std::size_t>(i * 6 + 3)]) / 2;
+      EXPECT_NEAR(u, 120.0f, 0.5f);
+    }
+  }
+  EXPECT_EQ(seen, (std::vector<std::string>{"bottle_0/texture_5_pose_0/000001", "bottle_0/texture_5_pose_0/000002",
+                                            "bottle_0/texture_5_pose_0/000003"}));
+  EXPECT_FALSE(l.next());
+  EXPECT_EQ(l.stats().cache.misses, 3u);
+}
+
+TEST(Loader, ABadFrameSurfacesAsAnErrorNamingIt) {
+  const auto dir = std::filesystem::temp_directory_path() / "keypose_loader_bad";
+  std::filesystem::remove_all(dir);
+  std::filesystem::copy(kData / "tod_sample", dir, std::filesystem::copy_options::recursive);
+  const auto png = dir / "bottle_0/texture_5_pose_0/000002_L.png";
+  std::filesystem::permissions(png, std::filesystem::perms::owner_write, std::filesystem::perm_options::add);
+  std::filesystem::resize_file(png, 100);  // truncated
+  const tod::Dataset d = tod::read_dataset({dir});
+  tod::LoaderOptions o;
+  o.batch_size = 3;
+  o.training = false;
+  tod::Loader l(d, TrainConfig{}, o);
+  try {
+    l.next();
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("000002_L.png"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace kp
