@@ -152,15 +152,13 @@ std::optional<HostBatch> Loader::next() {
       cv_.notify_all();
       std::rethrow_exception(e);
     }
-    auto it = done_.find(consumed_);
-    std::optional<HostBatch> batch = std::move(it->second);
-    done_.erase(it);
+    auto node = done_.extract(consumed_);
     ++consumed_;
     cv_.notify_all();
-    if (batch->size == 0) continue;  // an evaluation batch whose frames were all dropped
+    if (node.mapped().size == 0) continue;  // an evaluation batch whose frames were all dropped
     ++stats_.batches;
-    stats_.samples += static_cast<std::uint64_t>(batch->size);
-    return batch;
+    stats_.samples += static_cast<std::uint64_t>(node.mapped().size);
+    return std::move(node.mapped());
   }
 }
 

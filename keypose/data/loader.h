@@ -72,7 +72,7 @@ class Loader {
 
   mutable std::mutex mutex_;
   std::condition_variable cv_;
-  std::map<std::uint64_t, std::optional<HostBatch>> done_;
+  std::map<std::uint64_t, HostBatch> done_;
   std::map<std::uint64_t, std::exception_ptr> failed_;
   std::uint64_t next_job_ = 0, consumed_ = 0;
   bool stop_ = false;
