@@ -16,6 +16,7 @@ add_library(keypose_engine STATIC
   ops/concat.cpp
   ops/conv2d.cpp
   ops/launch.cpp
+  ops/points.cpp
   ops/pointwise.cpp
   ops/reduce.cpp
   ops/spatial.cpp
@@ -24,6 +25,7 @@ add_library(keypose_engine STATIC
   ref/batchnorm_ref.cpp
   ref/spatial_ref.cpp
   ref/optim_ref.cpp
+  ref/points_ref.cpp
 )
 target_include_directories(keypose_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(keypose_engine PUBLIC Vulkan::Vulkan Threads::Threads PRIVATE keypose_shaders)

@@ -1,8 +1,11 @@
 #include "engine/functional.h"
 
+#include "engine/error.h"
+
 #include "engine/ops/batchnorm.h"
 #include "engine/ops/concat.h"
 #include "engine/ops/conv2d.h"
+#include "engine/ops/points.h"
 #include "engine/ops/pointwise.h"
 #include "engine/ops/reduce.h"
 #include "engine/ops/spatial.h"
@@ -107,6 +110,82 @@ Var spatial_mean(Tape& tape, const Var& x) {
   Var y = make_var(ops::spatial_mean(x->value));
   if (needs_grad(tape, {&x}))
     tape.record("spatial_mean", {x}, y, [x, y] { ops::spatial_mean_backward(y->grad, Tape::grad_of(x)); });
+  return y;
+}
+
+Var project_points(Tape& tape, const Tensor& m, const Var& x) {
+  Var y = make_var(ops::project_points(m, x->value));
+  if (needs_grad(tape, {&x}))
+    tape.record("project_points", {x}, y, [m, x, y] {
+      ops::project_points_backward(m, x->value, y->grad, Tape::grad_of(x));
+    });
+  return y;
+}
+
+Var row_min(Tape& tape, const Var& x) {
+  auto m = std::make_shared<ops::RowMin>(ops::row_min(x->value));
+  Var y = make_var(m->value);
+  if (needs_grad(tape, {&x}))
+    tape.record("row_min", {x}, y, [m, x, y] { ops::row_min_backward(*m, y->grad, Tape::grad_of(x)); });
+  return y;
+}
+
+Var row_sum(Tape& tape, const Var& x, std::int64_t len) {
+  KP_REQUIRE(len > 0 && x->value.numel() % len == 0, "row_sum: ", x->value.numel(), " elements do not split into rows of ", len);
+  Var y = make_var(Tensor::empty(x->value.ctx(), {x->value.numel() / len}));
+  ops::reduce_rows(ops::RowReduce::sum, x->value, {}, {}, len, 1, 1.0f, {y->value});
+  if (needs_grad(tape, {&x}))
+    tape.record("row_sum", {x}, y, [x, y, len] { ops::broadcast_rows(y->grad, {}, len, 1.0f, Tape::grad_of(x)); });
+  return y;
+}
+
+Var channel_affine(Tape& tape, const Var& x, const std::vector<float>& scale, const std::vector<float>& shift) {
+  Context& ctx = x->value.ctx();
+  const std::int64_t c = static_cast<std::int64_t>(scale.size());
+  const Tensor s = Tensor::from(ctx, {c}, scale), b = Tensor::from(ctx, {c}, shift);
+  Var y = make_var(ops::channel_affine(x->value, s, b));
+  if (needs_grad(tape, {&x}))
+    tape.record("channel_affine", {x}, y, [x, y, s] { ops::channel_affine_backward(y->grad, s, Tape::grad_of(x)); });
+  return y;
+}
+
+Var slice_channels(Tape& tape, const Var& x, std::int64_t c0, std::int64_t count) {
+  ops::require_rank("slice_channels", "x", x->value, 4);
+  const Shape& s = x->value.shape();
+  Var y = make_var(Tensor::empty(x->value.ctx(), {s[0], count, s[2], s[3]}));
+  ops::copy_channels(x->value, c0, {y->value}, 0, count);
+  if (needs_grad(tape, {&x}))
+    tape.record("slice_channels", {x}, y, [x, y, c0, count] {
+      ops::Out dx = Tape::grad_of(x);
+      if (!dx.accumulate) dx.t.fill(0.0f);  // the channels outside the slice get no gradient
+      ops::copy_channels(y->grad, 0, {dx.t, true}, c0, count);
+    });
+  return y;
+}
+
+Var tile(Tape& tape, const Var& x, std::int64_t copies) {
+  ops::require_rank("tile", "x", x->value, 2);
+  const std::int64_t a = x->value.dim(0), b = x->value.dim(1);
+  const Tensor src = x->value.reshape({a, 1, b, 1});
+  Var y = make_var(Tensor::empty(x->value.ctx(), {a, copies, b}));
+  const Tensor dst = y->value.reshape({a, copies, b, 1});
+  for (std::int64_t p = 0; p < copies; ++p) ops::copy_channels(src, 0, {dst}, p, 1);
+  if (needs_grad(tape, {&x}))
+    tape.record("tile", {x}, y, [x, y, a, b, copies] {
+      ops::Out dx = Tape::grad_of(x);
+      const Tensor d = dx.t.reshape({a, 1, b, 1}), g = y->grad.reshape({a, copies, b, 1});
+      for (std::int64_t p = 0; p < copies; ++p) ops::copy_channels(g, p, {d, dx.accumulate || p > 0}, 0, 1);
+    });
+  return y;
+}
+
+Var reshape(Tape& tape, const Var& x, const Shape& shape) {
+  Var y = make_var(x->value.reshape(shape));
+  if (needs_grad(tape, {&x}))
+    tape.record("reshape", {x}, y, [x, y] {
+      ops::Out dx = Tape::grad_of(x);
+      ops::axpby(y->grad.reshape(x->value.shape()), 1.0f, {}, 0.0f, dx);
+    });
   return y;
 }
 

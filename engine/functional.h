@@ -27,6 +27,22 @@ Var expect_grid(Tape& tape, const Var& prob);              // [N, C, 2]
 Var expect_map(Tape& tape, const Var& prob, const Var& m);  // [N, C]
 Var spatial_mean(Tape& tape, const Var& x);                 // [N, C]
 
+// Points x [B, K, 3] through homogeneous maps m [B, V, 4, 4] (data, not trained) with the
+// perspective divide: [B, V, K, 2].
+Var project_points(Tape& tape, const Tensor& m, const Var& x);
+// Minimum of each row of [R, L]: [R]; the gradient goes to the first minimum.
+Var row_min(Tape& tape, const Var& x);
+// Sum of each run of `len` consecutive elements: [numel / len].
+Var row_sum(Tape& tape, const Var& x, std::int64_t len);
+// y = x * scale[c] + shift[c] on [N, C, H, W] with constant scale and shift.
+Var channel_affine(Tape& tape, const Var& x, const std::vector<float>& scale, const std::vector<float>& shift);
+// Channels [c0, c0 + count) of [N, C, H, W].
+Var slice_channels(Tape& tape, const Var& x, std::int64_t c0, std::int64_t count);
+// [A, B] -> [A, copies, B]: every row repeated.
+Var tile(Tape& tape, const Var& x, std::int64_t copies);
+// The same tensor with another shape (a view; the gradient is reshaped back).
+Var reshape(Tape& tape, const Var& x, const Shape& shape);
+
 Var add(Tape& tape, const Var& a, const Var& b);
 Var sub(Tape& tape, const Var& a, const Var& b);
 Var mul(Tape& tape, const Var& a, const Var& b);

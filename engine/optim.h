@@ -33,8 +33,8 @@ class Adam {
   void set_steps(std::int64_t t) { steps_ = t; }
   const std::vector<Parameter>& params() const { return params_; }
   // Moment estimates, one per parameter (for checkpoints).
-  std::vector<Tensor>& first_moments() { return m_; }
-  std::vector<Tensor>& second_moments() { return v_; }
+  const std::vector<Tensor>& first_moments() const { return m_; }
+  const std::vector<Tensor>& second_moments() const { return v_; }
 
  private:
   std::vector<Parameter> params_;

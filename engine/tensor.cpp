@@ -92,7 +92,7 @@ std::uint64_t Tensor::address() const {
   return storage_->address() + byte_offset();
 }
 
-void Tensor::upload(std::span<const float> values) {
+void Tensor::upload(std::span<const float> values) const {
   KP_REQUIRE(defined(), "upload into an undefined tensor");
   KP_REQUIRE(dtype_ == DType::f32, "upload of float values into an ", dtype_name(dtype_), " tensor");
   KP_REQUIRE(static_cast<std::int64_t>(values.size()) == numel(), "upload of ", values.size(),

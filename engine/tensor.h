@@ -64,7 +64,7 @@ class Tensor {
   std::size_t byte_offset() const { return static_cast<std::size_t>(offset_) * 4; }
 
   // Host transfers; both are ordered with the commands recorded on the context's stream.
-  void upload(std::span<const float> values);
+  void upload(std::span<const float> values) const;
   std::vector<float> download() const;
   std::vector<std::int32_t> download_ints() const;
 

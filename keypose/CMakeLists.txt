@@ -34,5 +34,5 @@ target_link_libraries(keypose_data PUBLIC protobuf::libprotobuf ${OpenCV_LIBS} E
 target_compile_options(keypose_data PRIVATE -Wno-deprecated-declarations)
 
 # The model side: data on the engine (the KeyPose network and training build on this).
-add_library(keypose_model STATIC batch_tensors.cpp)
-target_link_libraries(keypose_model PUBLIC keypose_data keypose_engine)
+add_library(keypose_model STATIC batch_tensors.cpp cad.cpp checkpoint.cpp evaluate.cpp loss.cpp model.cpp predict.cpp safetensors.cpp trainer.cpp)
+target_link_libraries(keypose_model PUBLIC keypose_data keypose_engine nlohmann_json::nlohmann_json)

@@ -11,3 +11,5 @@ layout(buffer_reference, std430, buffer_reference_align = 16) buffer Vec4s { vec
 uint kp_flat_group() { return gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x; }
 // Index of this invocation in a 1-D launch of local_size_x-wide groups.
 uint kp_flat_index() { return kp_flat_group() * gl_WorkGroupSize.x + gl_LocalInvocationID.x; }
+
+layout(buffer_reference, std430, buffer_reference_align = 4) buffer Ints { int v[]; };

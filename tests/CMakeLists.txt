@@ -29,3 +29,30 @@ add_test(NAME cli.bench_ops_small COMMAND keypose bench ops --channels 8 --heigh
 set_tests_properties(cli.bench_ops_small PROPERTIES PASS_REGULAR_EXPRESSION "percent_of_peak")
 set_tests_properties(cli.devices_without_vulkan_driver cli.bench_without_vulkan_driver cli.unknown_device cli.devices
                      cli.bench_ops_small cli.data_inspect cli.data_inspect_empty_folder cli.bench_data PROPERTIES TIMEOUT 120)
+
+# The model commands end to end on a tiny config: train -> model table -> eval -> predict.
+set(KP_CLI_MODEL ${CMAKE_CURRENT_BINARY_DIR}/cli_model)
+set(KP_SAMPLE ${PROJECT_SOURCE_DIR}/tests/data/tod_sample)
+set(KP_FRAME ${KP_SAMPLE}/bottle_0/texture_5_pose_0)
+add_test(NAME cli.train COMMAND keypose train --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --data ${KP_SAMPLE}
+         --val ${KP_SAMPLE} --out ${KP_CLI_MODEL} --json)
+set_tests_properties(cli.train PROPERTIES FIXTURES_SETUP cli_model PASS_REGULAR_EXPRESSION "\"steps\": 4")
+add_test(NAME cli.model_table COMMAND keypose model --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml)
+set_tests_properties(cli.model_table PROPERTIES PASS_REGULAR_EXPRESSION "trainable, [0-9]+ non-trainable")
+add_test(NAME cli.eval COMMAND keypose eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --json ${CMAKE_CURRENT_BINARY_DIR}/eval.json
+         --plot ${CMAKE_CURRENT_BINARY_DIR}/eval.png --baseline ${KP_SAMPLE})
+set_tests_properties(cli.eval PROPERTIES FIXTURES_REQUIRED cli_model PASS_REGULAR_EXPRESSION "predict-the-mean baseline")
+add_test(NAME cli.predict COMMAND keypose predict --model ${KP_CLI_MODEL} --left ${KP_FRAME}/000001_L.png
+         --right ${KP_FRAME}/000001_R.png --camera ${KP_FRAME}/data_params.pbtxt --box 380,380,80,120
+         --cad ${PROJECT_SOURCE_DIR}/tests/data/tod_objects/bottle_0.obj --out ${CMAKE_CURRENT_BINARY_DIR}/pred.json
+         --overlay ${CMAKE_CURRENT_BINARY_DIR}/pred.png)
+set_tests_properties(cli.predict PROPERTIES FIXTURES_REQUIRED cli_model PASS_REGULAR_EXPRESSION "device time")
+add_test(NAME cli.predict_batch COMMAND keypose predict --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --quiet
+         --out ${CMAKE_CURRENT_BINARY_DIR}/preds.json --overlay ${CMAKE_CURRENT_BINARY_DIR}/overlays)
+set_tests_properties(cli.predict_batch PROPERTIES FIXTURES_REQUIRED cli_model PASS_REGULAR_EXPRESSION "3 frame")
+add_test(NAME cli.predict_crop_outside
+         COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;predict;--model;${KP_CLI_MODEL};--left;${KP_FRAME}/000001_L.png;--right;${KP_FRAME}/000001_R.png;--camera;${KP_FRAME}/data_params.pbtxt;--center;5,5"
+                 "-DENV=KEYPOSE_X=1" "-DEXPECT=does not fit" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+set_tests_properties(cli.predict_crop_outside PROPERTIES FIXTURES_REQUIRED cli_model)
+set_tests_properties(cli.train cli.model_table cli.eval cli.predict cli.predict_batch cli.predict_crop_outside
+                     PROPERTIES TIMEOUT 300)

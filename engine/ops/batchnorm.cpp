@@ -133,4 +133,31 @@ void batch_norm_backward(const Tensor& x, const Tensor& dy, const BatchNormArgs&
   }
 }
 
+Tensor channel_affine(const Tensor& x, const Tensor& scale, const Tensor& shift) {
+  const char* op = "channel_affine";
+  common_context(op, {{"x", &x}, {"scale", &scale}, {"shift", &shift}});
+  require_rank(op, "x", x, 4);
+  require_shape(op, "scale", scale, {x.dim(1)});
+  require_shape(op, "shift", shift, {x.dim(1)});
+  Context& ctx = x.ctx();
+  Tensor y = Tensor::empty(ctx, x.shape());
+  const BatchNormSaved s{Tensor::zeros(ctx, {x.dim(1)}), scale};
+  normalize(x, {Tensor(), shift, {}, {}}, s, y);
+  return y;
+}
+
+void channel_affine_backward(const Tensor& dy, const Tensor& scale, const Out& dx) {
+  const char* op = "channel_affine_backward";
+  Context& ctx = common_context(op, {{"dy", &dy}, {"scale", &scale}, {"dx", &dx.t}});
+  require_rank(op, "dy", dy, 4);
+  require_shape(op, "scale", scale, {dy.dim(1)});
+  require_shape(op, "dx", dx.t, dy.shape());
+  NormPush p{0, addr(dy), addr(dx.t), 0, addr(scale), 0, 0, 0,
+             u32(op, dy.numel()), u32(op, dy.dim(2) * dy.dim(3)), u32(op, dy.dim(1)), dx.accumulate};
+  Accesses acc;
+  acc.read(dy).read(scale).write(dx.t);
+  if (dx.accumulate) acc.read(dx.t);
+  launch_1d(ctx, "batchnorm", {kBackwardRunning, 0}, p, dy.numel(), acc, op);
+}
+
 }  // namespace kp::ops

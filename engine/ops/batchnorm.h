@@ -31,4 +31,9 @@ BatchNormSaved batch_norm_eval(const Tensor& x, const BatchNormArgs& args, const
 void batch_norm_backward(const Tensor& x, const Tensor& dy, const BatchNormArgs& args, const BatchNormSaved& saved,
                          bool training, const Out& dx, const Out& dgamma, const Out& dbeta);
 
+// Per-channel affine map of [N, C, H, W]: y = x * scale[c] + shift[c] (batch norm's inference
+// form with mean 0), and its backward to x: dx (+)= dy * scale[c].
+Tensor channel_affine(const Tensor& x, const Tensor& scale, const Tensor& shift);
+void channel_affine_backward(const Tensor& dy, const Tensor& scale, const Out& dx);
+
 }  // namespace kp::ops

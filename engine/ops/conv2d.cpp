@@ -56,7 +56,12 @@ bool use_subgroups(const DeviceInfo& d) { return d.type == "CPU" && d.subgroup_s
 void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor& bias, int dilation, int k,
                  bool transpose, const Out& out, const ConvForwardConfig& requested) {
   Context& ctx = in.ctx();
-  const ConvForwardConfig cfg = conv2d_defaults(ctx.info(), requested);
+  ConvForwardConfig cfg = conv2d_defaults(ctx.info(), requested);
+  // Few output channels: a smaller block wastes fewer lanes (16 -> 16 layers, heads).
+  if (requested.cob == 0) {
+    const int step = std::max(4, cfg.sg);
+    cfg.cob = std::min<int>(cfg.cob, static_cast<int>(round_up(out.t.dim(1), step)));
+  }
   check_config(op, cfg);
   const std::int64_t n = in.dim(0), cin = in.dim(1), h = in.dim(2), wd = in.dim(3);
   const std::int64_t cout = out.t.dim(1);

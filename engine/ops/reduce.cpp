@@ -18,6 +18,11 @@ struct LeadingPush {
   std::uint32_t accumulate;
 };
 
+struct RowMinPush {
+  std::uint64_t a, g, o, arg;
+  std::uint32_t rows, len, accumulate;
+};
+
 struct BroadcastPush {
   std::uint64_t s, a, o;
   std::uint32_t n, len;
@@ -139,6 +144,33 @@ void spatial_mean_backward(const Tensor& dy, const Out& dx) {
   const std::int64_t hw = dx.t.dim(2) * dx.t.dim(3);
   require_shape("spatial_mean_backward", "dy", dy, {dx.t.dim(0), dx.t.dim(1)});
   broadcast_rows(dy, {}, hw, 1.0f / static_cast<float>(hw), dx);
+}
+
+RowMin row_min(const Tensor& x) {
+  const char* op = "row_min";
+  require_rank(op, "x", x, 2);
+  KP_REQUIRE(x.dim(1) >= 1 && x.dim(1) <= kMaxLoopTrips, op, ": rows of ", x.dim(1), " values (1 to ", kMaxLoopTrips, ")");
+  Context& ctx = x.ctx();
+  RowMin m{Tensor::empty(ctx, {x.dim(0)}), Tensor::empty(ctx, {x.dim(0)}, DType::i32)};
+  RowMinPush p{addr(x), 0, addr(m.value), addr(m.arg), u32(op, x.dim(0)), u32(op, x.dim(1)), 0};
+  Accesses acc;
+  acc.read(x).write(m.value).write(m.arg);
+  launch_1d(ctx, "row_min", {0}, p, x.dim(0), acc, op);
+  return m;
+}
+
+void row_min_backward(const RowMin& m, const Tensor& g, const Out& dx) {
+  const char* op = "row_min_backward";
+  Context& ctx = common_context(op, {{"value", &m.value}, {"g", &g}, {"dx", &dx.t}});
+  require_rank(op, "dx", dx.t, 2);
+  require_shape(op, "g", g, {dx.t.dim(0)});
+  KP_REQUIRE(m.arg.defined() && m.arg.dtype() == DType::i32 && m.arg.numel() == dx.t.dim(0), op,
+             ": arg must be the int32 positions from row_min");
+  RowMinPush p{0, addr(g), addr(dx.t), addr(m.arg), u32(op, dx.t.dim(0)), u32(op, dx.t.dim(1)), dx.accumulate};
+  Accesses acc;
+  acc.read(g).read(m.arg).write(dx.t);
+  if (dx.accumulate) acc.read(dx.t);
+  launch_1d(ctx, "row_min", {1}, p, dx.t.numel(), acc, op);
 }
 
 void broadcast_rows(const Tensor& s, const Tensor& a, std::int64_t len, float alpha, const Out& out) {

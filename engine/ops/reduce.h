@@ -34,6 +34,14 @@ void channel_reduce(RowReduce mode, const Tensor& x, const Tensor& b, const Tens
 Tensor spatial_mean(const Tensor& x);
 void spatial_mean_backward(const Tensor& dy, const Out& dx);
 
+// Minimum of each row of x [R, L]: values [R] and the int32 position of the first minimum [R];
+// its backward sends g[r] to that position (dx (+)= g at arg, 0 elsewhere).
+struct RowMin {
+  Tensor value, arg;
+};
+RowMin row_min(const Tensor& x);
+void row_min_backward(const RowMin& m, const Tensor& g, const Out& dx);
+
 // out[i] (+)= alpha * s[i / len] * (a ? a[i] : 1).
 void broadcast_rows(const Tensor& s, const Tensor& a, std::int64_t len, float alpha, const Out& out);
 

@@ -66,6 +66,15 @@ std::pair<Array, Array> expect_map_backward(const Array& prob, const Array& m, c
 Array spatial_mean(const Array& x);                          // [N, C]
 Array spatial_mean_backward(const Array& dy, const Shape& x_shape);
 
+// m [B, V, 4, 4], x [B, K, 3] -> [B, V, K, 2] (h0/h3, h1/h3); backward to x.
+Array project_points(const Array& m, const Array& x);
+Array project_points_backward(const Array& m, const Array& x, const Array& g);
+// Row minima of [R, L] and the gradient to the first minimum.
+Array row_min(const Array& x);
+Array row_min_backward(const Array& x, const Array& g);
+// y = x * scale[c] + shift[c] on NCHW.
+Array channel_affine(const Array& x, const Array& scale, const Array& shift);
+
 Array axpby(const Array& a, double alpha, const Array& b, double beta);
 Array mul(const Array& a, const Array& b);
 double sum(const Array& x);

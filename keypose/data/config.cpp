@@ -107,6 +107,8 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
     if (d < 1) throw r.bad("dilations", "every dilation must be >= 1");
   r.get("use_regress", m.use_regress);
   r.get("use_stereo", m.use_stereo);
+  r.get("late_fusion", m.late_fusion);
+  if (m.late_fusion && !m.use_stereo) throw r.bad("late_fusion", "late fusion needs use_stereo: True");
   r.get("loss_kp", m.loss_kp);
   r.get("loss_proj", m.loss_proj);
   r.get("loss_prob", m.loss_prob);
@@ -162,7 +164,7 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   r.report_unknown({"batchnorm", "filter_size", "loss_prob", "loss_onscreen", "loss_kp", "loss_kp_step", "loss_proj",
                     "loss_proj_step", "loss_reg", "num_filters", "noise", "gamma", "motion", "blur", "occ_fraction", "rot",
                     "shear", "scale", "max_dilation", "sym", "use_regress", "use_stereo", "dilation_rep", "crop",
-                    "dilations", "mirror", "dither", "hue", "saturation", "contrast", "brightness"},
+                    "dilations", "mirror", "dither", "hue", "saturation", "contrast", "brightness", "late_fusion"},
                    warnings);
 }
 
@@ -235,6 +237,75 @@ LoadedConfig load_config(const fs::path& file) {
   std::stringstream ss;
   ss << in.rdbuf();
   return parse_impl(ss.str(), file.string(), file.parent_path(), 0);
+}
+
+std::string to_yaml(const TrainConfig& c) {
+  const ModelConfig& m = c.model;
+  const AugmentConfig& a = c.augment;
+  YAML::Emitter e;
+  e.SetDoublePrecision(17);
+  auto flow = [&](const auto& v) {
+    e << YAML::Flow << YAML::BeginSeq;
+    for (const auto& x : v) e << x;
+    e << YAML::EndSeq;
+  };
+  auto range = [&](double lo, double hi, double off) {
+    if (lo == off && hi == off) flow(std::vector<double>{});
+    else flow(std::vector<double>{lo, hi});
+  };
+  e << YAML::BeginMap;
+  e << YAML::Key << "batch_size" << YAML::Value << c.batch_size;
+  e << YAML::Key << "learning_rate" << YAML::Value;
+  flow(c.learning_rate);
+  e << YAML::Key << "steps" << YAML::Value << c.steps;
+  if (!c.dset_dir.empty()) e << YAML::Key << "dset_dir" << YAML::Value << c.dset_dir;
+  e << YAML::Key << "model_camera" << YAML::Value;
+  flow(std::vector<double>{static_cast<double>(c.model_camera.width), static_cast<double>(c.model_camera.height), c.model_camera.fx});
+  e << YAML::Key << "model_params" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "batchnorm" << YAML::Value << YAML::Flow << YAML::BeginSeq << m.bn_momentum << m.bn_eps << m.bn_scale
+    << YAML::EndSeq;
+  e << YAML::Key << "filter_size" << YAML::Value << m.filter_size;
+  e << YAML::Key << "num_filters" << YAML::Value << m.num_filters;
+  e << YAML::Key << "max_dilation" << YAML::Value << m.max_dilation;
+  e << YAML::Key << "dilation_rep" << YAML::Value << m.dilation_rep;
+  if (!m.dilations.empty()) {
+    e << YAML::Key << "dilations" << YAML::Value;
+    flow(m.dilations);
+  }
+  e << YAML::Key << "use_regress" << YAML::Value << m.use_regress;
+  e << YAML::Key << "use_stereo" << YAML::Value << m.use_stereo;
+  e << YAML::Key << "late_fusion" << YAML::Value << m.late_fusion;
+  e << YAML::Key << "loss_kp" << YAML::Value << m.loss_kp;
+  e << YAML::Key << "loss_kp_step" << YAML::Value;
+  flow(m.loss_kp_step);
+  e << YAML::Key << "loss_proj" << YAML::Value << m.loss_proj;
+  e << YAML::Key << "loss_proj_step" << YAML::Value;
+  flow(m.loss_proj_step);
+  e << YAML::Key << "loss_prob" << YAML::Value << m.loss_prob;
+  e << YAML::Key << "loss_reg" << YAML::Value << m.loss_reg;
+  e << YAML::Key << "loss_onscreen" << YAML::Value << m.loss_onscreen;
+  e << YAML::Key << "sym" << YAML::Value;
+  flow(m.sym);
+  e << YAML::Key << "crop" << YAML::Value;
+  flow(std::vector<int>{m.crop_width, m.crop_height, m.crop_offset});
+  e << YAML::Key << "rot" << YAML::Value;
+  flow(std::vector<double>{a.rot_x_deg, 0, 0});
+  e << YAML::Key << "occ_fraction" << YAML::Value << a.occ_fraction;
+  e << YAML::Key << "gamma" << YAML::Value;
+  range(a.gamma_min, a.gamma_max, 1.0);
+  e << YAML::Key << "noise" << YAML::Value << a.noise;
+  e << YAML::Key << "blur" << YAML::Value;
+  range(a.blur_min, a.blur_max, 0.0);
+  e << YAML::Key << "hue" << YAML::Value << a.hue;
+  e << YAML::Key << "saturation" << YAML::Value;
+  range(a.saturation_min, a.saturation_max, 1.0);
+  e << YAML::Key << "contrast" << YAML::Value;
+  range(a.contrast_min, a.contrast_max, 1.0);
+  e << YAML::Key << "brightness" << YAML::Value << a.brightness;
+  e << YAML::Key << "mirror" << YAML::Value << a.mirror;
+  e << YAML::Key << "dither" << YAML::Value << a.dither;
+  e << YAML::EndMap << YAML::EndMap;
+  return std::string(e.c_str()) + "\n";
 }
 
 std::vector<int> trunk_dilations(const ModelConfig& m) {

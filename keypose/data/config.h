@@ -36,6 +36,7 @@ struct ModelConfig {
   bool bn_scale = false;
   bool use_regress = true;  // regression head (else integral)
   bool use_stereo = true;
+  bool late_fusion = false;  // late_fusion (this project's key): siamese trunk, disparity from u difference
   double loss_kp = 1.0, loss_proj = 2.5, loss_prob = 0.001, loss_reg = 0.01, loss_onscreen = 0;
   std::vector<double> loss_kp_step{0, 200}, loss_proj_step{5000, 10000};
   std::vector<int> sym{0};  // symmetric keypoints: their cyclic permutations give equal losses
@@ -65,6 +66,10 @@ struct LoadedConfig {
 LoadedConfig load_config(const std::filesystem::path& file);
 // The same from YAML text (base_dir resolves default_file).
 LoadedConfig parse_config(const std::string& yaml, const std::string& name, const std::filesystem::path& base_dir);
+
+// The config as YAML with every key (reference keys and this project's), so that
+// parse_config(to_yaml(c)) gives c back: what a checkpoint stores.
+std::string to_yaml(const TrainConfig& c);
 
 // The trunk's dilations: the explicit `dilations` list if given, else 1, then dilation_rep + 1
 // blocks of 1, 2, 4, ..., max_dilation, then 1: for the defaults the reference code's

@@ -45,6 +45,7 @@ Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions opt
     stride_ = std::max<std::size_t>(1, static_cast<std::size_t>(opt_.batch_size / opt_.reuse));
   }
   eval_batches_ = (index_.size() + opt_.batch_size - 1) / opt_.batch_size;
+  if (opt_.training) next_job_ = consumed_ = opt_.first_batch;
   const int threads = opt_.threads > 0 ? opt_.threads : std::max(1u, std::thread::hardware_concurrency());
   for (int t = 0; t < threads; ++t) workers_.emplace_back([this] { work(); });
 }

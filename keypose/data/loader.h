@@ -32,6 +32,7 @@ struct LoaderOptions {
   int prefetch = 4;    // batches built ahead of the consumer
   std::size_t cache_bytes = std::size_t{4} << 30;
   int reuse = 8;       // samples per decoded frame when the cache cannot hold the dataset
+  std::uint64_t first_batch = 0;  // training: start at this batch (resuming at a step)
 };
 
 struct LoaderStats {

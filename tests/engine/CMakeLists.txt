@@ -4,6 +4,7 @@ add_executable(engine_tests
   batchnorm_test.cpp
   conv2d_test.cpp
   errors_test.cpp
+  geometry_ops_test.cpp
   optim_test.cpp
   pointwise_test.cpp
   tensor_test.cpp

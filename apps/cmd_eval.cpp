@@ -1,0 +1,61 @@
+// keypose eval: the paper's metrics of a trained model on TOD folders (crops at the labelled
+// centroid), per object and overall; --plot draws the cumulative error curve.
+#include <cstdio>
+#include <fstream>
+
+#include "apps/commands.h"
+#include "apps/progress.h"
+#include "apps/report.h"
+#include "keypose/checkpoint.h"
+#include "keypose/evaluate.h"
+
+namespace kp::app {
+
+void add_eval_command(CLI::App& app, const GlobalOptions& global) {
+  struct Options {
+    std::string model, json, plot;
+    std::vector<std::string> data, baseline;
+    int batch = 16;
+    bool quiet = false;
+  };
+  auto o = std::make_shared<Options>();
+  auto* cmd = app.add_subcommand("eval", "Evaluate a model: 3D MAE, <2 cm, AUC, UV and disparity errors");
+  cmd->add_option("--model", o->model, "Model folder from keypose train")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--data", o->data, "TOD folders to evaluate on")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--json", o->json, "Write the metrics as JSON to this file");
+  cmd->add_option("--plot", o->plot, "Write the cumulative 3D error curve as a PNG");
+  cmd->add_option("--baseline", o->baseline, "Training folders: also score the predict-the-mean baseline")
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--batch", o->batch, "Batch size")->check(CLI::Range(1, 1024));
+  cmd->add_flag("--quiet", o->quiet, "No progress output");
+  cmd->callback([o, &global] {
+    Context ctx({global.device});
+    LoadedModel m = load_model(ctx, o->model);
+    const tod::Dataset data = tod::read_dataset({o->data.begin(), o->data.end()});
+    for (const auto& p : data.problems) std::fprintf(stderr, "skipped: %s\n", p.c_str());
+    Progress progress("eval", o->quiet);
+    const EvalReport r = evaluate(ctx, *m.model, data, m.info.config, o->batch, [&](std::size_t done, std::size_t total) {
+      progress.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(total), "frames");
+    });
+    progress.finish(detail::concat(r.ms_per_sample, " ms per sample"));
+    print_report(r, detail::concat("model ", o->model, " (step ", m.info.step, ")").c_str());
+    nlohmann::json j = report_json(r);
+    if (!o->baseline.empty()) {
+      const tod::Dataset train = tod::read_dataset({o->baseline.begin(), o->baseline.end()});
+      const EvalReport b = evaluate_mean_baseline(train, data, m.info.config, m.info.spec.num_kp);
+      print_report(b, "\npredict-the-mean baseline:");
+      j["baseline"] = report_json(b);
+    }
+    if (!o->json.empty()) {
+      std::ofstream out(o->json);
+      KP_REQUIRE(out, o->json, ": cannot write");
+      out << j.dump(2) << "\n";
+    }
+    if (!o->plot.empty()) {
+      plot_error_curves(r, o->plot);
+      std::printf("error curve: %s\n", o->plot.c_str());
+    }
+  });
+}
+
+}  // namespace kp::app

@@ -1,0 +1,84 @@
+// keypose train: trains a model from a config on TOD folders, validating and checkpointing as it
+// goes; --resume continues a run exactly where its last checkpoint left it.
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "apps/progress.h"
+#include "apps/report.h"
+#include "keypose/trainer.h"
+
+namespace kp::app {
+
+void add_train_command(CLI::App& app, const GlobalOptions& global) {
+  struct Options {
+    std::string config;
+    std::vector<std::string> data, val;
+    std::string out;
+    bool resume = false, quiet = false, json = false;
+    std::int64_t steps = -1, val_every = 0;
+    std::uint64_t seed = 1;
+    int threads = 0, val_crops = 0;
+  };
+  auto o = std::make_shared<Options>();
+  auto* cmd = app.add_subcommand("train", "Train a KeyPose model");
+  cmd->add_option("--config", o->config, "Training config YAML (reference keys)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--data", o->data, "Training TOD folders")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--out", o->out, "Model folder (checkpoints, model.json, train_log.jsonl)")->required();
+  cmd->add_option("--val", o->val, "Validation TOD folders (a held-out texture, say)")->check(CLI::ExistingDirectory);
+  cmd->add_flag("--resume", o->resume, "Continue from the checkpoint in --out");
+  cmd->add_option("--steps", o->steps, "Steps (default: the config's)")->check(CLI::Range(std::int64_t{0}, std::int64_t{100000000}));
+  cmd->add_option("--val-every", o->val_every, "Validate and checkpoint every N steps (default: a tenth of the run)");
+  cmd->add_option("--val-crops", o->val_crops,
+                  "Validate on N jittered crops (dither, rotation) instead of one centroid crop per frame: for "
+                  "validation data of a few frames")
+      ->check(CLI::Range(0, 1000000));
+  cmd->add_option("--seed", o->seed, "Seed of the initial weights and of every batch");
+  cmd->add_option("--threads", o->threads, "Data loader threads (default: one per core)");
+  cmd->add_flag("--quiet", o->quiet, "No progress output");
+  cmd->add_flag("--json", o->json, "Print the final result as JSON");
+  cmd->callback([o, &global] {
+    const LoadedConfig cfg = load_config(o->config);
+    for (const auto& w : cfg.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+    Context ctx({global.device});
+    TrainOptions t;
+    t.data.assign(o->data.begin(), o->data.end());
+    t.val.assign(o->val.begin(), o->val.end());
+    t.out = o->out;
+    t.resume = o->resume;
+    t.steps = o->steps;
+    t.val_every = o->val_every;
+    t.seed = o->seed;
+    t.threads = o->threads;
+    if (o->val_crops > 0) t.val_crops = {true, o->val_crops, o->seed + 7919};
+    Progress progress("train", o->quiet);
+    if (!o->quiet) std::fprintf(stderr, "device: %s\n", ctx.info().name.c_str());
+    TrainCallbacks cb;
+    cb.message = [&](const std::string& s) { progress.note(s); };
+    cb.step = [&](const TrainProgress& p) {
+      char d[200];
+      std::snprintf(d, sizeof d, "loss %.4f (kp %.4f proj %.4f prob %.3f) lr %.2g, %.0f samples/s", p.loss, p.kp, p.proj,
+                    p.prob, p.lr, p.samples_per_s);
+      progress.update(p.step, p.total, d, p.eta_s);
+    };
+    cb.validation = [&](std::int64_t step, const EvalReport& r) {
+      char d[200];
+      std::snprintf(d, sizeof d, "validation at step %lld: MAE %.2f mm, <2cm %.1f%%, AUC %.3f, UV %.2f px, disparity %.2f px",
+                    static_cast<long long>(step), r.overall.mae_mm, 100 * r.overall.under_2cm, r.overall.auc_10cm,
+                    r.overall.uv_px, r.overall.disparity_px);
+      progress.note(d);
+    };
+    const TrainResult res = train(ctx, cfg.config, t, cb);
+    progress.finish(detail::concat("step ", res.steps, ", loss ", res.final_loss));
+    if (o->json) {
+      nlohmann::json j{{"steps", res.steps}, {"final_loss", res.final_loss}, {"model", o->out}};
+      if (res.validation) j["validation"] = report_json(*res.validation);
+      std::printf("%s\n", j.dump(2).c_str());
+    } else {
+      if (res.validation) print_report(*res.validation, "\nvalidation:");
+      std::printf("model: %s (model.safetensors, model.json)\n", o->out.c_str());
+    }
+  });
+}
+
+}  // namespace kp::app

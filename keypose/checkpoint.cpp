@@ -1,0 +1,151 @@
+#include "keypose/checkpoint.h"
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "engine/error.h"
+#include "keypose/safetensors.h"
+
+namespace kp {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr int kFormatVersion = 1;
+
+nlohmann::json spec_json(const ModelSpec& s) {
+  return {{"num_kp", s.num_kp},         {"channels", s.channels},       {"dilations", s.dilations},
+          {"regression", s.regression}, {"fusion", fusion_name(s.fusion)}, {"bn_momentum", s.bn_momentum},
+          {"bn_eps", s.bn_eps},         {"bn_scale", s.bn_scale},       {"crop", {s.crop_width, s.crop_height, s.crop_offset}},
+          {"head_channels", s.head_channels}};
+}
+
+ModelSpec spec_from(const nlohmann::json& j) {
+  ModelSpec s;
+  s.num_kp = j.at("num_kp");
+  s.channels = j.at("channels");
+  s.dilations = j.at("dilations").get<std::vector<int>>();
+  s.regression = j.at("regression");
+  const std::string f = j.at("fusion");
+  s.fusion = f == "late" ? Fusion::late : f == "mono" ? Fusion::mono : Fusion::early;
+  s.bn_momentum = j.at("bn_momentum");
+  s.bn_eps = j.at("bn_eps");
+  s.bn_scale = j.at("bn_scale");
+  const auto crop = j.at("crop").get<std::vector<int>>();
+  s.crop_width = crop.at(0);
+  s.crop_height = crop.at(1);
+  s.crop_offset = crop.at(2);
+  s.head_channels = j.at("head_channels");
+  return s;
+}
+
+NamedArray host(const Tensor& t) {
+  NamedArray a;
+  a.shape.assign(t.shape().dims().begin(), t.shape().dims().end());
+  a.data = t.download();
+  return a;
+}
+
+// Copies `stored` into `t` after checking the shape; names the checkpoint and tensor on mismatch.
+void restore(const SafetensorsFile& f, const std::string& name, const Tensor& t, const fs::path& file) {
+  auto it = f.tensors.find(name);
+  KP_REQUIRE(it != f.tensors.end(), file.string(), ": no tensor '", name,
+             "'; the checkpoint was made with another model configuration");
+  const std::vector<std::int64_t> want(t.shape().dims().begin(), t.shape().dims().end());
+  KP_REQUIRE(it->second.shape == want, file.string(), ": tensor '", name, "' has shape ", Shape(it->second.shape).str(),
+             ", this model needs ", t.shape().str(), "; the checkpoint was made with another model configuration");
+  t.upload(it->second.data);
+}
+
+}  // namespace
+
+void save_checkpoint(const fs::path& dir, const KeyPoseModel& model, const Adam* adam, const Checkpoint& info) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  KP_REQUIRE(fs::is_directory(dir), dir.string(), ": cannot create the model folder (", ec.message(), ")");
+  SafetensorsFile weights;
+  for (const auto& [name, t] : model.state()) weights.tensors[name] = host(t);
+  weights.metadata = {{"format", "keypose"}, {"step", std::to_string(info.step)}};
+  write_safetensors(dir / "model.safetensors", weights);
+  if (adam) {
+    SafetensorsFile opt;
+    const auto& params = adam->params();
+    for (std::size_t i = 0; i < params.size(); ++i) {
+      opt.tensors["m." + params[i].var->name] = host(adam->first_moments()[i]);
+      opt.tensors["v." + params[i].var->name] = host(adam->second_moments()[i]);
+    }
+    opt.metadata = {{"adam_steps", std::to_string(adam->steps())}};
+    write_safetensors(dir / "optimizer.safetensors", opt);
+  }
+  nlohmann::json j{{"format", "keypose-checkpoint"},
+                   {"version", kFormatVersion},
+                   {"step", info.step},
+                   {"spec", spec_json(info.spec)},
+                   {"model_camera", {{"width", info.config.model_camera.width},
+                                     {"height", info.config.model_camera.height},
+                                     {"fx", info.config.model_camera.fx}}},
+                   {"config_yaml", to_yaml(info.config)},
+                   {"weights", "model.safetensors"}};
+  const fs::path tmp = dir / "model.json.tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    KP_REQUIRE(out, tmp.string(), ": cannot create");
+    out << j.dump(2) << "\n";
+    KP_REQUIRE(out, tmp.string(), ": write failed");
+  }
+  fs::rename(tmp, dir / "model.json", ec);
+  KP_REQUIRE(!ec, (dir / "model.json").string(), ": cannot write (", ec.message(), ")");
+}
+
+Checkpoint read_checkpoint_info(const fs::path& dir) {
+  const fs::path file = dir / "model.json";
+  std::ifstream in(file);
+  KP_REQUIRE(in, file.string(), ": missing; is ", dir.string(), " a model folder written by keypose train?");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+    KP_REQUIRE(j.at("format") == "keypose-checkpoint", file.string(), ": not a keypose checkpoint");
+    KP_REQUIRE(j.at("version").get<int>() <= kFormatVersion, file.string(), ": checkpoint format version ",
+               j.at("version").get<int>(), " is newer than this build understands (", kFormatVersion, ")");
+    Checkpoint c;
+    c.step = j.at("step");
+    c.spec = spec_from(j.at("spec"));
+    c.config = parse_config(j.at("config_yaml").get<std::string>(), file.string(), dir).config;
+    return c;
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(detail::concat(file.string(), ": corrupt model description (", e.what(), ")"));
+  }
+}
+
+void load_weights(const fs::path& dir, KeyPoseModel& model) {
+  const fs::path file = dir / "model.safetensors";
+  const SafetensorsFile f = read_safetensors(file);
+  const auto state = model.state();
+  for (const auto& [name, t] : state) restore(f, name, t, file);
+  KP_REQUIRE(f.tensors.size() == state.size(), file.string(), ": holds ", f.tensors.size(), " tensors, this model has ",
+             state.size(), "; the checkpoint was made with another model configuration");
+}
+
+void load_optimizer(const fs::path& dir, const KeyPoseModel&, Adam& adam) {
+  const fs::path file = dir / "optimizer.safetensors";
+  const SafetensorsFile f = read_safetensors(file);
+  const auto& params = adam.params();
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    restore(f, "m." + params[i].var->name, adam.first_moments()[i], file);
+    restore(f, "v." + params[i].var->name, adam.second_moments()[i], file);
+  }
+  auto it = f.metadata.find("adam_steps");
+  KP_REQUIRE(it != f.metadata.end(), file.string(), ": no adam_steps in the metadata");
+  adam.set_steps(std::stoll(it->second));
+}
+
+LoadedModel load_model(Context& ctx, const fs::path& dir) {
+  LoadedModel m;
+  m.info = read_checkpoint_info(dir);
+  m.model = std::make_unique<KeyPoseModel>(ctx, m.info.spec, 1);
+  load_weights(dir, *m.model);
+  return m;
+}
+
+}  // namespace kp

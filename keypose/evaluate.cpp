@@ -1,0 +1,276 @@
+#include "keypose/evaluate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/error.h"
+#include "keypose/data/targets.h"
+#include "keypose/loss.h"
+
+namespace kp {
+
+namespace {
+
+Eigen::Vector3d to_xyz(const tod::HostBatch& b, std::size_t s, const Eigen::Vector3d& uvd_px) {
+  Eigen::Matrix4d m;
+  for (int i = 0; i < 16; ++i) m(i / 4, i % 4) = b.crop_to_camera[s * 16 + static_cast<std::size_t>(i)];
+  const Eigen::Vector4d h = m * uvd_px.homogeneous();
+  return h.head<3>() / h.w();
+}
+
+constexpr double kAucRangeMm = 100.0;
+
+}  // namespace
+
+std::string object_of(const std::string& source) { return source.substr(0, source.find('/')); }
+
+MetricSummary summarize(const std::vector<KeypointResult>& r) {
+  MetricSummary m;
+  if (r.empty()) return m;
+  std::vector<double> err;
+  std::vector<int> samples;
+  for (const auto& k : r) {
+    err.push_back(k.error_mm);
+    m.mae_mm += k.error_mm;
+    m.uv_px += k.uv_px;
+    m.disparity_px += k.disparity_px;
+    m.under_2cm += k.error_mm < 20.0;
+    samples.push_back(k.sample);
+  }
+  std::sort(samples.begin(), samples.end());
+  m.samples = static_cast<int>(std::unique(samples.begin(), samples.end()) - samples.begin());
+  m.keypoints = static_cast<int>(r.size());
+  const double n = static_cast<double>(r.size());
+  m.mae_mm /= n;
+  m.uv_px /= n;
+  m.disparity_px /= n;
+  m.under_2cm /= n;
+  // AUC: mean over thresholds 0..10 cm of the fraction of keypoints under the threshold.
+  std::sort(err.begin(), err.end());
+  constexpr int kSteps = 1000;
+  double area = 0;
+  for (int i = 0; i < kSteps; ++i) {
+    const double t = (i + 0.5) * kAucRangeMm / kSteps;
+    area += static_cast<double>(std::lower_bound(err.begin(), err.end(), t) - err.begin()) / n;
+  }
+  m.auc_10cm = area / kSteps;
+  return m;
+}
+
+void score_batch(const tod::HostBatch& b, const std::vector<float>& pred, const ModelSpec& spec,
+                 const std::vector<std::vector<int>>& perms, std::vector<KeypointResult>& out) {
+  const int k = b.num_kp, w = spec.crop_width, h = spec.crop_height;
+  KP_REQUIRE(pred.size() == static_cast<std::size_t>(b.size * k * 3), "score: ", pred.size(), " predictions for ", b.size,
+             " samples of ", k, " keypoints");
+  for (int s = 0; s < b.size; ++s) {
+    const auto us = static_cast<std::size_t>(s);
+    const int sample = out.empty() ? 0 : out.back().sample + 1;
+    std::vector<KeypointResult> best;
+    double best_sum = INFINITY;
+    for (const auto& perm : perms) {
+      std::vector<KeypointResult> rs;
+      double sum = 0;
+      for (int j = 0; j < k; ++j) {
+        const std::size_t pj = us * k + static_cast<std::size_t>(j), lj = us * k + static_cast<std::size_t>(perm[j]);
+        KeypointResult r;
+        r.source = b.sources[us];
+        r.sample = sample;
+        r.keypoint = perm[j];
+        const Eigen::Vector3d p = pixel_uvd({pred[pj * 3], pred[pj * 3 + 1], pred[pj * 3 + 2]}, w, h);
+        const Eigen::Vector3d t(b.uvd[lj * 3], b.uvd[lj * 3 + 1], b.uvd[lj * 3 + 2]);
+        const Eigen::Vector3d origin(b.crop_origin[us * 3], b.crop_origin[us * 3 + 2], 0);
+        r.predicted_uvd = p + origin;
+        r.true_uvd = t + origin;
+        r.predicted_xyz = to_xyz(b, us, p);
+        r.true_xyz = to_xyz(b, us, t);
+        r.error_mm = (r.predicted_xyz - r.true_xyz).norm() * 1000.0;
+        r.uv_px = (p - t).head<2>().norm();
+        r.disparity_px = std::abs(p.z() - t.z());
+        sum += r.error_mm;
+        rs.push_back(r);
+      }
+      if (sum < best_sum) {
+        best_sum = sum;
+        best = rs;
+      }
+    }
+    std::sort(best.begin(), best.end(), [](const auto& a, const auto& c) { return a.keypoint < c.keypoint; });
+    out.insert(out.end(), best.begin(), best.end());
+  }
+}
+
+void finish_report(EvalReport& r) {
+  r.overall = summarize(r.keypoints);
+  std::map<std::string, std::vector<KeypointResult>> by;
+  for (const auto& k : r.keypoints) by[object_of(k.source)].push_back(k);
+  for (const auto& [o, ks] : by) r.objects[o] = summarize(ks);
+}
+
+namespace {
+
+// Batches of the chosen crops, handed to `f` in order.
+template <class F>
+std::vector<std::string> for_each_batch(const tod::Dataset& data, const TrainConfig& config, int batch_size,
+                                        const EvalCrops& crops, std::size_t& total, F f) {
+  tod::LoaderOptions o;
+  o.batch_size = batch_size;
+  o.training = crops.jittered;
+  o.seed = crops.seed;
+  tod::Loader loader(data, config, o);
+  if (crops.jittered) {
+    KP_REQUIRE(crops.samples > 0, "evaluate: jittered crops need a sample count");
+    total = static_cast<std::size_t>(crops.samples);
+    for (int done = 0; done < crops.samples; done += batch_size) {
+      tod::HostBatch b = *loader.next();
+      if (crops.samples - done < b.size) {  // keep exactly `samples`
+        const int keep = crops.samples - done;
+        tod::HostBatch cut = b;
+        cut.size = keep;
+        cut.sources.resize(static_cast<std::size_t>(keep));
+        b = std::move(cut);
+      }
+      f(b);
+    }
+    return {};
+  }
+  total = loader.frames();
+  while (auto b = loader.next()) f(*b);
+  return loader.stats().dropped_sources;
+}
+
+}  // namespace
+
+EvalReport evaluate(Context& ctx, KeyPoseModel& model, const tod::Dataset& data, const TrainConfig& config,
+                    int batch_size, const BatchCallback& progress, const EvalCrops& crops) {
+  const auto perms = tod::symmetric_permutations(model.spec().num_kp, config.model.sym);
+  EvalReport r;
+  double ms = 0;
+  std::size_t done = 0, samples = 0, total = 0;
+  r.dropped = for_each_batch(data, config, batch_size, crops, total, [&](const tod::HostBatch& b) {
+    Tape tape;
+    tape.set_enabled(false);
+    // A batch cut short (jittered crops) keeps its full image buffer: upload the first b.size.
+    const std::int64_t n = b.size;
+    const std::size_t values = static_cast<std::size_t>(n) * 6 * b.height * b.width;
+    const Tensor images = Tensor::from(ctx, {n, 6, b.height, b.width}, std::span<const float>(b.images.data(), values));
+    const auto out = model.forward(tape, make_var(images), false);
+    const std::vector<float> pred = out.uvd->value.download();
+    ms += ctx.stream().last_submit_ms();
+    score_batch(b, pred, model.spec(), perms, r.keypoints);
+    samples += static_cast<std::size_t>(n);
+    done += static_cast<std::size_t>(n);
+    if (progress) progress(done, total);
+  });
+  if (progress) progress(total, total);
+  r.ms_per_sample = samples ? ms / static_cast<double>(samples) : 0;
+  finish_report(r);
+  return r;
+}
+
+EvalReport evaluate_mean_baseline(const tod::Dataset& train, const tod::Dataset& data, const TrainConfig& config,
+                                  int num_kp, const EvalCrops& crops) {
+  ModelSpec spec = model_spec(config, num_kp);
+  tod::LoaderOptions o;
+  o.batch_size = 16;
+  o.training = false;
+  std::vector<double> mean(static_cast<std::size_t>(num_kp * 3));
+  std::size_t count = 0;
+  {
+    tod::Loader l(train, config, o);
+    while (auto b = l.next())
+      for (int s = 0; s < b->size; ++s) {
+        for (int j = 0; j < num_kp; ++j) {
+          const std::size_t at = static_cast<std::size_t>(s * num_kp + j) * 3;
+          const Eigen::Vector3d n = normalise_uvd({b->uvd[at], b->uvd[at + 1], b->uvd[at + 2]}, spec.crop_width,
+                                                  spec.crop_height);
+          for (int c = 0; c < 3; ++c) mean[static_cast<std::size_t>(j * 3 + c)] += n[c];
+        }
+        ++count;
+      }
+  }
+  KP_REQUIRE(count > 0, "baseline: no training sample");
+  for (auto& m : mean) m /= static_cast<double>(count);
+  const auto perms = tod::symmetric_permutations(num_kp, config.model.sym);
+  EvalReport r;
+  std::size_t total = 0;
+  r.dropped = for_each_batch(data, config, 16, crops, total, [&](const tod::HostBatch& b) {
+    std::vector<float> pred;
+    for (int s = 0; s < b.size; ++s)
+      for (double m : mean) pred.push_back(static_cast<float>(m));
+    score_batch(b, pred, spec, perms, r.keypoints);
+  });
+  finish_report(r);
+  return r;
+}
+
+nlohmann::json report_json(const EvalReport& r) {
+  auto summary = [](const MetricSummary& m) {
+    return nlohmann::json{{"samples", m.samples},         {"keypoints", m.keypoints},     {"mae_mm", m.mae_mm},
+                          {"under_2cm", m.under_2cm},     {"auc_10cm", m.auc_10cm},     {"uv_mae_px", m.uv_px},
+                          {"disparity_mae_px", m.disparity_px}};
+  };
+  nlohmann::json j{{"overall", summary(r.overall)}, {"ms_per_sample", r.ms_per_sample}, {"dropped", r.dropped}};
+  for (const auto& [o, m] : r.objects) j["objects"][o] = summary(m);
+  return j;
+}
+
+void plot_error_curves(const EvalReport& r, const std::filesystem::path& png) {
+  const int width = 720, height = 480, left = 70, right = 20, top = 40, bottom = 60;
+  cv::Mat img(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
+  const int pw = width - left - right, ph = height - top - bottom;
+  auto px = [&](double mm, double frac) {
+    return cv::Point(left + static_cast<int>(mm / kAucRangeMm * pw), top + ph - static_cast<int>(frac * ph));
+  };
+  for (int i = 0; i <= 10; ++i) {
+    cv::line(img, px(i * 10.0, 0), px(i * 10.0, 1), cv::Scalar(230, 230, 230), 1);
+    cv::line(img, px(0, i / 10.0), px(kAucRangeMm, i / 10.0), cv::Scalar(230, 230, 230), 1);
+    cv::putText(img, std::to_string(i), px(i * 10.0, 0) + cv::Point(-4, 18), cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1,
+                cv::LINE_AA);
+    char f[8];
+    std::snprintf(f, sizeof f, "%.1f", i / 10.0);
+    cv::putText(img, f, px(0, i / 10.0) + cv::Point(-36, 4), cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+  }
+  cv::rectangle(img, px(0, 1), px(kAucRangeMm, 0), cv::Scalar(0, 0, 0), 1);
+  cv::putText(img, "3D keypoint error (cm)", {left + pw / 2 - 90, height - 18}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1,
+              cv::LINE_AA);
+  cv::putText(img, "fraction of keypoints under the error", {left, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1,
+              cv::LINE_AA);
+  const cv::Scalar colours[] = {{200, 80, 0}, {0, 140, 255}, {40, 160, 40}, {0, 0, 200}, {160, 0, 160}, {120, 120, 0}};
+  auto curve = [&](const std::vector<KeypointResult>& ks, const cv::Scalar& c, int thick) {
+    std::vector<double> e;
+    for (const auto& k : ks) e.push_back(k.error_mm);
+    std::sort(e.begin(), e.end());
+    std::vector<cv::Point> pts;
+    for (int i = 0; i <= pw; ++i) {
+      const double t = kAucRangeMm * i / pw;
+      pts.push_back(px(t, e.empty() ? 0 : static_cast<double>(std::upper_bound(e.begin(), e.end(), t) - e.begin()) / e.size()));
+    }
+    cv::polylines(img, pts, false, c, thick, cv::LINE_AA);
+  };
+  int row = 0;
+  auto legend = [&](const std::string& name, const MetricSummary& m, const cv::Scalar& c) {
+    char text[160];
+    std::snprintf(text, sizeof text, "%s: MAE %.1f mm, <2cm %.0f%%, AUC %.3f", name.c_str(), m.mae_mm, 100 * m.under_2cm,
+                  m.auc_10cm);
+    const cv::Point at(left + pw - 330, top + ph - 20 - 20 * row++);
+    cv::line(img, at + cv::Point(-24, -5), at + cv::Point(-6, -5), c, 2, cv::LINE_AA);
+    cv::putText(img, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.42, {0, 0, 0}, 1, cv::LINE_AA);
+  };
+  int ci = 0;
+  if (r.objects.size() > 1) {
+    for (const auto& [o, m] : r.objects) {
+      std::vector<KeypointResult> ks;
+      for (const auto& k : r.keypoints)
+        if (object_of(k.source) == o) ks.push_back(k);
+      const cv::Scalar c = colours[(ci++) % 6];
+      curve(ks, c, 1);
+      legend(o, m, c);
+    }
+  }
+  curve(r.keypoints, cv::Scalar(0, 0, 0), 2);
+  legend("all", r.overall, cv::Scalar(0, 0, 0));
+  tod::write_image(png, img);
+}
+
+}  // namespace kp

@@ -1,0 +1,71 @@
+// Scoring keypoint predictions as the paper does: crops at the labelled centroid without dither,
+// per keypoint the 3D error between predicted and labelled camera-frame points, the 2D (u, v)
+// error and the disparity error in model-camera pixels; per object and overall the 3D mean
+// absolute error (mm), the share of keypoints under 2 cm, and the area under the cumulative 3D
+// error curve from 0 to 10 cm (1 = every keypoint exact). For a symmetric object each sample is
+// scored in its best keypoint order.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "keypose/data/loader.h"
+#include "keypose/model.h"
+
+namespace kp {
+
+struct KeypointResult {
+  std::string source;  // "<object>/<sequence>/<frame>"
+  int sample = 0;      // running number of the scored sample (a frame may be scored in several crops)
+  int keypoint = 0;
+  Eigen::Vector3d predicted_uvd, true_uvd;  // model image px (u, v) and disparity
+  Eigen::Vector3d predicted_xyz, true_xyz;  // left camera frame, metres
+  double error_mm = 0, uv_px = 0, disparity_px = 0;
+};
+
+struct MetricSummary {
+  int samples = 0, keypoints = 0;
+  double mae_mm = 0, under_2cm = 0, auc_10cm = 0, uv_px = 0, disparity_px = 0;
+};
+
+struct EvalReport {
+  MetricSummary overall;
+  std::map<std::string, MetricSummary> objects;
+  std::vector<KeypointResult> keypoints;
+  std::vector<std::string> dropped;  // frames the edge rule left out
+  double ms_per_sample = 0;          // submit wall time of the forward passes
+};
+
+std::string object_of(const std::string& source);
+MetricSummary summarize(const std::vector<KeypointResult>& r);
+// Scores normalised predictions pred [n, K, 3] of a batch (best permutation per sample).
+void score_batch(const tod::HostBatch& b, const std::vector<float>& pred, const ModelSpec& spec,
+                 const std::vector<std::vector<int>>& perms, std::vector<KeypointResult>& out);
+void finish_report(EvalReport& r);
+
+// Which crops to score. The paper's protocol (default): every frame once, at its labelled
+// centroid. `jittered`: `samples` training-style crops (dither, rotation, photometric changes)
+// drawn with `seed`, for data too small to hold out frames (tests, quick checks).
+struct EvalCrops {
+  bool jittered = false;
+  int samples = 0;
+  std::uint64_t seed = 0;
+};
+
+using BatchCallback = std::function<void(std::size_t done, std::size_t total)>;
+EvalReport evaluate(Context& ctx, KeyPoseModel& model, const tod::Dataset& data, const TrainConfig& config,
+                    int batch_size, const BatchCallback& progress = {}, const EvalCrops& crops = {});
+// The baseline a model must beat: every sample predicted as the mean normalised target of the
+// centroid crops of `train`.
+EvalReport evaluate_mean_baseline(const tod::Dataset& train, const tod::Dataset& data, const TrainConfig& config,
+                                  int num_kp, const EvalCrops& crops = {});
+
+nlohmann::json report_json(const EvalReport& r);
+// The cumulative distribution of 3D errors (0-10 cm), one curve per object and overall, as a PNG.
+void plot_error_curves(const EvalReport& r, const std::filesystem::path& png);
+
+}  // namespace kp

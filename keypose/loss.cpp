@@ -1,0 +1,151 @@
+#include "keypose/loss.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine/error.h"
+
+namespace kp {
+
+namespace {
+
+double ramp(const std::vector<double>& steps, std::int64_t step) {
+  const double a = steps.at(0), b = steps.at(1);
+  if (b <= a) return step >= a ? 1.0 : 0.0;
+  return std::clamp((static_cast<double>(step) - a) / (b - a), 0.0, 1.0);
+}
+
+Eigen::Matrix4d mat(const std::vector<float>& v, std::size_t at) {
+  Eigen::Matrix4d m;
+  for (int i = 0; i < 16; ++i) m(i / 4, i % 4) = v[at + static_cast<std::size_t>(i)];
+  return m;
+}
+
+}  // namespace
+
+LossWeights loss_weights(const ModelConfig& m, std::int64_t step) {
+  return {static_cast<float>(m.loss_kp * ramp(m.loss_kp_step, step)),
+          static_cast<float>(m.loss_proj * ramp(m.loss_proj_step, step)), static_cast<float>(m.loss_prob)};
+}
+
+Eigen::Vector3d normalise_uvd(const Eigen::Vector3d& p, int w, int h) {
+  return {2.0 * p.x() / w - 1.0, 2.0 * p.y() / h - 1.0, p.z() / w};
+}
+
+Eigen::Vector3d pixel_uvd(const Eigen::Vector3d& n, int w, int h) {
+  return {(n.x() + 1.0) * w / 2.0, (n.y() + 1.0) * h / 2.0, n.z() * w};
+}
+
+LossTargets loss_targets(Context& ctx, const tod::HostBatch& b, const ModelSpec& spec,
+                         const std::vector<std::vector<int>>& perms) {
+  const std::int64_t n = b.size, k = b.num_kp, p = static_cast<std::int64_t>(perms.size()), v = tod::kProjViews;
+  const int w = spec.crop_width, h = spec.crop_height;
+  KP_REQUIRE(k == spec.num_kp, "loss: the batch has ", k, " keypoints, the model ", spec.num_kp);
+  KP_REQUIRE(b.width == w && b.height == h, "loss: crops of ", b.width, "x", b.height, ", the model takes ", w, "x", h);
+  KP_REQUIRE(p >= 1, "loss: no keypoint permutations");
+  LossTargets t;
+  t.n = n;
+  t.perms = p;
+  std::vector<float> uvd, uvd_w, maps, puv, pw;
+  // Normalised crop uvd -> pixel crop uvd; and view (u, v) scaled by (2/W, 2/H).
+  Eigen::Matrix4d to_px = Eigen::Matrix4d::Identity(), scale = Eigen::Matrix4d::Identity();
+  to_px(0, 0) = w / 2.0;
+  to_px(0, 3) = w / 2.0;
+  to_px(1, 1) = h / 2.0;
+  to_px(1, 3) = h / 2.0;
+  to_px(2, 2) = w;
+  scale(0, 0) = 2.0 / w;
+  scale(1, 1) = 2.0 / h;
+  for (std::int64_t s = 0; s < n; ++s) {
+    const auto us = static_cast<std::size_t>(s);
+    const Eigen::Matrix4d crop = mat(b.crop_to_camera, us * 16), world = mat(b.to_world, us * 16);
+    int valid = 0;
+    for (std::int64_t i = 0; i < v; ++i) valid += b.proj_valid[us * v + static_cast<std::size_t>(i)] > 0;
+    for (std::int64_t i = 0; i < v; ++i) {
+      const Eigen::Matrix4d m = scale * mat(b.proj, (us * v + static_cast<std::size_t>(i)) * 16) * world * crop * to_px;
+      for (int e = 0; e < 16; ++e) maps.push_back(static_cast<float>(m(e / 4, e % 4)));
+    }
+    for (const auto& perm : perms) {
+      for (std::int64_t j = 0; j < k; ++j) {
+        const auto src = us * k + static_cast<std::size_t>(perm[static_cast<std::size_t>(j)]);
+        const Eigen::Vector3d px(b.uvd[src * 3], b.uvd[src * 3 + 1], b.uvd[src * 3 + 2]);
+        const Eigen::Vector3d nu = normalise_uvd(px, w, h);
+        for (int c = 0; c < 3; ++c) {
+          uvd.push_back(static_cast<float>(nu[c]));
+          uvd_w.push_back(b.visible[src]);
+        }
+      }
+      for (std::int64_t i = 0; i < v; ++i) {
+        const auto vi = us * v + static_cast<std::size_t>(i);
+        for (std::int64_t j = 0; j < k; ++j) {
+          const auto src = vi * k + static_cast<std::size_t>(perm[static_cast<std::size_t>(j)]);
+          const float weight = valid ? b.proj_valid[vi] * b.proj_visible[src] / static_cast<float>(valid) : 0.0f;
+          puv.push_back(static_cast<float>(2.0 * b.proj_uv[src * 2] / w));
+          puv.push_back(static_cast<float>(2.0 * b.proj_uv[src * 2 + 1] / h));
+          pw.push_back(weight);
+          pw.push_back(weight);
+        }
+      }
+    }
+  }
+  t.uvd = Tensor::from(ctx, {n * p, k * 3}, uvd);
+  t.uvd_weight = Tensor::from(ctx, {n * p, k * 3}, uvd_w);
+  t.proj_maps = Tensor::from(ctx, {n, v, 4, 4}, maps);
+  t.proj_uv = Tensor::from(ctx, {n * p, v * k * 2}, puv);
+  t.proj_weight = Tensor::from(ctx, {n * p, v * k * 2}, pw);
+  if (!spec.regression) {
+    for (const auto& perm : perms) {
+      std::vector<float> loc(static_cast<std::size_t>(n * k * h * w));
+      for (std::int64_t s = 0; s < n; ++s)
+        for (std::int64_t j = 0; j < k; ++j) {
+          const auto src = static_cast<std::size_t>(s * k + perm[static_cast<std::size_t>(j)]);
+          const double u0 = b.uvd[src * 3], v0 = b.uvd[src * 3 + 1], vis = b.visible[src];
+          float* out = loc.data() + static_cast<std::size_t>((s * k + j) * h * w);
+          for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+              const double r2 = (x - u0) * (x - u0) + (y - v0) * (y - v0);
+              out[y * w + x] = static_cast<float>(vis * (1.0 - std::exp(-r2 / (2 * kLocalitySigma * kLocalitySigma))));
+            }
+        }
+      t.locality.push_back(Tensor::from(ctx, {n, k, h, w}, loc));
+    }
+  }
+  return t;
+}
+
+namespace {
+// sum over each row of weight * (a - b)^2, per row: [rows].
+Var weighted_squares(Tape& tape, const Var& a, const Tensor& target, const Tensor& weight) {
+  Var diff = fn::sub(tape, a, make_var(target));
+  return fn::row_sum(tape, fn::mul(tape, fn::mul(tape, diff, diff), make_var(weight)), target.dim(1));
+}
+}  // namespace
+
+Loss keypose_loss(Tape& tape, const KeyPoseModel::Output& out, const LossTargets& t, const LossWeights& w) {
+  const Tensor& pred = out.uvd->value;
+  KP_REQUIRE(pred.shape().rank() == 3 && pred.dim(0) == t.n, "loss: predictions ", pred.shape().str(), " for ", t.n,
+             " samples");
+  const std::int64_t n = t.n, p = t.perms, k = pred.dim(1);
+  Loss l;
+  // Keypoints: every sample's prediction against each permutation of its labels.
+  Var flat = fn::reshape(tape, out.uvd, {n, k * 3});
+  Var tiled = fn::reshape(tape, fn::tile(tape, flat, p), {n * p, k * 3});
+  l.kp = weighted_squares(tape, tiled, t.uvd, t.uvd_weight);
+  // Projection into the other views.
+  const std::int64_t vk2 = t.proj_uv.dim(1);
+  Var proj = fn::reshape(tape, fn::project_points(tape, t.proj_maps, out.uvd), {n, vk2});
+  l.proj = weighted_squares(tape, fn::reshape(tape, fn::tile(tape, proj, p), {n * p, vk2}), t.proj_uv, t.proj_weight);
+  l.per_sample = fn::add(tape, fn::scale(tape, l.kp, w.kp), fn::scale(tape, l.proj, w.proj));
+  if (out.prob) {
+    std::vector<Var> per_perm;
+    for (const auto& map : t.locality)
+      per_perm.push_back(fn::reshape(tape, fn::row_sum(tape, fn::expect_map(tape, out.prob, make_var(map)), k), {n, 1, 1, 1}));
+    l.prob = fn::reshape(tape, p == 1 ? per_perm[0] : fn::concat_channels(tape, per_perm), {n * p});
+    l.per_sample = fn::add(tape, l.per_sample, fn::scale(tape, l.prob, w.prob));
+  }
+  Var best = p == 1 ? l.per_sample : fn::row_min(tape, fn::reshape(tape, l.per_sample, {n, p}));
+  l.total = fn::scale(tape, fn::sum(tape, best), 1.0f / static_cast<float>(n));
+  return l;
+}
+
+}  // namespace kp

@@ -1,0 +1,49 @@
+// The KeyPose training losses, on the device, per sample and per symmetric permutation of the
+// keypoints, the minimum over permutations taken per sample (an object symmetric under swapping
+// keypoints scores its best order):
+//  - keypoints: sum over keypoints of the squared error of normalised (u, v, d), i.e. u scaled by
+//    2/W, v by 2/H, d by 1/W, weighted by visibility;
+//  - projection: the predicted keypoints taken to the world and into each of the first 5
+//    proj_targets views, squared error of (u, v) with the same scaling, mean over the real views;
+//  - locality (integral head): sum over pixels of p * (1 - exp(-r^2 / 2 sigma^2)), sigma 20 px,
+//    r the distance to the labelled keypoint;
+// weighted by loss_kp, loss_proj, loss_prob, each ramped in linearly over its [start, end] steps.
+// (The L2 on conv kernels is the optimizer's weight decay.)
+#pragma once
+
+#include <vector>
+
+#include "keypose/data/batch.h"
+#include "keypose/model.h"
+
+namespace kp {
+
+struct LossWeights {
+  float kp = 1, proj = 0, prob = 0;
+};
+LossWeights loss_weights(const ModelConfig& m, std::int64_t step);
+
+inline constexpr double kLocalitySigma = 20.0;
+
+struct LossTargets {
+  std::int64_t n = 0, perms = 1;
+  Tensor uvd, uvd_weight;       // [n*P, K*3] normalised targets per permutation, visibility weights
+  Tensor proj_maps;             // [n, 5, 4, 4]: normalised crop uvd -> scaled view (u, v) (homogeneous)
+  Tensor proj_uv, proj_weight;  // [n*P, 5*K*2]
+  std::vector<Tensor> locality; // per permutation [n, K, H, W] (integral head only)
+};
+LossTargets loss_targets(Context& ctx, const tod::HostBatch& batch, const ModelSpec& spec,
+                         const std::vector<std::vector<int>>& perms);
+
+struct Loss {
+  Var total;                    // [1]: mean over samples of the per-sample minimum
+  Var kp, proj, prob;           // [n*P] unweighted terms (prob null without an integral head)
+  Var per_sample;               // [n*P] weighted sums
+};
+Loss keypose_loss(Tape& tape, const KeyPoseModel::Output& out, const LossTargets& t, const LossWeights& w);
+
+// Pixels <-> normalised units for a crop of width w and height h.
+Eigen::Vector3d normalise_uvd(const Eigen::Vector3d& uvd_px, int w, int h);
+Eigen::Vector3d pixel_uvd(const Eigen::Vector3d& uvd_n, int w, int h);
+
+}  // namespace kp

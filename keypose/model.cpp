@@ -1,0 +1,191 @@
+#include "keypose/model.h"
+
+#include <random>
+
+#include "engine/error.h"
+
+namespace kp {
+
+const char* fusion_name(Fusion f) { return f == Fusion::early ? "early" : f == Fusion::late ? "late" : "mono"; }
+
+ModelSpec model_spec(const TrainConfig& c, int num_kp) {
+  KP_REQUIRE(num_kp >= 1, "model: the number of keypoints must be positive, got ", num_kp);
+  const ModelConfig& m = c.model;
+  ModelSpec s;
+  s.num_kp = num_kp;
+  s.channels = m.num_filters;
+  s.dilations = trunk_dilations(m);
+  s.regression = m.use_regress;
+  s.fusion = !m.use_stereo ? Fusion::mono : m.late_fusion ? Fusion::late : Fusion::early;
+  s.bn_momentum = static_cast<float>(m.bn_momentum);
+  s.bn_eps = static_cast<float>(m.bn_eps);
+  s.bn_scale = m.bn_scale;
+  s.crop_width = m.crop_width;
+  s.crop_height = m.crop_height;
+  s.crop_offset = m.crop_offset;
+  return s;
+}
+
+KeyPoseModel::KeyPoseModel(Context& ctx, const ModelSpec& spec, std::uint64_t seed) : spec_(spec) {
+  KP_REQUIRE(!spec.dilations.empty() && spec.channels >= 1, "model: needs at least one trunk layer and one channel");
+  std::mt19937 rng(static_cast<std::uint32_t>(seed));
+  auto conv_bn = [&](const std::string& name, std::int64_t cin, std::int64_t cout, int k, int d) {
+    return ConvBn{name, nn::Conv2d(ctx, name + ".conv", cin, cout, k, d, false, rng),
+                  nn::BatchNorm2d(ctx, name + ".bn", cout, spec.bn_scale, spec.bn_momentum, spec.bn_eps)};
+  };
+  auto out_conv = [&](const std::string& name, std::int64_t cin, std::int64_t cout, int k) {
+    return ConvBn{name, nn::Conv2d(ctx, name + ".conv", cin, cout, k, 1, true, rng), std::nullopt};
+  };
+  std::int64_t cin = spec.fusion == Fusion::early ? 6 : 3;
+  for (std::size_t i = 0; i < spec.dilations.size(); ++i) {
+    trunk_.push_back(conv_bn("trunk." + std::to_string(i), cin, spec.channels, 3, spec.dilations[i]));
+    cin = spec.channels;
+  }
+  const std::int64_t k = spec.num_kp;
+  if (spec.regression) {
+    head_.push_back(conv_bn("head.fc1", spec.channels, spec.head_channels, 1, 1));
+    head_.push_back(conv_bn("head.fc2", spec.head_channels, spec.head_channels, 1, 1));
+    head_.push_back(out_conv("head.out", spec.head_channels, (spec.fusion == Fusion::late ? 2 : 3) * k, 1));
+  } else {
+    head_.push_back(out_conv("head.prob", spec.channels, k, 3));
+    if (spec.fusion != Fusion::late) head_.push_back(out_conv("head.disp", spec.channels, k, 3));
+  }
+}
+
+Var KeyPoseModel::block(Tape& tape, ConvBn& l, const Var& x, bool training) const {
+  Var y = l.conv.forward(tape, x);
+  if (!l.bn) return y;
+  return fn::leaky_relu(tape, l.bn->forward(tape, y, training), 0.1f);
+}
+
+Var KeyPoseModel::trunk(Tape& tape, const Var& x, bool training) {
+  Var y = x;
+  for (auto& l : trunk_) y = block(tape, l, y, training);
+  return y;
+}
+
+KeyPoseModel::HeadOut KeyPoseModel::head(Tape& tape, const Var& f, bool training) {
+  const std::int64_t n = f->value.dim(0), k = spec_.num_kp;
+  HeadOut h;
+  if (spec_.regression) {
+    Var y = f;
+    for (auto& l : head_) y = block(tape, l, y, training);
+    // [n, 3K] (or 2K): per keypoint u, v (, d), already normalised.
+    Var mean = fn::spatial_mean(tape, y);
+    const std::int64_t per = spec_.fusion == Fusion::late ? 2 : 3;
+    Var kp = fn::reshape(tape, mean, {n * k, per, 1, 1});
+    h.uv = fn::slice_channels(tape, kp, 0, 2);
+    if (per == 3) h.d = fn::slice_channels(tape, kp, 2, 1);
+    return h;
+  }
+  h.prob = fn::spatial_softmax(tape, block(tape, head_[0], f, training));
+  const float w = static_cast<float>(spec_.crop_width), hh = static_cast<float>(spec_.crop_height);
+  h.uv = fn::channel_affine(tape, fn::reshape(tape, fn::expect_grid(tape, h.prob), {n * k, 2, 1, 1}), {2 / w, 2 / hh},
+                            {-1, -1});
+  if (head_.size() > 1)
+    h.d = fn::reshape(tape, fn::expect_map(tape, h.prob, block(tape, head_[1], f, training)), {n * k, 1, 1, 1});
+  return h;
+}
+
+KeyPoseModel::Output KeyPoseModel::forward(Tape& tape, const Var& images, bool training) {
+  const Tensor& im = images->value;
+  KP_REQUIRE(im.shape().rank() == 4 && im.dim(1) == 6 && im.dim(2) == spec_.crop_height && im.dim(3) == spec_.crop_width,
+             "model: input of shape ", im.shape().str(), "; this model takes [n, 6, ", spec_.crop_height, ", ",
+             spec_.crop_width, "] (left and right crops)");
+  const std::int64_t n = im.dim(0), k = spec_.num_kp;
+  Output out;
+  if (spec_.fusion == Fusion::late) {
+    // One trunk and head, run on each image; disparity from the u difference:
+    // d = u_left - u_right + offset (crop px), i.e. d_n = (uL_n - uR_n)/2 + offset/W.
+    HeadOut l = head(tape, trunk(tape, fn::slice_channels(tape, images, 0, 3), training), training);
+    HeadOut r = head(tape, trunk(tape, fn::slice_channels(tape, images, 3, 3), training), training);
+    Var du = fn::sub(tape, fn::slice_channels(tape, l.uv, 0, 1), fn::slice_channels(tape, r.uv, 0, 1));
+    Var d = fn::channel_affine(tape, du, {0.5f}, {static_cast<float>(spec_.crop_offset) / spec_.crop_width});
+    out.uvd = fn::reshape(tape, fn::concat_channels(tape, {l.uv, d}), {n, k, 3});
+    out.prob = l.prob;
+    return out;
+  }
+  Var x = spec_.fusion == Fusion::mono ? fn::slice_channels(tape, images, 0, 3) : images;
+  HeadOut h = head(tape, trunk(tape, x, training), training);
+  out.uvd = fn::reshape(tape, fn::concat_channels(tape, {h.uv, h.d}), {n, k, 3});
+  out.prob = h.prob;
+  return out;
+}
+
+void KeyPoseModel::init_output_bias(const std::vector<float>& mean) {
+  const std::size_t k = static_cast<std::size_t>(spec_.num_kp);
+  KP_REQUIRE(mean.size() == 3 * k, "init_output_bias: ", mean.size(), " values for ", k, " keypoints (need 3 each)");
+  std::vector<float> b;
+  if (spec_.regression) {
+    for (std::size_t j = 0; j < k; ++j)
+      for (std::size_t c = 0; c < (spec_.fusion == Fusion::late ? 2u : 3u); ++c) b.push_back(mean[j * 3 + c]);
+    head_.back().conv.bias->value.upload(b);
+  } else if (head_.size() > 1) {
+    for (std::size_t j = 0; j < k; ++j) b.push_back(mean[j * 3 + 2]);
+    head_[1].conv.bias->value.upload(b);
+  }
+}
+
+std::vector<Parameter> KeyPoseModel::parameters(float decay) const {
+  std::vector<Parameter> p;
+  for (const auto* group : {&trunk_, &head_})
+    for (const auto& l : *group) {
+      p.push_back({l.conv.weight, decay});
+      if (l.conv.bias) p.push_back({l.conv.bias, 0});
+      if (l.bn) {
+        if (l.bn->gamma) p.push_back({l.bn->gamma, 0});
+        p.push_back({l.bn->beta, 0});
+      }
+    }
+  return p;
+}
+
+std::vector<std::pair<std::string, Tensor>> KeyPoseModel::state() const {
+  std::vector<std::pair<std::string, Tensor>> s;
+  for (const auto* group : {&trunk_, &head_})
+    for (const auto& l : *group) {
+      s.emplace_back(l.conv.weight->name, l.conv.weight->value);
+      if (l.conv.bias) s.emplace_back(l.conv.bias->name, l.conv.bias->value);
+      if (l.bn) {
+        if (l.bn->gamma) s.emplace_back(l.bn->gamma->name, l.bn->gamma->value);
+        s.emplace_back(l.bn->beta->name, l.bn->beta->value);
+        s.emplace_back(l.name + ".bn.running_mean", l.bn->state.running_mean);
+        s.emplace_back(l.name + ".bn.running_var", l.bn->state.running_var);
+      }
+    }
+  return s;
+}
+
+std::vector<LayerInfo> KeyPoseModel::summary(std::int64_t n) const {
+  const std::int64_t h = spec_.crop_height, w = spec_.crop_width, k = spec_.num_kp;
+  std::vector<LayerInfo> rows;
+  const std::string twice = spec_.fusion == Fusion::late ? " (x2, shared)" : "";
+  rows.push_back({"input", Shape{n, 6, h, w}, 0, 0});
+  auto add = [&](const ConvBn& l, const Shape& out, const std::string& note) {
+    LayerInfo r{l.name + note, out, l.conv.weight->value.numel(), 0};
+    if (l.conv.bias) r.trainable += l.conv.bias->value.numel();
+    if (l.bn) {
+      r.trainable += l.bn->beta->value.numel() + (l.bn->gamma ? l.bn->gamma->value.numel() : 0);
+      r.non_trainable += 2 * l.bn->beta->value.numel();
+    }
+    rows.push_back(r);
+  };
+  for (const auto& l : trunk_) add(l, {n, spec_.channels, h, w}, twice);
+  if (spec_.regression) {
+    add(head_[0], {n, spec_.head_channels, h, w}, twice);
+    add(head_[1], {n, spec_.head_channels, h, w}, twice);
+    add(head_[2], {n, head_[2].conv.weight->value.dim(0), h, w}, twice);
+    rows.push_back({"head.spatial_mean" + twice, Shape{n, head_[2].conv.weight->value.dim(0)}, 0, 0});
+  } else {
+    add(head_[0], {n, k, h, w}, twice);
+    rows.push_back({"head.softmax + expected uv" + twice, Shape{n, k, 2}, 0, 0});
+    if (head_.size() > 1) {
+      add(head_[1], {n, k, h, w}, "");
+      rows.push_back({"head.expected disparity", Shape{n, k}, 0, 0});
+    }
+  }
+  rows.push_back({"output uvd", Shape{n, k, 3}, 0, 0});
+  return rows;
+}
+
+}  // namespace kp

@@ -1,0 +1,90 @@
+// The KeyPose network (Liu et al., CVPR 2020) on the engine: a trunk of dilated 3x3 convolutions,
+// each followed by batch norm and leaky ReLU 0.1, and one of two heads:
+//  - regression: 1x1 conv 64 -> BN -> LReLU -> 1x1 64 -> BN -> LReLU -> 1x1 to 3K (with bias)
+//    -> spatial mean;
+//  - integral: 3x3 conv to K maps -> spatial softmax -> expected (u, v); 3x3 conv to K disparity
+//    maps -> their expectation under the same probabilities.
+// Fusion: early (left and right stacked as 6 input channels, the paper's model), late (one trunk
+// run on each image, u and v per image, disparity from the u difference), mono (left image only).
+//
+// The network predicts normalised keypoints: u_n = 2u/W - 1, v_n = 2v/H - 1 (crop pixels),
+// d_n = d/W (disparity in model-camera pixels), so the reference's loss scaling (u by 2/W, v by
+// 2/H, d by 1/W) is plain squared error in these units.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/layers.h"
+#include "keypose/data/config.h"
+
+namespace kp {
+
+enum class Fusion { early, late, mono };
+const char* fusion_name(Fusion f);
+
+struct ModelSpec {
+  int num_kp = 2;
+  int channels = 48;
+  std::vector<int> dilations;
+  bool regression = true;
+  Fusion fusion = Fusion::early;
+  float bn_momentum = 0.999f, bn_eps = 1e-8f;
+  bool bn_scale = false;
+  int crop_width = 180, crop_height = 120, crop_offset = 30;
+  int head_channels = 64;
+};
+
+ModelSpec model_spec(const TrainConfig& config, int num_kp);
+
+struct LayerInfo {
+  std::string name;
+  Shape output;
+  std::int64_t trainable = 0, non_trainable = 0;
+};
+
+class KeyPoseModel {
+ public:
+  KeyPoseModel(Context& ctx, const ModelSpec& spec, std::uint64_t seed);
+
+  struct Output {
+    Var uvd;   // [n, K, 3] normalised (see above)
+    Var prob;  // [n, K, H, W] the integral head's left-image probabilities; null for regression
+  };
+  // images [n, 6, H, W]: left RGB then right RGB, normalised.
+  Output forward(Tape& tape, const Var& images, bool training);
+
+  const ModelSpec& spec() const { return spec_; }
+  // Starts the output biases at the mean target, mean_uvd [K * 3] normalised (u, v, d per
+  // keypoint): the network then begins as the predict-the-mean baseline and learns the rest.
+  // Sets what the head has a bias for: all of u, v, d (regression), the disparity maps
+  // (integral), u and v (late-fusion regression).
+  void init_output_bias(const std::vector<float>& mean_uvd);
+  // Trainable tensors; conv kernels get `kernel_decay` (loss += decay * sum w^2).
+  std::vector<Parameter> parameters(float kernel_decay) const;
+  // Every tensor of the model by name, running statistics included (what a checkpoint stores).
+  std::vector<std::pair<std::string, Tensor>> state() const;
+  // The layer table for a batch of n.
+  std::vector<LayerInfo> summary(std::int64_t n) const;
+
+ private:
+  struct ConvBn {
+    std::string name;
+    nn::Conv2d conv;
+    std::optional<nn::BatchNorm2d> bn;  // none on output convs
+  };
+  Var block(Tape& tape, ConvBn& l, const Var& x, bool training) const;
+  Var trunk(Tape& tape, const Var& x, bool training);
+  // One image's head outputs: uv_n [n*K, 2, 1, 1] and (early/mono) d_n [n*K, 1, 1, 1], prob.
+  struct HeadOut {
+    Var uv, d, prob;
+  };
+  HeadOut head(Tape& tape, const Var& features, bool training);
+
+  ModelSpec spec_;
+  std::vector<ConvBn> trunk_, head_;
+};
+
+}  // namespace kp

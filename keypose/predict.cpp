@@ -1,0 +1,101 @@
+#include "keypose/predict.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include "engine/error.h"
+#include "keypose/data/batch.h"
+#include "keypose/data/model_camera.h"
+#include "keypose/loss.h"
+
+namespace kp {
+
+Eigen::Vector2d box_center(double x, double y, double w, double h) {
+  KP_REQUIRE(w > 0 && h > 0, "box ", x, ",", y, ",", w, ",", h, ": width and height must be positive");
+  return {x + w / 2, y + h / 2};
+}
+
+Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc, const PredictRequest& req,
+                   const CadModel* cad) {
+  const auto& cam = req.camera;
+  KP_REQUIRE(!req.left.empty() && !req.right.empty(), "predict: missing left or right image");
+  KP_REQUIRE(req.left.size() == req.right.size(), "predict: the left image is ", req.left.cols, "x", req.left.rows,
+             ", the right ", req.right.cols, "x", req.right.rows);
+  KP_REQUIRE(req.left.cols == cam.resx && req.left.rows == cam.resy, "predict: the camera file describes ", cam.resx, "x",
+             cam.resy, " images but the images are ", req.left.cols, "x", req.left.rows,
+             "; give the data_params.pbtxt of the camera that took them");
+  const ModelSpec& spec = model.spec();
+  const tod::ResizePlan plan = tod::plan_resize(cam, mc);
+  const cv::Mat left = tod::resize_image(req.left, plan), right = tod::resize_image(req.right, plan);
+  const tod::CameraModel mcam = tod::resize_camera(cam, plan);
+  const tod::CropSpec cs{spec.crop_width, spec.crop_height, spec.crop_offset, 0};
+  Prediction p;
+  p.crop = tod::crop_window(plan.u(req.center.x()), plan.v(req.center.y()), cs);
+  const std::string why = tod::crop_problem(p.crop, left.cols, left.rows, 0);
+  KP_REQUIRE(why.empty(), "predict: a crop centred at (", req.center.x(), ", ", req.center.y(),
+             ") does not fit in the image: ", why, "; the object must be farther from the image edge");
+  cv::Mat lc, rc;
+  tod::extract_crops(left, right, p.crop, lc, rc);
+  std::vector<float> planes(static_cast<std::size_t>(6 * spec.crop_width * spec.crop_height));
+  tod::write_input_planes(lc, rc, planes.data());
+
+  Tape tape;
+  tape.set_enabled(false);
+  ctx.flush();
+  const bool was = ctx.stream().profiling();
+  ctx.stream().set_profiling(true);
+  const auto out = model.forward(tape, make_var(Tensor::from(ctx, {1, 6, spec.crop_height, spec.crop_width}, planes)), false);
+  const std::vector<float> uvd = out.uvd->value.download();
+  for (const auto& d : ctx.stream().last_profile()) p.device_ms += d.ms;
+  if (ctx.stream().last_profile().empty()) p.device_ms = ctx.stream().last_submit_ms();
+  ctx.stream().set_profiling(was);
+
+  for (int k = 0; k < spec.num_kp; ++k) {
+    const auto at = static_cast<std::size_t>(k * 3);
+    const Eigen::Vector3d crop_px = pixel_uvd({uvd[at], uvd[at + 1], uvd[at + 2]}, spec.crop_width, spec.crop_height);
+    KeypointPrediction kp;
+    kp.uvd_model = crop_px + Eigen::Vector3d(p.crop.left_x, p.crop.top, 0);
+    kp.xyz = mcam.uvd_to_xyz(kp.uvd_model);
+    // Back through the resize: u = (u' + 0.5 + crop_x) / s - 0.5; disparity scales with fx.
+    kp.uvd_image = {(kp.uvd_model.x() + 0.5 + plan.crop_x) / plan.scale - 0.5,
+                    (kp.uvd_model.y() + 0.5 + plan.crop_y) / plan.scale - 0.5, kp.uvd_model.z() / plan.scale};
+    p.keypoints.push_back(kp);
+  }
+  p.crop_in_image = cv::Rect2d((p.crop.left_x + 0.5 + plan.crop_x) / plan.scale - 0.5,
+                               (p.crop.top + 0.5 + plan.crop_y) / plan.scale - 0.5, p.crop.width / plan.scale,
+                               p.crop.height / plan.scale);
+  if (cad) {
+    std::vector<Eigen::Vector3d> pts;
+    for (const auto& k : p.keypoints) pts.push_back(k.xyz);
+    p.pose = fit_pose(*cad, pts);
+  }
+  return p;
+}
+
+cv::Mat draw_prediction(const PredictRequest& req, const Prediction& p, const CadModel* cad) {
+  cv::Mat img = req.left.clone();
+  const auto& cam = req.camera;
+  if (cad && p.pose) {
+    const Eigen::Matrix4d& t = p.pose->object_to_camera;
+    for (const auto& s : cad->surface) {
+      const Eigen::Vector3d c = t.topLeftCorner<3, 3>() * s + t.topRightCorner<3, 1>();
+      if (c.z() <= 0) continue;
+      const cv::Point2d q(cam.fx * c.x() / c.z() + cam.cx, cam.fy * c.y() / c.z() + cam.cy);
+      cv::circle(img, q, 1, cv::Scalar(255, 200, 0), cv::FILLED, cv::LINE_AA);
+    }
+  }
+  cv::rectangle(img, p.crop_in_image, cv::Scalar(0, 220, 0), 2, cv::LINE_AA);
+  const cv::Scalar colours[] = {{0, 0, 255}, {0, 255, 255}, {255, 0, 255}, {0, 128, 255}};
+  for (std::size_t i = 0; i < p.keypoints.size(); ++i) {
+    const auto& k = p.keypoints[i];
+    const cv::Point2d q(k.uvd_image.x(), k.uvd_image.y());
+    const cv::Scalar c = colours[i % 4];
+    cv::circle(img, q, 7, c, 2, cv::LINE_AA);
+    char text[96];
+    std::snprintf(text, sizeof text, "%zu: %.3f %.3f %.3f m", i, k.xyz.x(), k.xyz.y(), k.xyz.z());
+    cv::putText(img, text, q + cv::Point2d(10, -8), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+    cv::putText(img, text, q + cv::Point2d(10, -8), cv::FONT_HERSHEY_SIMPLEX, 0.55, c, 1, cv::LINE_AA);
+  }
+  return img;
+}
+
+}  // namespace kp

@@ -1,0 +1,184 @@
+#include "keypose/trainer.h"
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+
+#include "engine/error.h"
+#include "keypose/batch_tensors.h"
+#include "keypose/checkpoint.h"
+#include "keypose/data/targets.h"
+#include "keypose/loss.h"
+
+namespace kp {
+
+namespace fs = std::filesystem;
+
+double learning_rate_at(const TrainConfig& c, std::int64_t step) {
+  const auto& lr = c.learning_rate;
+  const double start = lr[0], end = lr[1];
+  const std::size_t m = lr.size() - 3;  // values after lr0
+  // lr0 up to `start`, then linear between the values, spaced evenly up to `end`, then the last.
+  if (m == 0 || step <= start) return lr[2];
+  if (step >= end) return lr.back();
+  const double span = (end - start) / static_cast<double>(m);
+  const double pos = (static_cast<double>(step) - start) / span;  // 0..m
+  const std::size_t i = std::min<std::size_t>(static_cast<std::size_t>(pos), m - 1);
+  const double f = pos - static_cast<double>(i);
+  return lr[2 + i] + f * (lr[3 + i] - lr[2 + i]);
+}
+
+float kernel_decay(const TrainConfig& c) { return static_cast<float>(c.model.loss_reg * 1e-3); }
+
+namespace {
+
+int dataset_keypoints(const tod::Dataset& d, const char* what) {
+  const int k = d.sequences.front().params.num_kp;
+  for (const auto& s : d.sequences)
+    KP_REQUIRE(s.params.num_kp == k, what, ": ", s.dir.string(), " has ", s.params.num_kp, " keypoints, ",
+               d.sequences.front().dir.string(), " has ", k, "; one model needs one keypoint count");
+  return k;
+}
+
+double mean(const std::vector<float>& v) {
+  double s = 0;
+  for (float x : v) s += x;
+  return v.empty() ? 0 : s / static_cast<double>(v.size());
+}
+
+void log_line(const fs::path& out, const nlohmann::json& j) {
+  std::ofstream f(out / "train_log.jsonl", std::ios::app);
+  if (f) f << j.dump() << "\n";
+}
+
+}  // namespace
+
+TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o, const TrainCallbacks& cb) {
+  KP_REQUIRE(!o.data.empty(), "train: no training data given");
+  KP_REQUIRE(!o.out.empty(), "train: no output folder given");
+  auto say = [&](const std::string& s) {
+    if (cb.message) cb.message(s);
+  };
+  TrainConfig config = given;
+  std::int64_t start = 0;
+  std::optional<Checkpoint> resumed;
+  if (o.resume) {
+    KP_REQUIRE(fs::exists(o.out / "model.json"), "train --resume: ", (o.out / "model.json").string(),
+               " is missing; there is no checkpoint to resume");
+    resumed = read_checkpoint_info(o.out);
+    if (to_yaml(resumed->config) != to_yaml(given))
+      say("resuming with the config stored in the checkpoint (it differs from the one given)");
+    config = resumed->config;
+    start = resumed->step;
+  }
+  const std::int64_t total = o.steps >= 0 ? o.steps : config.steps;
+
+  const tod::Dataset data = tod::read_dataset(o.data);
+  for (const auto& p : data.problems) say("skipped: " + p);
+  const int num_kp = dataset_keypoints(data, "train");
+  std::optional<tod::Dataset> val;
+  if (!o.val.empty()) {
+    val = tod::read_dataset(o.val);
+    for (const auto& p : val->problems) say("skipped (validation): " + p);
+    KP_REQUIRE(dataset_keypoints(*val, "validation") == num_kp, "train: the validation data has ",
+               dataset_keypoints(*val, "validation"), " keypoints, the training data ", num_kp);
+  }
+
+  const ModelSpec spec = model_spec(config, num_kp);
+  KeyPoseModel model(ctx, spec, o.seed);
+  Adam adam(model.parameters(kernel_decay(config)), {0.9f, 0.999f, 1e-8f, 5.0f});
+  if (resumed) {
+    KP_REQUIRE(resumed->spec.num_kp == num_kp, "train --resume: the checkpoint has ", resumed->spec.num_kp,
+               " keypoints, the data ", num_kp);
+    load_weights(o.out, model);
+    load_optimizer(o.out, model, adam);
+    say(detail::concat("resumed at step ", start, " of ", total));
+  }
+  fs::create_directories(o.out);
+
+  const auto perms = tod::symmetric_permutations(num_kp, config.model.sym);
+  tod::LoaderOptions lo;
+  lo.batch_size = config.batch_size;
+  lo.seed = o.seed;
+  lo.threads = o.threads;
+  lo.first_batch = static_cast<std::uint64_t>(start);
+  tod::Loader loader(data, config, lo);
+
+  const std::int64_t val_every = o.val_every > 0 ? o.val_every : std::max<std::int64_t>(1, total / 10);
+  const std::int64_t ckpt_every = o.checkpoint_every > 0 ? o.checkpoint_every : val_every;
+  TrainResult result;
+  result.steps = start;
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
+  double window_start_s = 0;
+  std::int64_t window_steps = 0;
+  double rate = 0;
+  auto save = [&](std::int64_t step) { save_checkpoint(o.out, model, &adam, {step, config, spec}); };
+  auto validate = [&](std::int64_t step) {
+    if (!val) return;
+    EvalReport r = evaluate(ctx, model, *val, config, config.batch_size, {}, o.val_crops);
+    log_line(o.out, {{"step", step}, {"validation", report_json(r)}});
+    if (cb.validation) cb.validation(step, r);
+    result.validation = std::move(r);
+  };
+
+  for (std::int64_t step = start; step < total; ++step) {
+    const tod::HostBatch batch = *loader.next();
+    if (step == 0) {  // a fresh run starts its output biases at the first batch's mean target
+      std::vector<float> mean(static_cast<std::size_t>(num_kp * 3));
+      for (int s = 0; s < batch.size; ++s)
+        for (int j = 0; j < num_kp; ++j) {
+          const std::size_t at = static_cast<std::size_t>(s * num_kp + j) * 3;
+          const Eigen::Vector3d n = normalise_uvd({batch.uvd[at], batch.uvd[at + 1], batch.uvd[at + 2]}, spec.crop_width,
+                                                  spec.crop_height);
+          for (int c = 0; c < 3; ++c) mean[static_cast<std::size_t>(j * 3 + c)] += static_cast<float>(n[c] / batch.size);
+        }
+      model.init_output_bias(mean);
+    }
+    Tape tape;
+    const BatchTensors t = upload_batch(ctx, batch);
+    const LossTargets targets = loss_targets(ctx, batch, spec, perms);
+    const auto out = model.forward(tape, make_var(t.images), true);
+    const Loss loss = keypose_loss(tape, out, targets, loss_weights(config.model, step));
+    tape.backward(loss.total);
+    const double lr = learning_rate_at(config, step);
+    adam.step(static_cast<float>(lr));
+    const float value = loss.total->value.download()[0];  // the step's one submit
+    KP_REQUIRE(std::isfinite(value), "training diverged at step ", step, ": the loss is ", value, " (learning rate ", lr,
+               "); lower the learning rate or check the data");
+    result.final_loss = value;
+    result.steps = step + 1;
+
+    const double now = std::chrono::duration<double>(clock::now() - t0).count();
+    ++window_steps;
+    if (now - window_start_s >= 2.0 || step + 1 == total || window_steps == 1) {
+      rate = window_steps * config.batch_size / std::max(1e-9, now - window_start_s);
+      window_start_s = now;
+      window_steps = 0;
+    }
+    TrainProgress p;
+    p.step = step + 1;
+    p.total = total;
+    p.loss = value;
+    p.kp = mean(loss.kp->value.download());
+    p.proj = mean(loss.proj->value.download());
+    p.prob = loss.prob ? mean(loss.prob->value.download()) : 0.0;
+    p.lr = lr;
+    p.samples_per_s = rate;
+    p.eta_s = rate > 0 ? static_cast<double>((total - step - 1) * config.batch_size) / rate : 0;
+    if (cb.step) cb.step(p);
+    if ((step + 1) % 50 == 0 || step + 1 == total)
+      log_line(o.out, {{"step", p.step}, {"loss", p.loss}, {"kp", p.kp}, {"proj", p.proj}, {"prob", p.prob}, {"lr", lr},
+                       {"samples_per_s", rate}});
+    const bool last = step + 1 == total;
+    if ((step + 1) % val_every == 0 || last) validate(step + 1);
+    if ((step + 1) % ckpt_every == 0 || last) save(step + 1);
+  }
+  if (start >= total) {  // nothing left to train: still report and keep a checkpoint
+    validate(start);
+    if (!resumed) save(start);
+  }
+  return result;
+}
+
+}  // namespace kp

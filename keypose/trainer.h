@@ -1,0 +1,53 @@
+// The training loop: batches from the loader, forward, the KeyPose loss, backward and Adam, one
+// submit per step; validation and checkpoints every so many steps. Everything comes from the
+// reference config keys: batch_size, steps, learning_rate (schedule), the loss weights and
+// ramps, loss_reg (weight decay = loss_reg * 1e-3 on conv kernels: 1e-5 for the reference's
+// 0.01). Adam: beta 0.9 / 0.999, epsilon 1e-8, each gradient tensor clipped to norm 5.
+// A batch depends only on (seed, step), so a resumed run continues exactly as an unbroken one.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <optional>
+
+#include "keypose/evaluate.h"
+#include "keypose/model.h"
+
+namespace kp {
+
+double learning_rate_at(const TrainConfig& config, std::int64_t step);
+float kernel_decay(const TrainConfig& config);
+
+struct TrainOptions {
+  std::vector<std::filesystem::path> data, val;
+  std::filesystem::path out;
+  bool resume = false;
+  std::int64_t steps = -1;             // -1: the config's
+  std::int64_t val_every = 0;          // 0: a tenth of the steps
+  std::int64_t checkpoint_every = 0;   // 0: with every validation (and at the end)
+  std::uint64_t seed = 1;
+  int threads = 0;                     // loader threads; 0: one per core
+  EvalCrops val_crops;                 // default: the paper's centroid crops of every val frame
+};
+
+struct TrainProgress {
+  std::int64_t step = 0, total = 0;  // step just done (1-based count) of total
+  double loss = 0, kp = 0, proj = 0, prob = 0, lr = 0;
+  double samples_per_s = 0, eta_s = 0;
+};
+
+struct TrainCallbacks {
+  std::function<void(const TrainProgress&)> step;
+  std::function<void(std::int64_t step, const EvalReport&)> validation;
+  std::function<void(const std::string&)> message;
+};
+
+struct TrainResult {
+  std::int64_t steps = 0;
+  double final_loss = 0;
+  std::optional<EvalReport> validation;
+};
+
+TrainResult train(Context& ctx, const TrainConfig& config, const TrainOptions& options, const TrainCallbacks& cb = {});
+
+}  // namespace kp

@@ -1,0 +1,99 @@
+// The ops the KeyPose losses are built from: point projection, row minimum, per-channel affine,
+// and the shape functions (tile, slice, reshape, row sums): GPU against the reference and
+// gradients against finite differences.
+#include "engine/functional.h"
+#include "engine/ops/batchnorm.h"
+#include "engine/ops/points.h"
+#include "engine/ops/reduce.h"
+#include "tests/engine/test_util.h"
+
+namespace kp::test {
+namespace {
+
+// Maps that keep h3 well away from zero (as camera projections of points in front do).
+ref::Array random_maps(std::int64_t b, std::int64_t v) {
+  auto m = random_array({b, v, 4, 4}, 0.3f);
+  for (std::int64_t i = 0; i < b * v; ++i) {
+    m.v[static_cast<std::size_t>(i * 16 + 15)] = 3.0;
+    m.v[static_cast<std::size_t>(i * 16 + 0)] += 1.0;
+    m.v[static_cast<std::size_t>(i * 16 + 5)] += 1.0;
+  }
+  return m;
+}
+
+TEST(ProjectPoints, MatchesReferenceAndFiniteDifferences) {
+  for (auto [b, v, k] : {std::tuple{1, 1, 1}, std::tuple{3, 5, 2}, std::tuple{32, 5, 4}}) {
+    const auto m = random_maps(b, v), x = random_array({b, k, 3}, 0.5f), g = random_array({b, v, k, 2});
+    const Tensor tm = to_device(m), tx = to_device(x);
+    EXPECT_CLOSE(ops::project_points(tm, tx), ref::project_points(m, x));
+    Tensor dx = poisoned(x.shape);
+    ops::project_points_backward(tm, tx, to_device(g), {dx});
+    const auto rdx = ref::project_points_backward(m, x, g);
+    EXPECT_CLOSE(dx, rdx);
+    EXPECT_LT(gradient_error([&](const ref::Array& p) { return ref::project_points(m, p); }, x, g, rdx), 1e-6);
+  }
+}
+
+TEST(RowMin, MatchesReferenceAndRoutesTheGradient) {
+  const auto x = random_array({37, 4}), g = random_array({37});
+  const Tensor tx = to_device(x);
+  const ops::RowMin m = ops::row_min(tx);
+  EXPECT_CLOSE(m.value, ref::row_min(x));
+  Tensor dx = poisoned(x.shape);
+  ops::row_min_backward(m, to_device(g), {dx});
+  const auto rdx = ref::row_min_backward(x, g);
+  EXPECT_CLOSE(dx, rdx);
+  EXPECT_LT(gradient_error([](const ref::Array& p) { return ref::row_min(p); }, x, g, rdx), 1e-6);
+}
+
+TEST(ChannelAffine, MatchesReference) {
+  const auto x = random_array({3, 4, 5, 7}), s = random_array({4}), b = random_array({4}), dy = random_array(x.shape);
+  EXPECT_CLOSE(ops::channel_affine(to_device(x), to_device(s), to_device(b)), ref::channel_affine(x, s, b));
+  Tensor dx = poisoned(x.shape);
+  ops::channel_affine_backward(to_device(dy), to_device(s), {dx});
+  const ref::Array zero({4});
+  EXPECT_CLOSE(dx, ref::channel_affine(dy, s, zero));
+  EXPECT_LT(gradient_error([&](const ref::Array& p) { return ref::channel_affine(p, s, b); }, x, dy,
+                           ref::channel_affine(dy, s, zero)),
+            1e-6);
+}
+
+// The shape functions on the tape: y = sum_squares(w * f(x)) for fixed random w, checked against
+// central differences of the same composition on the host.
+TEST(ShapeFunctions, GradientsThroughTheTape) {
+  const auto x = random_array({2, 6, 3, 2});
+  Tape tape;
+  Var vx = make_var(to_device(x), true);
+  Var s = fn::slice_channels(tape, vx, 1, 3);                        // [2, 3, 3, 2]
+  Var r = fn::reshape(tape, s, {2, 18});                             // [2, 18]
+  Var t = fn::tile(tape, r, 3);                                      // [2, 3, 18]
+  Var a = fn::channel_affine(tape, fn::reshape(tape, t, {6, 18, 1, 1}), std::vector<float>(18, 2.0f),
+                             std::vector<float>(18, 0.5f));          // 2x + 0.5
+  Var rs = fn::row_sum(tape, fn::mul(tape, a, a), 18);               // [6]
+  Var loss = fn::sum(tape, fn::row_min(tape, fn::reshape(tape, rs, {2, 3})));
+  tape.backward(loss);
+  auto host = [&](const ref::Array& in) {
+    double total = 0;
+    for (int n = 0; n < 2; ++n) {
+      double row = 0;
+      for (int c = 1; c < 4; ++c)
+        for (int i = 0; i < 6; ++i) {
+          const double v = 2 * in.v[static_cast<std::size_t>(n * 36 + c * 6 + i)] + 0.5;
+          row += v * v;
+        }
+      total += row;  // the three tiled copies are equal: their minimum is the row
+    }
+    return total;
+  };
+  EXPECT_NEAR(loss->value.download()[0], host(x), 1e-3 * host(x));
+  const auto grad = vx->grad.download();
+  for (std::size_t i = 0; i < x.v.size(); ++i) {
+    ref::Array p = x, m = x;
+    p.v[i] += 1e-6;
+    m.v[i] -= 1e-6;
+    EXPECT_NEAR(grad[i], (host(p) - host(m)) / 2e-6, 1e-3) << "element " << i;
+  }
+}
+
+}  // namespace
+}  // namespace kp::test

@@ -1,0 +1,327 @@
+// The KeyPose model's shapes and parameter counts (against a count written out here), forward
+// passes of the full-size models on lavapipe, and the losses against a CPU reference and finite
+// differences, including the minimum over symmetric permutations.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "engine/error.h"
+#include "keypose/data/targets.h"
+#include "keypose/loss.h"
+
+namespace kp {
+namespace {
+
+Context& ctx() {
+  static Context c;
+  return c;
+}
+
+std::int64_t trainable(const std::vector<LayerInfo>& rows) {
+  std::int64_t t = 0;
+  for (const auto& r : rows) t += r.trainable;
+  return t;
+}
+std::int64_t non_trainable(const std::vector<LayerInfo>& rows) {
+  std::int64_t t = 0;
+  for (const auto& r : rows) t += r.non_trainable;
+  return t;
+}
+
+struct FullModel {
+  int channels;
+  bool regression;
+};
+
+void PrintTo(const FullModel& m, std::ostream* os) { *os << m.channels << (m.regression ? " regression" : " integral"); }
+
+class FullSize : public ::testing::TestWithParam<FullModel> {};
+
+TEST_P(FullSize, BuildsRunsAndCountsParameters) {
+  const auto [c, regression] = GetParam();
+  TrainConfig cfg;
+  cfg.model.num_filters = c;
+  cfg.model.use_regress = regression;
+  const ModelSpec spec = model_spec(cfg, 2);
+  ASSERT_EQ(spec.dilations.size(), 14u);
+  KeyPoseModel model(ctx(), spec, 1);
+  // Independent count: 14 3x3 convs without bias (6 -> C, then C -> C), each with a batch norm
+  // holding beta (trainable) and running mean and variance.
+  std::int64_t expect = 6 * c * 9 + 13 * c * c * 9 + 14 * c;
+  std::int64_t expect_nt = 14 * 2 * c;
+  if (regression) {
+    expect += c * 64 + 64 + 64 * 64 + 64 + 64 * 6 + 6;  // 1x1 C->64 + BN, 1x1 64->64 + BN, 1x1 64->3K + bias
+    expect_nt += 2 * 64 * 2;
+  } else {
+    expect += 2 * (c * 2 * 9 + 2);  // 3x3 C->K (+bias) twice: probabilities and disparities
+  }
+  const auto rows = model.summary(1);
+  EXPECT_EQ(trainable(rows), expect);
+  EXPECT_EQ(non_trainable(rows), expect_nt);
+  std::int64_t in_state = 0;
+  for (const auto& [name, t] : model.state()) in_state += t.numel();
+  EXPECT_EQ(in_state, expect + expect_nt);
+  std::int64_t in_params = 0;
+  for (const auto& p : model.parameters(1e-5f)) in_params += p.var->value.numel();
+  EXPECT_EQ(in_params, expect);
+
+  Tape tape;
+  tape.set_enabled(false);
+  std::vector<float> img(6 * 120 * 180);
+  std::mt19937 rng(2);
+  std::normal_distribution<float> d;
+  for (auto& v : img) v = d(rng);
+  const auto out = model.forward(tape, make_var(Tensor::from(ctx(), {1, 6, 120, 180}, img)), false);
+  EXPECT_EQ(out.uvd->value.shape(), Shape({1, 2, 3}));
+  for (float v : out.uvd->value.download()) EXPECT_TRUE(std::isfinite(v));
+}
+
+INSTANTIATE_TEST_SUITE_P(Models, FullSize,
+                         ::testing::Values(FullModel{48, true}, FullModel{64, true}, FullModel{48, false}),
+                         [](const auto& i) {
+                           return std::to_string(i.param.channels) + (i.param.regression ? "_regression" : "_integral");
+                         });
+
+TEST(Model, LateFusionAndMonoVariantsRun) {
+  for (const char* variant : {"late", "mono"}) {
+    TrainConfig cfg;
+    cfg.model.num_filters = 4;
+    cfg.model.dilations = {1, 2};
+    cfg.model.use_stereo = std::string(variant) != "mono";
+    cfg.model.late_fusion = std::string(variant) == "late";
+    for (bool regression : {true, false}) {
+      cfg.model.use_regress = regression;
+      KeyPoseModel m(ctx(), model_spec(cfg, 3), 1);
+      Tape tape;
+      Var x = make_var(Tensor::full(ctx(), {2, 6, 120, 180}, 0.1f));
+      const auto out = m.forward(tape, x, true);
+      EXPECT_EQ(out.uvd->value.shape(), Shape({2, 3, 3})) << variant;
+      Var loss = fn::sum_squares(tape, out.uvd);
+      tape.backward(loss);
+      EXPECT_TRUE(std::isfinite(loss->value.download()[0]));
+      EXPECT_EQ(m.summary(2).front().output, Shape({2, 6, 120, 180}));
+    }
+  }
+}
+
+TEST(Model, RejectsInputOfTheWrongSize) {
+  TrainConfig cfg;
+  cfg.model.num_filters = 4;
+  cfg.model.dilations = {1};
+  KeyPoseModel m(ctx(), model_spec(cfg, 2), 1);
+  Tape tape;
+  try {
+    m.forward(tape, make_var(Tensor::zeros(ctx(), {1, 6, 64, 96})), false);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("[1, 6, 64, 96]"), std::string::npos) << e.what();
+  }
+}
+
+// ---- Losses ----
+
+// A random batch with K keypoints, n samples, some projection views padded.
+tod::HostBatch random_batch(int n, int k, int w, int h, std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  tod::HostBatch b;
+  b.size = n;
+  b.num_kp = k;
+  b.width = w;
+  b.height = h;
+  tod::CameraModel cam{400, 400, 370, 210, 0.12, 756, 424};
+  for (int s = 0; s < n; ++s) {
+    tod::View left;
+    left.camera = cam;
+    left.world_to_camera.topRightCorner<3, 1>() = Eigen::Vector3d(0.1 * u(rng), -0.05, 0.02);
+    tod::CropWindow crop = tod::crop_window(360 + 20 * u(rng), 200 + 20 * u(rng), {w, h, 30, 10});
+    for (int j = 0; j < k; ++j)
+      left.keypoints.push_back({crop.left_x + 0.2 * w + 0.6 * w * u(rng), crop.top + 0.2 * h + 0.6 * h * u(rng),
+                                0.6 + 0.3 * u(rng), u(rng) > 0.15});
+    std::vector<tod::View> proj;
+    for (int v = 0; v < 3 + s % 3; ++v) {
+      tod::View o = left;
+      o.world_to_camera.topRightCorner<3, 1>() += Eigen::Vector3d(0.05 * (v + 1), 0.01 * v, -0.02 * v);
+      for (int j = 0; j < k; ++j) {
+        const Eigen::Vector3d c = tod::apply(o.world_to_camera, left.world_point(static_cast<std::size_t>(j)));
+        const Eigen::Vector3d uvd = o.camera.xyz_to_uvd(c);
+        o.keypoints[static_cast<std::size_t>(j)] = {uvd.x() + 3 * (u(rng) - 0.5), uvd.y(), c.z(), u(rng) > 0.1};
+      }
+      proj.push_back(o);
+    }
+    const tod::SampleTargets t = tod::make_targets(left, proj, crop);
+    tod::Sample smp;
+    smp.left = cv::Mat(h, w, CV_8UC3, cv::Scalar::all(100));
+    smp.right = smp.left;
+    smp.crop = crop;
+    smp.targets = t;
+    smp.source = "s" + std::to_string(s);
+    auto one = tod::assemble_batch({smp});
+    auto append = [](std::vector<float>& a, const std::vector<float>& x) { a.insert(a.end(), x.begin(), x.end()); };
+    append(b.images, one.images);
+    append(b.uvd, one.uvd);
+    append(b.visible, one.visible);
+    append(b.crop_to_camera, one.crop_to_camera);
+    append(b.to_world, one.to_world);
+    append(b.proj, one.proj);
+    append(b.proj_valid, one.proj_valid);
+    append(b.proj_uv, one.proj_uv);
+    append(b.proj_visible, one.proj_visible);
+    append(b.crop_origin, one.crop_origin);
+    b.sources.push_back(smp.source);
+  }
+  return b;
+}
+
+// The loss of normalised predictions pred [n, K, 3] and maps prob [n, K, H, W], in double, from
+// the batch's own matrices (not the device's folded ones).
+double reference_loss(const tod::HostBatch& b, const std::vector<double>& pred, const std::vector<double>& prob,
+                      const std::vector<std::vector<int>>& perms, const LossWeights& w) {
+  const int n = b.size, k = b.num_kp, W = b.width, H = b.height;
+  auto mat = [](const std::vector<float>& v, std::size_t at) {
+    Eigen::Matrix4d m;
+    for (int i = 0; i < 16; ++i) m(i / 4, i % 4) = v[at + static_cast<std::size_t>(i)];
+    return m;
+  };
+  double total = 0;
+  for (int s = 0; s < n; ++s) {
+    const auto us = static_cast<std::size_t>(s);
+    double best = INFINITY;
+    for (const auto& perm : perms) {
+      double kp_term = 0, proj_term = 0, loc = 0;
+      int valid = 0;
+      for (int v = 0; v < 5; ++v) valid += b.proj_valid[us * 5 + static_cast<std::size_t>(v)] > 0;
+      for (int j = 0; j < k; ++j) {
+        const std::size_t pj = us * k + static_cast<std::size_t>(j), lj = us * k + static_cast<std::size_t>(perm[j]);
+        const Eigen::Vector3d pn(pred[pj * 3], pred[pj * 3 + 1], pred[pj * 3 + 2]);
+        const Eigen::Vector3d px = pixel_uvd(pn, W, H);
+        const Eigen::Vector3d t(b.uvd[lj * 3], b.uvd[lj * 3 + 1], b.uvd[lj * 3 + 2]);
+        const Eigen::Vector3d d = px - t;
+        kp_term += b.visible[lj] * (std::pow(d.x() * 2 / W, 2) + std::pow(d.y() * 2 / H, 2) + std::pow(d.z() / W, 2));
+        const Eigen::Vector4d cam = mat(b.crop_to_camera, us * 16) * px.homogeneous();
+        const Eigen::Vector4d world = mat(b.to_world, us * 16) * (cam / cam.w());
+        for (int v = 0; v < 5; ++v) {
+          const std::size_t vi = us * 5 + static_cast<std::size_t>(v);
+          if (b.proj_valid[vi] == 0) continue;
+          const Eigen::Vector4d q = mat(b.proj, vi * 16) * world;
+          const std::size_t lv = vi * k + static_cast<std::size_t>(perm[j]);
+          const double du = (q.x() / q.w() - b.proj_uv[lv * 2]) * 2 / W, dv = (q.y() / q.w() - b.proj_uv[lv * 2 + 1]) * 2 / H;
+          proj_term += b.proj_visible[lv] * (du * du + dv * dv) / valid;
+        }
+        if (!prob.empty())
+          for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+              const double r2 = std::pow(x - t.x(), 2) + std::pow(y - t.y(), 2);
+              loc += prob[(pj * H + static_cast<std::size_t>(y)) * W + static_cast<std::size_t>(x)] * b.visible[lj] *
+                     (1 - std::exp(-r2 / (2 * kLocalitySigma * kLocalitySigma)));
+            }
+      }
+      best = std::min(best, w.kp * kp_term + w.proj * proj_term + w.prob * loc);
+    }
+    total += best;
+  }
+  return total / n;
+}
+
+struct LossSetup {
+  tod::HostBatch batch;
+  ModelSpec spec;
+  std::vector<std::vector<int>> perms;
+  std::vector<double> pred, prob;
+};
+
+LossSetup loss_setup(bool with_prob, const std::vector<int>& sym) {
+  std::mt19937 rng(17);
+  LossSetup s;
+  s.spec.num_kp = 3;
+  s.spec.crop_width = 24;
+  s.spec.crop_height = 16;
+  s.spec.regression = !with_prob;
+  s.batch = random_batch(4, 3, 24, 16, rng);
+  s.perms = tod::symmetric_permutations(3, sym);
+  std::normal_distribution<double> d(0, 0.3);
+  for (int i = 0; i < 4 * 3 * 3; ++i) s.pred.push_back(d(rng) + (i % 3 == 2 ? 0.4 : 0.0));
+  if (with_prob) {
+    for (int m = 0; m < 12; ++m) {
+      std::vector<double> logits(24 * 16);
+      double z = 0;
+      for (auto& l : logits) z += std::exp(l = d(rng) * 3);
+      for (auto l : logits) s.prob.push_back(std::exp(l) / z);
+    }
+  }
+  return s;
+}
+
+double device_loss(const LossSetup& s, const std::vector<double>& pred, const LossWeights& w, std::vector<float>* grad) {
+  Tape tape;
+  const std::vector<float> pf(pred.begin(), pred.end());
+  KeyPoseModel::Output out;
+  out.uvd = make_var(Tensor::from(ctx(), {4, 3, 3}, pf), true);
+  if (!s.prob.empty()) out.prob = make_var(Tensor::from(ctx(), {4, 3, 16, 24}, std::vector<float>(s.prob.begin(), s.prob.end())));
+  const LossTargets t = loss_targets(ctx(), s.batch, s.spec, s.perms);
+  const Loss l = keypose_loss(tape, out, t, w);
+  if (grad) {
+    tape.backward(l.total);
+    *grad = out.uvd->grad.download();
+  }
+  return l.total->value.download()[0];
+}
+
+TEST(Loss, MatchesTheReferenceForEveryTerm) {
+  for (bool with_prob : {false, true}) {
+    const LossSetup s = loss_setup(with_prob, {0});
+    for (const LossWeights w : {LossWeights{1, 0, 0}, LossWeights{0, 1, 0}, LossWeights{0, 0, 1}, LossWeights{1, 2.5f, 0.001f}}) {
+      if (!with_prob && w.prob > 0 && w.kp == 0) continue;
+      const double ref = reference_loss(s.batch, s.pred, s.prob, s.perms, w);
+      const double gpu = device_loss(s, s.pred, w, nullptr);
+      EXPECT_NEAR(gpu, ref, 1e-4 * std::max(1.0, std::abs(ref))) << "weights " << w.kp << " " << w.proj << " " << w.prob;
+    }
+  }
+}
+
+TEST(Loss, GradientsMatchFiniteDifferencesOfTheReference) {
+  for (bool with_prob : {false, true}) {
+    const LossSetup s = loss_setup(with_prob, {0, 2});
+    const LossWeights w{1, 2.5f, 0.01f};
+    std::vector<float> grad;
+    device_loss(s, s.pred, w, &grad);
+    for (std::size_t i = 0; i < s.pred.size(); ++i) {
+      auto p = s.pred, m = s.pred;
+      p[i] += 1e-6;
+      m[i] -= 1e-6;
+      const double numeric = (reference_loss(s.batch, p, s.prob, s.perms, w) - reference_loss(s.batch, m, s.prob, s.perms, w)) / 2e-6;
+      EXPECT_NEAR(grad[i], numeric, 2e-3 * std::max(1.0, std::abs(numeric))) << "element " << i;
+    }
+  }
+}
+
+TEST(Loss, PermutationPicksTheRightOrderOnASymmetricCase) {
+  LossSetup s = loss_setup(false, {0, 1});
+  // Predict every sample's labels with keypoints 0 and 1 swapped: a symmetric object.
+  const int w = 24, h = 16;
+  for (int smp = 0; smp < 4; ++smp)
+    for (int j = 0; j < 3; ++j) {
+      const int src = j == 2 ? 2 : 1 - j;
+      const std::size_t lj = static_cast<std::size_t>(smp * 3 + src);
+      const Eigen::Vector3d nu = normalise_uvd({s.batch.uvd[lj * 3], s.batch.uvd[lj * 3 + 1], s.batch.uvd[lj * 3 + 2]}, w, h);
+      for (int c = 0; c < 3; ++c) s.pred[static_cast<std::size_t>((smp * 3 + j) * 3 + c)] = nu[c];
+      s.batch.visible[static_cast<std::size_t>(smp * 3 + j)] = 1;
+    }
+  const LossWeights kp_only{1, 0, 0};
+  EXPECT_NEAR(device_loss(s, s.pred, kp_only, nullptr), 0.0, 1e-9);
+  s.perms = tod::symmetric_permutations(3, {0});
+  EXPECT_GT(device_loss(s, s.pred, kp_only, nullptr), 0.01);
+}
+
+TEST(Loss, WeightsRampAsConfigured) {
+  ModelConfig m;
+  EXPECT_FLOAT_EQ(loss_weights(m, 0).kp, 0.0f);
+  EXPECT_FLOAT_EQ(loss_weights(m, 100).kp, 0.5f);
+  EXPECT_FLOAT_EQ(loss_weights(m, 5000).proj, 0.0f);
+  EXPECT_FLOAT_EQ(loss_weights(m, 7500).proj, 1.25f);
+  EXPECT_FLOAT_EQ(loss_weights(m, 20000).proj, 2.5f);
+  EXPECT_FLOAT_EQ(loss_weights(m, 3).prob, 0.001f);
+}
+
+}  // namespace
+}  // namespace kp

@@ -1,0 +1,175 @@
+// Learning, measured: the small CPU config (configs/small_cpu.yaml) trained on lavapipe on the
+// real sample with augmentation reaches a validation 3D error far under the predict-the-mean
+// baseline (both printed); the saved checkpoint then evaluates and predicts to the same numbers;
+// resuming is exact; and bad checkpoints, crops and cameras give clear errors.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "engine/error.h"
+#include "keypose/checkpoint.h"
+#include "keypose/predict.h"
+#include "keypose/trainer.h"
+
+namespace kp {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kData = fs::path(KEYPOSE_TEST_DATA) / "tod_sample";
+const fs::path kConfig = fs::path(KEYPOSE_SOURCE_DIR) / "configs/small_cpu.yaml";
+const EvalCrops kValCrops{true, 48, 4242};
+
+Context& ctx() {
+  static Context c;
+  return c;
+}
+
+template <class F>
+void expect_error(F f, std::initializer_list<std::string> parts) {
+  try {
+    f();
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what() << "\nlacks: " << p;
+  }
+}
+
+class Learning : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    out_ = fs::temp_directory_path() / "keypose_learning_model";
+    fs::remove_all(out_);
+    TrainOptions o;
+    o.data = {kData};
+    o.val = {kData};
+    o.out = out_;
+    o.val_crops = kValCrops;
+    o.val_every = 200;
+    config_ = new TrainConfig(load_config(kConfig).config);
+    result_ = new TrainResult(train(ctx(), *config_, o));
+  }
+  static void TearDownTestSuite() {
+    delete result_;
+    delete config_;
+    fs::remove_all(out_);
+  }
+  static fs::path out_;
+  static TrainConfig* config_;
+  static TrainResult* result_;
+};
+fs::path Learning::out_;
+TrainConfig* Learning::config_ = nullptr;
+TrainResult* Learning::result_ = nullptr;
+
+TEST_F(Learning, BeatsThePredictTheMeanBaselineOnHeldOutCrops) {
+  ASSERT_TRUE(result_->validation);
+  const tod::Dataset d = tod::read_dataset({kData});
+  const EvalReport base = evaluate_mean_baseline(d, d, *config_, 2, kValCrops);
+  const auto& m = result_->validation->overall;
+  std::printf("validation on %d jittered crops after %lld steps: model 3D MAE %.1f mm (UV %.2f px, disparity %.2f px), "
+              "predict-the-mean baseline %.1f mm (UV %.2f px, disparity %.2f px)\n",
+              m.samples, static_cast<long long>(result_->steps), m.mae_mm, m.uv_px, m.disparity_px, base.overall.mae_mm,
+              base.overall.uv_px, base.overall.disparity_px);
+  EXPECT_EQ(m.samples, 48);
+  EXPECT_LT(m.mae_mm, 0.6 * base.overall.mae_mm) << "well under the baseline";
+  EXPECT_LT(m.uv_px, 0.5 * base.overall.uv_px);
+}
+
+TEST_F(Learning, CheckpointEvaluatesAndPredictsToTheSameNumbers) {
+  LoadedModel m = load_model(ctx(), out_);
+  EXPECT_EQ(m.info.step, result_->steps);
+  EXPECT_EQ(to_yaml(m.info.config), to_yaml(*config_));
+  const tod::Dataset d = tod::read_dataset({kData});
+  const EvalReport again = evaluate(ctx(), *m.model, d, m.info.config, m.info.config.batch_size, {}, kValCrops);
+  EXPECT_NEAR(again.overall.mae_mm, result_->validation->overall.mae_mm, 1e-6 * result_->validation->overall.mae_mm);
+  EXPECT_NEAR(again.overall.disparity_px, result_->validation->overall.disparity_px, 1e-5);
+
+  // predict on frame 000001 from its original images = evaluate's centroid crop of that frame.
+  const EvalReport centroid = evaluate(ctx(), *m.model, d, m.info.config, 4);
+  const tod::Sequence& s = d.sequences[0];
+  const tod::StereoImages im = tod::load_images(s, s.frames[0]);
+  PredictRequest req{im.left, im.right, s.params.camera, Eigen::Vector2d::Zero()};
+  for (const auto& k : s.frames[0].left.kp_target.keypoints) req.center += Eigen::Vector2d(k.u, k.v) / 2;
+  const CadModel cad = read_cad(fs::path(KEYPOSE_TEST_DATA) / "tod_objects/bottle_0.obj");
+  const Prediction p = predict(ctx(), *m.model, m.info.config.model_camera, req, &cad);
+  ASSERT_EQ(p.keypoints.size(), 2u);
+  for (int k = 0; k < 2; ++k) {
+    const KeypointResult& e = centroid.keypoints[static_cast<std::size_t>(k)];
+    ASSERT_EQ(e.source, "bottle_0/texture_5_pose_0/000001");
+    EXPECT_LT((p.keypoints[static_cast<std::size_t>(k)].uvd_model - e.predicted_uvd).norm(), 1e-3);
+    EXPECT_LT((p.keypoints[static_cast<std::size_t>(k)].xyz - e.predicted_xyz).norm(), 1e-6);
+  }
+  ASSERT_TRUE(p.pose);
+  EXPECT_FALSE(p.pose->determined);  // a bottle's two keypoints leave its spin open
+  EXPECT_GT(p.device_ms, 0.0);
+  // The pose maps the CAD keypoints close to the predicted ones (two points fit exactly up to
+  // their distance mismatch).
+  EXPECT_LT(p.pose->rms_m, 0.03);
+}
+
+TEST_F(Learning, CheckpointOfAnotherConfigIsRefused) {
+  TrainConfig other = *config_;
+  other.model.num_filters = 8;
+  KeyPoseModel m(ctx(), model_spec(other, 2), 1);
+  expect_error([&] { load_weights(out_, m); }, {"model.safetensors", "trunk.0.conv.weight", "another model configuration"});
+}
+
+TEST_F(Learning, CorruptSafetensorsIsRefused) {
+  const fs::path bad = fs::temp_directory_path() / "keypose_corrupt_model";
+  fs::remove_all(bad);
+  fs::copy(out_, bad);
+  fs::resize_file(bad / "model.safetensors", fs::file_size(bad / "model.safetensors") / 2);
+  expect_error([&] { load_model(ctx(), bad); }, {"model.safetensors", "truncated"});
+  {
+    std::ofstream f(bad / "model.safetensors", std::ios::binary | std::ios::trunc);
+    f << "garbage that is not a safetensors file at all";
+  }
+  expect_error([&] { load_model(ctx(), bad); }, {"model.safetensors", "corrupt"});
+  fs::remove(bad / "model.json");
+  expect_error([&] { load_model(ctx(), bad); }, {"model.json", "missing"});
+  fs::remove_all(bad);
+}
+
+TEST_F(Learning, CropOutsideTheImageAndAMismatchedCameraAreRefused) {
+  LoadedModel m = load_model(ctx(), out_);
+  const tod::Sequence s = tod::read_sequence(kData / "bottle_0/texture_5_pose_0");
+  const tod::StereoImages im = tod::load_images(s, s.frames[0]);
+  PredictRequest req{im.left, im.right, s.params.camera, {20, 15}};
+  expect_error([&] { predict(ctx(), *m.model, m.info.config.model_camera, req); }, {"does not fit", "(20, 15)"});
+  req.center = {640, 400};
+  req.camera.resx = 640;
+  req.camera.resy = 360;
+  expect_error([&] { predict(ctx(), *m.model, m.info.config.model_camera, req); }, {"640x360", "1280x720", "data_params"});
+}
+
+TEST(Training, ResumingContinuesExactly) {
+  TrainConfig c = load_config(kConfig).config;
+  c.batch_size = 2;
+  c.model.num_filters = 4;
+  c.model.dilations = {1, 2};
+  const fs::path a = fs::temp_directory_path() / "keypose_resume_a", b = fs::temp_directory_path() / "keypose_resume_b";
+  fs::remove_all(a);
+  fs::remove_all(b);
+  TrainOptions o;
+  o.data = {kData};
+  o.out = a;
+  o.steps = 6;
+  train(ctx(), c, o);
+  o.out = b;
+  o.steps = 3;
+  train(ctx(), c, o);
+  o.steps = 6;
+  o.resume = true;
+  const TrainResult r = train(ctx(), c, o);
+  EXPECT_EQ(r.steps, 6);
+  KeyPoseModel ma(ctx(), model_spec(c, 2), 1), mb(ctx(), model_spec(c, 2), 1);
+  load_weights(a, ma);
+  load_weights(b, mb);
+  const auto sa = ma.state(), sb = mb.state();
+  for (std::size_t i = 0; i < sa.size(); ++i) EXPECT_EQ(sa[i].second.download(), sb[i].second.download()) << sa[i].first;
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+}  // namespace
+}  // namespace kp
