@@ -16,6 +16,7 @@ add_custom_command(
 
 add_library(keypose_data STATIC
   ${KEYPOSE_PROTO_OUT}/tod.pb.cc
+  data/atomic_file.cpp
   data/augment.cpp
   data/batch.cpp
   data/config.cpp

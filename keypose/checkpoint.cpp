@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/error.h"
+#include "keypose/data/atomic_file.h"
 #include "keypose/safetensors.h"
 
 namespace kp {
@@ -87,15 +88,7 @@ void save_checkpoint(const fs::path& dir, const KeyPoseModel& model, const Adam*
                                      {"fx", info.config.model_camera.fx}}},
                    {"config_yaml", to_yaml(info.config)},
                    {"weights", "model.safetensors"}};
-  const fs::path tmp = dir / "model.json.tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    KP_REQUIRE(out, tmp.string(), ": cannot create");
-    out << j.dump(2) << "\n";
-    KP_REQUIRE(out, tmp.string(), ": write failed");
-  }
-  fs::rename(tmp, dir / "model.json", ec);
-  KP_REQUIRE(!ec, (dir / "model.json").string(), ": cannot write (", ec.message(), ")");
+  write_atomically(dir / "model.json", [&](std::ostream& out) { out << j.dump(2) << "\n"; });
 }
 
 Checkpoint read_checkpoint_info(const fs::path& dir) {

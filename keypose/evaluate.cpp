@@ -178,16 +178,7 @@ EvalReport evaluate_mean_baseline(const tod::Dataset& train, const tod::Dataset&
   std::size_t count = 0;
   {
     tod::Loader l(train, config, o);
-    while (auto b = l.next())
-      for (int s = 0; s < b->size; ++s) {
-        for (int j = 0; j < num_kp; ++j) {
-          const std::size_t at = static_cast<std::size_t>(s * num_kp + j) * 3;
-          const Eigen::Vector3d n = normalise_uvd({b->uvd[at], b->uvd[at + 1], b->uvd[at + 2]}, spec.crop_width,
-                                                  spec.crop_height);
-          for (int c = 0; c < 3; ++c) mean[static_cast<std::size_t>(j * 3 + c)] += n[c];
-        }
-        ++count;
-      }
+    while (auto b = l.next()) accumulate_targets(*b, spec.crop_width, spec.crop_height, mean, count);
   }
   KP_REQUIRE(count > 0, "baseline: no training sample");
   for (auto& m : mean) m /= static_cast<double>(count);

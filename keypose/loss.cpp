@@ -36,6 +36,17 @@ Eigen::Vector3d pixel_uvd(const Eigen::Vector3d& n, int w, int h) {
   return {(n.x() + 1.0) * w / 2.0, (n.y() + 1.0) * h / 2.0, n.z() * w};
 }
 
+void accumulate_targets(const tod::HostBatch& b, int w, int h, std::vector<double>& sum, std::size_t& count) {
+  sum.resize(static_cast<std::size_t>(b.num_kp * 3), 0.0);
+  for (int s = 0; s < b.size; ++s)
+    for (int j = 0; j < b.num_kp; ++j) {
+      const std::size_t at = static_cast<std::size_t>(s * b.num_kp + j) * 3;
+      const Eigen::Vector3d n = normalise_uvd({b.uvd[at], b.uvd[at + 1], b.uvd[at + 2]}, w, h);
+      for (int c = 0; c < 3; ++c) sum[static_cast<std::size_t>(j * 3 + c)] += n[c];
+    }
+  count += static_cast<std::size_t>(b.size);
+}
+
 LossTargets loss_targets(Context& ctx, const tod::HostBatch& b, const ModelSpec& spec,
                          const std::vector<std::vector<int>>& perms) {
   const std::int64_t n = b.size, k = b.num_kp, p = static_cast<std::int64_t>(perms.size()), v = tod::kProjViews;

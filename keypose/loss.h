@@ -42,6 +42,9 @@ struct Loss {
 };
 Loss keypose_loss(Tape& tape, const KeyPoseModel::Output& out, const LossTargets& t, const LossWeights& w);
 
+// Adds the batch's normalised targets to sum [K * 3] and counts its samples (for mean targets).
+void accumulate_targets(const tod::HostBatch& b, int w, int h, std::vector<double>& sum, std::size_t& count);
+
 // Pixels <-> normalised units for a crop of width w and height h.
 Eigen::Vector3d normalise_uvd(const Eigen::Vector3d& uvd_px, int w, int h);
 Eigen::Vector3d pixel_uvd(const Eigen::Vector3d& uvd_n, int w, int h);

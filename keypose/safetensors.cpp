@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/error.h"
+#include "keypose/data/atomic_file.h"
 
 namespace kp {
 
@@ -29,23 +30,12 @@ void write_safetensors(const std::filesystem::path& path, const SafetensorsFile&
   while (text.size() % 8) text.push_back(' ');  // data starts 8-byte aligned
   const std::uint64_t len = text.size();
 
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    KP_REQUIRE(out, tmp.string(), ": cannot create");
+  write_atomically(path, [&](std::ostream& out) {
     out.write(reinterpret_cast<const char*>(&len), 8);
     out.write(text.data(), static_cast<std::streamsize>(text.size()));
     for (const auto& [name, t] : f.tensors)
       out.write(reinterpret_cast<const char*>(t.data.data()), static_cast<std::streamsize>(t.data.size() * 4));
-    out.flush();
-    KP_REQUIRE(out, tmp.string(), ": write failed (disk full?)");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw Error(detail::concat(path.string(), ": cannot write (", ec.message(), ")"));
-  }
+  });
 }
 
 SafetensorsFile read_safetensors(const std::filesystem::path& path) {

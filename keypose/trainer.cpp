@@ -125,14 +125,11 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   for (std::int64_t step = start; step < total; ++step) {
     const tod::HostBatch batch = *loader.next();
     if (step == 0) {  // a fresh run starts its output biases at the first batch's mean target
-      std::vector<float> mean(static_cast<std::size_t>(num_kp * 3));
-      for (int s = 0; s < batch.size; ++s)
-        for (int j = 0; j < num_kp; ++j) {
-          const std::size_t at = static_cast<std::size_t>(s * num_kp + j) * 3;
-          const Eigen::Vector3d n = normalise_uvd({batch.uvd[at], batch.uvd[at + 1], batch.uvd[at + 2]}, spec.crop_width,
-                                                  spec.crop_height);
-          for (int c = 0; c < 3; ++c) mean[static_cast<std::size_t>(j * 3 + c)] += static_cast<float>(n[c] / batch.size);
-        }
+      std::vector<double> sum;
+      std::size_t count = 0;
+      accumulate_targets(batch, spec.crop_width, spec.crop_height, sum, count);
+      std::vector<float> mean;
+      for (double v : sum) mean.push_back(static_cast<float>(v / static_cast<double>(count)));
       model.init_output_bias(mean);
     }
     Tape tape;

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "engine/error.h"
+#include "keypose/data/atomic_file.h"
 #include "keypose/proto/tod.pb.h"
 
 namespace kp::tod {
@@ -50,26 +51,8 @@ Message parse(const fs::path& p) {
   return m;
 }
 
-// Moves a finished temporary file into place; on failure removes it and names the target.
-void commit_file(const fs::path& tmp, const fs::path& p) {
-  std::error_code ec;
-  fs::rename(tmp, p, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw Error(detail::concat(p.string(), ": cannot write (", ec.message(), ")"));
-  }
-}
-
 void write_text_atomically(const fs::path& p, const std::string& text) {
-  const fs::path tmp = p.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    KP_REQUIRE(out, tmp.string(), ": cannot create");
-    out << text;
-    out.flush();
-    KP_REQUIRE(out, tmp.string(), ": write failed (disk full?)");
-  }
-  commit_file(tmp, p);
+  write_atomically(p, [&](std::ostream& out) { out << text; });
 }
 
 CameraModel camera_from(const pb::Camera& c, const std::string& where) {
