@@ -20,6 +20,7 @@ find_package(nlohmann_json 3 REQUIRED)
 add_subdirectory(shaders)
 add_subdirectory(engine)
 add_subdirectory(keypose)
+add_subdirectory(synth)
 add_subdirectory(apps)
 
 include(CTest)

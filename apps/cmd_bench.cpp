@@ -140,6 +140,7 @@ void add_bench_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--wsg", o->wgt.sg, "Weight-gradient kernel: subgroup size for shared loads (0: off)");
   cmd->callback([o, &global] { run_bench_ops(*o, global); });
   add_bench_data_command(*bench);
+  add_bench_synth_command(*bench);
 }
 
 }  // namespace kp::app

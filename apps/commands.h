@@ -18,5 +18,7 @@ void add_train_command(CLI::App& app, const GlobalOptions& global);
 void add_eval_command(CLI::App& app, const GlobalOptions& global);
 void add_predict_command(CLI::App& app, const GlobalOptions& global);
 void add_bench_data_command(CLI::App& bench);
+void add_bench_synth_command(CLI::App& bench);
+void add_synth_command(CLI::App& app);
 
 }  // namespace kp::app

@@ -19,6 +19,7 @@ add_library(keypose_data STATIC
   data/atomic_file.cpp
   data/augment.cpp
   data/batch.cpp
+  data/board.cpp
   data/config.cpp
   data/crop.cpp
   data/frame_cache.cpp
@@ -37,3 +38,9 @@ target_compile_options(keypose_data PRIVATE -Wno-deprecated-declarations)
 # The model side: data on the engine (the KeyPose network and training build on this).
 add_library(keypose_model STATIC batch_tensors.cpp cad.cpp checkpoint.cpp evaluate.cpp loss.cpp model.cpp predict.cpp safetensors.cpp trainer.cpp)
 target_link_libraries(keypose_model PUBLIC keypose_data keypose_engine nlohmann_json::nlohmann_json)
+
+# AprilTag families (libapriltag), for synth (printing tags) and labeling (detecting them).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
+add_library(keypose_tags STATIC data/tag_family.cpp)
+target_link_libraries(keypose_tags PUBLIC keypose_data PkgConfig::APRILTAG apriltag-utils)

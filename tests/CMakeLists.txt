@@ -2,6 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 add_subdirectory(engine)
 add_subdirectory(keypose)
+add_subdirectory(synth)
 
 # The command-line tool with no Vulkan driver at all: a clear message and exit code 1.
 add_test(NAME cli.devices_without_vulkan_driver
@@ -56,3 +57,14 @@ add_test(NAME cli.predict_crop_outside
 set_tests_properties(cli.predict_crop_outside PROPERTIES FIXTURES_REQUIRED cli_model)
 set_tests_properties(cli.train cli.model_table cli.eval cli.predict cli.predict_batch cli.predict_crop_outside
                      PROPERTIES TIMEOUT 300)
+
+# Synthetic scans from the command line.
+add_test(NAME cli.synth COMMAND keypose synth --out ${CMAKE_CURRENT_BINARY_DIR}/cli_scan --object cup --frames 3
+         --texture checker --overwrite --json)
+set_tests_properties(cli.synth PROPERTIES PASS_REGULAR_EXPRESSION "\"frames\": 3")
+add_test(NAME cli.synth_unknown_object
+         COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;synth;--out;${CMAKE_CURRENT_BINARY_DIR}/cli_bad_scan;--object;vase"
+                 "-DENV=KEYPOSE_X=1" "-DEXPECT=unknown object 'vase'" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+add_test(NAME cli.bench_synth COMMAND keypose bench synth --count 2 --json)
+set_tests_properties(cli.bench_synth PROPERTIES PASS_REGULAR_EXPRESSION "frames_per_s")
+set_tests_properties(cli.synth cli.synth_unknown_object cli.bench_synth PROPERTIES TIMEOUT 300)

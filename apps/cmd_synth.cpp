@@ -1,0 +1,122 @@
+// keypose synth: renders a synthetic stereo scan of a glass object on an AprilTag board as a TOD
+// sequence folder with the truth for the labeling tools (see synth/scan.h); keypose bench synth
+// times the rendering.
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "apps/progress.h"
+#include "engine/error.h"
+#include "synth/scan.h"
+
+namespace kp::app {
+
+namespace {
+
+struct SynthOptions {
+  synth::ScanOptions scan;
+  std::string board;
+  int width = 0, height = 0;
+  double fx = 0, baseline = 0;
+  bool no_depth = false, quiet = false, json = false;
+};
+
+void add_scan_options(CLI::App* cmd, SynthOptions& o) {
+  auto& s = o.scan;
+  cmd->add_option("--object", s.object, "ball, bottle, cup or mug");
+  cmd->add_option("--radius", s.params.radius, "Object radius, m (default per object)");
+  cmd->add_option("--height", s.params.height, "Object height, m (default per object)");
+  cmd->add_option("--wall", s.params.wall, "Glass wall thickness, m (default per object)");
+  cmd->add_option("--texture", s.texture, "Board texture: pebbles, wood, fabric, noise, checker, or an image file");
+  cmd->add_option("--frames", s.trajectory.frames, "Frames in the scan")->check(CLI::Range(1, 100000));
+  cmd->add_option("--seed", s.seed, "Seed: the same seed gives the same scan");
+  cmd->add_option("--board", o.board, "Board YAML (default: 8 tag36h11 tags along the borders)")->check(CLI::ExistingFile);
+  cmd->add_option("--width", o.width, "Image width (default 1280, the TOD camera)");
+  cmd->add_option("--image-height", o.height, "Image height (default 720)");
+  cmd->add_option("--fx", o.fx, "Focal length in px (default 675.6; the principal point stays centred)");
+  cmd->add_option("--baseline", o.baseline, "Stereo baseline in m (default 0.120)");
+  cmd->add_option("--min-distance", s.trajectory.min_distance, "Closest camera distance to the board centre, m");
+  cmd->add_option("--max-distance", s.trajectory.max_distance, "Farthest camera distance, m");
+  cmd->add_option("--min-elevation", s.trajectory.min_elevation, "Lowest camera elevation, degrees");
+  cmd->add_option("--max-elevation", s.trajectory.max_elevation, "Highest camera elevation, degrees");
+  cmd->add_option("--noise", s.noise, "Sensor noise sd (0-255 scale)");
+  cmd->add_option("--motion-blur", s.motion_blur, "Sub-frames averaged along the path (0: none)");
+  cmd->add_option("--threads", s.threads, "Render threads (default: one per core)");
+}
+
+void apply_camera(SynthOptions& o) {
+  auto& c = o.scan.camera;
+  if (o.width > 0 || o.height > 0) {
+    // Another resolution keeps the horizontal field of view (width given) and a central principal point.
+    const double scale = o.width > 0 ? static_cast<double>(o.width) / c.resx : static_cast<double>(o.height) / c.resy;
+    c.fx *= scale;
+    c.fy *= scale;
+    c.resx = o.width > 0 ? o.width : static_cast<int>(std::lround(c.resx * scale));
+    c.resy = o.height > 0 ? o.height : static_cast<int>(std::lround(c.resy * scale));
+    c.cx = (c.resx - 1) / 2.0;
+    c.cy = (c.resy - 1) / 2.0;
+  }
+  if (o.fx > 0) c.fx = c.fy = o.fx;
+  if (o.baseline > 0) c.baseline = o.baseline;
+  if (!o.board.empty()) o.scan.board = read_board(o.board);
+}
+
+}  // namespace
+
+void add_synth_command(CLI::App& app) {
+  auto o = std::make_shared<SynthOptions>();
+  auto* cmd = app.add_subcommand("synth", "Render a synthetic stereo scan of a glass object on an AprilTag board (TOD folder)");
+  cmd->add_option("--out", o->scan.out, "Output folder (a TOD sequence folder)")->required();
+  add_scan_options(cmd, *o);
+  cmd->add_option("--clicks", o->scan.click_views, "Views with simulated keypoint clicks (clicks.json)");
+  cmd->add_option("--click-noise", o->scan.click_noise, "Pixel noise of the simulated clicks (sd)");
+  cmd->add_flag("--opaque", o->scan.opaque_twin, "Also render the opaque twin (opaque/)");
+  cmd->add_flag("--no-depth", o->no_depth, "Skip the RGB-D camera's depth images");
+  cmd->add_flag("--overwrite", o->scan.overwrite, "Replace an existing output folder");
+  cmd->add_flag("--quiet", o->quiet, "No progress output");
+  cmd->add_flag("--json", o->json, "Print a JSON summary");
+  cmd->callback([o] {
+    apply_camera(*o);
+    o->scan.depth = !o->no_depth;
+    Progress progress("synth", o->quiet);
+    o->scan.progress = [&](int done, int total) { progress.update(done, total, "stereo frames"); };
+    const synth::ScanResult r = synth::make_scan(o->scan);
+    int usable = 0;
+    for (int t : r.tags_seen) usable += t >= 3;
+    progress.finish(detail::concat(r.frames, " frames, ", r.frames / r.seconds, " frames/s"));
+    if (o->json) {
+      std::printf("%s\n", nlohmann::json{{"out", o->scan.out.string()}, {"frames", r.frames}, {"frames_with_3_tags", usable},
+                                         {"seconds", r.seconds}, {"tags_seen", r.tags_seen}}
+                              .dump(2)
+                              .c_str());
+    } else {
+      std::printf("%s: %d frames of a glass %s on %s (%d see 3 or more tags), %.1f s\n", o->scan.out.string().c_str(),
+                  r.frames, o->scan.object.c_str(), o->scan.texture.c_str(), usable, r.seconds);
+    }
+  });
+}
+
+void add_bench_synth_command(CLI::App& bench) {
+  auto o = std::make_shared<SynthOptions>();
+  auto* cmd = bench.add_subcommand("synth", "Synthetic stereo frames per second (rendering only)");
+  add_scan_options(cmd, *o);
+  auto n = std::make_shared<int>(8);
+  cmd->add_option("--count", *n, "Frames to render")->check(CLI::Range(1, 1000));
+  cmd->add_flag("--json", o->json, "Print JSON");
+  cmd->callback([o, n] {
+    apply_camera(*o);
+    const double s = synth::time_stereo_frame(o->scan, *n);
+    if (o->json) {
+      std::printf("%s\n", nlohmann::json{{"seconds_per_stereo_frame", s}, {"frames_per_s", 1 / s}, {"frames", *n},
+                                         {"resolution", {o->scan.camera.resx, o->scan.camera.resy}}}
+                              .dump(2)
+                              .c_str());
+    } else {
+      std::printf("%dx%d stereo frames of a glass %s: %.3f s each, %.2f frames/s (%d frames, all cores)\n",
+                  o->scan.camera.resx, o->scan.camera.resy, o->scan.object.c_str(), s, 1 / s, *n);
+    }
+  });
+}
+
+}  // namespace kp::app

@@ -1,0 +1,252 @@
+#include "synth/renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+
+namespace kp::synth {
+
+namespace {
+
+using V3 = Eigen::Vector3d;
+
+struct Ray {
+  V3 o, d;
+};
+
+struct Tracer {
+  const Scene& s;
+  Eigen::Matrix4d world_to_object;
+  V3 light;
+  V3 box_lo, box_hi;
+
+  explicit Tracer(const Scene& scene) : s(scene) {
+    world_to_object = tod::invert_transform(scene.object_to_world);
+    light = scene.light.normalized();
+    box_lo = scene.shape.box_min();
+    box_hi = scene.shape.box_max();
+  }
+
+  Ray to_object(const Ray& r) const {
+    return {world_to_object.topLeftCorner<3, 3>() * r.o + world_to_object.topRightCorner<3, 1>(),
+            world_to_object.topLeftCorner<3, 3>() * r.d};
+  }
+
+  // Ray (object frame) against the bounding box: the parameter range inside, if any.
+  bool box(const Ray& r, double& t0, double& t1) const {
+    t0 = 0;
+    t1 = 1e9;
+    for (int i = 0; i < 3; ++i) {
+      const double inv = 1.0 / r.d[i];
+      double a = (box_lo[i] - r.o[i]) * inv, b = (box_hi[i] - r.o[i]) * inv;
+      if (a > b) std::swap(a, b);
+      t0 = std::max(t0, a);
+      t1 = std::min(t1, b);
+      if (t0 > t1) return false;
+    }
+    return true;
+  }
+
+  // Sphere tracing in the object frame: the first crossing of the surface after t = 0.
+  bool hit_object(const Ray& wr, double& t, V3& p_obj) const {
+    const Ray r = to_object(wr);
+    double t0, t1;
+    if (!box(r, t0, t1)) return false;
+    const double start_sign = s.shape.sdf(r.o + t0 * r.d) < 0 ? -1 : 1;
+    double tt = t0 + 1e-6;
+    for (int i = 0; i < 400 && tt <= t1; ++i) {
+      const V3 p = r.o + tt * r.d;
+      const double d = s.shape.sdf(p) * start_sign;
+      if (d < 2e-6) {
+        t = tt;
+        p_obj = p;
+        return true;
+      }
+      tt += std::max(d, 1e-5);
+    }
+    return false;
+  }
+
+  // The room around the table: walls at x = +-1.0 m, y = +0.45 m (behind the board as first seen)
+  // and y = -1.2 m; what a ray meets past them is the ceiling light.
+  static constexpr double kWallX = 1.0, kWallBack = 0.45, kWallFront = -1.2;
+  double hit_wall(const Ray& r, V3& albedo) const {
+    double best = 1e9;
+    auto consider = [&](double t, const V3& colour) {
+      if (t > 1e-6 && t < best) {
+        const V3 p = r.o + t * r.d;
+        if (p.z() >= -1e-6) {
+          best = t;
+          albedo = colour * (0.78 + 0.22 * std::exp(-p.z()));  // darker towards the ceiling
+        }
+      }
+    };
+    if (r.d.x() > 1e-9) consider((kWallX - r.o.x()) / r.d.x(), V3(214, 218, 222));
+    if (r.d.x() < -1e-9) consider((-kWallX - r.o.x()) / r.d.x(), V3(206, 212, 216));
+    if (r.d.y() > 1e-9) consider((kWallBack - r.o.y()) / r.d.y(), V3(224, 226, 228));
+    if (r.d.y() < -1e-9) consider((kWallFront - r.o.y()) / r.d.y(), V3(200, 204, 208));
+    return best;
+  }
+
+  V3 environment(const V3& d) const {
+    // A bright room: floor-to-ceiling gradient, a window behind the board for reflections.
+    const double up = std::clamp(d.z(), -1.0, 1.0);
+    V3 c = V3(200, 205, 210) * (0.8 + 0.2 * up) + V3(30, 25, 20) * std::max(0.0, up);
+    if (d.y() > 0.5 && up > 0.05 && up < 0.55 && std::abs(d.x()) < 0.45) c = V3(250, 252, 255);
+    return c;
+  }
+
+  V3 texel(const cv::Mat& img, double fx, double fy) const {  // bilinear, clamped; fx, fy in pixels
+    fx = std::clamp(fx, 0.0, img.cols - 1.001);
+    fy = std::clamp(fy, 0.0, img.rows - 1.001);
+    const int x = static_cast<int>(fx), y = static_cast<int>(fy);
+    const double ax = fx - x, ay = fy - y;
+    V3 c = V3::Zero();
+    for (int j = 0; j < 2; ++j)
+      for (int i = 0; i < 2; ++i) {
+        const cv::Vec3b& v = img.at<cv::Vec3b>(y + j, x + i);
+        c += (i ? ax : 1 - ax) * (j ? ay : 1 - ay) * V3(v[0], v[1], v[2]);
+      }
+    return c;
+  }
+
+  // Soft shadow of the object at plane point p, 1 = lit.
+  double shadow(const V3& p) const {
+    Ray r = to_object({p + light * 1e-4, light});
+    double t0, t1;
+    if (!box(r, t0, t1)) return 1.0;
+    double res = 1.0, t = t0;
+    for (int i = 0; i < 64 && t < t1; ++i) {
+      const double h = s.shape.sdf(r.o + t * r.d);
+      if (h < 1e-5) {
+        res = 0;
+        break;
+      }
+      res = std::min(res, 8.0 * h / t);
+      t += std::clamp(h, 0.002, 0.02);
+    }
+    const double depth = s.glass ? 0.3 : 0.7;  // glass lets most of the light through
+    return 1.0 - depth * (1.0 - std::clamp(res, 0.0, 1.0));
+  }
+
+  V3 plane(const V3& p) const {
+    const auto& b = s.board;
+    V3 albedo;
+    if (std::abs(p.x()) <= b.size.x() / 2 && std::abs(p.y()) <= b.size.y() / 2) {
+      albedo = texel(s.board_image, (p.x() + b.size.x() / 2) / s.metres_per_pixel - 0.5,
+                     (b.size.y() / 2 - p.y()) / s.metres_per_pixel - 0.5);
+    } else {
+      const double tile = s.table.cols * 0.001;  // the table texture at 1 mm per pixel, tiled
+      double u = std::fmod(p.x() + 1000 * tile, tile) / 0.001, v = std::fmod(p.y() + 1000 * tile, tile) / 0.001;
+      albedo = texel(s.table, u, v);
+    }
+    const double lit = 0.62 + 0.38 * std::max(0.0, light.z()) * shadow(p);
+    return albedo * lit;
+  }
+
+  // Radiance along a world ray; `inside` when the ray starts in the glass.
+  V3 trace(const Ray& r, int depth, bool inside) const {
+    double t_obj = 1e9;
+    V3 p_obj;
+    const bool obj = depth < 10 && hit_object(r, t_obj, p_obj);
+    double t_plane = r.d.z() < -1e-9 ? -r.o.z() / r.d.z() : 1e9;
+    if (t_plane < 0) t_plane = 1e9;
+    V3 c;
+    if (obj && t_obj < t_plane) {
+      const V3 n_obj = s.shape.normal(p_obj);
+      const V3 n = s.object_to_world.topLeftCorner<3, 3>() * n_obj;
+      const V3 p = r.o + t_obj * r.d;
+      if (!s.glass) {
+        const double diffuse = std::max(0.0, n.dot(light));
+        const V3 refl = r.d - 2 * r.d.dot(n) * n;
+        const double spec = std::pow(std::max(0.0, refl.dot(light)), 40);
+        c = V3(190, 196, 205) * (0.35 + 0.65 * diffuse) + V3::Constant(60 * spec);
+      } else {
+        const bool entering = r.d.dot(n) < 0;
+        const V3 nn = entering ? n : V3(-n);
+        const double eta = entering ? 1.0 / s.ior : s.ior;
+        const double cosi = -r.d.dot(nn);
+        const double k = 1 - eta * eta * (1 - cosi * cosi);
+        const V3 refl = r.d + 2 * cosi * nn;
+        const double r0 = std::pow((1 - s.ior) / (1 + s.ior), 2);
+        double fres = k < 0 ? 1.0 : r0 + (1 - r0) * std::pow(1 - (entering ? cosi : std::sqrt(std::max(0.0, k))), 5);
+        c = V3::Zero();
+        if (k >= 0) {
+          const V3 refr = eta * r.d + (eta * cosi - std::sqrt(k)) * nn;
+          c += (1 - fres) * trace({p - nn * 2e-5, refr.normalized()}, depth + 1, entering);
+        }
+        if (k < 0 || depth < 2) c += fres * trace({p + nn * 2e-5, refl.normalized()}, depth + 1, !entering && k < 0);
+        if (entering && depth == 0) c += V3::Constant(700 * std::pow(std::max(0.0, refl.normalized().dot(light)), 400));
+      }
+    } else {
+      V3 wall;
+      const double t_wall = hit_wall(r, wall);
+      if (t_plane < t_wall && t_plane < 1e9) c = plane(r.o + t_plane * r.d);
+      else if (t_wall < 1e9) c = wall;
+      else c = environment(r.d);
+    }
+    if (inside) {  // Beer's law over the path through the glass
+      const double len = std::min(t_obj, t_plane);
+      c = c.cwiseProduct(V3(std::exp(-s.absorption.x() * len), std::exp(-s.absorption.y() * len),
+                            std::exp(-s.absorption.z() * len)));
+    }
+    return c;
+  }
+
+  // First-surface depth along the ray (world distance), ignoring the object for `through`.
+  double first_depth(const Ray& r, bool through, double& cos_obj, bool& object) const {
+    double t_obj = 1e9;
+    V3 p_obj, wall;
+    object = !through && hit_object(r, t_obj, p_obj);
+    if (object) cos_obj = std::abs(r.d.dot(s.object_to_world.topLeftCorner<3, 3>() * s.shape.normal(p_obj)));
+    double t_plane = r.d.z() < -1e-9 ? -r.o.z() / r.d.z() : 1e9;
+    if (t_plane < 0) t_plane = 1e9;
+    const double t = std::min({object ? t_obj : 1e9, t_plane, hit_wall(r, wall)});
+    return t >= 1e9 ? -1 : t;
+  }
+};
+
+}  // namespace
+
+RenderResult render(const Scene& scene, const View& view, const RenderOptions& opt) {
+  const Tracer tr(scene);
+  const auto& cam = view.camera;
+  const Eigen::Matrix3d r = view.world_to_camera.topLeftCorner<3, 3>();
+  const V3 origin = -r.transpose() * view.world_to_camera.topRightCorner<3, 1>();
+  RenderResult out;
+  if (opt.image) out.image.create(cam.resy, cam.resx, CV_8UC3);
+  out.mask = cv::Mat::zeros(cam.resy, cam.resx, CV_8UC1);
+  if (opt.depth != DepthKind::none) out.depth = cv::Mat::zeros(cam.resy, cam.resx, CV_32F);
+  cv::Mat radiance;
+  if (opt.image) radiance.create(cam.resy, cam.resx, CV_32FC3);
+  for (int y = 0; y < cam.resy; ++y)
+    for (int x = 0; x < cam.resx; ++x) {
+      const V3 dc((x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy, 1.0);
+      const V3 dir = (r.transpose() * dc).normalized();
+      const Ray ray{origin, dir};
+      double t_obj;
+      V3 p_obj;
+      if (tr.hit_object(ray, t_obj, p_obj)) {
+        double t_plane = dir.z() < 0 ? -origin.z() / dir.z() : 1e9;
+        if (t_obj < t_plane) out.mask.at<uchar>(y, x) = 255;
+      }
+      if (opt.image) {
+        const V3 c = tr.trace(ray, 0, false);
+        radiance.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()));
+      }
+      if (opt.depth != DepthKind::none) {
+        double cosv = 1;
+        bool object = false;
+        double t = tr.first_depth(ray, false, cosv, object);
+        if (opt.depth == DepthKind::tof && object) t = cosv < 0.35 ? -1 : tr.first_depth(ray, true, cosv, object);
+        out.depth.at<float>(y, x) = t < 0 ? 0.0f : static_cast<float>(t * dc.z() / dc.norm());  // ray length -> z
+      }
+    }
+  if (opt.image) {
+    if (opt.lens_blur > 0) cv::GaussianBlur(radiance, radiance, cv::Size(0, 0), opt.lens_blur);
+    radiance.convertTo(out.image, CV_8UC3);
+  }
+  return out;
+}
+
+}  // namespace kp::synth

@@ -1,0 +1,368 @@
+#include "synth/scan.h"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <thread>
+
+#include "engine/error.h"
+#include "keypose/data/atomic_file.h"
+#include "keypose/data/tod_io.h"
+#include "synth/renderer.h"
+#include "synth/texture.h"
+
+namespace kp::synth {
+
+namespace fs = std::filesystem;
+
+tod::CameraModel tod_camera() { return {675.61713, 675.61713, 632.1181, 338.28537, 0.120007, 1280, 720}; }
+
+namespace {
+
+using V3 = Eigen::Vector3d;
+
+struct Setup {
+  Scene scene;
+  std::vector<Eigen::Matrix4d> poses;  // left world-to-camera per frame
+  std::vector<V3> keypoints;           // world
+  std::vector<int> tags_seen;
+};
+
+std::vector<double> flat(const Eigen::Matrix4d& m) {
+  std::vector<double> v;
+  for (int i = 0; i < 16; ++i) v.push_back(m(i / 4, i % 4));
+  return v;
+}
+
+bool in_image(const tod::CameraModel& c, const Eigen::Matrix4d& w2c, const V3& p, double margin, Eigen::Vector2d* uv = nullptr) {
+  const V3 q = tod::apply(w2c, p);
+  if (q.z() <= 0.01) return false;
+  const double u = c.fx * q.x() / q.z() + c.cx, v = c.fy * q.y() / q.z() + c.cy;
+  if (uv) *uv = {u, v};
+  return u >= margin && v >= margin && u <= c.resx - 1 - margin && v <= c.resy - 1 - margin;
+}
+
+// Tags a detector can read: all corners in the image, facing the camera, edges of 12 px or more.
+int tags_visible(const Board& b, const tod::CameraModel& c, const Eigen::Matrix4d& w2c) {
+  int n = 0;
+  const V3 eye = tod::apply(tod::invert_transform(w2c), V3::Zero());
+  for (std::size_t i = 0; i < b.tags.size(); ++i) {
+    bool ok = eye.z() > 0.02;  // the printed side faces up
+    Eigen::Vector2d uv[4];
+    const auto corners = b.corners(i);
+    for (int k = 0; k < 4; ++k) ok = ok && in_image(c, w2c, corners[static_cast<std::size_t>(k)], 3, &uv[k]);
+    for (int k = 0; k < 4 && ok; ++k) ok = (uv[k] - uv[(k + 1) % 4]).norm() >= 12;
+    n += ok;
+  }
+  return n;
+}
+
+Setup prepare(const ScanOptions& o) {
+  validate_board(o.board, "board");
+  Setup s;
+  s.scene.board = o.board;
+  s.scene.metres_per_pixel = 0.0005;
+  s.scene.board_image = Scene::print_board(o.board, o.texture, o.seed, s.scene.metres_per_pixel);
+  s.scene.table = make_texture("noise", 512, 512, o.seed + 101);
+  // A pale table: blend the noise towards light grey.
+  s.scene.table.convertTo(s.scene.table, -1, 0.08, 196);
+  s.scene.shape = Shape(object_kind(o.object), o.params);
+  std::mt19937_64 rng(o.seed * 31 + 7);
+  std::uniform_real_distribution<double> u(0, 1);
+  const auto& r = o.board.texture_region;
+  const double yaw = 2 * M_PI * u(rng);
+  const double bottom = -s.scene.shape.box_min().z() - 0.002;  // the object's base on the board
+  Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
+  t.topLeftCorner<3, 3>() = Eigen::AngleAxisd(yaw, V3::UnitZ()).toRotationMatrix();
+  t.topRightCorner<3, 1>() = V3((r[0] + r[2]) / 2 + 0.02 * (u(rng) - 0.5), (r[1] + r[3]) / 2 + 0.02 * (u(rng) - 0.5),
+                               s.scene.shape.kind() == ObjectKind::ball ? s.scene.shape.params().radius : bottom);
+  s.scene.object_to_world = t;
+  for (const auto& k : s.scene.shape.keypoints()) s.keypoints.push_back(tod::apply(t, k));
+  const V3 centre = tod::apply(t, V3::Zero());
+  s.poses = robot_trajectory(o.trajectory, o.seed, V3(centre.x(), centre.y(), 0.02));
+  int best = 0;
+  for (const auto& p : s.poses) {
+    s.tags_seen.push_back(tags_visible(o.board, o.camera, p));
+    best = std::max(best, s.tags_seen.back());
+  }
+  KP_REQUIRE(best >= 3, "synth: the trajectory never sees 3 tags of the board at once (best ", best,
+             " of ", o.board.tags.size(), "); move the camera farther (--max-distance), lower the elevation range, "
+             "or use a board whose tags fit in the ", o.camera.resx, "x", o.camera.resy, " view");
+  return s;
+}
+
+tod::View view_of(const ScanOptions& o, const Setup& s, const Eigen::Matrix4d& w2c) {
+  tod::View v;
+  v.camera = o.camera;
+  v.world_to_camera = w2c;
+  for (const auto& p : s.keypoints) {
+    const V3 q = tod::apply(w2c, p);
+    const V3 uvd = v.camera.xyz_to_uvd(q);
+    v.keypoints.push_back({uvd.x(), uvd.y(), q.z(), in_image(o.camera, w2c, p, 0)});
+  }
+  return v;
+}
+
+// Farthest-point sampling over camera centres: `k` frames, starting after `first`.
+std::vector<std::size_t> farthest_frames(const std::vector<Eigen::Matrix4d>& poses, std::size_t first, std::size_t k,
+                                         const std::vector<bool>& allowed) {
+  std::vector<V3> c;
+  for (const auto& p : poses) c.push_back(tod::apply(tod::invert_transform(p), V3::Zero()));
+  std::vector<double> dist(poses.size(), 1e30);
+  std::vector<std::size_t> chosen;
+  std::size_t last = first;
+  for (std::size_t n = 0; n < k; ++n) {
+    for (std::size_t i = 0; i < poses.size(); ++i) dist[i] = std::min(dist[i], (c[i] - c[last]).norm());
+    std::size_t best = poses.size();
+    for (std::size_t i = 0; i < poses.size(); ++i)
+      if (allowed[i] && i != first && std::find(chosen.begin(), chosen.end(), i) == chosen.end() &&
+          (best == poses.size() || dist[i] > dist[best]))
+        best = i;
+    if (best == poses.size()) break;
+    chosen.push_back(best);
+    last = best;
+  }
+  return chosen;
+}
+
+std::string frame_id(std::size_t i) {
+  char b[16];
+  std::snprintf(b, sizeof b, "%06zu", i + 1);
+  return b;
+}
+
+cv::Mat add_noise(const cv::Mat& img, double sd, std::uint64_t seed) {
+  if (sd <= 0) return img;
+  cv::Mat f, n(img.size(), CV_32FC3);
+  img.convertTo(f, CV_32FC3);
+  cv::RNG(seed).fill(n, cv::RNG::NORMAL, 0.0, sd);
+  f += n;
+  cv::Mat out;
+  f.convertTo(out, CV_8UC3);
+  return out;
+}
+
+cv::Mat depth_mm(const cv::Mat& depth_m) {
+  cv::Mat out;
+  depth_m.convertTo(out, CV_16U, 1000.0);
+  return out;
+}
+
+// The stereo pair (and mask) of frame i, motion blur averaged over sub-frames along the path.
+struct StereoRender {
+  cv::Mat left, right, mask;
+};
+StereoRender render_stereo(const ScanOptions& o, const Setup& s, std::size_t i, const Scene& scene) {
+  const int sub = std::max(1, o.motion_blur);
+  cv::Mat acc_l = cv::Mat::zeros(o.camera.resy, o.camera.resx, CV_32FC3), acc_r = acc_l.clone();
+  StereoRender out;
+  for (int k = 0; k < sub; ++k) {
+    Eigen::Matrix4d pose = s.poses[i];
+    if (sub > 1) {  // spread the sub-frames over a fifth of the way to the next frame
+      const std::size_t j = i + 1 < s.poses.size() ? i + 1 : i - (i > 0);
+      const double f = 0.2 * (static_cast<double>(k) / (sub - 1) - 0.5) * (j > i ? 1 : -1);
+      const V3 a = tod::apply(tod::invert_transform(s.poses[i]), V3::Zero()), b = tod::apply(tod::invert_transform(s.poses[j]), V3::Zero());
+      const V3 shift = f * (b - a);
+      pose.topRightCorner<3, 1>() -= pose.topLeftCorner<3, 3>() * shift;
+    }
+    const RenderResult l = render(scene, {o.camera, pose}, {});
+    const RenderResult r = render(scene, {o.camera, tod::right_from_left(pose, o.camera.baseline)}, {});
+    cv::Mat fl, fr;
+    l.image.convertTo(fl, CV_32FC3);
+    r.image.convertTo(fr, CV_32FC3);
+    acc_l += fl / sub;
+    acc_r += fr / sub;
+    if (k == sub / 2) out.mask = l.mask;
+  }
+  acc_l.convertTo(out.left, CV_8UC3);
+  acc_r.convertTo(out.right, CV_8UC3);
+  out.left = add_noise(out.left, o.noise, o.seed * 1000003 + i * 2);
+  out.right = add_noise(out.right, o.noise, o.seed * 1000003 + i * 2 + 1);
+  return out;
+}
+
+void write_frame(const ScanOptions& o, const Setup& s, std::size_t i, const fs::path& dir,
+                 const std::vector<std::size_t>& proj) {
+  const std::string id = frame_id(i);
+  const StereoRender st = render_stereo(o, s, i, s.scene);
+  tod::write_image(dir / (id + "_L.png"), st.left);
+  tod::write_image(dir / (id + "_R.png"), st.right);
+  tod::write_image(dir / (id + "_mask.png"), st.mask);
+  cv::Mat eroded, border;
+  cv::erode(st.mask, eroded, cv::Mat());
+  cv::subtract(st.mask, eroded, border);
+  tod::write_image(dir / (id + "_border.png"), border);
+
+  tod::FrameLabels left, right;
+  left.kp_target = view_of(o, s, s.poses[i]);
+  right.kp_target = view_of(o, s, tod::right_from_left(s.poses[i], o.camera.baseline));
+  for (std::size_t j : proj) {
+    left.proj_targets.push_back(view_of(o, s, s.poses[j]));
+    right.proj_targets.push_back(view_of(o, s, tod::right_from_left(s.poses[j], o.camera.baseline)));
+  }
+  tod::write_labels(dir / (id + "_L.pbtxt"), left);
+  tod::write_labels(dir / (id + "_R.pbtxt"), right);
+
+  if (o.opaque_twin) {
+    Scene opaque = s.scene;
+    opaque.glass = false;
+    const StereoRender ot = render_stereo(o, s, i, opaque);
+    tod::write_image(dir / "opaque" / (id + "_L.png"), ot.left);
+    tod::write_image(dir / "opaque" / (id + "_R.png"), ot.right);
+  }
+  if (o.depth) {
+    Eigen::Matrix4d left_to_depth = Eigen::Matrix4d::Identity();
+    left_to_depth.topRightCorner<3, 1>() = -o.depth_camera.offset;
+    const Eigen::Matrix4d w2d = left_to_depth * s.poses[i];
+    Scene opaque = s.scene;
+    opaque.glass = false;
+    RenderOptions ro;
+    ro.image = false;
+    ro.depth = DepthKind::truth;
+    const RenderResult truth = render(opaque, {o.depth_camera.camera, w2d}, ro);
+    ro.depth = DepthKind::tof;
+    const RenderResult tof = render(s.scene, {o.depth_camera.camera, w2d}, ro);
+    cv::Mat noisy = tof.depth.clone(), n(noisy.size(), CV_32F), valid;
+    cv::RNG(o.seed * 7777 + i).fill(n, cv::RNG::NORMAL, 0.0, 0.002);  // 2 mm sd where valid
+    cv::Mat(noisy > 0).convertTo(valid, CV_32F, 1.0 / 255);
+    noisy += n.mul(valid);
+    tod::write_image(dir / "depth" / (id + "_true.png"), depth_mm(truth.depth));
+    tod::write_image(dir / "depth" / (id + "_tof.png"), depth_mm(noisy));
+  }
+}
+
+void write_text(const fs::path& p, const std::string& text) {
+  write_atomically(p, [&](std::ostream& out) { out << text; });
+}
+
+}  // namespace
+
+ScanResult make_scan(const ScanOptions& o) {
+  KP_REQUIRE(!o.out.empty(), "synth: no output folder");
+  KP_REQUIRE(o.overwrite || !fs::exists(o.out) || fs::is_empty(o.out), "synth: ", o.out.string(),
+             " exists and is not empty; choose another --out or pass --overwrite");
+  const auto t0 = std::chrono::steady_clock::now();
+  const Setup s = prepare(o);
+  const fs::path dir = o.out.string() + ".partial";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  if (o.depth) fs::create_directories(dir / "depth");
+  if (o.opaque_twin) fs::create_directories(dir / "opaque");
+  const std::size_t n = s.poses.size();
+
+  // Projection targets: each frame's 6 farthest other frames.
+  std::vector<bool> all(n, true);
+  std::vector<std::vector<std::size_t>> proj(n);
+  for (std::size_t i = 0; i < n; ++i) proj[i] = farthest_frames(s.poses, i, std::min<std::size_t>(6, n - 1), all);
+
+  std::atomic<std::size_t> next{0}, done{0};
+  std::mutex err_mutex;
+  std::string error;
+  auto worker = [&] {
+    for (std::size_t i; (i = next++) < n;) {
+      try {
+        write_frame(o, s, i, dir, proj[i]);
+      } catch (const std::exception& e) {
+        std::lock_guard lock(err_mutex);
+        if (error.empty()) error = e.what();
+        next = n;
+      }
+      ++done;
+    }
+  };
+  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+  while (done < n && error.empty()) {
+    if (o.progress) o.progress(static_cast<int>(done), static_cast<int>(n));
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  for (auto& t : pool) t.join();
+  if (!error.empty()) {
+    fs::remove_all(dir);
+    throw Error("synth: " + error);
+  }
+  if (o.progress) o.progress(static_cast<int>(n), static_cast<int>(n));
+
+  tod::write_data_params(dir / "data_params.pbtxt", {o.camera.resx, o.camera.resy, static_cast<int>(s.keypoints.size()), o.camera});
+  write_board(dir / "board.yaml", o.board);
+  write_cad(dir / "object.obj", s.scene.shape, 1000, o.seed);
+
+  // Simulated clicks on farthest-point views that see every keypoint.
+  std::vector<bool> sees(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    bool ok = s.tags_seen[i] >= 3;
+    for (const auto& p : s.keypoints) ok = ok && in_image(o.camera, s.poses[i], p, 20);
+    sees[i] = ok;
+  }
+  std::size_t first = 0;
+  while (first < n && !sees[first]) ++first;
+  nlohmann::json clicks{{"format", "keypose-clicks"}, {"version", 1}, {"keypoints", s.keypoints.size()}, {"views", nlohmann::json::array()}};
+  if (first < n && o.click_views > 0) {
+    std::vector<std::size_t> views{first};
+    for (std::size_t j : farthest_frames(s.poses, first, static_cast<std::size_t>(o.click_views - 1), sees)) views.push_back(j);
+    std::mt19937_64 rng(o.seed * 424243);
+    std::normal_distribution<double> noise(0, o.click_noise);
+    for (std::size_t i : views) {
+      nlohmann::json pts = nlohmann::json::array();
+      for (const auto& p : s.keypoints) {
+        Eigen::Vector2d uv;
+        in_image(o.camera, s.poses[i], p, 0, &uv);
+        pts.push_back({uv.x() + noise(rng), uv.y() + noise(rng)});
+      }
+      clicks["views"].push_back({{"frame", frame_id(i)}, {"image", "left"}, {"points", pts}});
+    }
+  }
+  write_text(dir / "clicks.json", clicks.dump(2) + "\n");
+
+  nlohmann::json truth{{"format", "keypose-synth-truth"},
+                       {"object", o.object},
+                       {"texture", o.texture},
+                       {"seed", o.seed},
+                       {"object_to_world", flat(s.scene.object_to_world)},
+                       {"frames", nlohmann::json::array()}};
+  for (const auto& k : s.keypoints) truth["keypoints_world"].push_back({k.x(), k.y(), k.z()});
+  for (std::size_t i = 0; i < n; ++i)
+    truth["frames"].push_back({{"id", frame_id(i)}, {"world_to_left", flat(s.poses[i])}, {"tags_seen", s.tags_seen[i]}});
+  write_text(dir / "truth.json", truth.dump(2) + "\n");
+  if (o.depth) {
+    const auto& c = o.depth_camera.camera;
+    nlohmann::json d{{"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}, {"resx", c.resx}, {"resy", c.resy},
+                     {"depth_in_left", {o.depth_camera.offset.x(), o.depth_camera.offset.y(), o.depth_camera.offset.z()}},
+                     {"units", "millimetres, 16-bit PNG, 0 = invalid"},
+                     {"true", "NNNNNN_true.png: the object opaque"},
+                     {"tof", "NNNNNN_tof.png: time-of-flight-like on glass (invalid at grazing angles, else the background)"}};
+    write_text(dir / "depth" / "camera.json", d.dump(2) + "\n");
+  }
+  if (fs::exists(o.out)) fs::remove_all(o.out);
+  fs::create_directories(fs::absolute(o.out).parent_path());
+  fs::rename(dir, o.out);
+  ScanResult r;
+  r.frames = static_cast<int>(n);
+  r.tags_seen = s.tags_seen;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+double time_stereo_frame(const ScanOptions& o, int frames) {
+  ScanOptions q = o;
+  q.trajectory.frames = std::max(frames, 1);
+  const Setup s = prepare(q);
+  std::atomic<int> next{0};
+  const auto t0 = std::chrono::steady_clock::now();
+  auto worker = [&] {
+    for (int i; (i = next++) < frames;) render_stereo(q, s, static_cast<std::size_t>(i), s.scene);
+  };
+  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / frames;
+}
+
+}  // namespace kp::synth

@@ -1,0 +1,69 @@
+// A whole synthetic scan: a robot-like stereo trajectory around a glass object on an AprilTag
+// board, written as a TOD sequence folder that the TOD reader loads, plus the truth the labeling
+// pipeline is tested against:
+//   NNNNNN_{L,R}.png, NNNNNN_{L,R}.pbtxt (kp_target + 6 farthest-point proj_targets),
+//   NNNNNN_mask.png, NNNNNN_border.png, data_params.pbtxt      the TOD sequence
+//   board.yaml          the board the tags were printed from (what `keypose label` reads)
+//   clicks.json         simulated 2D clicks on farthest-point views, with pixel noise
+//   truth.json          camera poses, object pose, keypoints in the world, tags seen per frame
+//   object.obj          the object's CAD keypoint file (surface points + keypoint cubes)
+//   depth/              RGB-D camera: camera.json, NNNNNN_true.png (the opaque twin) and
+//                       NNNNNN_tof.png (time-of-flight-like on the glass), 16-bit millimetres
+//   opaque/             (with opaque_twin) the same views with the object opaque
+// The folder is built under <out>.partial and renamed when complete.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include "keypose/data/board.h"
+#include "keypose/data/geometry.h"
+#include "synth/shapes.h"
+#include "synth/trajectory.h"
+
+namespace kp::synth {
+
+// The camera of the public sample's data_params.pbtxt (a ZED-like 1280x720 pair, 0.12 m baseline).
+tod::CameraModel tod_camera();
+
+struct DepthCamera {
+  tod::CameraModel camera{525, 525, 319.5, 239.5, 0, 640, 480};
+  // Pose in the left camera's frame: a camera 5 cm above and 3 cm right of the left lens.
+  Eigen::Vector3d offset{0.03, -0.05, 0.0};
+};
+
+struct ScanOptions {
+  std::filesystem::path out;
+  std::string object = "bottle";
+  ObjectParams params;
+  std::string texture = "wood";
+  std::uint64_t seed = 1;
+  tod::CameraModel camera = tod_camera();
+  Board board = default_board();
+  TrajectoryOptions trajectory;
+  double noise = 2.0;       // sensor noise sd, 0..255
+  int motion_blur = 0;      // sub-frames averaged along the path (0: none)
+  int click_views = 6;
+  double click_noise = 2.0;  // px sd of the simulated clicks
+  bool depth = true;
+  DepthCamera depth_camera;
+  bool opaque_twin = false;
+  bool overwrite = false;
+  int threads = 0;           // 0: one per core
+  std::function<void(int done, int total)> progress;
+};
+
+struct ScanResult {
+  int frames = 0;
+  std::vector<int> tags_seen;  // fully visible tags per frame
+  double seconds = 0;
+};
+
+ScanResult make_scan(const ScanOptions& options);
+
+// Rendering only (no files): seconds per stereo frame, for `keypose bench synth`.
+double time_stereo_frame(const ScanOptions& options, int frames);
+
+}  // namespace kp::synth

@@ -1,0 +1,29 @@
+// What a synthetic scan shows: the board (tags and texture printed on it) lying on a table in
+// the z = 0 plane, one object standing on it, a light, and a room around it for reflections.
+#pragma once
+
+#include <Eigen/Dense>
+#include <opencv2/core.hpp>
+
+#include "keypose/data/board.h"
+#include "synth/shapes.h"
+
+namespace kp::synth {
+
+struct Scene {
+  Board board;
+  cv::Mat board_image;        // BGR, covering board.size, row 0 at +y
+  double metres_per_pixel = 0.0005;
+  cv::Mat table;              // BGR, tiled on the plane around the board
+  Shape shape{ObjectKind::bottle, {}};
+  Eigen::Matrix4d object_to_world = Eigen::Matrix4d::Identity();
+  bool glass = true;          // false: the opaque twin (diffuse)
+  double ior = 1.5;
+  Eigen::Vector3d absorption{1.5, 0.6, 1.2};  // per metre inside the glass, B G R: a faint tint
+  Eigen::Vector3d light{0.35, -0.45, 0.82};   // towards the light (normalised on use)
+
+  // Board printed from its tags and texture, `texture` a name or image path (see texture.h).
+  static cv::Mat print_board(const Board& b, const std::string& texture, std::uint64_t seed, double metres_per_pixel);
+};
+
+}  // namespace kp::synth
