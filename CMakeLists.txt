@@ -21,6 +21,7 @@ add_subdirectory(shaders)
 add_subdirectory(engine)
 add_subdirectory(keypose)
 add_subdirectory(synth)
+add_subdirectory(labeling)
 add_subdirectory(apps)
 
 include(CTest)

@@ -20,5 +20,6 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global);
 void add_bench_data_command(CLI::App& bench);
 void add_bench_synth_command(CLI::App& bench);
 void add_synth_command(CLI::App& app);
+void add_label_command(CLI::App& app);
 
 }  // namespace kp::app

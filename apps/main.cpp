@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   kp::app::add_bench_command(app, global);
   kp::app::add_data_command(app);
   kp::app::add_synth_command(app);
+  kp::app::add_label_command(app);
   kp::app::add_model_command(app, global);
   kp::app::add_train_command(app, global);
   kp::app::add_eval_command(app, global);

@@ -20,6 +20,7 @@ add_library(keypose_data STATIC
   data/augment.cpp
   data/batch.cpp
   data/board.cpp
+  data/cad.cpp
   data/config.cpp
   data/crop.cpp
   data/frame_cache.cpp
@@ -36,7 +37,7 @@ target_link_libraries(keypose_data PUBLIC protobuf::libprotobuf ${OpenCV_LIBS} E
 target_compile_options(keypose_data PRIVATE -Wno-deprecated-declarations)
 
 # The model side: data on the engine (the KeyPose network and training build on this).
-add_library(keypose_model STATIC batch_tensors.cpp cad.cpp checkpoint.cpp evaluate.cpp loss.cpp model.cpp predict.cpp safetensors.cpp trainer.cpp)
+add_library(keypose_model STATIC batch_tensors.cpp checkpoint.cpp evaluate.cpp loss.cpp model.cpp predict.cpp safetensors.cpp trainer.cpp)
 target_link_libraries(keypose_model PUBLIC keypose_data keypose_engine nlohmann_json::nlohmann_json)
 
 # AprilTag families (libapriltag), for synth (printing tags) and labeling (detecting them).

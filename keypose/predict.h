@@ -7,7 +7,7 @@
 #include <optional>
 #include <opencv2/core.hpp>
 
-#include "keypose/cad.h"
+#include "keypose/data/cad.h"
 #include "keypose/data/crop.h"
 #include "keypose/model.h"
 

@@ -3,6 +3,7 @@ include(GoogleTest)
 add_subdirectory(engine)
 add_subdirectory(keypose)
 add_subdirectory(synth)
+add_subdirectory(labeling)
 
 # The command-line tool with no Vulkan driver at all: a clear message and exit code 1.
 add_test(NAME cli.devices_without_vulkan_driver
@@ -68,3 +69,36 @@ add_test(NAME cli.synth_unknown_object
 add_test(NAME cli.bench_synth COMMAND keypose bench synth --count 2 --json)
 set_tests_properties(cli.bench_synth PROPERTIES PASS_REGULAR_EXPRESSION "frames_per_s")
 set_tests_properties(cli.synth cli.synth_unknown_object cli.bench_synth PROPERTIES TIMEOUT 300)
+
+# The labeling commands on a small synthetic scan: synth -> label steps -> run.
+set(KP_LABEL_SCAN ${CMAKE_CURRENT_BINARY_DIR}/cli_label_scan)
+set(KP_LABELS ${CMAKE_CURRENT_BINARY_DIR}/cli_labels)
+add_test(NAME cli.label_scan COMMAND keypose synth --out ${KP_LABEL_SCAN} --object bottle --frames 12 --overwrite --quiet)
+set_tests_properties(cli.label_scan PROPERTIES FIXTURES_SETUP label_scan)
+add_test(NAME cli.label_detect COMMAND keypose label detect --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --quiet)
+set_tests_properties(cli.label_detect PROPERTIES FIXTURES_REQUIRED label_scan FIXTURES_SETUP label_detect
+                     PASS_REGULAR_EXPRESSION "12 of 12 frames posed")
+add_test(NAME cli.label_select COMMAND keypose label select --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --views 6)
+add_test(NAME cli.label_triangulate COMMAND keypose label triangulate --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
+         --clicks ${KP_LABEL_SCAN}/clicks.json)
+set_tests_properties(cli.label_triangulate PROPERTIES FIXTURES_SETUP label_triangulate PASS_REGULAR_EXPRESSION "accepted")
+add_test(NAME cli.label_propagate COMMAND keypose label propagate --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
+         --clicks ${KP_LABEL_SCAN}/clicks.json --cad ${KP_LABEL_SCAN}/object.obj --overwrite)
+set_tests_properties(cli.label_propagate PROPERTIES FIXTURES_REQUIRED "label_detect;label_triangulate"
+                     PASS_REGULAR_EXPRESSION "12 frames labelled")
+add_test(NAME cli.label_mc COMMAND keypose label mc --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --trials 300 --quiet)
+set_tests_properties(cli.label_mc PROPERTIES FIXTURES_REQUIRED "label_detect;label_triangulate" PASS_REGULAR_EXPRESSION "3D RMSE")
+add_test(NAME cli.label_warp_depth COMMAND keypose label warp-depth --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
+         --depth ${KP_LABEL_SCAN}/depth/000004_true.png --depth-camera ${KP_LABEL_SCAN}/depth/camera.json --frame 000004
+         --output ${CMAKE_CURRENT_BINARY_DIR}/warped_depth.png)
+set_tests_properties(cli.label_warp_depth PROPERTIES FIXTURES_REQUIRED label_detect PASS_REGULAR_EXPRESSION "into frame 000004")
+add_test(NAME cli.label_run COMMAND keypose label run --scan ${KP_LABEL_SCAN} --out ${CMAKE_CURRENT_BINARY_DIR}/cli_labels_run
+         --clicks ${KP_LABEL_SCAN}/clicks.json --overwrite --quiet)
+set_tests_properties(cli.label_run PROPERTIES FIXTURES_REQUIRED label_scan PASS_REGULAR_EXPRESSION "frames labelled")
+add_test(NAME cli.label_annotate_without_display
+         COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;label;annotate;--scan;${KP_LABEL_SCAN};--out;${KP_LABELS};--keypoints;2"
+                 "-DENV=DISPLAY=;WAYLAND_DISPLAY=" "-DEXPECT=needs a display" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+set_tests_properties(cli.label_select cli.label_triangulate cli.label_annotate_without_display
+                     PROPERTIES FIXTURES_REQUIRED label_detect)
+set_tests_properties(cli.label_scan cli.label_detect cli.label_select cli.label_triangulate cli.label_propagate cli.label_mc
+                     cli.label_warp_depth cli.label_run cli.label_annotate_without_display PROPERTIES TIMEOUT 300)

@@ -1,4 +1,4 @@
-#include "keypose/cad.h"
+#include "keypose/data/cad.h"
 
 #include <Eigen/Geometry>
 #include <fstream>

@@ -1,0 +1,295 @@
+// keypose label: the labeling pipeline (labeling/): detect, select, annotate, triangulate,
+// propagate, mc, warp-depth, and run (detect + select + triangulate + propagate). Each step
+// writes a JSON report into --out and prints a summary.
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "apps/commands.h"
+#include "apps/progress.h"
+#include "engine/error.h"
+#include "keypose/data/atomic_file.h"
+#include "keypose/data/tod_io.h"
+#include "labeling/annotate.h"
+#include "labeling/monte_carlo.h"
+#include "labeling/propagate.h"
+#include "labeling/select.h"
+#include "labeling/warp_depth.h"
+
+namespace kp::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace kp::label;
+
+struct LabelOptions {
+  std::string scan, board, out, clicks, tod, cad, truth, depth, depth_camera, depth_pose_frame, output;
+  std::vector<double> depth_pose;
+  int views = 6, min_tags = 3, threads = 0, trials = 10000, keypoints = 0;
+  double threshold = 5, corner_px = 1.21, click_px = 2.28;
+  std::vector<std::string> names;
+  bool no_stereo = false, overwrite = false, quiet = false;
+  std::uint64_t seed = 1;
+};
+
+nlohmann::json read_json(const fs::path& p, const char* what) {
+  std::ifstream in(p);
+  KP_REQUIRE(in, p.string(), ": missing; run `keypose label ", what, "` first (or give the right --out)");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(detail::concat(p.string(), ": malformed JSON (", e.what(), ")"));
+  }
+}
+
+void write_json(const fs::path& p, const nlohmann::json& j) {
+  fs::create_directories(p.parent_path());
+  const std::string text = j.dump(2) + "\n";
+  write_atomically(p, [&](std::ostream& out) { out << text; });
+}
+
+Board board_for(const LabelOptions& o) {
+  if (!o.board.empty()) return read_board(o.board);
+  const fs::path beside = fs::path(o.scan) / "board.yaml";
+  KP_REQUIRE(fs::exists(beside), "no --board given and ", beside.string(), " does not exist; give the board file");
+  return read_board(beside);
+}
+
+fs::path clicks_path(const LabelOptions& o) { return o.clicks.empty() ? fs::path(o.out) / "clicks.json" : fs::path(o.clicks); }
+fs::path tod_path(const LabelOptions& o) { return o.tod.empty() ? fs::path(o.out) / "sequence" : fs::path(o.tod); }
+
+DetectReport run_detect(const LabelOptions& o, const ScanInput& scan) {
+  const Board board = board_for(o);
+  Progress progress("detect", o.quiet);
+  DetectOptions d;
+  d.min_tags = o.min_tags;
+  d.stereo = !o.no_stereo;
+  d.threads = o.threads;
+  d.progress = [&](int done, int total) { progress.update(done, total, "stereo frames"); };
+  const DetectReport r = detect_scan(scan, board, d);
+  progress.finish(detail::concat(r.frames.size() / std::max(1e-9, r.seconds), " frames/s"));
+  nlohmann::json j = report_json(r, scan);
+  write_json(fs::path(o.out) / "detect.json", j);
+  std::printf("detect: %d of %zu frames posed; corner RMSE %.2f +- %.2f px (the paper: 1.21 +- 0.51 px); %.1f frames/s\n",
+              r.posed(), r.frames.size(), r.rmse_mean, r.rmse_std, r.frames.size() / std::max(1e-9, r.seconds));
+  int shown = 0;
+  for (const auto& f : r.frames)
+    if (!f.ok && shown++ < 10) std::printf("  rejected %s: %s\n", f.id.c_str(), f.rejected.c_str());
+  if (shown > 10) std::printf("  ... and %d more (detect.json lists them)\n", shown - 10);
+  return r;
+}
+
+DetectReport load_detect(const LabelOptions& o) {
+  const fs::path p = fs::path(o.out) / "detect.json";
+  return report_from_json(read_json(p, "detect"), p.string());
+}
+
+std::vector<std::string> run_select(const LabelOptions& o, const ScanInput& scan, const DetectReport& d) {
+  const auto views = select_views(d, o.views);
+  write_previews(scan, views, fs::path(o.out) / "previews");
+  write_json(fs::path(o.out) / "select.json", {{"step", "select"}, {"views", views}, {"previews", "previews/NNNNNN.png"}});
+  std::string list;
+  for (const auto& v : views) list += " " + v;
+  std::printf("select: %zu views to click:%s (previews in %s)\n", views.size(), list.c_str(),
+              (fs::path(o.out) / "previews").string().c_str());
+  return views;
+}
+
+TriangulateReport run_triangulate(const LabelOptions& o, const ScanInput& scan, const DetectReport& d, const Clicks& clicks) {
+  const TriangulateReport r = triangulate(clicks, d, scan.camera, o.threshold);
+  write_json(fs::path(o.out) / "triangulate.json", report_json(r));
+  for (const auto& u : r.unposed) std::printf("  clicks on frame %s not used: it has no pose\n", u.c_str());
+  for (const auto& k : r.keypoints) {
+    if (k.ok)
+      std::printf("  keypoint %d: (%.4f %.4f %.4f) m, RMSE %.2f px over %zu views, uncertainty %.2f mm (1 sigma, worst axis)\n",
+                  k.index, k.world.x(), k.world.y(), k.world.z(), k.rmse_px, k.views.size(), k.sigma_max_mm);
+    else
+      std::printf("  keypoint %d: %s\n", k.index, k.problem.c_str());
+  }
+  std::printf("triangulate: %s\n", r.accepted ? "accepted" : ("REJECTED: " + r.rejection).c_str());
+  return r;
+}
+
+void run_propagate(const LabelOptions& o, const ScanInput& scan, const DetectReport& d, const TriangulateReport& t,
+                   const Clicks& clicks) {
+  std::optional<CadModel> cad;
+  if (!o.cad.empty()) cad = read_cad(o.cad);
+  Progress progress("propagate", o.quiet);
+  PropagateOptions p;
+  p.out = tod_path(o);
+  p.cad = cad ? &*cad : nullptr;
+  p.overwrite = o.overwrite;
+  p.progress = [&](int done, int total) { progress.update(done, total, "frames"); };
+  const PropagateResult r = propagate(scan, d, t, clicks, p);
+  progress.finish("");
+  write_json(fs::path(o.out) / "propagate.json", {{"step", "propagate"}, {"sequence", p.out.string()}, {"frames", r.frames},
+                                                   {"keypoints_outside_image", r.keypoints_outside}, {"masks", cad.has_value()}});
+  std::printf("propagate: %d frames labelled in %s%s\n", r.frames, p.out.string().c_str(),
+              cad ? " (with masks and borders from the CAD points)" : "");
+}
+
+void add_common(CLI::App* c, LabelOptions& o, bool needs_board) {
+  c->add_option("--scan", o.scan, "Scan folder: NNNNNN_L.png, NNNNNN_R.png, data_params.pbtxt")->required()->check(CLI::ExistingDirectory);
+  c->add_option("--out", o.out, "Labeling folder: reports (detect.json, ...), previews, the labelled sequence")->required();
+  if (needs_board) c->add_option("--board", o.board, "Board YAML (default: <scan>/board.yaml)")->check(CLI::ExistingFile);
+  c->add_flag("--quiet", o.quiet, "No progress output");
+}
+
+}  // namespace
+
+void add_label_command(CLI::App& app) {
+  auto* label = app.add_subcommand("label", "Label 3D keypoints from a stereo scan on an AprilTag board and a few clicks");
+  label->require_subcommand(1);
+  auto o = std::make_shared<LabelOptions>();
+
+  auto* detect = label->add_subcommand("detect", "1. Tags and board poses in every frame (detect.json)");
+  add_common(detect, *o, true);
+  detect->add_flag("--no-stereo", o->no_stereo, "Pose from the left image only (no joint left+right refinement)");
+  detect->add_option("--min-tags", o->min_tags, "Reject frames with fewer tags in the left image")->check(CLI::Range(1, 100));
+  detect->add_option("--threads", o->threads, "Threads (default: one per core)");
+  detect->callback([o] { run_detect(*o, read_scan(o->scan)); });
+
+  auto* select = label->add_subcommand("select", "2. Views to click, by farthest-point sampling (select.json, previews/)");
+  add_common(select, *o, false);
+  select->add_option("--views", o->views, "How many views")->check(CLI::Range(2, 100));
+  select->callback([o] { run_select(*o, read_scan(o->scan), load_detect(*o)); });
+
+  auto* annotate = label->add_subcommand("annotate", "3. Click the keypoints in the selected views (clicks.json; needs a display)");
+  add_common(annotate, *o, false);
+  annotate->add_option("--keypoints", o->keypoints, "Keypoints to click per view")->required()->check(CLI::Range(1, 64));
+  annotate->add_option("--names", o->names, "Keypoint names, in click order")->delimiter(',');
+  annotate->add_option("--clicks", o->clicks, "Where to write the clicks (default: <out>/clicks.json)");
+  annotate->callback([o] {
+    label::require_display();
+    const ScanInput scan = read_scan(o->scan);
+    const auto sel = read_json(fs::path(o->out) / "select.json", "select");
+    const Clicks c = label::annotate(scan, sel.at("views").get<std::vector<std::string>>(), o->keypoints, o->names);
+    write_clicks(clicks_path(*o), c);
+    std::printf("annotate: %zu views clicked, written to %s\n", c.views.size(), clicks_path(*o).string().c_str());
+  });
+
+  auto* tri = label->add_subcommand("triangulate", "4. Keypoints in 3D from the clicks (triangulate.json)");
+  add_common(tri, *o, false);
+  tri->add_option("--clicks", o->clicks, "Clicks file (default: <out>/clicks.json)")->check(CLI::ExistingFile);
+  tri->add_option("--threshold", o->threshold, "Reject the scan above this keypoint RMSE (px)")->check(CLI::PositiveNumber);
+  tri->callback([o] {
+    const TriangulateReport r = run_triangulate(*o, read_scan(o->scan), load_detect(*o), read_clicks(clicks_path(*o)));
+    if (!r.accepted) throw Error("the scan is rejected: " + r.rejection);
+  });
+
+  auto* prop = label->add_subcommand("propagate", "5. Labels for every posed frame, written as a TOD sequence");
+  add_common(prop, *o, false);
+  prop->add_option("--clicks", o->clicks, "Clicks file (default: <out>/clicks.json)")->check(CLI::ExistingFile);
+  prop->add_option("--tod", o->tod, "The labelled TOD sequence folder (default: <out>/sequence)");
+  prop->add_option("--cad", o->cad, "CAD keypoint file (.obj): adds masks and borders")->check(CLI::ExistingFile);
+  prop->add_flag("--overwrite", o->overwrite, "Replace an existing sequence folder");
+  prop->callback([o] {
+    const auto tj = read_json(fs::path(o->out) / "triangulate.json", "triangulate");
+    run_propagate(*o, read_scan(o->scan), load_detect(*o), triangulate_from_json(tj, "triangulate.json"),
+                  read_clicks(clicks_path(*o)));
+  });
+
+  auto* mc = label->add_subcommand("mc", "6. Monte Carlo study of the label error (mc.json)");
+  add_common(mc, *o, true);
+  mc->add_option("--views", o->views, "Clicked views per trial (farthest-point sampled)")->check(CLI::Range(2, 100));
+  mc->add_option("--trials", o->trials, "Trials")->check(CLI::Range(1, 10000000));
+  mc->add_option("--corner-px", o->corner_px, "RMS error of the tag corners, per pixel coordinate (px)");
+  mc->add_option("--click-px", o->click_px, "RMS error of the clicks, per pixel coordinate (px)");
+  mc->add_option("--seed", o->seed, "Seed");
+  mc->add_option("--threads", o->threads, "Threads (default: one per core)");
+  mc->callback([o] {
+    const ScanInput scan = read_scan(o->scan);
+    const Board board = board_for(*o);
+    const DetectReport d = load_detect(*o);
+    const auto tj = read_json(fs::path(o->out) / "triangulate.json", "triangulate");
+    const TriangulateReport t = triangulate_from_json(tj, "triangulate.json");
+    std::vector<Eigen::Vector3d> kps;
+    for (const auto& k : t.keypoints)
+      if (k.ok) kps.push_back(k.world);
+    KP_REQUIRE(!kps.empty(), "mc: no triangulated keypoint in triangulate.json");
+    std::vector<McView> views;
+    for (const auto& id : select_views(d, o->views)) {
+      const FramePoses* f = d.find(id);
+      McView v{f->world_to_left, {}};
+      for (const auto& tag : f->left_tags) v.tag_ids.push_back(tag.id);
+      views.push_back(v);
+    }
+    Progress progress("mc", o->quiet);
+    McOptions m;
+    m.corner_rms_px = o->corner_px;
+    m.click_rms_px = o->click_px;
+    m.trials = o->trials;
+    m.seed = o->seed;
+    m.threads = o->threads;
+    m.progress = [&](int done, int total) { progress.update(done, total, "trials"); };
+    const McResult r = monte_carlo(board, scan.camera, views, kps, m);
+    progress.finish("");
+    write_json(fs::path(o->out) / "mc.json", report_json(r, m, static_cast<int>(views.size())));
+    std::printf("mc: %d trials, %zu views, corners %.2f px, clicks %.2f px RMS per axis: 3D RMSE %.2f mm (paper: 3.4 mm), "
+                "mean %.2f, median %.2f, 95%% %.2f, 99%% %.2f, max %.2f mm%s\n%s",
+                o->trials, views.size(), o->corner_px, o->click_px, r.rmse_mm, r.mean_mm, r.p50, r.p95, r.p99, r.max_mm,
+                r.failed ? detail::concat(" (", r.failed, " trials failed)").c_str() : "", histogram(r).c_str());
+  });
+
+  auto* warp = label->add_subcommand("warp-depth", "7. A depth camera's image brought into the nearest stereo view's left image");
+  add_common(warp, *o, false);
+  warp->add_option("--depth", o->depth, "Depth image (16-bit PNG, mm)")->required()->check(CLI::ExistingFile);
+  warp->add_option("--depth-camera", o->depth_camera, "Depth camera intrinsics (camera.json)")->required()->check(CLI::ExistingFile);
+  warp->add_option("--depth-pose", o->depth_pose, "World-to-depth-camera transform, 16 numbers row-major")->delimiter(',')->expected(16);
+  warp->add_option("--frame", o->depth_pose_frame,
+                   "Instead of --depth-pose: the depth camera sits on the rig at camera.json's depth_in_left offset "
+                   "from this frame's left camera");
+  warp->add_option("--output", o->output, "Warped depth PNG (16-bit mm) to write")->required();
+  warp->callback([o] {
+    const ScanInput scan = read_scan(o->scan);
+    const DetectReport d = load_detect(*o);
+    const DepthCameraModel dc = read_depth_camera(o->depth_camera);
+    Eigen::Matrix4d w2d = Eigen::Matrix4d::Identity();
+    if (!o->depth_pose.empty()) {
+      for (int i = 0; i < 16; ++i) w2d(i / 4, i % 4) = o->depth_pose[static_cast<std::size_t>(i)];
+    } else {
+      KP_REQUIRE(!o->depth_pose_frame.empty(), "warp-depth: give --depth-pose or --frame");
+      const FramePoses* f = d.find(o->depth_pose_frame);
+      KP_REQUIRE(f && f->ok, "warp-depth: frame ", o->depth_pose_frame, " has no pose");
+      const auto cj = read_json(o->depth_camera, "synth");
+      KP_REQUIRE(cj.contains("depth_in_left"), o->depth_camera, ": no depth_in_left offset for --frame");
+      Eigen::Matrix4d left_to_depth = Eigen::Matrix4d::Identity();
+      for (int i = 0; i < 3; ++i) left_to_depth(i, 3) = -cj["depth_in_left"][i].get<double>();
+      w2d = left_to_depth * f->world_to_left;
+    }
+    const cv::Mat raw = cv::imread(o->depth, cv::IMREAD_UNCHANGED);
+    KP_REQUIRE(!raw.empty(), o->depth, ": cannot read the depth image");
+    double dist = 0;
+    const std::string view = nearest_view(d, w2d, &dist);
+    const Eigen::Matrix4d d2l = d.find(view)->world_to_left * tod::invert_transform(w2d);
+    const cv::Mat warped = warp_depth(undistort_depth(raw, dc), dc.camera, d2l, scan.camera);
+    tod::write_image(o->output, warped);
+    write_json(fs::path(o->out) / "warp_depth.json", {{"step", "warp-depth"}, {"depth", o->depth}, {"view", view},
+                                                      {"view_distance_m", dist}, {"output", o->output}});
+    std::printf("warp-depth: into frame %s (two-point distance %.3f m), %d of %d pixels with depth, written to %s\n",
+                view.c_str(), dist, cv::countNonZero(warped), warped.cols * warped.rows, o->output.c_str());
+  });
+
+  auto* run = label->add_subcommand("run", "detect, select, triangulate and propagate in one go");
+  add_common(run, *o, true);
+  run->add_option("--clicks", o->clicks, "Clicks file")->required()->check(CLI::ExistingFile);
+  run->add_option("--tod", o->tod, "The labelled TOD sequence folder (default: <out>/sequence)");
+  run->add_option("--cad", o->cad, "CAD keypoint file (.obj): adds masks and borders")->check(CLI::ExistingFile);
+  run->add_option("--views", o->views, "Views to select for clicking")->check(CLI::Range(2, 100));
+  run->add_option("--threshold", o->threshold, "Reject the scan above this keypoint RMSE (px)")->check(CLI::PositiveNumber);
+  run->add_flag("--overwrite", o->overwrite, "Replace an existing sequence folder");
+  run->add_option("--threads", o->threads, "Threads (default: one per core)");
+  run->callback([o] {
+    const ScanInput scan = read_scan(o->scan);
+    const DetectReport d = run_detect(*o, scan);
+    run_select(*o, scan, d);
+    const Clicks clicks = read_clicks(clicks_path(*o));
+    const TriangulateReport t = run_triangulate(*o, scan, d, clicks);
+    if (!t.accepted) throw Error("the scan is rejected: " + t.rejection + " (reports kept in " + o->out + ")");
+    run_propagate(*o, scan, d, t, clicks);
+  });
+}
+
+}  // namespace kp::app

@@ -1,0 +1,15 @@
+find_package(Ceres REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d highgui rgbd)
+add_library(keypose_labeling STATIC
+  annotate.cpp
+  clicks.cpp
+  detect.cpp
+  monte_carlo.cpp
+  propagate.cpp
+  scan_input.cpp
+  select.cpp
+  triangulate.cpp
+  warp_depth.cpp
+)
+target_link_libraries(keypose_labeling PUBLIC keypose_data keypose_tags Ceres::ceres ${OpenCV_LIBS}
+                                              nlohmann_json::nlohmann_json)

@@ -1,0 +1,394 @@
+#include "labeling/detect.h"
+
+#include <apriltag/apriltag.h>
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Geometry>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <set>
+#include <thread>
+
+#include "engine/error.h"
+
+namespace kp::label {
+
+namespace {
+
+cv::Mat camera_matrix(const tod::CameraModel& c) { return (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1); }
+
+Eigen::Matrix4d pose_from(const cv::Mat& rvec, const cv::Mat& tvec) {
+  cv::Mat r;
+  cv::Rodrigues(rvec, r);
+  Eigen::Matrix3d re;
+  cv::cv2eigen(r, re);
+  Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
+  t.topLeftCorner<3, 3>() = re;
+  t.topRightCorner<3, 1>() = Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2));
+  return t;
+}
+
+// World corner points and observed pixels of the board tags among `tags`.
+void correspondences(const Board& b, const std::vector<TagObservation>& tags, std::vector<cv::Point3d>& obj,
+                     std::vector<cv::Point2d>& img) {
+  for (const auto& t : tags) {
+    const BoardTag* bt = b.find(t.id);
+    if (!bt) continue;
+    const auto corners = b.corners(static_cast<std::size_t>(bt - b.tags.data()));
+    for (int c = 0; c < 4; ++c) {
+      const auto& w = corners[static_cast<std::size_t>(c)];
+      obj.emplace_back(w.x(), w.y(), w.z());
+      img.emplace_back(t.corners[static_cast<std::size_t>(c)].x(), t.corners[static_cast<std::size_t>(c)].y());
+    }
+  }
+}
+
+struct CornerResidual {
+  Eigen::Vector3d world;
+  Eigen::Vector2d observed;
+  double fx, fy, cx, cy, shift;  // shift: x translation of this camera from the left (-baseline for the right)
+  template <class T>
+  bool operator()(const T* aa, const T* t, T* r) const {
+    const T w[3] = {T(world.x()), T(world.y()), T(world.z())};
+    T p[3];
+    ceres::AngleAxisRotatePoint(aa, w, p);
+    p[0] += t[0] + T(shift);
+    p[1] += t[1];
+    p[2] += t[2];
+    r[0] = T(fx) * p[0] / p[2] + T(cx) - T(observed.x());
+    r[1] = T(fy) * p[1] / p[2] + T(cy) - T(observed.y());
+    return true;
+  }
+};
+
+double mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0 : s / static_cast<double>(v.size());
+}
+
+}  // namespace
+
+TagDetector::TagDetector(const std::string& family) : family_(family) {
+  det_ = apriltag_detector_create();
+  apriltag_detector_add_family(det_, family_.get());
+  det_->quad_decimate = 1;
+  det_->refine_edges = true;
+  det_->nthreads = 1;  // the caller parallelises over images
+}
+
+TagDetector::~TagDetector() { apriltag_detector_destroy(det_); }
+
+std::vector<TagObservation> TagDetector::detect(const cv::Mat& gray) const {
+  KP_REQUIRE(gray.type() == CV_8UC1 && gray.isContinuous(), "tag detection needs a continuous 8-bit grey image");
+  image_u8_t im{gray.cols, gray.rows, static_cast<int32_t>(gray.step), const_cast<uint8_t*>(gray.data)};
+  zarray_t* found = apriltag_detector_detect(det_, &im);
+  std::vector<TagObservation> out;
+  for (int i = 0; i < zarray_size(found); ++i) {
+    apriltag_detection_t* d;
+    zarray_get(found, i, &d);
+    TagObservation t;
+    t.id = d->id;
+    for (int c = 0; c < 4; ++c) t.corners[static_cast<std::size_t>(c)] = {d->p[c][0] - 0.5, d->p[c][1] - 0.5};
+    out.push_back(t);
+  }
+  apriltag_detections_destroy(found);
+  return out;
+}
+
+CameraPose board_pose(const Board& b, const std::vector<TagObservation>& tags, const tod::CameraModel& cam, double ransac_px) {
+  CameraPose p;
+  std::vector<cv::Point3d> obj;
+  std::vector<cv::Point2d> img;
+  correspondences(b, tags, obj, img);
+  p.corners = static_cast<int>(obj.size());
+  if (obj.size() < 8) return p;  // two tags or fewer: no reliable pose
+  const cv::Mat k = camera_matrix(cam);
+  auto errors = [&](const cv::Mat& rvec, const cv::Mat& tvec) {
+    std::vector<cv::Point2d> proj;
+    cv::projectPoints(obj, rvec, tvec, k, cv::noArray(), proj);
+    std::vector<double> e;
+    for (std::size_t i = 0; i < proj.size(); ++i) e.push_back(cv::norm(proj[i] - img[i]));
+    return e;
+  };
+  cv::Mat rvec, tvec;
+  std::vector<int> inliers;
+  if (ransac_px <= 0) {  // trusted corners (simulation): every corner, no RANSAC
+    if (!cv::solvePnP(obj, img, k, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_SQPNP)) return p;
+    for (std::size_t i = 0; i < obj.size(); ++i) inliers.push_back(static_cast<int>(i));
+  } else {
+    // RANSAC over tags (OpenCV's point RANSAC degenerates on a planar board): each tag's four
+    // corners give a pose by IPPE; the pose that the most corners agree with wins.
+    std::size_t best = 0;
+    for (std::size_t t = 0; t + 3 < obj.size(); t += 4) {
+      const std::vector<cv::Point3d> o4(obj.begin() + static_cast<std::ptrdiff_t>(t), obj.begin() + static_cast<std::ptrdiff_t>(t + 4));
+      const std::vector<cv::Point2d> i4(img.begin() + static_cast<std::ptrdiff_t>(t), img.begin() + static_cast<std::ptrdiff_t>(t + 4));
+      cv::Mat r, tv;
+      if (!cv::solvePnP(o4, i4, k, cv::noArray(), r, tv, false, cv::SOLVEPNP_IPPE)) continue;
+      std::vector<int> in;
+      const auto e = errors(r, tv);
+      for (std::size_t i = 0; i < e.size(); ++i)
+        if (e[i] < ransac_px * 4) in.push_back(static_cast<int>(i));  // loose: one tag's pose is less exact
+      if (in.size() > best) {
+        best = in.size();
+        inliers = in;
+        rvec = r;
+        tvec = tv;
+      }
+    }
+    if (inliers.size() < 8) return p;
+    // Re-estimate on the consensus, then keep the corners within ransac_px of that pose.
+    std::vector<cv::Point3d> oi;
+    std::vector<cv::Point2d> ii;
+    for (int i : inliers) {
+      oi.push_back(obj[static_cast<std::size_t>(i)]);
+      ii.push_back(img[static_cast<std::size_t>(i)]);
+    }
+    cv::solvePnP(oi, ii, k, cv::noArray(), rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
+    inliers.clear();
+    const auto e = errors(rvec, tvec);
+    for (std::size_t i = 0; i < e.size(); ++i)
+      if (e[i] < ransac_px) inliers.push_back(static_cast<int>(i));
+    if (inliers.size() < 6) return p;
+  }
+  std::vector<cv::Point3d> oi;
+  std::vector<cv::Point2d> ii;
+  for (int i : inliers) {
+    oi.push_back(obj[static_cast<std::size_t>(i)]);
+    ii.push_back(img[static_cast<std::size_t>(i)]);
+  }
+  cv::solvePnPRefineLM(oi, ii, k, cv::noArray(), rvec, tvec);
+  std::vector<cv::Point2d> proj;
+  cv::projectPoints(oi, rvec, tvec, k, cv::noArray(), proj);
+  double sq = 0;
+  for (std::size_t i = 0; i < proj.size(); ++i) sq += std::pow(cv::norm(proj[i] - ii[i]), 2);
+  p.ok = true;
+  p.world_to_camera = pose_from(rvec, tvec);
+  p.inliers = static_cast<int>(inliers.size());
+  p.rmse_px = std::sqrt(sq / static_cast<double>(proj.size()));
+  return p;
+}
+
+double refine_stereo(const Board& b, const std::vector<TagObservation>& left, const std::vector<TagObservation>& right,
+                     const tod::CameraModel& cam, Eigen::Matrix4d& w2l) {
+  const Eigen::AngleAxisd start(Eigen::Matrix3d(w2l.topLeftCorner<3, 3>()));
+  double aa[3] = {start.angle() * start.axis().x(), start.angle() * start.axis().y(), start.angle() * start.axis().z()};
+  double t[3] = {w2l(0, 3), w2l(1, 3), w2l(2, 3)};
+  ceres::Problem problem;
+  std::vector<CornerResidual> all;
+  for (int side = 0; side < 2; ++side) {
+    std::vector<cv::Point3d> obj;
+    std::vector<cv::Point2d> img;
+    correspondences(b, side ? right : left, obj, img);
+    for (std::size_t i = 0; i < obj.size(); ++i) {
+      CornerResidual c{{obj[i].x, obj[i].y, obj[i].z}, {img[i].x, img[i].y}, cam.fx, cam.fy, cam.cx, cam.cy,
+                       side ? -cam.baseline : 0.0};
+      all.push_back(c);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CornerResidual, 2, 3, 3>(new CornerResidual(c)),
+                               new ceres::HuberLoss(2.0), aa, t);
+    }
+  }
+  ceres::Solver::Options opt;
+  opt.linear_solver_type = ceres::DENSE_QR;
+  opt.max_num_iterations = 50;
+  ceres::Solver::Summary summary;
+  ceres::Solve(opt, &problem, &summary);
+  const Eigen::Vector3d axis(aa[0], aa[1], aa[2]);
+  w2l.topLeftCorner<3, 3>() = axis.norm() > 0 ? Eigen::AngleAxisd(axis.norm(), axis.normalized()).toRotationMatrix()
+                                              : Eigen::Matrix3d::Identity();
+  w2l.topRightCorner<3, 1>() = Eigen::Vector3d(t[0], t[1], t[2]);
+  double sq = 0;
+  for (const auto& c : all) {
+    double res[2];
+    c(aa, t, res);
+    sq += res[0] * res[0] + res[1] * res[1];
+  }
+  return all.empty() ? 0 : std::sqrt(sq / static_cast<double>(all.size()));
+}
+
+int DetectReport::posed() const {
+  int n = 0;
+  for (const auto& f : frames) n += f.ok;
+  return n;
+}
+
+const FramePoses* DetectReport::find(const std::string& id) const {
+  for (const auto& f : frames)
+    if (f.id == id) return &f;
+  return nullptr;
+}
+
+DetectReport detect_scan(const ScanInput& scan, const Board& board, const DetectOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  DetectReport r;
+  r.frames.resize(scan.frames.size());
+  std::atomic<std::size_t> next{0}, done{0};
+  std::mutex err_mutex;
+  std::string error;
+  std::set<int> seen_ids;
+  auto keep_board_tags = [&](std::vector<TagObservation> all) {
+    std::vector<TagObservation> kept;
+    std::lock_guard lock(err_mutex);
+    for (auto& t : all) {
+      seen_ids.insert(t.id);
+      if (board.find(t.id)) kept.push_back(t);
+    }
+    return kept;
+  };
+  auto worker = [&] {
+    TagDetector det(board.family);
+    for (std::size_t i; (i = next++) < scan.frames.size();) {
+      const ScanFrame& sf = scan.frames[i];
+      FramePoses& f = r.frames[i];
+      f.id = sf.id;
+      try {
+        for (int side = 0; side < 2; ++side) {
+          const fs::path& path = side ? sf.right : sf.left;
+          const cv::Mat gray = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
+          KP_REQUIRE(!gray.empty(), path.string(), ": cannot read the image (missing, truncated or not an image)");
+          KP_REQUIRE(gray.cols == scan.camera.resx && gray.rows == scan.camera.resy, path.string(), ": ", gray.cols, "x",
+                     gray.rows, " differs from data_params.pbtxt's ", scan.camera.resx, "x", scan.camera.resy);
+          (side ? f.right_tags : f.left_tags) = keep_board_tags(det.detect(gray));
+        }
+        f.left = board_pose(board, f.left_tags, scan.camera, o.ransac_px);
+        tod::CameraModel right_cam = scan.camera;
+        f.right = board_pose(board, f.right_tags, right_cam, o.ransac_px);
+        if (static_cast<int>(f.left_tags.size()) < o.min_tags) {
+          f.rejected = detail::concat(f.left_tags.size(), " board tag(s) in the left image, fewer than ", o.min_tags);
+        } else if (!f.left.ok) {
+          f.rejected = "PnP found no consistent pose for the left image";
+        } else {
+          f.ok = true;
+          f.world_to_left = f.left.world_to_camera;
+          f.rmse_px = f.left.rmse_px;
+          if (o.stereo && f.right_tags.size() >= 2) f.rmse_px = refine_stereo(board, f.left_tags, f.right_tags, scan.camera, f.world_to_left);
+        }
+      } catch (const std::exception& e) {
+        std::lock_guard lock(err_mutex);
+        if (error.empty()) error = e.what();
+        next = scan.frames.size();
+      }
+      ++done;
+    }
+  };
+  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+  while (done < scan.frames.size()) {
+    if (o.progress) o.progress(static_cast<int>(done), static_cast<int>(scan.frames.size()));
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  for (auto& t : pool) t.join();
+  if (!error.empty()) throw Error(error);
+  if (o.progress) o.progress(static_cast<int>(scan.frames.size()), static_cast<int>(scan.frames.size()));
+  bool any = false;
+  for (const auto& f : r.frames) any = any || !f.left_tags.empty() || !f.right_tags.empty();
+  if (!any) {
+    std::string ids;
+    for (int id : seen_ids) ids += (ids.empty() ? "" : " ") + std::to_string(id);
+    std::string board_ids;
+    for (const auto& t : board.tags) board_ids += (board_ids.empty() ? "" : " ") + std::to_string(t.id);
+    throw Error(detail::concat("none of the board's ", board.family, " tags (ids ", board_ids, ") was found in any of the ",
+                               scan.frames.size(), " frames", ids.empty() ? std::string("; no tag of that family was detected at all")
+                                                                          : "; the images show ids " + ids,
+                               " — wrong board file?"));
+  }
+  std::vector<double> rm;
+  for (const auto& f : r.frames)
+    if (f.ok) rm.push_back(f.rmse_px);
+  r.rmse_mean = mean(rm);
+  double var = 0;
+  for (double x : rm) var += (x - r.rmse_mean) * (x - r.rmse_mean);
+  r.rmse_std = rm.size() > 1 ? std::sqrt(var / static_cast<double>(rm.size() - 1)) : 0;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+nlohmann::json report_json(const DetectReport& r, const ScanInput& scan) {
+  auto flat = [](const Eigen::Matrix4d& m) {
+    std::vector<double> v;
+    for (int i = 0; i < 16; ++i) v.push_back(m(i / 4, i % 4));
+    return v;
+  };
+  auto tags = [](const std::vector<TagObservation>& ts) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& t : ts) {
+      nlohmann::json c = nlohmann::json::array();
+      for (const auto& p : t.corners) c.push_back({p.x(), p.y()});
+      a.push_back({{"id", t.id}, {"corners", c}});
+    }
+    return a;
+  };
+  nlohmann::json j{{"step", "detect"},
+                   {"scan", scan.dir.string()},
+                   {"camera", {{"fx", scan.camera.fx}, {"fy", scan.camera.fy}, {"cx", scan.camera.cx}, {"cy", scan.camera.cy},
+                               {"baseline", scan.camera.baseline}, {"resx", scan.camera.resx}, {"resy", scan.camera.resy}}},
+                   {"rmse_definition", "root mean square 2D distance (px) between detected tag corners and the board's "
+                                       "corners projected with the frame's pose"},
+                   {"frames", nlohmann::json::array()}};
+  std::vector<std::string> rejected;
+  for (const auto& f : r.frames) {
+    nlohmann::json e{{"id", f.id}, {"posed", f.ok}, {"tags_left", tags(f.left_tags)}, {"tags_right", tags(f.right_tags)},
+                     {"rmse_left_px", f.left.rmse_px}, {"rmse_right_px", f.right.rmse_px}};
+    if (f.ok) {
+      e["world_to_left"] = flat(f.world_to_left);
+      e["rmse_px"] = f.rmse_px;
+    } else {
+      e["rejected"] = f.rejected;
+      rejected.push_back(f.id);
+    }
+    j["frames"].push_back(e);
+  }
+  j["summary"] = {{"frames", r.frames.size()},  {"posed", r.posed()},           {"rejected", rejected},
+                  {"rmse_mean_px", r.rmse_mean}, {"rmse_std_px", r.rmse_std}, {"seconds", r.seconds},
+                  {"frames_per_s", r.seconds > 0 ? r.frames.size() / r.seconds : 0}};
+  return j;
+}
+
+DetectReport report_from_json(const nlohmann::json& j, const std::string& where) {
+  DetectReport r;
+  try {
+    KP_REQUIRE(j.at("step") == "detect", where, ": not a detect report");
+    auto tags = [](const nlohmann::json& a) {
+      std::vector<TagObservation> ts;
+      for (const auto& t : a) {
+        TagObservation o;
+        o.id = t.at("id");
+        for (int c = 0; c < 4; ++c)
+          o.corners[static_cast<std::size_t>(c)] =
+              Eigen::Vector2d(t.at("corners")[c][0].get<double>(), t.at("corners")[c][1].get<double>());
+        ts.push_back(o);
+      }
+      return ts;
+    };
+    for (const auto& e : j.at("frames")) {
+      FramePoses f;
+      f.id = e.at("id");
+      f.ok = e.at("posed");
+      f.left_tags = tags(e.at("tags_left"));
+      f.right_tags = tags(e.at("tags_right"));
+      if (f.ok) {
+        const auto m = e.at("world_to_left").get<std::vector<double>>();
+        for (int i = 0; i < 16; ++i) f.world_to_left(i / 4, i % 4) = m.at(static_cast<std::size_t>(i));
+        f.rmse_px = e.at("rmse_px");
+      } else {
+        f.rejected = e.value("rejected", "");
+      }
+      r.frames.push_back(f);
+    }
+    r.rmse_mean = j.at("summary").at("rmse_mean_px");
+    r.rmse_std = j.at("summary").at("rmse_std_px");
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(detail::concat(where, ": malformed detect report (", e.what(), ")"));
+  }
+  return r;
+}
+
+}  // namespace kp::label

@@ -1,0 +1,60 @@
+#include "labeling/select.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/error.h"
+#include "keypose/data/tod_io.h"
+
+namespace kp::label {
+
+Eigen::Vector3d camera_centre(const Eigen::Matrix4d& w2c) {
+  return -w2c.topLeftCorner<3, 3>().transpose() * w2c.topRightCorner<3, 1>();
+}
+
+std::vector<std::string> select_views(const DetectReport& r, int count) {
+  KP_REQUIRE(count >= 2, "select: at least 2 views are needed to triangulate, asked for ", count);
+  std::vector<const FramePoses*> posed;
+  for (const auto& f : r.frames)
+    if (f.ok) posed.push_back(&f);
+  KP_REQUIRE(static_cast<int>(posed.size()) >= count, "select: ", posed.size(), " posed frame(s), fewer than the ", count,
+             " views asked for");
+  std::vector<Eigen::Vector3d> c;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto* f : posed) {
+    c.push_back(camera_centre(f->world_to_left));
+    mean += c.back();
+  }
+  mean /= static_cast<double>(c.size());
+  std::size_t first = 0;
+  for (std::size_t i = 1; i < c.size(); ++i)
+    if ((c[i] - mean).norm() < (c[first] - mean).norm()) first = i;
+  std::vector<std::size_t> chosen{first};
+  std::vector<double> dist(c.size(), 1e30);
+  while (static_cast<int>(chosen.size()) < count) {
+    for (std::size_t i = 0; i < c.size(); ++i) dist[i] = std::min(dist[i], (c[i] - c[chosen.back()]).norm());
+    std::size_t best = 0;
+    for (std::size_t i = 1; i < c.size(); ++i)
+      if (dist[i] > dist[best]) best = i;
+    chosen.push_back(best);
+  }
+  std::vector<std::string> ids;
+  for (std::size_t i : chosen) ids.push_back(posed[i]->id);
+  return ids;
+}
+
+void write_previews(const ScanInput& scan, const std::vector<std::string>& views, const std::filesystem::path& dir, int width) {
+  std::filesystem::create_directories(dir);
+  for (const auto& id : views) {
+    const ScanFrame* f = scan.find(id);
+    KP_REQUIRE(f, "select: no frame ", id, " in ", scan.dir.string());
+    cv::Mat img = cv::imread(f->left.string(), cv::IMREAD_COLOR), small;
+    KP_REQUIRE(!img.empty(), f->left.string(), ": cannot read the image");
+    cv::resize(img, small, cv::Size(width, img.rows * width / img.cols), 0, 0, cv::INTER_AREA);
+    cv::putText(small, id, {10, 30}, cv::FONT_HERSHEY_SIMPLEX, 0.9, {0, 0, 0}, 4, cv::LINE_AA);
+    cv::putText(small, id, {10, 30}, cv::FONT_HERSHEY_SIMPLEX, 0.9, {255, 255, 255}, 2, cv::LINE_AA);
+    tod::write_image(dir / (id + ".png"), small);
+  }
+}
+
+}  // namespace kp::label
