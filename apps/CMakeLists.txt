@@ -2,7 +2,11 @@ add_executable(keypose
   main.cpp
   cmd_bench.cpp
   cmd_bench_data.cpp
+  cmd_bench_model.cpp
+  child_process.cpp
   cmd_data.cpp
+  cmd_demo.cpp
+  cmd_board.cpp
   cmd_devices.cpp
   cmd_eval.cpp
   cmd_label.cpp
@@ -12,6 +16,14 @@ add_executable(keypose
   cmd_train.cpp
   progress.cpp
   report.cpp
+  run_app.cpp
 )
 target_link_libraries(keypose PRIVATE keypose_engine keypose_data keypose_model keypose_synth keypose_labeling CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_definitions(keypose PRIVATE KEYPOSE_SAMPLE_DATA="${PROJECT_SOURCE_DIR}/tests/data/tod_sample")
+target_compile_definitions(keypose PRIVATE KEYPOSE_SAMPLE_DATA="${PROJECT_SOURCE_DIR}/tests/data/tod_sample"
+                                          KEYPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The benchmarks alone, linked --as-needed so that only the engine's and the model's libraries
+# are needed at run time (no OpenCV or codecs): the binary scripts/gpu-pack.sh carries to a GPU.
+add_executable(keypose-bench bench_main.cpp cmd_bench.cpp cmd_bench_model.cpp cmd_devices.cpp run_app.cpp)
+target_link_libraries(keypose-bench PRIVATE keypose_engine keypose_model CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_options(keypose-bench PRIVATE -Wl,--as-needed)

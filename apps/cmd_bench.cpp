@@ -120,7 +120,7 @@ void run_bench_ops(const BenchOpsOptions& o, const GlobalOptions& g) {
 
 }  // namespace
 
-void add_bench_command(CLI::App& app, const GlobalOptions& global) {
+CLI::App* add_bench_command(CLI::App& app, const GlobalOptions& global) {
   auto* bench = app.add_subcommand("bench", "Benchmarks (device time, GFLOP/s against the measured peak)");
   bench->require_subcommand(1);
   auto o = std::make_shared<BenchOpsOptions>();
@@ -139,8 +139,8 @@ void add_bench_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--wcob", o->wgt.cob, "Weight-gradient kernel: output channels per invocation");
   cmd->add_option("--wsg", o->wgt.sg, "Weight-gradient kernel: subgroup size for shared loads (0: off)");
   cmd->callback([o, &global] { run_bench_ops(*o, global); });
-  add_bench_data_command(*bench);
-  add_bench_synth_command(*bench);
+  add_bench_model_command(*bench, global);
+  return bench;
 }
 
 }  // namespace kp::app

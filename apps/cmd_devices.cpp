@@ -9,6 +9,12 @@
 
 namespace kp::app {
 
+void add_device_option(CLI::App& app, GlobalOptions& global) {
+  app.add_option("--device", global.device,
+                 "Vulkan device: index or part of its name (default: $KEYPOSE_DEVICE, else the first discrete GPU, "
+                 "else device 0)");
+}
+
 namespace {
 
 std::string gib(std::uint64_t b) {

@@ -7,6 +7,7 @@
 #include "apps/progress.h"
 #include "apps/report.h"
 #include "keypose/checkpoint.h"
+#include "keypose/data/atomic_file.h"
 #include "keypose/evaluate.h"
 
 namespace kp::app {
@@ -47,9 +48,8 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
       j["baseline"] = report_json(b);
     }
     if (!o->json.empty()) {
-      std::ofstream out(o->json);
-      KP_REQUIRE(out, o->json, ": cannot write");
-      out << j.dump(2) << "\n";
+      const std::string text = j.dump(2) + "\n";
+      write_atomically(o->json, [&](std::ostream& out) { out << text; });
     }
     if (!o->plot.empty()) {
       plot_error_curves(r, o->plot);

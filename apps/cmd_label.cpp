@@ -97,6 +97,38 @@ std::vector<std::string> run_select(const LabelOptions& o, const ScanInput& scan
   return views;
 }
 
+// The triangulated keypoints against a synthetic scan's truth.json (same board frame, same
+// keypoint order as its clicks): truth_error.json and one line per keypoint.
+void compare_with_truth(const LabelOptions& o, const TriangulateReport& r) {
+  const auto truth = read_json(o.truth, "synth");
+  KP_REQUIRE(truth.contains("keypoints_world") && truth["keypoints_world"].is_array(), o.truth,
+             ": no keypoints_world array (is it a keypose synth truth.json?)");
+  const auto& kw = truth["keypoints_world"];
+  KP_REQUIRE(kw.size() == r.keypoints.size(), o.truth, ": ", kw.size(), " keypoints, the clicks have ", r.keypoints.size());
+  nlohmann::json j{{"step", "truth"}, {"truth", o.truth}, {"keypoints_mm", nlohmann::json::array()}};
+  double sum = 0, worst = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < kw.size(); ++i) {
+    const auto& k = r.keypoints[i];
+    if (!k.ok) {
+      j["keypoints_mm"].push_back(nullptr);
+      continue;
+    }
+    const Eigen::Vector3d t(kw[i][0].get<double>(), kw[i][1].get<double>(), kw[i][2].get<double>());
+    const double mm = 1000 * (k.world - t).norm();
+    j["keypoints_mm"].push_back(mm);
+    sum += mm;
+    worst = std::max(worst, mm);
+    ++n;
+    std::printf("  keypoint %d: %.2f mm from the truth\n", k.index, mm);
+  }
+  j["mean_mm"] = n ? sum / n : 0.0;
+  j["max_mm"] = worst;
+  write_json(fs::path(o.out) / "truth_error.json", j);
+  std::printf("label error against %s: mean %.2f mm, max %.2f mm over %d keypoints\n", o.truth.c_str(), n ? sum / n : 0.0,
+              worst, n);
+}
+
 TriangulateReport run_triangulate(const LabelOptions& o, const ScanInput& scan, const DetectReport& d, const Clicks& clicks) {
   const TriangulateReport r = triangulate(clicks, d, scan.camera, o.threshold);
   write_json(fs::path(o.out) / "triangulate.json", report_json(r));
@@ -109,6 +141,7 @@ TriangulateReport run_triangulate(const LabelOptions& o, const ScanInput& scan, 
       std::printf("  keypoint %d: %s\n", k.index, k.problem.c_str());
   }
   std::printf("triangulate: %s\n", r.accepted ? "accepted" : ("REJECTED: " + r.rejection).c_str());
+  if (!o.truth.empty()) compare_with_truth(o, r);
   return r;
 }
 
@@ -174,6 +207,8 @@ void add_label_command(CLI::App& app) {
   add_common(tri, *o, false);
   tri->add_option("--clicks", o->clicks, "Clicks file (default: <out>/clicks.json)")->check(CLI::ExistingFile);
   tri->add_option("--threshold", o->threshold, "Reject the scan above this keypoint RMSE (px)")->check(CLI::PositiveNumber);
+  tri->add_option("--truth", o->truth, "A synthetic scan's truth.json: print the label error (truth_error.json)")
+      ->check(CLI::ExistingFile);
   tri->callback([o] {
     const TriangulateReport r = run_triangulate(*o, read_scan(o->scan), load_detect(*o), read_clicks(clicks_path(*o)));
     if (!r.accepted) throw Error("the scan is rejected: " + r.rejection);
@@ -277,6 +312,8 @@ void add_label_command(CLI::App& app) {
   run->add_option("--clicks", o->clicks, "Clicks file")->required()->check(CLI::ExistingFile);
   run->add_option("--tod", o->tod, "The labelled TOD sequence folder (default: <out>/sequence)");
   run->add_option("--cad", o->cad, "CAD keypoint file (.obj): adds masks and borders")->check(CLI::ExistingFile);
+  run->add_option("--truth", o->truth, "A synthetic scan's truth.json: print the label error (truth_error.json)")
+      ->check(CLI::ExistingFile);
   run->add_option("--views", o->views, "Views to select for clicking")->check(CLI::Range(2, 100));
   run->add_option("--threshold", o->threshold, "Reject the scan above this keypoint RMSE (px)")->check(CLI::PositiveNumber);
   run->add_flag("--overwrite", o->overwrite, "Replace an existing sequence folder");

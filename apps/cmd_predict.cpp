@@ -9,6 +9,7 @@
 #include "apps/commands.h"
 #include "apps/progress.h"
 #include "keypose/checkpoint.h"
+#include "keypose/data/atomic_file.h"
 #include "keypose/predict.h"
 
 namespace kp::app {
@@ -60,6 +61,7 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
     std::string model, left, right, camera, cad, out, overlay;
     std::vector<double> center, box;
     std::vector<std::string> data;
+    int frames = 0;
     bool quiet = false;
   };
   auto o = std::make_shared<Options>();
@@ -75,6 +77,8 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--cad", o->cad, "CAD keypoint file (.obj): adds the 6D pose")->check(CLI::ExistingFile);
   cmd->add_option("--out", o->out, "Write the predictions as JSON");
   cmd->add_option("--overlay", o->overlay, "Overlay PNG (batch mode: a folder of them)");
+  cmd->add_option("--frames", o->frames, "Batch mode: only this many frames, spread evenly (default: all)")
+      ->check(CLI::Range(1, 1000000));
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, &global] {
     Context ctx({global.device});
@@ -87,30 +91,44 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
     if (!o->data.empty()) {
       const tod::Dataset d = tod::read_dataset({o->data.begin(), o->data.end()});
       if (!o->overlay.empty()) std::filesystem::create_directories(o->overlay);
+      // Every frame, or --frames of them spread evenly over the folders.
+      std::vector<std::pair<const tod::Sequence*, const tod::Frame*>> chosen;
+      for (const auto& s : d.sequences)
+        for (const auto& f : s.frames) chosen.emplace_back(&s, &f);
+      KP_REQUIRE(!chosen.empty(), "predict: no frames in the --data folders");
+      if (o->frames > 0 && static_cast<std::size_t>(o->frames) < chosen.size()) {
+        std::vector<std::pair<const tod::Sequence*, const tod::Frame*>> picked;
+        for (int i = 0; i < o->frames; ++i) picked.push_back(chosen[i * chosen.size() / static_cast<std::size_t>(o->frames)]);
+        chosen = std::move(picked);
+      }
       Progress progress("predict", o->quiet);
       std::size_t done = 0;
       double ms = 0;
       all = nlohmann::json::array();
-      for (const auto& s : d.sequences)
-        for (const auto& f : s.frames) {
-          const tod::StereoImages im = tod::load_images(s, f);
-          PredictRequest req{im.left, im.right, s.params.camera, Eigen::Vector2d::Zero()};
-          for (const auto& k : f.left.kp_target.keypoints) req.center += Eigen::Vector2d(k.u, k.v);
-          req.center /= static_cast<double>(f.left.kp_target.keypoints.size());
-          const Prediction p = predict(ctx, *m.model, m.info.config.model_camera, req, cad ? &*cad : nullptr);
-          nlohmann::json j = prediction_json(p);
-          j["source"] = s.object + "/" + s.name + "/" + f.id;
-          double err = 0;
-          for (std::size_t i = 0; i < p.keypoints.size(); ++i) err += (p.keypoints[i].xyz - f.left.kp_target.camera_point(i)).norm();
-          j["mean_error_mm"] = 1000 * err / static_cast<double>(p.keypoints.size());
-          all.push_back(j);
-          ms += p.device_ms;
-          if (!o->overlay.empty())
-            tod::write_image(std::filesystem::path(o->overlay) / (s.object + "_" + s.name + "_" + f.id + ".png"),
-                             draw_prediction(req, p, cad ? &*cad : nullptr));
-          progress.update(static_cast<std::int64_t>(++done), static_cast<std::int64_t>(d.frame_count()),
-                          detail::concat(p.device_ms, " ms device time"));
+      for (const auto& [sp, fp] : chosen) {
+        const tod::Sequence& s = *sp;
+        const tod::Frame& f = *fp;
+        const tod::StereoImages im = tod::load_images(s, f);
+        PredictRequest req{im.left, im.right, s.params.camera, Eigen::Vector2d::Zero()};
+        for (const auto& k : f.left.kp_target.keypoints) req.center += Eigen::Vector2d(k.u, k.v);
+        req.center /= static_cast<double>(f.left.kp_target.keypoints.size());
+        const Prediction p = predict(ctx, *m.model, m.info.config.model_camera, req, cad ? &*cad : nullptr);
+        nlohmann::json j = prediction_json(p);
+        j["source"] = s.object + "/" + s.name + "/" + f.id;
+        double err = 0;
+        for (std::size_t i = 0; i < p.keypoints.size(); ++i) err += (p.keypoints[i].xyz - f.left.kp_target.camera_point(i)).norm();
+        j["mean_error_mm"] = 1000 * err / static_cast<double>(p.keypoints.size());
+        all.push_back(j);
+        ms += p.device_ms;
+        if (!o->overlay.empty()) {
+          std::vector<Eigen::Vector2d> labelled;
+          for (const auto& k : f.left.kp_target.keypoints) labelled.emplace_back(k.u, k.v);
+          tod::write_image(std::filesystem::path(o->overlay) / (s.object + "_" + s.name + "_" + f.id + ".png"),
+                           draw_prediction(req, p, cad ? &*cad : nullptr, labelled));
         }
+        progress.update(static_cast<std::int64_t>(++done), static_cast<std::int64_t>(chosen.size()),
+                        detail::concat(p.device_ms, " ms device time"));
+      }
       progress.finish(detail::concat(ms / static_cast<double>(done), " ms device time per sample"));
       std::printf("%zu frame(s), %.2f ms device time per sample\n", done, ms / static_cast<double>(done));
     } else {
@@ -130,9 +148,8 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
       }
     }
     if (!o->out.empty()) {
-      std::ofstream out(o->out);
-      KP_REQUIRE(out, o->out, ": cannot write");
-      out << all.dump(2) << "\n";
+      const std::string text = all.dump(2) + "\n";
+      write_atomically(o->out, [&](std::ostream& out) { out << text; });
     }
   });
 }

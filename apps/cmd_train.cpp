@@ -15,7 +15,7 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     std::string config;
     std::vector<std::string> data, val;
     std::string out;
-    bool resume = false, quiet = false, json = false;
+    bool resume = false, quiet = false, json = false, no_tune = false;
     std::int64_t steps = -1, val_every = 0;
     std::uint64_t seed = 1;
     int threads = 0, val_crops = 0;
@@ -35,6 +35,7 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
       ->check(CLI::Range(0, 1000000));
   cmd->add_option("--seed", o->seed, "Seed of the initial weights and of every batch");
   cmd->add_option("--threads", o->threads, "Data loader threads (default: one per core)");
+  cmd->add_flag("--no-tune", o->no_tune, "Skip timing kernel variants for this device (use the defaults and the cache)");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->add_flag("--json", o->json, "Print the final result as JSON");
   cmd->callback([o, &global] {
@@ -50,6 +51,7 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     t.val_every = o->val_every;
     t.seed = o->seed;
     t.threads = o->threads;
+    t.tune = !o->no_tune;
     if (o->val_crops > 0) t.val_crops = {true, o->val_crops, o->seed + 7919};
     Progress progress("train", o->quiet);
     if (!o->quiet) std::fprintf(stderr, "device: %s\n", ctx.info().name.c_str());

@@ -10,8 +10,10 @@ struct GlobalOptions {
   std::string device;  // --device: index or name substring (else $KEYPOSE_DEVICE)
 };
 
+void add_device_option(CLI::App& app, GlobalOptions& global);  // --device
 void add_devices_command(CLI::App& app, const GlobalOptions& global);
-void add_bench_command(CLI::App& app, const GlobalOptions& global);
+// `bench` with its engine-only subcommands (ops, model); returns it for the data-side ones.
+CLI::App* add_bench_command(CLI::App& app, const GlobalOptions& global);
 void add_data_command(CLI::App& app);
 void add_model_command(CLI::App& app, const GlobalOptions& global);
 void add_train_command(CLI::App& app, const GlobalOptions& global);
@@ -19,7 +21,16 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global);
 void add_predict_command(CLI::App& app, const GlobalOptions& global);
 void add_bench_data_command(CLI::App& bench);
 void add_bench_synth_command(CLI::App& bench);
+void add_bench_model_command(CLI::App& bench, const GlobalOptions& global);
 void add_synth_command(CLI::App& app);
 void add_label_command(CLI::App& app);
+void add_demo_command(CLI::App& app, const GlobalOptions& global);
+void add_board_command(CLI::App& app);
+
+// Both executables: one subcommand required, --device, devices, bench (returned, for the
+// data-side bench subcommands).
+CLI::App* add_engine_commands(CLI::App& app, GlobalOptions& global);
+// Runs the parsed app and turns errors into one line on stderr: the exit code of main.
+int run_app(CLI::App& app, int argc, char** argv);
 
 }  // namespace kp::app

@@ -1,6 +1,7 @@
 #include "apps/progress.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <unistd.h>
 
 namespace kp::app {
@@ -13,8 +14,17 @@ std::string format_duration(double s) {
   return b;
 }
 
+namespace {
+// KEYPOSE_PROGRESS=tty: bars although stderr is a pipe (a parent such as `keypose demo` shows
+// our output on its terminal).
+bool forced_tty() {
+  const char* e = std::getenv("KEYPOSE_PROGRESS");
+  return e && std::string(e) == "tty";
+}
+}  // namespace
+
 Progress::Progress(std::string label, bool quiet)
-    : label_(std::move(label)), quiet_(quiet), tty_(isatty(fileno(stderr)) != 0),
+    : label_(std::move(label)), quiet_(quiet), tty_(isatty(fileno(stderr)) != 0 || forced_tty()),
       start_(std::chrono::steady_clock::now()), last_print_(start_) {}
 
 Progress::~Progress() {
@@ -22,7 +32,7 @@ Progress::~Progress() {
 }
 
 void Progress::update(std::int64_t done, std::int64_t total, const std::string& detail, double eta_s) {
-  if (quiet_) return;
+  if (quiet_ || done == last_done_) return;
   const auto now = std::chrono::steady_clock::now();
   const double elapsed = std::chrono::duration<double>(now - start_).count();
   const double frac = total > 0 ? static_cast<double>(done) / static_cast<double>(total) : 0;
@@ -46,6 +56,7 @@ void Progress::update(std::int64_t done, std::int64_t total, const std::string& 
     std::fprintf(stderr, "%s (%3.0f%%) %s\n", head, 100 * frac, tail.c_str());
   }
   last_print_ = now;
+  last_done_ = done;
 }
 
 void Progress::finish(const std::string& detail) {
@@ -62,6 +73,7 @@ void Progress::note(const std::string& text) {
   if (tty_ && drawn_) std::fprintf(stderr, "\r\033[K");
   std::fprintf(stderr, "%s\n", text.c_str());
   last_print_ = std::chrono::steady_clock::time_point{};  // redraw the bar next update
+  last_done_ = -1;
 }
 
 }  // namespace kp::app

@@ -26,6 +26,7 @@ class Progress {
   bool drawn_ = false;
   std::chrono::steady_clock::time_point start_, last_print_;
   int last_decile_ = -1;
+  std::int64_t last_done_ = -1;  // a repeated count is not printed twice
 };
 
 }  // namespace kp::app

@@ -11,10 +11,12 @@ add_library(keypose_engine STATIC
   storage.cpp
   stream.cpp
   tensor.cpp
+  tuning.cpp
   vk_check.cpp
   ops/batchnorm.cpp
   ops/concat.cpp
   ops/conv2d.cpp
+  ops/conv2d_tune.cpp
   ops/launch.cpp
   ops/points.cpp
   ops/pointwise.cpp

@@ -121,6 +121,9 @@ Context::Context(const ContextOptions& options) {
     staging_pool_ = std::make_shared<MemoryPool>("staging", device_, stage_type, true, kBlockBytes, max_alloc, kAlignment);
 
     kernels_ = std::make_unique<KernelCache>(device_, pipeline_cache_);
+    const std::string dir = cache_dir();
+    tuning_ = std::make_unique<TuningCache>(
+        dir.empty() ? "" : detail::concat(dir, "/tuning-", std::hex, info_.vendor_id, "-", info_.device_id, ".txt"));
     stream_ = std::make_unique<Stream>(device_, queue_, info_, *kernels_);
     stream_->set_profiling(options.profile);
   } catch (...) {

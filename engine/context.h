@@ -18,6 +18,7 @@
 #include "engine/memory.h"
 #include "engine/storage.h"
 #include "engine/stream.h"
+#include "engine/tuning.h"
 
 namespace kp {
 
@@ -57,6 +58,9 @@ class Context {
   // Device -> host. Flushes recorded work first.
   void read(const std::shared_ptr<Storage>& src, std::size_t offset, void* dst, std::size_t bytes);
 
+  // Measured kernel variant choices for this device (see ops::tune_conv2d).
+  TuningCache& tuning() { return *tuning_; }
+
   MemoryStats memory_stats() const { return device_pool_->stats(); }
   void reset_peak_memory() { device_pool_->reset_peak(); }
   // Frees device memory blocks that hold no tensor.
@@ -79,6 +83,7 @@ class Context {
   std::shared_ptr<MemoryPool> device_pool_, staging_pool_;
   std::unique_ptr<KernelCache> kernels_;
   std::unique_ptr<Stream> stream_;
+  std::unique_ptr<TuningCache> tuning_;
   std::atomic<std::uint64_t> storage_ids_{0};
   bool poison_ = false;
 };

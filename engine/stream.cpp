@@ -87,7 +87,9 @@ void Stream::after_command(std::string_view label) {
   if (q >= query_capacity_) return;  // more commands than queries: the rest go unprofiled
   barrier();
   vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries_, q);
-  profile_labels_.emplace_back(label);
+  std::string full;
+  for (const auto& s : scopes_) full += s + "/";
+  profile_labels_.push_back(full + std::string(label));
 }
 
 void Stream::dispatch(const Kernel& kernel, const void* push, std::uint32_t push_bytes,

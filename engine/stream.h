@@ -65,6 +65,11 @@ class Stream {
   // Queue submissions so far (tests check that a training step is one submit).
   std::uint64_t submits() const { return submits_; }
 
+  // Names prefixed to the labels of the commands recorded meanwhile ("trunk.3/conv2d"), for
+  // per-layer profiles. Use through StreamScope.
+  void push_scope(std::string name) { scopes_.push_back(std::move(name)); }
+  void pop_scope() { scopes_.pop_back(); }
+
  private:
   void begin_if_needed();
   void track(std::span<const Access> accesses);
@@ -90,7 +95,19 @@ class Stream {
   std::vector<DispatchTime> last_profile_;
   double last_submit_ms_ = 0;
   std::uint64_t submits_ = 0;
+  std::vector<std::string> scopes_;
   double timeout_s_ = 600;
+};
+
+class StreamScope {
+ public:
+  StreamScope(Stream& s, std::string name) : s_(s) { s_.push_scope(std::move(name)); }
+  ~StreamScope() { s_.pop_scope(); }
+  StreamScope(const StreamScope&) = delete;
+  StreamScope& operator=(const StreamScope&) = delete;
+
+ private:
+  Stream& s_;
 };
 
 }  // namespace kp

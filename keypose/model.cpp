@@ -3,6 +3,9 @@
 #include <random>
 
 #include "engine/error.h"
+#include "engine/ops/batchnorm.h"
+#include "engine/ops/conv2d.h"
+#include "engine/ops/conv2d_tune.h"
 
 namespace kp {
 
@@ -53,6 +56,16 @@ KeyPoseModel::KeyPoseModel(Context& ctx, const ModelSpec& spec, std::uint64_t se
 }
 
 Var KeyPoseModel::block(Tape& tape, ConvBn& l, const Var& x, bool training) const {
+  const StreamScope scope(x->value.ctx().stream(), l.name);
+  if (l.bn && !training && !tape.enabled()) {
+    // Inference: the batch norm folded into the convolution, the activation in its epilogue:
+    // one dispatch per layer.
+    const ops::FoldedBatchNorm f = ops::batch_norm_fold({l.bn->gamma ? l.bn->gamma->value : Tensor(), l.bn->beta->value,
+                                                         l.bn->state.running_mean, l.bn->state.running_var,
+                                                         l.bn->state.momentum, l.bn->state.eps});
+    return make_var(ops::conv2d_fused(x->value, l.conv.weight->value, l.conv.bias ? l.conv.bias->value : Tensor(),
+                                      l.conv.dilation, {f.scale, f.shift, 0.1f}));
+  }
   Var y = l.conv.forward(tape, x);
   if (!l.bn) return y;
   return fn::leaky_relu(tape, l.bn->forward(tape, y, training), 0.1f);
@@ -154,6 +167,17 @@ std::vector<std::pair<std::string, Tensor>> KeyPoseModel::state() const {
       }
     }
   return s;
+}
+
+int KeyPoseModel::tune(Context& ctx, std::int64_t n, bool training) const {
+  int tuned = 0;
+  const std::int64_t h = spec_.crop_height, w = spec_.crop_width;
+  for (const auto* group : {&trunk_, &head_})
+    for (const auto& l : *group) {
+      const Shape ws = l.conv.weight->value.shape();
+      tuned += static_cast<int>(ops::tune_conv2d(ctx, {n, ws[1], h, w}, ws, l.conv.dilation, l.bn.has_value(), training).size());
+    }
+  return tuned;
 }
 
 std::vector<LayerInfo> KeyPoseModel::summary(std::int64_t n) const {

@@ -53,7 +53,8 @@ class KeyPoseModel {
     Var uvd;   // [n, K, 3] normalised (see above)
     Var prob;  // [n, K, H, W] the integral head's left-image probabilities; null for regression
   };
-  // images [n, 6, H, W]: left RGB then right RGB, normalised.
+  // images [n, 6, H, W]: left RGB then right RGB, normalised. Inference (training false) on a
+  // disabled tape takes the fused path: batch norm folded into each convolution.
   Output forward(Tape& tape, const Var& images, bool training);
 
   const ModelSpec& spec() const { return spec_; }
@@ -68,6 +69,10 @@ class KeyPoseModel {
   std::vector<std::pair<std::string, Tensor>> state() const;
   // The layer table for a batch of n.
   std::vector<LayerInfo> summary(std::int64_t n) const;
+  // Times the convolution variants for every layer of this model at batch n (inference, and with
+  // `training` the backward kernels too) and keeps the fastest in the context's tuning cache.
+  // Returns the number of shapes newly tuned.
+  int tune(Context& ctx, std::int64_t n, bool training) const;
 
  private:
   struct ConvBn {

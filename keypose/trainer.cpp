@@ -95,6 +95,13 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     say(detail::concat("resumed at step ", start, " of ", total));
   }
   fs::create_directories(o.out);
+  if (o.tune) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const int tuned = model.tune(ctx, config.batch_size, true) + (val ? model.tune(ctx, config.batch_size, false) : 0);
+    if (tuned > 0)
+      say(detail::concat("tuned ", tuned, " kernel shape(s) for this device in ",
+                         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), " s (cached)"));
+  }
 
   const auto perms = tod::symmetric_permutations(num_kp, config.model.sym);
   tod::LoaderOptions lo;

@@ -28,6 +28,7 @@ struct TrainOptions {
   std::uint64_t seed = 1;
   int threads = 0;                     // loader threads; 0: one per core
   EvalCrops val_crops;                 // default: the paper's centroid crops of every val frame
+  bool tune = true;                    // time kernel variants for this device first (cached)
 };
 
 struct TrainProgress {

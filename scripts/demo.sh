@@ -1,16 +1,12 @@
 #!/usr/bin/env bash
-# The README's first command. Installs what is missing and builds, then shows what the product
-# does today on this machine: the Vulkan devices it sees and the engine's kernels measured
-# against the device's own FMA peak. (The full synthetic scan -> label -> train -> predict demo
-# is built on top of the engine by the data, model and labeling parts as they land.)
+# The README's first command: installs what is missing, builds, then runs the whole product on
+# data it makes itself (keypose demo): a synthetic glass-bottle scan is rendered, labelled from
+# simulated clicks, a small KeyPose model is trained on the labels and evaluated and drawn on a
+# held-out scan. Everything lands in demo/ (or --out); a second run reuses the finished steps.
+# Extra arguments go to `keypose demo` (--help lists them: --steps, --frames, --fresh, --json, ...).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 echo
-echo "== Vulkan devices =="
 build/apps/keypose devices
-echo
-echo "== Engine kernels on the reference layer (64 -> 64 channels, 180x120, dilation 4) =="
-build/apps/keypose bench ops
-echo
-echo "Run the test suite with ./scripts/test.sh; the tool is build/apps/keypose (--help lists subcommands)."
+exec build/apps/keypose demo --out demo/ "$@"

@@ -7,6 +7,8 @@
 //                    running_var  = mom*running_var  + (1-mom)*var*M/(M-1)   (unbiased)
 // MODE 2 eval:       mean = running_mean; invstd = 1/sqrt(running_var + eps)
 // MODE 3 grads:      dgamma (+)= invstd * sum_dy_xc;  dbeta (+)= sum_dy   (from sums [2, C])
+// MODE 4 fold:       the inference map as y = x * scale + shift: scale = gamma / sqrt(running_var +
+//                    eps) (into invstd), shift = beta - running_mean * scale (into mean)
 #include "common.glsl"
 
 layout(constant_id = 3) const int MODE = 0;
@@ -45,6 +47,10 @@ void main() {
   } else if (MODE == 2) {
     p.mean.v[c] = p.running_mean.v[c];
     p.invstd.v[c] = inversesqrt(p.running_var.v[c] + p.eps);
+  } else if (MODE == 4) {
+    const float scale = (p.has_gamma != 0 ? p.dgamma.v[c] : 1.0) * inversesqrt(p.running_var.v[c] + p.eps);
+    p.invstd.v[c] = scale;
+    p.mean.v[c] = p.dbeta.v[c] - p.running_mean.v[c] * scale;
   } else {
     const float db = p.sums.v[c];
     p.dbeta.v[c] = p.accumulate != 0 ? p.dbeta.v[c] + db : db;

@@ -20,6 +20,9 @@ layout(constant_id = 3) const int K = 3;
 layout(constant_id = 4) const int COB = 16;  // output channels per invocation, multiple of 4 (and of SG)
 layout(constant_id = 5) const int PB = 4;    // output rows per invocation
 layout(constant_id = 6) const int SG = 0;    // cooperative weight loads over subgroups of this size; 0: off
+// Epilogue (inference): 0 none; 1: y = leaky(acc * scale[co] + shift[co]) — batch norm folded in
+// and its activation fused, so a trunk layer is one dispatch.
+layout(constant_id = 7) const int EPILOGUE = 0;
 
 layout(push_constant) uniform Push {
   Floats x;
@@ -27,6 +30,8 @@ layout(push_constant) uniform Push {
   Floats w1;      // the same, as floats
   Floats bias;
   Floats y;
+  Floats scale;   // EPILOGUE 1
+  Floats shift;
   uint n;
   uint cin;
   uint cout;
@@ -36,6 +41,7 @@ layout(push_constant) uniform Push {
   uint cout_pad;
   uint has_bias;
   uint accumulate;
+  float slope;    // EPILOGUE 1: leaky ReLU slope
 } p;
 
 const int SGS = SG > 0 ? SG : 1;
@@ -107,6 +113,10 @@ void main() {
       if (co >= p.cout) break;
       float v = acc[i][j];
       if (p.has_bias != 0) v += p.bias.v[co];
+      if (EPILOGUE == 1) {
+        v = v * p.scale.v[co] + p.shift.v[co];
+        v = v > 0.0 ? v : p.slope * v;
+      }
       const uint o = ((b * p.cout + co) * p.h + uint(yy)) * p.width + uint(x);
       p.y.v[o] = p.accumulate != 0 ? p.y.v[o] + v : v;
     }

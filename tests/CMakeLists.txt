@@ -102,3 +102,21 @@ set_tests_properties(cli.label_select cli.label_triangulate cli.label_annotate_w
                      PROPERTIES FIXTURES_REQUIRED label_detect)
 set_tests_properties(cli.label_scan cli.label_detect cli.label_select cli.label_triangulate cli.label_propagate cli.label_mc
                      cli.label_warp_depth cli.label_run cli.label_annotate_without_display PROPERTIES TIMEOUT 300)
+
+# The demo on a very small scale (8 frames, the tiny model): every step runs, the summary names
+# both numbers; a second run reuses every step; a step that fails is named with its log.
+set(KP_DEMO ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
+set(KP_DEMO_ARGS demo --out ${KP_DEMO} --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --frames 8 --heldout-frames 2
+    --predict-frames 1)
+add_test(NAME cli.demo COMMAND keypose ${KP_DEMO_ARGS} --fresh --json)
+set_tests_properties(cli.demo PROPERTIES FIXTURES_SETUP cli_demo PASS_REGULAR_EXPRESSION "\"beats_baseline\": (true|false)")
+add_test(NAME cli.demo_reuses_finished_steps COMMAND keypose ${KP_DEMO_ARGS} --quiet)
+set_tests_properties(cli.demo_reuses_finished_steps PROPERTIES FIXTURES_REQUIRED cli_demo FIXTURES_SETUP cli_demo_reused
+                     PASS_REGULAR_EXPRESSION "reused.*reused.*reused.*reused.*reused.*reused: finished by an earlier run")
+add_test(NAME cli.demo_failing_step
+         COMMAND ${CMAKE_COMMAND}
+                 "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${KP_DEMO};--config;${CMAKE_CURRENT_SOURCE_DIR}/configs/broken.yaml;--frames;8;--heldout-frames;2;--quiet"
+                 "-DENV=KEYPOSE_X=1" "-DEXPECT=demo step 4 \\(train: .*failed.*its log is .*cli_demo/logs/train.log"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+set_tests_properties(cli.demo_failing_step PROPERTIES FIXTURES_REQUIRED cli_demo_reused)
+set_tests_properties(cli.demo cli.demo_reuses_finished_steps cli.demo_failing_step PROPERTIES TIMEOUT 300)

@@ -7,7 +7,7 @@ namespace kp::ops {
 namespace {
 
 enum NormMode : std::int32_t { kNormalize = 0, kBackwardBatch = 1, kBackwardRunning = 2 };
-enum StatsMode : std::int32_t { kMean = 0, kFinalize = 1, kEval = 2, kGrads = 3 };
+enum StatsMode : std::int32_t { kMean = 0, kFinalize = 1, kEval = 2, kGrads = 3, kFold = 4 };
 
 struct NormPush {
   std::uint64_t x, dy, o, mean, invstd, gamma, beta, sums;
@@ -51,6 +51,7 @@ void stats(Context& ctx, StatsMode mode, const Tensor& sums, const BatchNormSave
       break;
     case kEval: acc.read(a.running_mean).read(a.running_var).write(s.mean).write(s.invstd); break;
     case kGrads: acc.read(s.invstd).write(dgamma.t).write(dbeta.t); break;
+    case kFold: KP_REQUIRE(false, "batch_norm_stats: fold runs through batch_norm_fold"); break;
   }
   if (mode == kGrads && dbeta.accumulate) acc.read(dbeta.t);
   if (mode == kGrads && dgamma.accumulate) acc.read(dgamma.t);
@@ -131,6 +132,25 @@ void batch_norm_backward(const Tensor& x, const Tensor& dy, const BatchNormArgs&
     if (dx.accumulate) acc.read(dx.t);
     launch_1d(ctx, "batchnorm", {mode, a.gamma.defined() ? 1 : 0}, p, x.numel(), acc, op);
   }
+}
+
+FoldedBatchNorm batch_norm_fold(const BatchNormArgs& a) {
+  const char* op = "batch_norm_fold";
+  Context& ctx = common_context(op, {{"beta", &a.beta}, {"gamma", &a.gamma}, {"running_mean", &a.running_mean},
+                                     {"running_var", &a.running_var}});
+  require_rank(op, "beta", a.beta, 1);
+  const Shape c{a.beta.dim(0)};
+  if (a.gamma.defined()) require_shape(op, "gamma", a.gamma, c);
+  require_shape(op, "running_mean", a.running_mean, c);
+  require_shape(op, "running_var", a.running_var, c);
+  FoldedBatchNorm f{Tensor::empty(ctx, c), Tensor::empty(ctx, c)};
+  // MODE 4 reads gamma and beta through the dgamma/dbeta slots and writes scale, shift into invstd, mean.
+  StatsPush p{0, addr(f.shift), addr(f.scale), addr(a.running_mean), addr(a.running_var), addr(a.gamma), addr(a.beta),
+              u32(op, c[0]), 1.0f, a.eps, a.momentum, 0, a.gamma.defined(), 0, 0};
+  Accesses acc;
+  acc.read(a.gamma).read(a.beta).read(a.running_mean).read(a.running_var).write(f.scale).write(f.shift);
+  launch_1d(ctx, "batchnorm_stats", {kFold}, p, c[0], acc, op);
+  return f;
 }
 
 Tensor channel_affine(const Tensor& x, const Tensor& scale, const Tensor& shift) {

@@ -31,6 +31,13 @@ BatchNormSaved batch_norm_eval(const Tensor& x, const BatchNormArgs& args, const
 void batch_norm_backward(const Tensor& x, const Tensor& dy, const BatchNormArgs& args, const BatchNormSaved& saved,
                          bool training, const Out& dx, const Out& dgamma, const Out& dbeta);
 
+// The inference-mode batch norm as one per-channel affine map, to fold into the preceding
+// convolution: scale = gamma / sqrt(running_var + eps), shift = beta - running_mean * scale.
+struct FoldedBatchNorm {
+  Tensor scale, shift;  // [C]
+};
+FoldedBatchNorm batch_norm_fold(const BatchNormArgs& args);
+
 // Per-channel affine map of [N, C, H, W]: y = x * scale[c] + shift[c] (batch norm's inference
 // form with mean 0), and its backward to x: dx (+)= dy * scale[c].
 Tensor channel_affine(const Tensor& x, const Tensor& scale, const Tensor& shift);

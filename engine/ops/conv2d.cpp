@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "engine/ops/conv2d_tune.h"
 #include "engine/ops/reduce.h"
 
 namespace kp::ops {
@@ -14,10 +15,11 @@ struct PackPush {
 };
 
 struct ForwardPush {
-  std::uint64_t x, w4, w1, bias, y;
+  std::uint64_t x, w4, w1, bias, y, scale, shift;
   std::uint32_t n, cin, cout, h, width;
   std::int32_t dilation;
   std::uint32_t cout_pad, has_bias, accumulate;
+  float slope;
 };
 
 struct WeightPush {
@@ -54,17 +56,22 @@ bool use_subgroups(const DeviceInfo& d) { return d.type == "CPU" && d.subgroup_s
 
 // Packs w for the forward kernel ("transpose" for backward data) and runs it: out (+)= conv(in).
 void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor& bias, int dilation, int k,
-                 bool transpose, const Out& out, const ConvForwardConfig& requested) {
+                 bool transpose, const Out& out, const ConvForwardConfig& requested, const ConvEpilogue* epi = nullptr) {
   Context& ctx = in.ctx();
+  const std::int64_t n = in.dim(0), cin = in.dim(1), h = in.dim(2), wd = in.dim(3);
+  const std::int64_t cout = out.t.dim(1);
+  const bool automatic = requested.cob == 0 && requested.pb == 0 && requested.lx == 0 && requested.sg < 0;
   ConvForwardConfig cfg = conv2d_defaults(ctx.info(), requested);
+  if (automatic) {
+    if (const auto t = ctx.tuning().get(conv2d_forward_key(n, cin, cout, h, wd, k, dilation, epi != nullptr)); t && t->size() == 4)
+      cfg = {(*t)[0], (*t)[1], (*t)[2], (*t)[3]};
+  }
   // Few output channels: a smaller block wastes fewer lanes (16 -> 16 layers, heads).
   if (requested.cob == 0) {
     const int step = std::max(4, cfg.sg);
     cfg.cob = std::min<int>(cfg.cob, static_cast<int>(round_up(out.t.dim(1), step)));
   }
   check_config(op, cfg);
-  const std::int64_t n = in.dim(0), cin = in.dim(1), h = in.dim(2), wd = in.dim(3);
-  const std::int64_t cout = out.t.dim(1);
   const std::int64_t pad = round_up(cout, cfg.cob);
   const std::int64_t kk = k * k;
   Tensor packed = Tensor::empty(ctx, {cin * kk * pad});
@@ -73,13 +80,16 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
   pa.read(w).write(packed);
   launch_1d(ctx, "conv2d_pack", {transpose ? 1 : 0}, pp, packed.numel(), pa, "conv2d_pack");
 
-  ForwardPush fp{addr(in),       addr(packed),   addr(packed),   addr(bias),    addr(out.t),   u32(op, n),
-                 u32(op, cin),   u32(op, cout),  u32(op, h),     u32(op, wd),   dilation,
-                 u32(op, pad),   bias.defined(), out.accumulate};
+  ForwardPush fp{addr(in),      addr(packed),  addr(packed),   addr(bias),     addr(out.t),
+                 epi ? addr(epi->scale) : 0, epi ? addr(epi->shift) : 0,
+                 u32(op, n),    u32(op, cin),  u32(op, cout),  u32(op, h),     u32(op, wd),
+                 dilation,      u32(op, pad),  bias.defined(), out.accumulate, epi ? epi->slope : 0.0f};
   Accesses fa;
   fa.read(in).read(packed).read(bias).write(out.t);
+  if (epi) fa.read(epi->scale).read(epi->shift);
   if (out.accumulate) fa.read(out.t);
-  const auto& kernel = ctx.kernel("conv2d", {static_cast<std::uint32_t>(cfg.lx), 1, 1}, {k, cfg.cob, cfg.pb, cfg.sg});
+  const auto& kernel = ctx.kernel("conv2d", {static_cast<std::uint32_t>(cfg.lx), 1, 1},
+                                  {k, cfg.cob, cfg.pb, cfg.sg, epi ? 1 : 0});
   const std::array<std::uint32_t, 3> groups{ceil_div(wd, cfg.lx), ceil_div(h, cfg.pb),
                                             u32(op, n * (pad / cfg.cob))};
   launch(ctx, kernel, fp, groups, fa, op);
@@ -118,6 +128,20 @@ void conv2d_forward(const Tensor& x, const Tensor& w, const Tensor& bias, int di
   run_forward(op, x, w, bias, dilation, k, false, y, cfg);
 }
 
+Tensor conv2d_fused(const Tensor& x, const Tensor& w, const Tensor& bias, int dilation, const ConvEpilogue& epi,
+                    const ConvForwardConfig& cfg) {
+  const char* op = "conv2d_fused";
+  common_context(op, {{"x", &x}, {"w", &w}, {"bias", &bias}, {"scale", &epi.scale}, {"shift", &epi.shift}});
+  require_rank(op, "x", x, 4);
+  const int k = check_weights(op, w, x.dim(1), x, "x", dilation);
+  if (bias.defined()) require_shape(op, "bias", bias, {w.dim(0)});
+  require_shape(op, "scale", epi.scale, {w.dim(0)});
+  require_shape(op, "shift", epi.shift, {w.dim(0)});
+  Tensor y = Tensor::empty(x.ctx(), {x.dim(0), w.dim(0), x.dim(2), x.dim(3)});
+  run_forward(op, x, w, bias, dilation, k, false, {y}, cfg, &epi);
+  return y;
+}
+
 Tensor conv2d(const Tensor& x, const Tensor& w, const Tensor& bias, int dilation) {
   require_rank("conv2d", "x", x, 4);
   require_rank("conv2d", "w", w, 4);
@@ -143,7 +167,12 @@ void conv2d_backward_weight(const Tensor& x, const Tensor& dy, int dilation, con
   require_rank(op, "x", x, 4);
   const int k = check_weights(op, dw.t, x.dim(1), x, "x", dilation);
   require_shape(op, "dy", dy, {x.dim(0), dw.t.dim(0), x.dim(2), x.dim(3)});
-  const ConvWeightConfig cfg = conv2d_defaults(ctx.info(), requested);
+  ConvWeightConfig cfg = conv2d_defaults(ctx.info(), requested);
+  if (requested.cob == 0 && requested.sg < 0) {
+    const auto t = ctx.tuning().get(conv2d_weight_key(x.dim(0), x.dim(1), dw.t.dim(0), x.dim(2), x.dim(3),
+                                                      static_cast<int>(dw.t.dim(2)), dilation));
+    if (t && t->size() == 2) cfg = {(*t)[0], (*t)[1]};
+  }
   KP_REQUIRE(cfg.cob >= 1 && cfg.cob <= 64 && cfg.sg >= 0 && (cfg.sg == 0 || cfg.cob % cfg.sg == 0), op,
              ": bad kernel config cob=", cfg.cob, " sg=", cfg.sg, " (cob 1-64, a multiple of sg)");
   const std::int64_t n = x.dim(0), cin = x.dim(1), cout = dw.t.dim(0), h = x.dim(2), wd = x.dim(3);

@@ -28,8 +28,18 @@ struct ConvWeightConfig {
 ConvForwardConfig conv2d_defaults(const DeviceInfo& device, ConvForwardConfig requested = {});
 ConvWeightConfig conv2d_defaults(const DeviceInfo& device, ConvWeightConfig requested = {});
 
+// Inference epilogue fused into the forward: y = leaky(conv * scale[co] + shift[co], slope), a
+// folded batch norm and its activation (see batch_norm_fold).
+struct ConvEpilogue {
+  Tensor scale, shift;  // [Cout]
+  float slope = 0.1f;
+};
+
 Tensor conv2d(const Tensor& x, const Tensor& w, const Tensor& bias, int dilation);
 void conv2d_forward(const Tensor& x, const Tensor& w, const Tensor& bias, int dilation, const Out& y,
+                    const ConvForwardConfig& config = {});
+// Forward with the epilogue; y must not accumulate.
+Tensor conv2d_fused(const Tensor& x, const Tensor& w, const Tensor& bias, int dilation, const ConvEpilogue& epilogue,
                     const ConvForwardConfig& config = {});
 void conv2d_backward_data(const Tensor& dy, const Tensor& w, int dilation, const Out& dx,
                           const ConvForwardConfig& config = {});

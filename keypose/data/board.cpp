@@ -160,6 +160,7 @@ Board read_board(const std::filesystem::path& yaml) {
 
 void write_board(const std::filesystem::path& yaml, const Board& b) {
   YAML::Emitter e;
+  e.SetDoublePrecision(12);  // 0.05, not 0.050000000000000003
   e << YAML::BeginMap;
   e << YAML::Key << "family" << YAML::Value << b.family;
   e << YAML::Key << "tag_size" << YAML::Value << b.tag_size;

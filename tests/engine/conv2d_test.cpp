@@ -3,6 +3,7 @@
 // 3x3 and 1x1, with and without bias, for both weight-load variants; and the reference's
 // gradients against finite differences.
 #include "engine/ops/conv2d.h"
+#include "engine/ops/batchnorm.h"
 
 #include "tests/engine/test_util.h"
 
@@ -80,6 +81,31 @@ TEST(Conv2dOp, AccumulateAddsIntoOutput) {
   auto g = ref::conv2d_backward(x, w, dy, 2);
   for (std::size_t i = 0; i < g.dw.v.size(); ++i) g.dw.v[i] += dw0.v[i];
   EXPECT_CLOSE(dw, g.dw);
+}
+
+TEST(Conv2dOp, FusedEpilogueMatchesReference) {
+  for (int sg : {0, 8}) {
+    const auto x = random_array({2, 5, 33, 17}), w = random_array({12, 5, 3, 3}), b = random_array({12});
+    const auto scale = random_array({12}), shift = random_array({12});
+    auto expect = ref::leaky_relu(ref::channel_affine(ref::conv2d(x, w, &b, 3), scale, shift), 0.1);
+    const Tensor y = ops::conv2d_fused(to_device(x), to_device(w), to_device(b), 3, {to_device(scale), to_device(shift), 0.1f},
+                                       {0, 0, 0, sg});
+    EXPECT_CLOSE(y, expect);
+  }
+}
+
+TEST(BatchNormFold, MatchesTheInferenceMap) {
+  const auto gamma = random_array({6}), beta = random_array({6}), rm = random_array({6});
+  auto rv = random_array({6});
+  for (auto& v : rv.v) v = std::abs(v) + 0.2;
+  const ops::FoldedBatchNorm f = ops::batch_norm_fold({to_device(gamma), to_device(beta), to_device(rm), to_device(rv), 0.9f, 1e-3f});
+  ref::Array scale({6}), shift({6});
+  for (std::size_t c = 0; c < 6; ++c) {
+    scale.v[c] = gamma.v[c] / std::sqrt(rv.v[c] + 1e-3);
+    shift.v[c] = beta.v[c] - rm.v[c] * scale.v[c];
+  }
+  EXPECT_CLOSE(f.scale, scale);
+  EXPECT_CLOSE(f.shift, shift);
 }
 
 TEST(Conv2dReference, GradientsMatchFiniteDifferences) {

@@ -105,6 +105,38 @@ TEST(Model, LateFusionAndMonoVariantsRun) {
   }
 }
 
+TEST(Model, FusedInferenceMatchesTheLayerByLayerPath) {
+  for (bool regression : {true, false}) {
+    TrainConfig cfg;
+    cfg.model.num_filters = 8;
+    cfg.model.dilations = {1, 4, 2};
+    cfg.model.use_regress = regression;
+    cfg.model.bn_scale = true;
+    KeyPoseModel m(ctx(), model_spec(cfg, 2), 3);
+    std::mt19937 rng(9);
+    std::normal_distribution<float> d;
+    std::vector<float> img(static_cast<std::size_t>(2 * 6 * 120 * 180));
+    for (auto& v : img) v = d(rng);
+    Var x = make_var(Tensor::from(ctx(), {2, 6, 120, 180}, img));
+    {  // a training step moves the running statistics away from 0 and 1
+      Tape t;
+      m.forward(t, x, true);
+    }
+    Tape layered;  // enabled: the layer-by-layer inference path
+    const auto a = m.forward(layered, x, false).uvd->value.download();
+    Tape fused;
+    fused.set_enabled(false);
+    const auto b = m.forward(fused, x, false).uvd->value.download();
+    ASSERT_EQ(a.size(), b.size());
+    double num = 0, den = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      num += (a[i] - b[i]) * (a[i] - b[i]);
+      den += a[i] * a[i];
+    }
+    EXPECT_LT(std::sqrt(num / den), 1e-4) << (regression ? "regression" : "integral");
+  }
+}
+
 TEST(Model, RejectsInputOfTheWrongSize) {
   TrainConfig cfg;
   cfg.model.num_filters = 4;

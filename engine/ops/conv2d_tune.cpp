@@ -1,0 +1,132 @@
+#include "engine/ops/conv2d_tune.h"
+
+#include <algorithm>
+#include <random>
+
+#include "engine/ops/reduce.h"
+
+namespace kp::ops {
+
+std::string conv2d_forward_key(std::int64_t n, std::int64_t cin, std::int64_t cout, std::int64_t h, std::int64_t w, int k,
+                               int d, bool fused) {
+  return detail::concat("conv2d", fused ? "_fused" : "", " n", n, " ci", cin, " co", cout, " ", h, "x", w, " k", k, " d", d);
+}
+
+std::string conv2d_weight_key(std::int64_t n, std::int64_t cin, std::int64_t cout, std::int64_t h, std::int64_t w, int k, int d) {
+  return detail::concat("conv2d_bwd_weight n", n, " ci", cin, " co", cout, " ", h, "x", w, " k", k, " d", d);
+}
+
+namespace {
+
+Tensor random(Context& ctx, const Shape& s) {
+  std::mt19937 rng(1);
+  std::normal_distribution<float> d;
+  std::vector<float> v(static_cast<std::size_t>(s.numel()));
+  for (auto& x : v) x = d(rng);
+  return Tensor::from(ctx, s, v);
+}
+
+// Device time of everything `record` submits (packing, kernel, reduction): best of 2 after a
+// warm-up, so that a variant's extra passes count against it.
+template <class F>
+double time_op(Context& ctx, F record) {
+  double best = 1e30;
+  for (int r = 0; r < 3; ++r) {
+    ctx.flush();
+    record();
+    ctx.flush();
+    double ms = 0;
+    for (const auto& t : ctx.stream().last_profile()) ms += t.ms;
+    if (ctx.stream().last_profile().empty()) ms = ctx.stream().last_submit_ms();
+    if (r > 0) best = std::min(best, ms);
+  }
+  return best;
+}
+
+std::vector<ConvForwardConfig> forward_candidates(const DeviceInfo& d, std::int64_t cout) {
+  std::vector<ConvForwardConfig> c;
+  const bool cpu = d.type == "CPU" && d.subgroup_shuffle && d.subgroup_size >= 4;
+  if (cpu) {
+    const int sg = static_cast<int>(d.subgroup_size);
+    // Accumulators past ~128 per lane spill and halve the FMA rate; a cob that does not divide
+    // cout wastes lanes, so only divisors (and the default 32) are worth timing.
+    for (int cob : {16, 24, 32, 48, 64})
+      for (int pb : {2, 3, 4, 6})
+        if (cob % sg == 0 && cob * pb <= 144 && cob <= cout && (cout % cob == 0 || cob == 32)) c.push_back({cob, pb, 64, sg});
+  } else {
+    for (int cob : {4, 8, 16, 32})
+      for (int pb : {1, 2, 4, 8})
+        for (int lx : {32, 64, 128})
+          if (cob * pb <= 128) c.push_back({cob, pb, lx, 0});
+  }
+  return c;
+}
+
+}  // namespace
+
+std::vector<TuneResult> tune_conv2d(Context& ctx, const Shape& xs, const Shape& ws, int d, bool fused, bool backward) {
+  std::vector<TuneResult> out;
+  const std::int64_t n = xs[0], cin = xs[1], h = xs[2], wd = xs[3], cout = ws[0];
+  const int k = static_cast<int>(ws[2]);
+  const bool was = ctx.stream().profiling();
+  ctx.flush();
+  ctx.stream().set_profiling(true);
+  // Forward, and backward data as the forward of Cout -> Cin.
+  for (int pass = 0; pass < (backward ? 2 : 1); ++pass) {
+    const std::int64_t ci = pass ? cout : cin, co = pass ? cin : cout;
+    const bool f = fused && pass == 0;
+    const std::string key = conv2d_forward_key(n, ci, co, h, wd, k, d, f);
+    if (ctx.tuning().get(key)) continue;
+    const Tensor x = random(ctx, {n, ci, h, wd}), w = random(ctx, {co, ci, k, k});
+    const Tensor y = Tensor::empty(ctx, {n, co, h, wd});
+    const ConvEpilogue epi{random(ctx, {co}), random(ctx, {co}), 0.1f};
+    TuneResult r{key, 1e30, 0, {}};
+    auto run = [&](const ConvForwardConfig& cfg) {
+      return time_op(ctx, [&] {
+        if (f) conv2d_fused(x, w, {}, d, epi, cfg);
+        else conv2d_forward(x, w, {}, d, {y}, cfg);
+      });
+    };
+    const ConvForwardConfig def = conv2d_defaults(ctx.info(), ConvForwardConfig{0, 0, 0, -1});
+    r.default_ms = run(ConvForwardConfig{});
+    r.best_ms = r.default_ms;
+    r.choice = {def.cob, def.pb, def.lx, def.sg};
+    for (const auto& cfg : forward_candidates(ctx.info(), co)) {
+      const double ms = run(cfg);
+      if (ms < r.best_ms) {
+        r.best_ms = ms;
+        r.choice = {cfg.cob, cfg.pb, cfg.lx, cfg.sg};
+      }
+    }
+    ctx.tuning().put(key, r.choice);
+    out.push_back(r);
+  }
+  if (backward) {
+    const std::string key = conv2d_weight_key(n, cin, cout, h, wd, k, d);
+    if (!ctx.tuning().get(key)) {
+      const Tensor x = random(ctx, xs), dy = random(ctx, {n, cout, h, wd}), dw = Tensor::empty(ctx, ws);
+      TuneResult r{key, 1e30, 0, {}};
+      auto run = [&](const ConvWeightConfig& cfg) {
+        return time_op(ctx, [&] { conv2d_backward_weight(x, dy, d, {dw}, cfg); });
+      };
+      const ConvWeightConfig def = conv2d_defaults(ctx.info(), ConvWeightConfig{0, -1});
+      r.default_ms = run(ConvWeightConfig{});
+      r.best_ms = r.default_ms;
+      r.choice = {def.cob, def.sg};
+      const bool cpu = def.sg > 0;
+      for (int cob : cpu ? std::vector<int>{8, 16, 24} : std::vector<int>{4, 8, 16}) {
+        const double ms = run({cob, def.sg});
+        if (ms < r.best_ms) {
+          r.best_ms = ms;
+          r.choice = {cob, def.sg};
+        }
+      }
+      ctx.tuning().put(key, r.choice);
+      out.push_back(r);
+    }
+  }
+  ctx.stream().set_profiling(was);
+  return out;
+}
+
+}  // namespace kp::ops

@@ -1,0 +1,2 @@
+default_file: ../../configs/small_cpu
+batch_size: 0
