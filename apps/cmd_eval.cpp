@@ -2,6 +2,7 @@
 // centroid), per object and overall; --plot draws the cumulative error curve.
 #include <cstdio>
 #include <fstream>
+#include <optional>
 
 #include "apps/commands.h"
 #include "apps/progress.h"
@@ -41,18 +42,19 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     progress.finish(detail::concat(r.ms_per_sample, " ms per sample"));
     print_report(r, detail::concat("model ", o->model, " (step ", m.info.step, ")").c_str());
     nlohmann::json j = report_json(r);
+    std::optional<EvalReport> b;
     if (!o->baseline.empty()) {
       const tod::Dataset train = tod::read_dataset({o->baseline.begin(), o->baseline.end()});
-      const EvalReport b = evaluate_mean_baseline(train, data, m.info.config, m.info.spec.num_kp);
-      print_report(b, "\npredict-the-mean baseline:");
-      j["baseline"] = report_json(b);
+      b = evaluate_mean_baseline(train, data, m.info.config, m.info.spec.num_kp);
+      print_report(*b, "\npredict-the-mean baseline:");
+      j["baseline"] = report_json(*b);
     }
     if (!o->json.empty()) {
       const std::string text = j.dump(2) + "\n";
       write_atomically(o->json, [&](std::ostream& out) { out << text; });
     }
     if (!o->plot.empty()) {
-      plot_error_curves(r, o->plot);
+      plot_error_curves(r, o->plot, b ? &*b : nullptr);
       std::printf("error curve: %s\n", o->plot.c_str());
     }
   });

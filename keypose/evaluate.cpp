@@ -206,7 +206,7 @@ nlohmann::json report_json(const EvalReport& r) {
   return j;
 }
 
-void plot_error_curves(const EvalReport& r, const std::filesystem::path& png) {
+void plot_error_curves(const EvalReport& r, const std::filesystem::path& png, const EvalReport* baseline) {
   const int width = 720, height = 480, left = 70, right = 20, top = 40, bottom = 60;
   cv::Mat img(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
   const int pw = width - left - right, ph = height - top - bottom;
@@ -244,7 +244,10 @@ void plot_error_curves(const EvalReport& r, const std::filesystem::path& png) {
     char text[160];
     std::snprintf(text, sizeof text, "%s: MAE %.1f mm, <2cm %.0f%%, AUC %.3f", name.c_str(), m.mae_mm, 100 * m.under_2cm,
                   m.auc_10cm);
-    const cv::Point at(left + pw - 330, top + ph - 20 - 20 * row++);
+    int base = 0;
+    const int tw = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, 0.42, 1, &base).width;
+    const cv::Point at(left + pw - tw - 8, top + ph - 20 - 20 * row++);  // right-aligned inside the frame
+    cv::rectangle(img, at + cv::Point(-28, -14), at + cv::Point(tw + 4, 6), cv::Scalar(255, 255, 255), cv::FILLED);
     cv::line(img, at + cv::Point(-24, -5), at + cv::Point(-6, -5), c, 2, cv::LINE_AA);
     cv::putText(img, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.42, {0, 0, 0}, 1, cv::LINE_AA);
   };
@@ -259,8 +262,12 @@ void plot_error_curves(const EvalReport& r, const std::filesystem::path& png) {
       legend(o, m, c);
     }
   }
+  if (baseline) {
+    curve(baseline->keypoints, cv::Scalar(150, 150, 150), 2);
+    legend("mean baseline", baseline->overall, cv::Scalar(150, 150, 150));
+  }
   curve(r.keypoints, cv::Scalar(0, 0, 0), 2);
-  legend("all", r.overall, cv::Scalar(0, 0, 0));
+  legend(baseline ? "model, all" : "all", r.overall, cv::Scalar(0, 0, 0));
   tod::write_image(png, img);
 }
 

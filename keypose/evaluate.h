@@ -65,7 +65,8 @@ EvalReport evaluate_mean_baseline(const tod::Dataset& train, const tod::Dataset&
                                   int num_kp, const EvalCrops& crops = {});
 
 nlohmann::json report_json(const EvalReport& r);
-// The cumulative distribution of 3D errors (0-10 cm), one curve per object and overall, as a PNG.
-void plot_error_curves(const EvalReport& r, const std::filesystem::path& png);
+// The cumulative distribution of 3D errors (0-10 cm), one curve per object and overall, and the
+// baseline's overall curve (grey) when given, as a PNG.
+void plot_error_curves(const EvalReport& r, const std::filesystem::path& png, const EvalReport* baseline = nullptr);
 
 }  // namespace kp

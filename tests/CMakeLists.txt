@@ -120,3 +120,11 @@ add_test(NAME cli.demo_failing_step
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
 set_tests_properties(cli.demo_failing_step PROPERTIES FIXTURES_REQUIRED cli_demo_reused)
 set_tests_properties(cli.demo cli.demo_reuses_finished_steps cli.demo_failing_step PROPERTIES TIMEOUT 300)
+
+# The printable board: the picture and its YAML; a name that is not a PNG is refused.
+add_test(NAME cli.board COMMAND keypose board --out ${CMAKE_CURRENT_BINARY_DIR}/cli_board/board.png --dpi 50)
+set_tests_properties(cli.board PROPERTIES PASS_REGULAR_EXPRESSION "1102x866 px at 50 dpi = 559.8 x 439.9 mm, 8 tag36h11 tags")
+add_test(NAME cli.board_not_png
+         COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;board;--out;${CMAKE_CURRENT_BINARY_DIR}/board.jpg"
+                 "-DENV=KEYPOSE_X=1" "-DEXPECT=board.jpg: the board picture must be a .png file"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
