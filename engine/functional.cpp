@@ -60,6 +60,25 @@ Var leaky_relu(Tape& tape, const Var& x, float slope) {
   return y;
 }
 
+Var leaky_relu_inplace(Tape& tape, const Var& x, float slope) {
+  KP_REQUIRE(slope > 0, "leaky_relu_inplace: slope ", slope, " must be positive (the backward reads the sign of the output)");
+  ops::leaky_relu_inplace(x->value, slope);
+  Var y = make_var(x->value);
+  if (needs_grad(tape, {&x}))
+    tape.record("leaky_relu_inplace", {x}, y, [x, y, slope] {
+      if (!wants(x)) return;
+      if (x->has_grad) {  // another contribution came first: add to it
+        ops::leaky_relu_backward(y->value, y->grad, slope, Tape::grad_of(x));
+        return;
+      }
+      // Nothing reads dy after this node: it becomes dx in place.
+      x->grad = y->grad;
+      x->has_grad = true;
+      ops::leaky_relu_backward(y->value, y->grad, slope, {x->grad, false});
+    });
+  return y;
+}
+
 Var concat_channels(Tape& tape, const std::vector<Var>& parts) {
   std::vector<Tensor> values;
   bool any = false;

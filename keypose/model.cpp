@@ -68,7 +68,8 @@ Var KeyPoseModel::block(Tape& tape, ConvBn& l, const Var& x, bool training) cons
   }
   Var y = l.conv.forward(tape, x);
   if (!l.bn) return y;
-  return fn::leaky_relu(tape, l.bn->forward(tape, y, training), 0.1f);
+  // The batch norm output has no other use: the activation overwrites it (training memory).
+  return fn::leaky_relu_inplace(tape, l.bn->forward(tape, y, training), 0.1f);
 }
 
 Var KeyPoseModel::trunk(Tape& tape, const Var& x, bool training) {

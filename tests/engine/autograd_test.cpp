@@ -75,6 +75,42 @@ TEST(Tape, GradientsOfAGraphMatchFiniteDifferences) {
   check(&Params::b3, b3, "b3");
 }
 
+// The in-place leaky ReLU (the training path's memory saver) against the out-of-place one, whose
+// gradients the test above checks by finite differences: same output, same gradients, its
+// output used twice and its input's gradient taken over in place.
+TEST(Tape, InPlaceLeakyReluMatchesTheOutOfPlaceOne) {
+  const auto px = random_array({2, 3, 6, 7}), pw = random_array({4, 3, 3, 3}, 0.5f), pg = random_array({4}),
+             pb = random_array({4});
+  struct Result {
+    std::vector<float> h, dx, dw, dgamma, dbeta;
+  };
+  auto run = [&](bool inplace) {
+    Tape tape;
+    Var x = make_var(to_device(px), true), w = make_var(to_device(pw), true), gamma = make_var(to_device(pg), true),
+        beta = make_var(to_device(pb), true);
+    fn::BatchNormState state{Tensor::zeros(ctx(), {4}), Tensor::full(ctx(), {4}, 1.0f), 0.9f, 1e-3f};
+    Var bn = fn::batch_norm(tape, fn::conv2d(tape, x, w, nullptr, 2), gamma, beta, state, true);
+    Var h = inplace ? fn::leaky_relu_inplace(tape, bn, 0.1f) : fn::leaky_relu(tape, bn, 0.1f);
+    Var loss = fn::add(tape, fn::sum_squares(tape, h), fn::scale(tape, fn::sum(tape, fn::spatial_mean(tape, h)), 0.5f));
+    tape.backward(loss);
+    return Result{h->value.download(), x->grad.download(), w->grad.download(), gamma->grad.download(),
+                  beta->grad.download()};
+  };
+  const Result a = run(false), b = run(true);
+  auto same = [](const std::vector<float>& u, const std::vector<float>& v, const char* what) {
+    ASSERT_EQ(u.size(), v.size()) << what;
+    for (std::size_t i = 0; i < u.size(); ++i) ASSERT_NEAR(u[i], v[i], 1e-5f * (1 + std::abs(u[i]))) << what << " [" << i << "]";
+  };
+  same(a.h, b.h, "output");
+  same(a.dx, b.dx, "dx");
+  same(a.dw, b.dw, "dw");
+  same(a.dgamma, b.dgamma, "dgamma");
+  same(a.dbeta, b.dbeta, "dbeta");
+  Tape tape;
+  Var v = make_var(to_device(px), true);
+  EXPECT_THROW(fn::leaky_relu_inplace(tape, v, 0.0f), Error);
+}
+
 TEST(Tape, SecondBackwardPassStartsFromZero) {
   Tape tape;
   Var a = make_var(Tensor::from(ctx(), {3}, std::vector<float>{1, 2, 3}), true);
