@@ -6,21 +6,11 @@
 #include "engine/ops/pointwise.h"
 #include "engine/ops/spatial.h"
 #include "tests/engine/test_util.h"
+#include "tests/expect_error.h"
 
 namespace kp::test {
 namespace {
 
-// Runs f, expects a kp::Error whose message contains every one of `parts`.
-template <class F>
-void expect_error(F f, std::initializer_list<const char*> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no error thrown";
-  } catch (const Error& e) {
-    const std::string msg = e.what();
-    for (const char* p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "message lacks '" << p << "': " << msg;
-  }
-}
 
 TEST(Errors, ConvMismatchedChannelsNamesShapesAndFix) {
   Tensor x = Tensor::zeros(ctx(), {2, 6, 12, 18});

@@ -9,9 +9,12 @@
 
 #include "engine/error.h"
 #include "keypose/data/sample.h"
+#include "tests/expect_error.h"
 
 namespace kp::tod {
 namespace {
+
+using test::expect_error;
 
 const fs::path kSample = fs::path(KEYPOSE_TEST_DATA) / "tod_sample/bottle_0/texture_5_pose_0";
 
@@ -219,14 +222,6 @@ class BadInput : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(root_); }
 
-  void expect_error(const std::function<void()>& f, std::initializer_list<std::string> parts) {
-    try {
-      f();
-      ADD_FAILURE() << "no error";
-    } catch (const Error& e) {
-      for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what() << "\nlacks: " << p;
-    }
-  }
   void write(const fs::path& p, const std::string& text) {
     std::ofstream out(p, std::ios::trunc);
     out << text;

@@ -10,6 +10,7 @@
 #include "keypose/checkpoint.h"
 #include "keypose/predict.h"
 #include "keypose/trainer.h"
+#include "tests/expect_error.h"
 
 namespace kp {
 namespace {
@@ -24,15 +25,7 @@ Context& ctx() {
   return c;
 }
 
-template <class F>
-void expect_error(F f, std::initializer_list<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what() << "\nlacks: " << p;
-  }
-}
+using test::expect_error;
 
 class Learning : public ::testing::Test {
  protected:

@@ -19,21 +19,14 @@
 #include "labeling/warp_depth.h"
 #include "synth/renderer.h"
 #include "synth/scan.h"
+#include "tests/expect_error.h"
 
 namespace kp::label {
 namespace {
 
 namespace fs = std::filesystem;
 
-template <class F>
-void expect_error(F f, std::initializer_list<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what() << "\nlacks: " << p;
-  }
-}
+using test::expect_error;
 
 Eigen::Matrix4d matrix(const nlohmann::json& v) {
   Eigen::Matrix4d m;

@@ -16,21 +16,14 @@
 #include "synth/renderer.h"
 #include "synth/scan.h"
 #include "synth/texture.h"
+#include "tests/expect_error.h"
 
 namespace kp::synth {
 namespace {
 
 namespace fs = std::filesystem;
 
-template <class F>
-void expect_error(F f, std::initializer_list<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what() << "\nlacks: " << p;
-  }
-}
+using test::expect_error;
 
 // One scan shared by the tests: 8 frames of a glass mug on pebbles.
 class Scan : public ::testing::Test {
