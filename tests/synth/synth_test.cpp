@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -29,7 +30,8 @@ using test::expect_error;
 class Scan : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / "keypose_synth_scan";
+    // CTest runs each case of this suite as its own process, in parallel: one folder per process.
+    dir_ = fs::temp_directory_path() / ("keypose_synth_scan_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     ScanOptions o;
     o.out = dir_;
