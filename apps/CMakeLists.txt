@@ -7,6 +7,7 @@ add_executable(keypose
   cmd_data.cpp
   cmd_demo.cpp
   cmd_board.cpp
+  json_file.cpp
   cmd_devices.cpp
   cmd_eval.cpp
   cmd_label.cpp

@@ -10,6 +10,7 @@
 
 #include "apps/child_process.h"
 #include "apps/commands.h"
+#include "apps/json_file.h"
 #include "engine/error.h"
 #include "keypose/data/atomic_file.h"
 
@@ -19,6 +20,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
+constexpr const char* kStepUnfinished = " (the step that writes it did not finish)";
+
 struct DemoOptions {
   std::string out = "demo";
   std::string config = KEYPOSE_SOURCE_DIR "/configs/small_cpu.yaml";
@@ -26,16 +29,6 @@ struct DemoOptions {
   std::int64_t steps = -1;
   bool quiet = false, json = false, fresh = false;
 };
-
-nlohmann::json read_json_file(const fs::path& p) {
-  std::ifstream in(p);
-  KP_REQUIRE(in, p.string(), ": missing (the step that writes it did not finish)");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(detail::concat(p.string(), ": malformed JSON (", e.what(), ")"));
-  }
-}
 
 std::string joined(const std::vector<std::string>& args) {
   std::string s;
@@ -88,8 +81,7 @@ class Steps {
     if (rc != 0)
       throw Error(detail::concat("demo step ", number_, " (", name, ": ", title, ") failed with exit status ", rc, last_error(log),
                                  "; its log is ", log.string(), ". Fix the cause and run the demo again: finished steps are reused."));
-    const std::string text = key;
-    write_atomically(marker, [&](std::ostream& o) { o << text; });
+    write_atomically(marker, [&](std::ostream& o) { o << key; });
     upstream_ran_ = true;
   }
 
@@ -143,7 +135,7 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
             {"label", "run", "--scan", p(train_scan), "--out", p(labels), "--clicks", p(train_scan / "clicks.json"), "--cad",
              p(train_scan / "object.obj"), "--truth", p(train_scan / "truth.json"), "--overwrite"},
             {labels});
-  const auto truth = read_json_file(labels / "truth_error.json");
+  const auto truth = read_json_file(labels / "truth_error.json", kStepUnfinished);
   std::fprintf(say, "      label error against the synthetic truth: mean %.2f mm, max %.2f mm\n", truth["mean_mm"].get<double>(),
               truth["max_mm"].get<double>());
 
@@ -168,7 +160,7 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
              p(heldout / "object.obj"), "--overlay", p(overlays), "--out", p(out / "predictions.json")},
             {overlays, out / "predictions.json"});
 
-  const auto ev = read_json_file(out / "eval.json");
+  const auto ev = read_json_file(out / "eval.json", kStepUnfinished);
   const auto& m = ev["overall"];
   const auto& b = ev["baseline"]["overall"];
   const double mae = m["mae_mm"].get<double>(), base = b["mae_mm"].get<double>();
@@ -182,10 +174,9 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
        {{"overlays", p(overlays)}, {"error_curve", p(out / "error_curve.png")}, {"eval", p(out / "eval.json")},
         {"predictions", p(out / "predictions.json")}, {"model", p(model)}, {"labels", p(labels / "sequence")},
         {"training_scan", p(train_scan)}, {"heldout_scan", p(heldout)}, {"logs", p(out / "logs")}}}};
-  const std::string text = summary.dump(2) + "\n";
-  write_atomically(out / "summary.json", [&](std::ostream& s) { s << text; });
+  write_json_file(out / "summary.json", summary);
   if (o.json) {
-    std::printf("%s", text.c_str());
+    std::printf("%s\n", summary.dump(2).c_str());
     return;
   }
   std::printf("\n== results ==\n");

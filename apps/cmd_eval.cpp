@@ -1,14 +1,13 @@
 // keypose eval: the paper's metrics of a trained model on TOD folders (crops at the labelled
 // centroid), per object and overall; --plot draws the cumulative error curve.
 #include <cstdio>
-#include <fstream>
 #include <optional>
 
 #include "apps/commands.h"
+#include "apps/json_file.h"
 #include "apps/progress.h"
 #include "apps/report.h"
 #include "keypose/checkpoint.h"
-#include "keypose/data/atomic_file.h"
 #include "keypose/evaluate.h"
 
 namespace kp::app {
@@ -50,8 +49,7 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
       j["baseline"] = report_json(*b);
     }
     if (!o->json.empty()) {
-      const std::string text = j.dump(2) + "\n";
-      write_atomically(o->json, [&](std::ostream& out) { out << text; });
+      write_json_file(o->json, j);
     }
     if (!o->plot.empty()) {
       plot_error_curves(r, o->plot, b ? &*b : nullptr);

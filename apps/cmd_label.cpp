@@ -2,14 +2,13 @@
 // propagate, mc, warp-depth, and run (detect + select + triangulate + propagate). Each step
 // writes a JSON report into --out and prints a summary.
 #include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "apps/commands.h"
+#include "apps/json_file.h"
 #include "apps/progress.h"
 #include "engine/error.h"
-#include "keypose/data/atomic_file.h"
 #include "keypose/data/tod_io.h"
 #include "labeling/annotate.h"
 #include "labeling/monte_carlo.h"
@@ -35,19 +34,12 @@ struct LabelOptions {
 };
 
 nlohmann::json read_json(const fs::path& p, const char* what) {
-  std::ifstream in(p);
-  KP_REQUIRE(in, p.string(), ": missing; run `keypose label ", what, "` first (or give the right --out)");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(detail::concat(p.string(), ": malformed JSON (", e.what(), ")"));
-  }
+  return read_json_file(p, detail::concat("; run `keypose label ", what, "` first (or give the right --out)"));
 }
 
 void write_json(const fs::path& p, const nlohmann::json& j) {
   fs::create_directories(p.parent_path());
-  const std::string text = j.dump(2) + "\n";
-  write_atomically(p, [&](std::ostream& out) { out << text; });
+  write_json_file(p, j);
 }
 
 Board board_for(const LabelOptions& o) {

@@ -2,14 +2,13 @@
 // around a given centre or box; with a CAD keypoint file also its 6D pose, drawn on an overlay.
 // With --data, every frame of TOD folders, cropped at its labelled centroid.
 #include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "apps/commands.h"
+#include "apps/json_file.h"
 #include "apps/progress.h"
 #include "keypose/checkpoint.h"
-#include "keypose/data/atomic_file.h"
 #include "keypose/predict.h"
 
 namespace kp::app {
@@ -148,8 +147,7 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
       }
     }
     if (!o->out.empty()) {
-      const std::string text = all.dump(2) + "\n";
-      write_atomically(o->out, [&](std::ostream& out) { out << text; });
+      write_json_file(o->out, all);
     }
   });
 }
