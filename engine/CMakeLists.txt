@@ -8,6 +8,7 @@ add_library(keypose_engine STATIC
   memory.cpp
   optim.cpp
   peak.cpp
+  recording.cpp
   storage.cpp
   stream.cpp
   tensor.cpp

@@ -37,6 +37,8 @@ void Tape::backward(const Var& loss) {
   KP_REQUIRE(loss->value.numel() == 1, "backward: the loss must have one element, got shape ",
              loss->value.shape().str(), "; reduce it with sum() or mean first");
   KP_REQUIRE(loss->requires_grad, "backward: the loss does not depend on any tensor that requires a gradient");
+  KP_REQUIRE(!nodes_.empty(), "backward: the tape has no recorded nodes; backward() consumes the tape, so run the "
+                              "forward again before a second backward");
   // Gradients of this pass start empty.
   for (auto& n : nodes_) {
     n.output->has_grad = false;
@@ -44,8 +46,12 @@ void Tape::backward(const Var& loss) {
   }
   ops::Out seed = grad_of(loss);
   seed.t.fill(1.0f);
-  for (auto it = nodes_.rbegin(); it != nodes_.rend(); ++it)
-    if (it->output->has_grad) it->backward();
+  // Pop each node once it has run: its closure holds what its backward saved.
+  while (!nodes_.empty()) {
+    Node node = std::move(nodes_.back());
+    nodes_.pop_back();
+    if (node.output->has_grad) node.backward();
+  }
 }
 
 }  // namespace kp

@@ -1,8 +1,9 @@
 // Reverse-mode autograd. A Var is a tensor with an optional gradient; differentiable functions
 // (engine/functional.h) compute on the device and, when an input requires a gradient, record a
 // node on the Tape. Tape::backward(loss) walks the nodes in reverse and accumulates gradients on
-// the device (first contribution overwrites, later ones add). Clearing the tape (or destroying
-// it) releases the intermediates; the stream holds them until the submitted step completes.
+// the device (first contribution overwrites, later ones add). Each node is released as soon as its
+// backward has run, so an intermediate (its value, its gradient, what its node saved) is freed when
+// the last node that needs it is done, and the stream reuses the memory within the same step.
 #pragma once
 
 #include <functional>
@@ -38,7 +39,8 @@ class Tape {
   void record(std::string op, std::vector<Var> inputs, Var output, std::function<void()> backward);
 
   // Seeds d(loss)/d(loss) = 1 (loss must have one element) and runs the recorded nodes in
-  // reverse. Inputs that need no gradient are skipped.
+  // reverse. Inputs that need no gradient are skipped. The tape is consumed: it is empty
+  // afterwards, and only vars the caller still holds keep their values and gradients.
   void backward(const Var& loss);
 
   // The gradient slot of v for a backward function: allocates v->grad on first use and says

@@ -169,7 +169,9 @@ Context::~Context() {
 }
 
 std::shared_ptr<Storage> Context::allocate(std::size_t bytes) {
-  return std::make_shared<Storage>(device_pool_, bytes, this, next_storage_id());
+  auto s = std::make_shared<Storage>(device_pool_, bytes, this, next_storage_id(), stream_->recording());
+  stream_->adopt(*s);
+  return s;
 }
 
 void Context::write(const std::shared_ptr<Storage>& dst, std::size_t offset, const void* src, std::size_t bytes) {
@@ -201,6 +203,7 @@ void Context::read(const std::shared_ptr<Storage>& src, std::size_t offset, void
 }
 
 void Context::trim_memory() {
+  flush();  // recorded commands may still use the memory of dead storages
   device_pool_->trim();
   staging_pool_->trim();
 }

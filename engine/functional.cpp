@@ -51,30 +51,35 @@ Var batch_norm(Tape& tape, const Var& x, const Var& gamma, const Var& beta, Batc
   return y;
 }
 
+Var batch_norm_leaky_relu_inplace(Tape& tape, const Var& x, const Var& gamma, const Var& beta, BatchNormState& state,
+                                  bool training, float slope) {
+  ops::BatchNormArgs args{gamma ? gamma->value : Tensor(), beta->value, state.running_mean, state.running_var,
+                          state.momentum, state.eps};
+  ops::BatchNormSaved saved = training ? ops::batch_norm_train(x->value, args, x->value, true, slope)
+                                       : ops::batch_norm_eval(x->value, args, x->value, slope);
+  Var y = make_var(x->value);
+  if (needs_grad(tape, {&x, &gamma, &beta})) {
+    std::vector<Var> inputs{x, beta};
+    if (gamma) inputs.push_back(gamma);
+    tape.record("batch_norm_leaky_relu_inplace", inputs, y, [x, gamma, beta, y, args, saved, training, slope] {
+      // Nothing reads dy after this node: it becomes the batch norm's dy in place.
+      ops::leaky_relu_backward(y->value, y->grad, slope, {y->grad, false});
+      const Tensor input = ops::batch_norm_input_from_output(y->value, args, saved, slope);
+      ops::Out dx = wants(x) ? Tape::grad_of(x) : ops::Out{};
+      ops::Out dgamma = wants(gamma) ? Tape::grad_of(gamma) : ops::Out{};
+      ops::Out dbeta = wants(beta) ? Tape::grad_of(beta) : ops::Out{};
+      if (dgamma.t.defined() && !dbeta.t.defined()) dbeta.t = Tensor::empty(beta->value.ctx(), beta->value.shape());
+      ops::batch_norm_backward(input, y->grad, args, saved, training, dx, dgamma, dbeta);
+    });
+  }
+  return y;
+}
+
 Var leaky_relu(Tape& tape, const Var& x, float slope) {
   Var y = make_var(ops::leaky_relu(x->value, slope));
   if (needs_grad(tape, {&x}))
     tape.record("leaky_relu", {x}, y, [x, y, slope] {
       ops::leaky_relu_backward(x->value, y->grad, slope, Tape::grad_of(x));
-    });
-  return y;
-}
-
-Var leaky_relu_inplace(Tape& tape, const Var& x, float slope) {
-  KP_REQUIRE(slope > 0, "leaky_relu_inplace: slope ", slope, " must be positive (the backward reads the sign of the output)");
-  ops::leaky_relu_inplace(x->value, slope);
-  Var y = make_var(x->value);
-  if (needs_grad(tape, {&x}))
-    tape.record("leaky_relu_inplace", {x}, y, [x, y, slope] {
-      if (!wants(x)) return;
-      if (x->has_grad) {  // another contribution came first: add to it
-        ops::leaky_relu_backward(y->value, y->grad, slope, Tape::grad_of(x));
-        return;
-      }
-      // Nothing reads dy after this node: it becomes dx in place.
-      x->grad = y->grad;
-      x->has_grad = true;
-      ops::leaky_relu_backward(y->value, y->grad, slope, {x->grad, false});
     });
   return y;
 }

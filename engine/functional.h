@@ -20,11 +20,14 @@ struct BatchNormState {
 // gamma may be null (centre only, the reference model's setting).
 Var batch_norm(Tape& tape, const Var& x, const Var& gamma, const Var& beta, BatchNormState& state, bool training);
 
+// Batch norm then leaky ReLU, written over x's own tensor, for training memory (in-place
+// activated batch norm): the step keeps one tensor per layer instead of three, and the backward
+// recovers the batch norm's input from the output (ops::batch_norm_input_from_output; slope > 0
+// keeps the activation invertible). x must have no other use: its value becomes the output.
+Var batch_norm_leaky_relu_inplace(Tape& tape, const Var& x, const Var& gamma, const Var& beta, BatchNormState& state,
+                                  bool training, float slope);
+
 Var leaky_relu(Tape& tape, const Var& x, float slope);
-// Leaky ReLU over x's own tensor, for training memory: the output and its gradient reuse x's
-// value and gradient tensors (one activation and one gradient fewer per layer). x must have no
-// other use: its value becomes the output. slope > 0 keeps the sign, all the backward needs.
-Var leaky_relu_inplace(Tape& tape, const Var& x, float slope);
 Var concat_channels(Tape& tape, const std::vector<Var>& parts);
 Var spatial_softmax(Tape& tape, const Var& x);
 Var expect_grid(Tape& tape, const Var& prob);              // [N, C, 2]

@@ -36,4 +36,8 @@ Var BatchNorm2d::forward(Tape& tape, const Var& x, bool training) {
   return fn::batch_norm(tape, x, gamma, beta, state, training);
 }
 
+Var BatchNorm2d::forward_leaky_relu_inplace(Tape& tape, const Var& x, bool training, float slope) {
+  return fn::batch_norm_leaky_relu_inplace(tape, x, gamma, beta, state, training, slope);
+}
+
 }  // namespace kp::nn

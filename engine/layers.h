@@ -27,6 +27,8 @@ class BatchNorm2d {
  public:
   BatchNorm2d(Context& ctx, std::string name, std::int64_t channels, bool scale, float momentum, float eps);
   Var forward(Tape& tape, const Var& x, bool training);
+  // The batch norm and a leaky ReLU over x's tensor (fn::batch_norm_leaky_relu_inplace).
+  Var forward_leaky_relu_inplace(Tape& tape, const Var& x, bool training, float slope);
 
   Var gamma, beta;  // gamma null without scale
   fn::BatchNormState state;

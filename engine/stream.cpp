@@ -76,7 +76,10 @@ void Stream::track(std::span<const Access> accesses) {
   for (auto& a : accesses) {
     const auto id = a.storage->id();
     (a.write ? written_ : read_).insert(id);
-    if (keep_ids_.insert(id).second) keep_.push_back(a.storage);
+    if (a.storage->reusable_in_recording())
+      ledger_->use(id);
+    else if (keep_ids_.insert(id).second)
+      keep_.push_back(a.storage);
   }
 }
 
@@ -130,7 +133,12 @@ void Stream::fill(const std::shared_ptr<Storage>& dst, VkDeviceSize offset, VkDe
   after_command("fill");
 }
 
-bool Stream::references(const Storage& s) const { return keep_ids_.count(s.id()) > 0; }
+bool Stream::references(const Storage& s) const { return keep_ids_.count(s.id()) > 0 || ledger_->busy(s.id()); }
+
+void Stream::adopt(const Storage& s) {
+  // Counting it as written since the last barrier puts a barrier before its first command.
+  if (ledger_->adopt(s.id(), s.allocation())) written_.insert(s.id());
+}
 
 void Stream::submit_and_wait() {
   if (!recording_) return;
@@ -143,6 +151,7 @@ void Stream::submit_and_wait() {
   auto cleanup = [&] {
     keep_.clear();
     keep_ids_.clear();
+    ledger_->clear();
     written_.clear();
     read_.clear();
     recorded_ = 0;

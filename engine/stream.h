@@ -1,8 +1,9 @@
 // Command recording. Everything an op does (dispatches, copies, fills) is recorded into one
 // command buffer; a barrier is inserted only where a command touches memory that an earlier,
 // unbarriered command wrote (or writes memory an earlier one read). submit_and_wait() sends the
-// whole step at once and waits. Storages used by recorded commands are kept alive until then, so
-// temporaries may be dropped by the host while the GPU still needs them.
+// whole step at once and waits. The host may drop temporaries while the GPU still needs them: a
+// dropped device storage's memory is reused at once, behind a barrier (engine/recording.h), and
+// staging storages are kept alive until the submit.
 #pragma once
 
 #include <vulkan/vulkan.h>
@@ -19,6 +20,7 @@
 
 #include "engine/device_info.h"
 #include "engine/kernel.h"
+#include "engine/recording.h"
 #include "engine/storage.h"
 
 namespace kp {
@@ -50,7 +52,13 @@ class Stream {
 
   bool empty() const { return recorded_ == 0; }
   std::size_t recorded() const { return recorded_; }
+  // Recorded commands use the storage or (aliased) its memory: the host must not write it yet.
   bool references(const Storage& s) const;
+  // The ledger device storages report to (Context::allocate hands it to each).
+  const std::shared_ptr<Recording>& recording() const { return ledger_; }
+  // A new device storage: when it reuses memory that recorded commands still use, its first
+  // command waits on a barrier.
+  void adopt(const Storage& s);
 
   // Submits what was recorded (nothing when empty) and waits for it.
   void submit_and_wait();
@@ -87,7 +95,8 @@ class Stream {
   std::uint32_t query_capacity_ = 0;
   bool recording_ = false;
   std::size_t recorded_ = 0;
-  std::vector<std::shared_ptr<Storage>> keep_;
+  std::shared_ptr<Recording> ledger_ = std::make_shared<Recording>();
+  std::vector<std::shared_ptr<Storage>> keep_;  // staging storages used by recorded commands
   std::unordered_set<std::uint64_t> keep_ids_;
   std::unordered_set<std::uint64_t> written_, read_;  // since the last barrier
   bool profiling_ = false;

@@ -68,8 +68,9 @@ Var KeyPoseModel::block(Tape& tape, ConvBn& l, const Var& x, bool training) cons
   }
   Var y = l.conv.forward(tape, x);
   if (!l.bn) return y;
-  // The batch norm output has no other use: the activation overwrites it (training memory).
-  return fn::leaky_relu_inplace(tape, l.bn->forward(tape, y, training), 0.1f);
+  // The convolution output has no other use: batch norm and activation overwrite it, and the
+  // backward recovers it from the result (training memory: one tensor per layer).
+  return l.bn->forward_leaky_relu_inplace(tape, y, training, 0.1f);
 }
 
 Var KeyPoseModel::trunk(Tape& tape, const Var& x, bool training) {

@@ -5,11 +5,15 @@
 // MODE 1 backward (batch statistics):
 //   dx (+)= gamma*invstd * (dy - sum_dy[c]/M - xhat * invstd*sum_dy_xc[c]/M),  xhat = (x-mean)*invstd
 // MODE 2 backward (running statistics, a per-channel affine map): dx (+)= dy * gamma * invstd
-// gamma is 1 when HAS_GAMMA is false (the reference model has centre but no scale).
+// MODE 3 input from output: x = mean + (y - beta) / (gamma*invstd), reading y from o's slot
+//   (x 0 when gamma is 0), so that a training step need not keep the batch norm's input.
+// gamma is 1 when HAS_GAMMA is false (the reference model has centre but no scale). With LEAKY,
+// MODE 0 applies leaky ReLU (slope) to y and MODE 3 reads y through its inverse (slope > 0).
 #include "common.glsl"
 
 layout(constant_id = 3) const int MODE = 0;
 layout(constant_id = 4) const bool HAS_GAMMA = false;
+layout(constant_id = 5) const bool LEAKY = false;
 
 layout(push_constant) uniform Push {
   Floats x;
@@ -24,6 +28,7 @@ layout(push_constant) uniform Push {
   uint hw;
   uint channels;
   uint accumulate;
+  float slope;    // LEAKY
 } p;
 
 void main() {
@@ -35,6 +40,13 @@ void main() {
   float r;
   if (MODE == 0) {
     r = (p.x.v[i] - p.mean.v[c]) * is * g + p.beta.v[c];
+    if (LEAKY && r < 0.0) r *= p.slope;
+  } else if (MODE == 3) {
+    float y = p.x.v[i];
+    if (LEAKY && y < 0.0) y /= p.slope;
+    const float gs = g * is;
+    p.o.v[i] = p.mean.v[c] + (gs != 0.0 ? (y - p.beta.v[c]) / gs : 0.0);
+    return;
   } else if (MODE == 1) {
     const float m = float(p.n / p.channels);
     const float xhat = (p.x.v[i] - p.mean.v[c]) * is;

@@ -6,12 +6,13 @@ namespace kp::ops {
 
 namespace {
 
-enum NormMode : std::int32_t { kNormalize = 0, kBackwardBatch = 1, kBackwardRunning = 2 };
+enum NormMode : std::int32_t { kNormalize = 0, kBackwardBatch = 1, kBackwardRunning = 2, kInputFromOutput = 3 };
 enum StatsMode : std::int32_t { kMean = 0, kFinalize = 1, kEval = 2, kGrads = 3, kFold = 4 };
 
 struct NormPush {
   std::uint64_t x, dy, o, mean, invstd, gamma, beta, sums;
   std::uint32_t n, hw, channels, accumulate;
+  float slope;
 };
 
 struct StatsPush {
@@ -58,19 +59,33 @@ void stats(Context& ctx, StatsMode mode, const Tensor& sums, const BatchNormSave
   launch_1d(ctx, "batchnorm_stats", {mode}, p, c, acc, "batch_norm_stats");
 }
 
-void normalize(const Tensor& x, const BatchNormArgs& a, const BatchNormSaved& s, const Tensor& y) {
-  Context& ctx = x.ctx();
-  NormPush p{addr(x), 0, addr(y), addr(s.mean), addr(s.invstd), addr(a.gamma), addr(a.beta), 0,
-             u32("batch_norm", x.numel()), u32("batch_norm", x.dim(2) * x.dim(3)), u32("batch_norm", x.dim(1)), 0};
+void check_slope(const char* op, std::optional<float> slope) {
+  KP_REQUIRE(!slope || *slope > 0, op, ": leaky ReLU slope ", slope.value_or(0),
+             " must be positive (the backward inverts the activation)");
+}
+
+// MODE 0 (normalize, y from x) or MODE 3 (x from y): elementwise with per-channel statistics.
+void elementwise(NormMode mode, const Tensor& in, const BatchNormArgs& a, const BatchNormSaved& s, const Tensor& out,
+                 std::optional<float> slope, const char* op) {
+  Context& ctx = in.ctx();
+  NormPush p{addr(in), 0, addr(out), addr(s.mean), addr(s.invstd), addr(a.gamma), addr(a.beta), 0,
+             u32(op, in.numel()), u32(op, in.dim(2) * in.dim(3)), u32(op, in.dim(1)), 0, slope.value_or(1.0f)};
   Accesses acc;
-  acc.read(x).read(s.mean).read(s.invstd).read(a.gamma).read(a.beta).write(y);
-  launch_1d(ctx, "batchnorm", {kNormalize, a.gamma.defined() ? 1 : 0}, p, x.numel(), acc, "batch_norm");
+  acc.read(in).read(s.mean).read(s.invstd).read(a.gamma).read(a.beta).write(out);
+  launch_1d(ctx, "batchnorm", {mode, a.gamma.defined() ? 1 : 0, slope ? 1 : 0}, p, in.numel(), acc, op);
+}
+
+void normalize(const Tensor& x, const BatchNormArgs& a, const BatchNormSaved& s, const Tensor& y,
+               std::optional<float> slope = std::nullopt) {
+  elementwise(kNormalize, x, a, s, y, slope, "batch_norm");
 }
 
 }  // namespace
 
-BatchNormSaved batch_norm_train(const Tensor& x, const BatchNormArgs& a, const Tensor& y, bool update_running) {
+BatchNormSaved batch_norm_train(const Tensor& x, const BatchNormArgs& a, const Tensor& y, bool update_running,
+                                std::optional<float> slope) {
   check("batch_norm_train", x, a, y);
+  check_slope("batch_norm_train", slope);
   Context& ctx = x.ctx();
   const std::int64_t c = x.dim(1);
   const float count = static_cast<float>(x.dim(0) * x.dim(2) * x.dim(3));
@@ -83,18 +98,32 @@ BatchNormSaved batch_norm_train(const Tensor& x, const BatchNormArgs& a, const T
   Tensor sq = Tensor::empty(ctx, {c});
   channel_reduce(RowReduce::centered_squares, x, {}, s.mean, {sq});
   stats(ctx, kFinalize, sq, s, a, count, update_running, {}, {});
-  normalize(x, a, s, y);
+  normalize(x, a, s, y, slope);
   return s;
 }
 
-BatchNormSaved batch_norm_eval(const Tensor& x, const BatchNormArgs& a, const Tensor& y) {
+BatchNormSaved batch_norm_eval(const Tensor& x, const BatchNormArgs& a, const Tensor& y, std::optional<float> slope) {
   check("batch_norm_eval", x, a, y);
+  check_slope("batch_norm_eval", slope);
   Context& ctx = x.ctx();
   const std::int64_t c = x.dim(1);
   BatchNormSaved s{Tensor::empty(ctx, {c}), Tensor::empty(ctx, {c})};
   stats(ctx, kEval, a.running_mean, s, a, 1.0f, false, {}, {});
-  normalize(x, a, s, y);
+  normalize(x, a, s, y, slope);
   return s;
+}
+
+Tensor batch_norm_input_from_output(const Tensor& y, const BatchNormArgs& a, const BatchNormSaved& s,
+                                    std::optional<float> slope) {
+  const char* op = "batch_norm_input_from_output";
+  check(op, y, a, Tensor());
+  check_slope(op, slope);
+  common_context(op, {{"y", &y}, {"mean", &s.mean}, {"invstd", &s.invstd}});
+  require_shape(op, "mean", s.mean, {y.dim(1)});
+  require_shape(op, "invstd", s.invstd, {y.dim(1)});
+  Tensor x = Tensor::empty(y.ctx(), y.shape());
+  elementwise(kInputFromOutput, y, a, s, x, slope, op);
+  return x;
 }
 
 void batch_norm_backward(const Tensor& x, const Tensor& dy, const BatchNormArgs& a, const BatchNormSaved& s,
@@ -126,11 +155,11 @@ void batch_norm_backward(const Tensor& x, const Tensor& dy, const BatchNormArgs&
   if (dx.t.defined()) {
     const NormMode mode = training ? kBackwardBatch : kBackwardRunning;
     NormPush p{addr(x), addr(dy), addr(dx.t), addr(s.mean), addr(s.invstd), addr(a.gamma), 0, addr(sums),
-               u32(op, x.numel()), u32(op, x.dim(2) * x.dim(3)), u32(op, c), dx.accumulate};
+               u32(op, x.numel()), u32(op, x.dim(2) * x.dim(3)), u32(op, c), dx.accumulate, 1.0f};
     Accesses acc;
     acc.read(x).read(dy).read(s.mean).read(s.invstd).read(a.gamma).read(sums).write(dx.t);
     if (dx.accumulate) acc.read(dx.t);
-    launch_1d(ctx, "batchnorm", {mode, a.gamma.defined() ? 1 : 0}, p, x.numel(), acc, op);
+    launch_1d(ctx, "batchnorm", {mode, a.gamma.defined() ? 1 : 0, 0}, p, x.numel(), acc, op);
   }
 }
 
@@ -173,11 +202,11 @@ void channel_affine_backward(const Tensor& dy, const Tensor& scale, const Out& d
   require_shape(op, "scale", scale, {dy.dim(1)});
   require_shape(op, "dx", dx.t, dy.shape());
   NormPush p{0, addr(dy), addr(dx.t), 0, addr(scale), 0, 0, 0,
-             u32(op, dy.numel()), u32(op, dy.dim(2) * dy.dim(3)), u32(op, dy.dim(1)), dx.accumulate};
+             u32(op, dy.numel()), u32(op, dy.dim(2) * dy.dim(3)), u32(op, dy.dim(1)), dx.accumulate, 1.0f};
   Accesses acc;
   acc.read(dy).read(scale).write(dx.t);
   if (dx.accumulate) acc.read(dx.t);
-  launch_1d(ctx, "batchnorm", {kBackwardRunning, 0}, p, dy.numel(), acc, op);
+  launch_1d(ctx, "batchnorm", {kBackwardRunning, 0, 0}, p, dy.numel(), acc, op);
 }
 
 }  // namespace kp::ops

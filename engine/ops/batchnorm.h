@@ -4,6 +4,8 @@
 // running statistics. gamma (scale) is optional; beta (centre) is always there.
 #pragma once
 
+#include <optional>
+
 #include "engine/ops/launch.h"
 
 namespace kp::ops {
@@ -21,10 +23,18 @@ struct BatchNormArgs {
   float eps = 1e-8f;
 };
 
-// Training forward; updates the running statistics when update_running.
-BatchNormSaved batch_norm_train(const Tensor& x, const BatchNormArgs& args, const Tensor& y, bool update_running = true);
+// Training forward; updates the running statistics when update_running. With leaky_slope, y is
+// the leaky ReLU of the batch norm output (one pass). y may be x itself (in place).
+BatchNormSaved batch_norm_train(const Tensor& x, const BatchNormArgs& args, const Tensor& y, bool update_running = true,
+                                std::optional<float> leaky_slope = std::nullopt);
 // Inference forward with the running statistics.
-BatchNormSaved batch_norm_eval(const Tensor& x, const BatchNormArgs& args, const Tensor& y);
+BatchNormSaved batch_norm_eval(const Tensor& x, const BatchNormArgs& args, const Tensor& y,
+                               std::optional<float> leaky_slope = std::nullopt);
+// The forward's input recovered from its output y (x = mean + (y - beta) / (gamma*invstd), through
+// the leaky ReLU's inverse with leaky_slope > 0), so that training keeps one tensor per layer.
+// Exact up to rounding while gamma is not 0 (a channel with gamma 0 comes back as its mean).
+Tensor batch_norm_input_from_output(const Tensor& y, const BatchNormArgs& args, const BatchNormSaved& saved,
+                                    std::optional<float> leaky_slope = std::nullopt);
 
 // Backward of either mode (training: through the batch statistics). Any of dx, dgamma, dbeta may
 // be undefined to skip it.

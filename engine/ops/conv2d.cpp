@@ -47,9 +47,9 @@ int check_weights(const char* op, const Tensor& w, std::int64_t cin, const Tenso
 
 void check_config(const char* op, const ConvForwardConfig& c) {
   KP_REQUIRE(c.cob >= 4 && c.cob % 4 == 0 && c.cob <= 128 && c.pb >= 1 && c.pb <= 16 && c.lx >= 1 && c.lx <= 1024 &&
-                 c.sg >= 0 && (c.sg == 0 || (c.cob % c.sg == 0 && c.lx % c.sg == 0)),
-             op, ": bad kernel config cob=", c.cob, " pb=", c.pb, " lx=", c.lx, " sg=", c.sg,
-             " (cob a multiple of 4 up to 128, pb 1-16, lx 1-1024, cob and lx multiples of sg)");
+                 c.sg >= 0 && (c.sg == 0 || (c.cob % c.sg == 0 && c.lx % c.sg == 0)) && c.px >= 0 && c.px <= 8,
+             op, ": bad kernel config cob=", c.cob, " pb=", c.pb, " lx=", c.lx, " sg=", c.sg, " px=", c.px,
+             " (cob a multiple of 4 up to 128, pb 1-16, lx 1-1024, cob and lx multiples of sg, px 0-8)");
 }
 
 bool use_subgroups(const DeviceInfo& d) { return d.type == "CPU" && d.subgroup_shuffle && d.subgroup_size >= 4; }
@@ -60,11 +60,13 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
   Context& ctx = in.ctx();
   const std::int64_t n = in.dim(0), cin = in.dim(1), h = in.dim(2), wd = in.dim(3);
   const std::int64_t cout = out.t.dim(1);
-  const bool automatic = requested.cob == 0 && requested.pb == 0 && requested.lx == 0 && requested.sg < 0;
+  const bool automatic =
+      requested.cob == 0 && requested.pb == 0 && requested.lx == 0 && requested.sg < 0 && requested.px == 0;
   ConvForwardConfig cfg = conv2d_defaults(ctx.info(), requested);
   if (automatic) {
-    if (const auto t = ctx.tuning().get(conv2d_forward_key(n, cin, cout, h, wd, k, dilation, epi != nullptr)); t && t->size() == 4)
-      cfg = {(*t)[0], (*t)[1], (*t)[2], (*t)[3]};
+    const auto t = ctx.tuning().get(conv2d_forward_key(n, cin, cout, h, wd, k, dilation, epi != nullptr));
+    if (t && (t->size() == 4 || t->size() == 5))
+      cfg = {(*t)[0], (*t)[1], (*t)[2], (*t)[3], t->size() == 5 ? (*t)[4] : 0};
   }
   // Few output channels: a smaller block wastes fewer lanes (16 -> 16 layers, heads).
   if (requested.cob == 0) {
@@ -88,11 +90,18 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
   fa.read(in).read(packed).read(bias).write(out.t);
   if (epi) fa.read(epi->scale).read(epi->shift);
   if (out.accumulate) fa.read(out.t);
-  const auto& kernel = ctx.kernel("conv2d", {static_cast<std::uint32_t>(cfg.lx), 1, 1},
-                                  {k, cfg.cob, cfg.pb, cfg.sg, epi ? 1 : 0});
-  const std::array<std::uint32_t, 3> groups{ceil_div(wd, cfg.lx), ceil_div(h, cfg.pb),
-                                            u32(op, n * (pad / cfg.cob))};
-  launch(ctx, kernel, fp, groups, fa, op);
+  const auto lx = static_cast<std::uint32_t>(cfg.lx);
+  const std::uint32_t co_groups = u32(op, n * (pad / cfg.cob));
+  if (cfg.px == 0) {
+    const auto& kernel = ctx.kernel("conv2d", {lx, 1, 1}, {k, cfg.cob, cfg.pb, cfg.sg, epi ? 1 : 0});
+    launch(ctx, kernel, fp, {ceil_div(wd, cfg.lx), ceil_div(h, cfg.pb), co_groups}, fa, op);
+    return;
+  }
+  // Tile kernel: output positions grouped by residue modulo the dilation (shaders/conv2d_tile.comp).
+  const std::int64_t xslots = dilation * ((wd + cfg.px * dilation - 1) / (cfg.px * dilation));
+  const std::int64_t yslots = dilation * ((h + cfg.pb * dilation - 1) / (cfg.pb * dilation));
+  const auto& kernel = ctx.kernel("conv2d_tile", {lx, 1, 1}, {k, cfg.cob, cfg.pb, cfg.sg, epi ? 1 : 0, cfg.px});
+  launch(ctx, kernel, fp, {ceil_div(xslots, cfg.lx), u32(op, yslots), co_groups}, fa, op);
 }
 
 }  // namespace

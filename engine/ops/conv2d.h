@@ -10,12 +10,15 @@ namespace kp::ops {
 
 // Register blocking of the forward kernel: cob output channels x pb rows per invocation, lx
 // invocations along a row per workgroup; sg > 0 shares weight loads across subgroups of sg lanes
-// (see shaders/conv2d.comp). Zeros mean "the device's default" (conv2d_defaults).
+// (see shaders/conv2d.comp). px > 0 selects the tile kernel (shaders/conv2d_tile.comp): pb rows x
+// px columns spaced by the dilation, which shares input loads between taps. Zeros mean "the
+// device's default" (conv2d_defaults).
 struct ConvForwardConfig {
   int cob = 0;
   int pb = 0;
   int lx = 0;
   int sg = -1;
+  int px = 0;
 };
 // Of the weight-gradient kernel: cob output channels per invocation (all K*K taps), sg as above.
 struct ConvWeightConfig {

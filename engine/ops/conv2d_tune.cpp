@@ -58,6 +58,11 @@ std::vector<ConvForwardConfig> forward_candidates(const DeviceInfo& d, std::int6
       for (int pb : {1, 2, 4, 8})
         for (int lx : {32, 64, 128})
           if (cob * pb <= 128) c.push_back({cob, pb, lx, 0});
+    // Tiles spaced by the dilation share input loads between taps (shaders/conv2d_tile.comp);
+    // not offered on CPU devices, where lavapipe's compiler makes them slower.
+    for (int cob : {8, 16})
+      for (auto [pb, px] : {std::pair{2, 2}, {4, 2}, {2, 4}})
+        for (int lx : {64, 128}) c.push_back({cob, pb, lx, 0, px});
   }
   return c;
 }
@@ -90,12 +95,12 @@ std::vector<TuneResult> tune_conv2d(Context& ctx, const Shape& xs, const Shape& 
     const ConvForwardConfig def = conv2d_defaults(ctx.info(), ConvForwardConfig{0, 0, 0, -1});
     r.default_ms = run(ConvForwardConfig{});
     r.best_ms = r.default_ms;
-    r.choice = {def.cob, def.pb, def.lx, def.sg};
+    r.choice = {def.cob, def.pb, def.lx, def.sg, def.px};
     for (const auto& cfg : forward_candidates(ctx.info(), co)) {
       const double ms = run(cfg);
       if (ms < r.best_ms) {
         r.best_ms = ms;
-        r.choice = {cfg.cob, cfg.pb, cfg.lx, cfg.sg};
+        r.choice = {cfg.cob, cfg.pb, cfg.lx, cfg.sg, cfg.px};
       }
     }
     ctx.tuning().put(key, r.choice);

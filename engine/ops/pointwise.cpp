@@ -75,9 +75,5 @@ Tensor leaky_relu(const Tensor& x, float slope) {
 void leaky_relu_backward(const Tensor& x, const Tensor& dy, float slope, const Out& dx) {
   run("leaky_relu_backward", kLeakyBwd, x, dy, slope, 0, dx);
 }
-void leaky_relu_inplace(const Tensor& x, float slope) {
-  require_f32("leaky_relu", "x", x);
-  run("leaky_relu", kLeaky, x, Tensor(), slope, 0, {x});
-}
 
 }  // namespace kp::ops

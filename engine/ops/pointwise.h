@@ -18,7 +18,5 @@ Tensor scale(const Tensor& a, float alpha);
 // Leaky ReLU: y = x > 0 ? x : slope*x, and dx (+)= x > 0 ? dy : slope*dy.
 Tensor leaky_relu(const Tensor& x, float slope);
 void leaky_relu_backward(const Tensor& x, const Tensor& dy, float slope, const Out& dx);
-// The same over x's own memory (each element read, then written).
-void leaky_relu_inplace(const Tensor& x, float slope);
 
 }  // namespace kp::ops

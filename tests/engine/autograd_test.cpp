@@ -1,8 +1,10 @@
 // The tape: a graph using every differentiable function, with an input reaching the loss along
 // two paths (gradients must accumulate), checked against central differences of the same graph
 // built from the double-precision references; and the bookkeeping rules.
-#include "engine/autograd.h"
+#include <cmath>
+#include <tuple>
 
+#include "engine/autograd.h"
 #include "engine/functional.h"
 #include "tests/engine/test_util.h"
 
@@ -75,26 +77,32 @@ TEST(Tape, GradientsOfAGraphMatchFiniteDifferences) {
   check(&Params::b3, b3, "b3");
 }
 
-// The in-place leaky ReLU (the training path's memory saver) against the out-of-place one, whose
-// gradients the test above checks by finite differences: same output, same gradients, its
-// output used twice and its input's gradient taken over in place.
-TEST(Tape, InPlaceLeakyReluMatchesTheOutOfPlaceOne) {
+// The in-place activated batch norm (the training path's memory saver) against batch norm and
+// leaky ReLU as two ops, whose gradients the test above checks by finite differences: same
+// output, same gradients, with its output used twice. With and without gamma, training and
+// running statistics.
+class InPlaceBatchNorm : public ::testing::TestWithParam<std::tuple<bool, bool>> {};
+
+TEST_P(InPlaceBatchNorm, MatchesBatchNormThenLeakyRelu) {
+  const auto [with_gamma, training] = GetParam();
   const auto px = random_array({2, 3, 6, 7}), pw = random_array({4, 3, 3, 3}, 0.5f), pg = random_array({4}),
              pb = random_array({4});
   struct Result {
     std::vector<float> h, dx, dw, dgamma, dbeta;
   };
+  const auto pm = random_array({4}, 0.3f);
   auto run = [&](bool inplace) {
     Tape tape;
-    Var x = make_var(to_device(px), true), w = make_var(to_device(pw), true), gamma = make_var(to_device(pg), true),
-        beta = make_var(to_device(pb), true);
-    fn::BatchNormState state{Tensor::zeros(ctx(), {4}), Tensor::full(ctx(), {4}, 1.0f), 0.9f, 1e-3f};
-    Var bn = fn::batch_norm(tape, fn::conv2d(tape, x, w, nullptr, 2), gamma, beta, state, true);
-    Var h = inplace ? fn::leaky_relu_inplace(tape, bn, 0.1f) : fn::leaky_relu(tape, bn, 0.1f);
+    Var x = make_var(to_device(px), true), w = make_var(to_device(pw), true),
+        gamma = with_gamma ? make_var(to_device(pg), true) : nullptr, beta = make_var(to_device(pb), true);
+    fn::BatchNormState state{to_device(pm), Tensor::full(ctx(), {4}, 1.5f), 0.9f, 1e-3f};
+    Var c = fn::conv2d(tape, x, w, nullptr, 2);
+    Var h = inplace ? fn::batch_norm_leaky_relu_inplace(tape, c, gamma, beta, state, training, 0.1f)
+                    : fn::leaky_relu(tape, fn::batch_norm(tape, c, gamma, beta, state, training), 0.1f);
     Var loss = fn::add(tape, fn::sum_squares(tape, h), fn::scale(tape, fn::sum(tape, fn::spatial_mean(tape, h)), 0.5f));
     tape.backward(loss);
-    return Result{h->value.download(), x->grad.download(), w->grad.download(), gamma->grad.download(),
-                  beta->grad.download()};
+    return Result{h->value.download(), x->grad.download(), w->grad.download(),
+                  gamma ? gamma->grad.download() : std::vector<float>{}, beta->grad.download()};
   };
   const Result a = run(false), b = run(true);
   auto same = [](const std::vector<float>& u, const std::vector<float>& v, const char* what) {
@@ -107,9 +115,16 @@ TEST(Tape, InPlaceLeakyReluMatchesTheOutOfPlaceOne) {
   same(a.dgamma, b.dgamma, "dgamma");
   same(a.dbeta, b.dbeta, "dbeta");
   Tape tape;
-  Var v = make_var(to_device(px), true);
-  EXPECT_THROW(fn::leaky_relu_inplace(tape, v, 0.0f), Error);
+  Var v = make_var(to_device(px), true), beta = make_var(to_device(random_array({3})), true);
+  fn::BatchNormState state{Tensor::zeros(ctx(), {3}), Tensor::full(ctx(), {3}, 1.0f), 0.9f, 1e-3f};
+  EXPECT_THROW(fn::batch_norm_leaky_relu_inplace(tape, v, nullptr, beta, state, training, 0.0f), Error);
 }
+
+INSTANTIATE_TEST_SUITE_P(Cases, InPlaceBatchNorm, ::testing::Combine(::testing::Bool(), ::testing::Bool()),
+                         [](const auto& info) {
+                           return std::string(std::get<0>(info.param) ? "gamma" : "no_gamma") +
+                                  (std::get<1>(info.param) ? "_train" : "_running");
+                         });
 
 TEST(Tape, SecondBackwardPassStartsFromZero) {
   Tape tape;
@@ -120,6 +135,35 @@ TEST(Tape, SecondBackwardPassStartsFromZero) {
     tape.backward(loss);
     EXPECT_EQ(a->grad.download(), (std::vector<float>{2, 4, 6}));
   }
+}
+
+TEST(Tape, BackwardFreesEachIntermediateOnceItIsDone) {
+  // A chain of k leaky ReLUs saves k inputs for its backward. Popping each node after its backward
+  // frees its input's value and its output's gradient, so the backward pass never holds more
+  // than a few gradients at once (without that it would hold all k of them on top).
+  ctx().flush();
+  const std::int64_t n = 1 << 20;  // 4 MiB per tensor
+  const int k = 10;
+  Var x = make_var(Tensor::from(ctx(), {n}, random_values(n)), true);
+  ctx().flush();
+  ctx().reset_peak_memory();
+  const auto base = ctx().memory_stats().in_use;
+  Tape tape;
+  Var y = x;
+  for (int i = 0; i < k; ++i) y = fn::leaky_relu(tape, y, 0.5f);
+  Var loss = fn::sum_squares(tape, y);
+  y.reset();
+  tape.backward(loss);
+  EXPECT_EQ(tape.size(), 0u);
+  const auto grad = x->grad.download();
+  const auto peak = ctx().memory_stats().peak - base;
+  EXPECT_LE(peak, static_cast<std::uint64_t>(k + 4) * 4u * (1u << 20)) << "peak " << peak / (1 << 20) << " MiB";
+  const auto xv = x->value.download();
+  for (std::int64_t j = 0; j < n; j += 4099) {  // d/dx sum((f^k x)^2) = 2 f^k(x) s^k, s = 1 or 0.5
+    const float s = xv[j] > 0 ? 1.0f : std::pow(0.5f, k);
+    EXPECT_NEAR(grad[j], 2.0f * xv[j] * s * s, 1e-5f * std::abs(xv[j]) + 1e-30f) << j;
+  }
+  EXPECT_THROW(tape.backward(loss), Error);  // consumed: the forward must run again
 }
 
 TEST(Tape, InferenceRecordsNothing) {

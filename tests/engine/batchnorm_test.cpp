@@ -72,6 +72,26 @@ TEST_P(BatchNorm, InferenceForwardAndBackward) {
   EXPECT_CLOSE(args.running_var, rv);
 }
 
+// The fused activation (y = leaky(bn(x)), in place over x) against the reference, and the input
+// recovered from that output against the x that went in.
+TEST_P(BatchNorm, LeakyReluInPlaceAndInputFromOutput) {
+  const auto [shape, scale] = GetParam();
+  const std::int64_t c = shape[1];
+  const double eps = 1e-5, slope = 0.1;
+  auto x = random_array(shape, 2.0f);
+  for (auto& v : x.v) v += 0.5;
+  const auto gamma = random_array({c}), beta = random_array({c});
+  Tensor tg = scale ? to_device(gamma) : Tensor();
+  ops::BatchNormArgs args{tg, to_device(beta), Tensor::zeros(ctx(), {c}), Tensor::full(ctx(), {c}, 1.0f), 0.9f,
+                          static_cast<float>(eps)};
+  Tensor io = to_device(x);
+  const auto saved = ops::batch_norm_train(io, args, io, true, static_cast<float>(slope));
+  EXPECT_CLOSE(io, ref::leaky_relu(ref::batch_norm_train(x, scale ? &gamma : nullptr, beta, eps).y, slope));
+  Tensor back = ops::batch_norm_input_from_output(io, args, saved, static_cast<float>(slope));
+  EXPECT_CLOSE(back, x);
+  EXPECT_THROW(ops::batch_norm_input_from_output(io, args, saved, 0.0f), Error);
+}
+
 INSTANTIATE_TEST_SUITE_P(Shapes, BatchNorm,
                          ::testing::Values(BnCase{{1, 3, 5, 7}, false}, BnCase{{3, 4, 5, 7}, true},
                                            BnCase{{3, 5, 33, 17}, false}, BnCase{{1, 6, 120, 180}, true},

@@ -64,6 +64,50 @@ INSTANTIATE_TEST_SUITE_P(Cases, Conv2d, ::testing::Combine(::testing::ValuesIn(k
                            return name(std::get<0>(info.param)) + "_sg" + std::to_string(std::get<1>(info.param));
                          });
 
+// The tile kernel (pb x px outputs spaced by the dilation, shaders/conv2d_tile.comp): forward,
+// backward data (the same kernel on flipped weights) and the fused epilogue, at every case above,
+// for tile shapes with and without subgroup-shared weights, and with accumulation.
+struct TileConfig {
+  int cob, pb, px, sg;
+};
+void PrintTo(const TileConfig& t, std::ostream* os) { *os << "cob " << t.cob << ", " << t.pb << "x" << t.px << ", sg " << t.sg; }
+class Conv2dTile : public ::testing::TestWithParam<std::tuple<ConvCase, TileConfig>> {};
+
+TEST_P(Conv2dTile, ForwardBackwardDataAndEpilogueMatchReference) {
+  const auto [c, t] = GetParam();
+  if (t.sg > 0 && !ctx().info().subgroup_shuffle) GTEST_SKIP() << "device has no subgroup shuffle";
+  const ops::ConvForwardConfig cfg{t.cob, t.pb, 32, t.sg, t.px};
+  const auto x = random_array({c.n, c.cin, c.h, c.w});
+  const auto w = random_array({c.cout, c.cin, c.k, c.k}, 0.3f);
+  const auto b = random_array({c.cout}), scale = random_array({c.cout}), shift = random_array({c.cout});
+  const auto dy = random_array({c.n, c.cout, c.h, c.w});
+  const auto dx0 = random_array(x.shape);
+  const Tensor tx = to_device(x), tw = to_device(w), tb = c.bias ? to_device(b) : Tensor();
+  Tensor y = poisoned({c.n, c.cout, c.h, c.w});
+  ops::conv2d_forward(tx, tw, tb, c.dilation, {y}, cfg);
+  Tensor dx = to_device(dx0);  // accumulates
+  ops::conv2d_backward_data(to_device(dy), tw, c.dilation, {dx, true}, cfg);
+  const Tensor fused =
+      ops::conv2d_fused(tx, tw, tb, c.dilation, {to_device(scale), to_device(shift), 0.1f}, cfg);
+
+  const auto ref_y = ref::conv2d(x, w, c.bias ? &b : nullptr, c.dilation);
+  auto ref_dx = ref::conv2d_backward(x, w, dy, c.dilation).dx;
+  for (std::size_t i = 0; i < ref_dx.v.size(); ++i) ref_dx.v[i] += dx0.v[i];
+  EXPECT_CLOSE(y, ref_y);
+  EXPECT_CLOSE(dx, ref_dx);
+  EXPECT_CLOSE(fused, ref::leaky_relu(ref::channel_affine(ref_y, scale, shift), 0.1));
+}
+
+INSTANTIATE_TEST_SUITE_P(Cases, Conv2dTile,
+                         ::testing::Combine(::testing::ValuesIn(kCases),
+                                            ::testing::Values(TileConfig{8, 4, 2, 8}, TileConfig{16, 3, 3, 8},
+                                                              TileConfig{4, 2, 4, 0})),
+                         [](const auto& info) {
+                           const TileConfig& t = std::get<1>(info.param);
+                           return name(std::get<0>(info.param)) +
+                                  detail::concat("_cob", t.cob, "_", t.pb, "x", t.px, "_sg", t.sg);
+                         });
+
 TEST(Conv2dOp, AccumulateAddsIntoOutput) {
   const auto x = random_array({2, 3, 9, 11});
   const auto w = random_array({4, 3, 3, 3});

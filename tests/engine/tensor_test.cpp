@@ -57,6 +57,31 @@ TEST(Memory, TemporariesLiveUntilTheirWorkIsDone) {
   EXPECT_EQ(c.download(), (std::vector<float>{4, 8, 12}));
 }
 
+TEST(Memory, DroppedTemporariesAreReusedWithinOneRecording) {
+  // acc <- acc / 2 + u_i, 16 times in one recording. Each iteration's temporaries die while their
+  // commands are only recorded; their memory must serve the next iteration (behind a barrier, and
+  // the host upload of u_i must not land in memory that a recorded command still reads).
+  ctx().flush();
+  ctx().reset_peak_memory();
+  const auto base = ctx().memory_stats().in_use;
+  const std::int64_t n = 1 << 20;  // 4 MiB per tensor
+  const int steps = 16;
+  std::vector<float> expect = random_values(n);
+  Tensor acc = Tensor::from(ctx(), {n}, expect);
+  const auto submits = ctx().stream().submits();
+  for (int i = 0; i < steps; ++i) {
+    const std::vector<float> u = random_values(n);
+    Tensor half = ops::scale(acc, 0.5f);
+    acc = ops::add(half, Tensor::from(ctx(), {n}, u));
+    for (std::int64_t j = 0; j < n; ++j) expect[j] = expect[j] * 0.5f + u[j];
+  }
+  EXPECT_EQ(ctx().stream().submits(), submits) << "the loop must stay one recording";
+  const auto peak = ctx().memory_stats().peak - base;
+  EXPECT_EQ(acc.download(), expect);
+  // Without reuse the loop holds 3 tensors per iteration (48); with it, a handful.
+  EXPECT_LE(peak, 6u * 4u * (1u << 20)) << "peak " << peak / (1 << 20) << " MiB";
+}
+
 // 200 MiB tensors exceed maxStorageBufferRange (128 MiB on lavapipe); kernels address them through
 // buffer device addresses. Checked at sampled elements against the reference definitions.
 TEST(LargeTensors, EveryOpFamilyHandles200MiB) {
