@@ -48,10 +48,7 @@ double time_op(Context& ctx, int reps, const std::function<void()>& record) {
     ctx.flush();
     record();
     ctx.flush();
-    double ms = 0;
-    for (auto& t : ctx.stream().last_profile()) ms += t.ms;
-    if (ctx.stream().last_profile().empty()) ms = ctx.stream().last_submit_ms();
-    if (r > 0) times.push_back(ms);
+    if (r > 0) times.push_back(ctx.stream().last_device_ms());
   }
   std::sort(times.begin(), times.end());
   return times[times.size() / 2];

@@ -70,13 +70,12 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   }
   ctx.stream().set_profiling(false);
   std::map<std::string, double> layer_gflop;
+  const auto state = model.state();
   for (const auto& r : model.summary(o.batch))
-    if (r.trainable > 0) {
-      const auto state = model.state();
+    if (r.trainable > 0)
       for (const auto& [name, t] : state)
         if (name == r.name + ".conv.weight")
           layer_gflop[r.name] = ops::conv2d_flops({o.batch, t.dim(1), spec.crop_height, spec.crop_width}, t.shape()) * 1e-9;
-    }
 
   double train_sps = 0, train_peak_mib = 0, train_ms = 0;
   if (o.train) {

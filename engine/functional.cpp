@@ -14,6 +14,18 @@ namespace kp::fn {
 
 namespace {
 bool wants(const Var& v) { return v && v->requires_grad; }
+
+// The backward of a batch norm whose input values were `input`, for whichever of x, gamma, beta
+// want a gradient.
+void batch_norm_grads(const Tensor& input, const Tensor& dy, const Var& x, const Var& gamma, const Var& beta,
+                      const ops::BatchNormArgs& args, const ops::BatchNormSaved& saved, bool training) {
+  ops::Out dx = wants(x) ? Tape::grad_of(x) : ops::Out{};
+  ops::Out dgamma = wants(gamma) ? Tape::grad_of(gamma) : ops::Out{};
+  ops::Out dbeta = wants(beta) ? Tape::grad_of(beta) : ops::Out{};
+  // dgamma comes out of the same kernel as dbeta: give it a scratch dbeta if beta is frozen.
+  if (dgamma.t.defined() && !dbeta.t.defined()) dbeta.t = Tensor::empty(beta->value.ctx(), beta->value.shape());
+  ops::batch_norm_backward(input, dy, args, saved, training, dx, dgamma, dbeta);
+}
 }  // namespace
 
 Var conv2d(Tape& tape, const Var& x, const Var& w, const Var& bias, int dilation) {
@@ -30,9 +42,13 @@ Var conv2d(Tape& tape, const Var& x, const Var& w, const Var& bias, int dilation
   return y;
 }
 
+ops::BatchNormArgs batch_norm_args(const Var& gamma, const Var& beta, const BatchNormState& state) {
+  return {gamma ? gamma->value : Tensor(), beta->value, state.running_mean, state.running_var, state.momentum,
+          state.eps};
+}
+
 Var batch_norm(Tape& tape, const Var& x, const Var& gamma, const Var& beta, BatchNormState& state, bool training) {
-  ops::BatchNormArgs args{gamma ? gamma->value : Tensor(), beta->value, state.running_mean, state.running_var,
-                          state.momentum, state.eps};
+  const ops::BatchNormArgs args = batch_norm_args(gamma, beta, state);
   Var y = make_var(Tensor::empty(x->value.ctx(), x->value.shape()));
   ops::BatchNormSaved saved = training ? ops::batch_norm_train(x->value, args, y->value)
                                        : ops::batch_norm_eval(x->value, args, y->value);
@@ -40,12 +56,7 @@ Var batch_norm(Tape& tape, const Var& x, const Var& gamma, const Var& beta, Batc
     std::vector<Var> inputs{x, beta};
     if (gamma) inputs.push_back(gamma);
     tape.record("batch_norm", inputs, y, [x, gamma, beta, y, args, saved, training] {
-      ops::Out dx = wants(x) ? Tape::grad_of(x) : ops::Out{};
-      ops::Out dgamma = wants(gamma) ? Tape::grad_of(gamma) : ops::Out{};
-      ops::Out dbeta = wants(beta) ? Tape::grad_of(beta) : ops::Out{};
-      // dgamma comes out of the same kernel as dbeta: give it a scratch dbeta if beta is frozen.
-      if (dgamma.t.defined() && !dbeta.t.defined()) dbeta.t = Tensor::empty(beta->value.ctx(), beta->value.shape());
-      ops::batch_norm_backward(x->value, y->grad, args, saved, training, dx, dgamma, dbeta);
+      batch_norm_grads(x->value, y->grad, x, gamma, beta, args, saved, training);
     });
   }
   return y;
@@ -53,8 +64,7 @@ Var batch_norm(Tape& tape, const Var& x, const Var& gamma, const Var& beta, Batc
 
 Var batch_norm_leaky_relu_inplace(Tape& tape, const Var& x, const Var& gamma, const Var& beta, BatchNormState& state,
                                   bool training, float slope) {
-  ops::BatchNormArgs args{gamma ? gamma->value : Tensor(), beta->value, state.running_mean, state.running_var,
-                          state.momentum, state.eps};
+  const ops::BatchNormArgs args = batch_norm_args(gamma, beta, state);
   ops::BatchNormSaved saved = training ? ops::batch_norm_train(x->value, args, x->value, true, slope)
                                        : ops::batch_norm_eval(x->value, args, x->value, slope);
   Var y = make_var(x->value);
@@ -64,12 +74,8 @@ Var batch_norm_leaky_relu_inplace(Tape& tape, const Var& x, const Var& gamma, co
     tape.record("batch_norm_leaky_relu_inplace", inputs, y, [x, gamma, beta, y, args, saved, training, slope] {
       // Nothing reads dy after this node: it becomes the batch norm's dy in place.
       ops::leaky_relu_backward(y->value, y->grad, slope, {y->grad, false});
-      const Tensor input = ops::batch_norm_input_from_output(y->value, args, saved, slope);
-      ops::Out dx = wants(x) ? Tape::grad_of(x) : ops::Out{};
-      ops::Out dgamma = wants(gamma) ? Tape::grad_of(gamma) : ops::Out{};
-      ops::Out dbeta = wants(beta) ? Tape::grad_of(beta) : ops::Out{};
-      if (dgamma.t.defined() && !dbeta.t.defined()) dbeta.t = Tensor::empty(beta->value.ctx(), beta->value.shape());
-      ops::batch_norm_backward(input, y->grad, args, saved, training, dx, dgamma, dbeta);
+      batch_norm_grads(ops::batch_norm_input_from_output(y->value, args, saved, slope), y->grad, x, gamma, beta, args,
+                       saved, training);
     });
   }
   return y;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "engine/autograd.h"
+#include "engine/ops/batchnorm.h"
 
 namespace kp::fn {
 
@@ -17,6 +18,8 @@ struct BatchNormState {
   float momentum = 0.999f;
   float eps = 1e-8f;
 };
+// The op-level arguments of a batch norm with these parameters (gamma may be null).
+ops::BatchNormArgs batch_norm_args(const Var& gamma, const Var& beta, const BatchNormState& state);
 // gamma may be null (centre only, the reference model's setting).
 Var batch_norm(Tape& tape, const Var& x, const Var& gamma, const Var& beta, BatchNormState& state, bool training);
 

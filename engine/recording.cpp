@@ -7,11 +7,9 @@ void Recording::use(std::uint64_t id) {
   used_.insert(id);
 }
 
-bool Recording::retire(std::uint64_t id, const MemoryPool::Allocation& a) {
+void Recording::retire(std::uint64_t id, const MemoryPool::Allocation& a) {
   std::lock_guard lock(mutex_);
-  if (!used_.count(id) && !aliased_.count(id)) return false;
-  retired_.push_back({a.block, a.offset, a.offset + a.size});
-  return true;
+  if (used_.count(id) || aliased_.count(id)) retired_.push_back({a.block, a.offset, a.offset + a.size});
 }
 
 bool Recording::adopt(std::uint64_t id, const MemoryPool::Allocation& a) {

@@ -19,8 +19,8 @@ class Recording {
  public:
   // A recorded command reads or writes storage `id`.
   void use(std::uint64_t id);
-  // Storage `id` with memory `a` is being freed; true when recorded commands still use it.
-  bool retire(std::uint64_t id, const MemoryPool::Allocation& a);
+  // Storage `id` with memory `a` is being freed: remembered when recorded commands still use it.
+  void retire(std::uint64_t id, const MemoryPool::Allocation& a);
   // A new storage: true (and remembered) when its memory overlaps a retired storage's.
   bool adopt(std::uint64_t id, const MemoryPool::Allocation& a);
   // Recorded commands use the storage, or its memory was in use earlier in the recording.

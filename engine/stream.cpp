@@ -135,6 +135,13 @@ void Stream::fill(const std::shared_ptr<Storage>& dst, VkDeviceSize offset, VkDe
 
 bool Stream::references(const Storage& s) const { return keep_ids_.count(s.id()) > 0 || ledger_->busy(s.id()); }
 
+double Stream::last_device_ms() const {
+  if (last_profile_.empty()) return last_submit_ms_;
+  double ms = 0;
+  for (const auto& t : last_profile_) ms += t.ms;
+  return ms;
+}
+
 void Stream::adopt(const Storage& s) {
   // Counting it as written since the last barrier puts a barrier before its first command.
   if (ledger_->adopt(s.id(), s.allocation())) written_.insert(s.id());

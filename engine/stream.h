@@ -70,6 +70,8 @@ class Stream {
   const std::vector<DispatchTime>& last_profile() const { return last_profile_; }
   // Host wall time of the last submit_and_wait, in ms.
   double last_submit_ms() const { return last_submit_ms_; }
+  // Device time of the last submit: the profiled commands' sum, or the wall time unprofiled.
+  double last_device_ms() const;
   // Queue submissions so far (tests check that a training step is one submit).
   std::uint64_t submits() const { return submits_; }
 

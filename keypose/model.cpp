@@ -60,9 +60,7 @@ Var KeyPoseModel::block(Tape& tape, ConvBn& l, const Var& x, bool training) cons
   if (l.bn && !training && !tape.enabled()) {
     // Inference: the batch norm folded into the convolution, the activation in its epilogue:
     // one dispatch per layer.
-    const ops::FoldedBatchNorm f = ops::batch_norm_fold({l.bn->gamma ? l.bn->gamma->value : Tensor(), l.bn->beta->value,
-                                                         l.bn->state.running_mean, l.bn->state.running_var,
-                                                         l.bn->state.momentum, l.bn->state.eps});
+    const ops::FoldedBatchNorm f = ops::batch_norm_fold(fn::batch_norm_args(l.bn->gamma, l.bn->beta, l.bn->state));
     return make_var(ops::conv2d_fused(x->value, l.conv.weight->value, l.conv.bias ? l.conv.bias->value : Tensor(),
                                       l.conv.dilation, {f.scale, f.shift, 0.1f}));
   }

@@ -45,8 +45,7 @@ Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc
   ctx.stream().set_profiling(true);
   const auto out = model.forward(tape, make_var(Tensor::from(ctx, {1, 6, spec.crop_height, spec.crop_width}, planes)), false);
   const std::vector<float> uvd = out.uvd->value.download();
-  for (const auto& d : ctx.stream().last_profile()) p.device_ms += d.ms;
-  if (ctx.stream().last_profile().empty()) p.device_ms = ctx.stream().last_submit_ms();
+  p.device_ms = ctx.stream().last_device_ms();
   ctx.stream().set_profiling(was);
 
   for (int k = 0; k < spec.num_kp; ++k) {

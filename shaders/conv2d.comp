@@ -24,25 +24,7 @@ layout(constant_id = 6) const int SG = 0;    // cooperative weight loads over su
 // and its activation fused, so a trunk layer is one dispatch.
 layout(constant_id = 7) const int EPILOGUE = 0;
 
-layout(push_constant) uniform Push {
-  Floats x;
-  Vec4s w4;       // packed weights, as vec4
-  Floats w1;      // the same, as floats
-  Floats bias;
-  Floats y;
-  Floats scale;   // EPILOGUE 1
-  Floats shift;
-  uint n;
-  uint cin;
-  uint cout;
-  uint h;
-  uint width;
-  int dilation;
-  uint cout_pad;
-  uint has_bias;
-  uint accumulate;
-  float slope;    // EPILOGUE 1: leaky ReLU slope
-} p;
+#include "conv2d_common.glsl"
 
 const int SGS = SG > 0 ? SG : 1;
 
@@ -111,14 +93,7 @@ void main() {
     for (int j = 0; j < COB; ++j) {
       const uint co = co0 + uint(j);
       if (co >= p.cout) break;
-      float v = acc[i][j];
-      if (p.has_bias != 0) v += p.bias.v[co];
-      if (EPILOGUE == 1) {
-        v = v * p.scale.v[co] + p.shift.v[co];
-        v = v > 0.0 ? v : p.slope * v;
-      }
-      const uint o = ((b * p.cout + co) * p.h + uint(yy)) * p.width + uint(x);
-      p.y.v[o] = p.accumulate != 0 ? p.y.v[o] + v : v;
+      conv_store(b, co, yy, x, acc[i][j]);
     }
   }
 }

@@ -22,25 +22,7 @@ layout(constant_id = 6) const int SG = 0;    // subgroup-shared weight loads (se
 layout(constant_id = 7) const int EPILOGUE = 0;
 layout(constant_id = 8) const int PX = 2;    // output columns per invocation
 
-layout(push_constant) uniform Push {
-  Floats x;
-  Vec4s w4;
-  Floats w1;
-  Floats bias;
-  Floats y;
-  Floats scale;
-  Floats shift;
-  uint n;
-  uint cin;
-  uint cout;
-  uint h;
-  uint width;
-  int dilation;
-  uint cout_pad;
-  uint has_bias;
-  uint accumulate;
-  float slope;
-} p;
+#include "conv2d_common.glsl"
 
 const int SGS = SG > 0 ? SG : 1;
 const int R = K / 2;
@@ -132,14 +114,7 @@ void main() {
       for (int j = 0; j < COB; ++j) {
         const uint co = co0 + uint(j);
         if (co >= p.cout) break;
-        float val = acc[i * PX + c][j];
-        if (p.has_bias != 0) val += p.bias.v[co];
-        if (EPILOGUE == 1) {
-          val = val * p.scale.v[co] + p.shift.v[co];
-          val = val > 0.0 ? val : p.slope * val;
-        }
-        const uint o = ((b * p.cout + co) * p.h + uint(yy)) * p.width + uint(xx);
-        p.y.v[o] = p.accumulate != 0 ? p.y.v[o] + val : val;
+        conv_store(b, co, yy, xx, acc[i * PX + c][j]);
       }
     }
   }

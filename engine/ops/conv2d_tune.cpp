@@ -35,10 +35,7 @@ double time_op(Context& ctx, F record) {
     ctx.flush();
     record();
     ctx.flush();
-    double ms = 0;
-    for (const auto& t : ctx.stream().last_profile()) ms += t.ms;
-    if (ctx.stream().last_profile().empty()) ms = ctx.stream().last_submit_ms();
-    if (r > 0) best = std::min(best, ms);
+    if (r > 0) best = std::min(best, ctx.stream().last_device_ms());
   }
   return best;
 }
