@@ -48,6 +48,7 @@ nlohmann::json to_json(const DeviceInfo& d, bool chosen) {
           {"subgroup_shuffle", d.subgroup_shuffle},
           {"timestamps", d.timestamps},
           {"float16", d.float16},
+          {"int64", d.int64},
           {"cooperative_matrix", d.cooperative_matrix}};
 }
 
@@ -82,8 +83,8 @@ void add_devices_command(CLI::App& app, const GlobalOptions& global) {
                     mib(d.max_allocation_bytes).c_str(), mib(d.max_storage_buffer_range).c_str());
         std::printf("      workgroup: %u invocations, %u B shared, subgroup %u; push constants %u B\n",
                     d.max_workgroup_invocations, d.max_shared_memory, d.subgroup_size, d.max_push_constants);
-        std::printf("      timestamps %s, fp16 %s, cooperative matrix %s\n", d.timestamps ? "yes" : "no",
-                    d.float16 ? "yes" : "no", d.cooperative_matrix ? "yes" : "no");
+        std::printf("      timestamps %s, fp16 %s, int64 %s, cooperative matrix %s\n", d.timestamps ? "yes" : "no",
+                    d.float16 ? "yes" : "no", d.int64 ? "yes" : "no", d.cooperative_matrix ? "yes" : "no");
       }
       if (chosen)
         std::printf("chosen: %u (%s); pick another with --device or KEYPOSE_DEVICE (index or name part)\n",

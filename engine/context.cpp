@@ -77,8 +77,11 @@ Context::Context(const ContextOptions& options) {
     qci.pQueuePriorities = &priority;
     VkPhysicalDeviceVulkan12Features f12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
     f12.bufferDeviceAddress = VK_TRUE;
+    VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+    f2.features.shaderInt64 = info_.int64 ? VK_TRUE : VK_FALSE;  // for conv2d_wide
+    f2.pNext = &f12;
     VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
-    dci.pNext = &f12;
+    dci.pNext = &f2;
     dci.queueCreateInfoCount = 1;
     dci.pQueueCreateInfos = &qci;
     vk_check(vkCreateDevice(physical_, &dci, nullptr, &device_), "vkCreateDevice");
@@ -122,8 +125,10 @@ Context::Context(const ContextOptions& options) {
 
     kernels_ = std::make_unique<KernelCache>(device_, pipeline_cache_);
     const std::string dir = cache_dir();
+    // The version names the kernel candidate set: a new set gets a fresh file, so choices made
+    // among older candidates are not kept forever.
     tuning_ = std::make_unique<TuningCache>(
-        dir.empty() ? "" : detail::concat(dir, "/tuning-", std::hex, info_.vendor_id, "-", info_.device_id, ".txt"));
+        dir.empty() ? "" : detail::concat(dir, "/tuning-v2-", std::hex, info_.vendor_id, "-", info_.device_id, ".txt"));
     stream_ = std::make_unique<Stream>(device_, queue_, info_, *kernels_);
     stream_->set_profiling(options.profile);
   } catch (...) {

@@ -128,6 +128,7 @@ DeviceInfo describe_device(VkPhysicalDevice pd, std::uint32_t index) {
   f2.pNext = &f12;
   if (p.apiVersion >= VK_API_VERSION_1_2) vkGetPhysicalDeviceFeatures2(pd, &f2);
   d.float16 = f12.shaderFloat16 && s16.storageBuffer16BitAccess;
+  d.int64 = f2.features.shaderInt64 == VK_TRUE;
   d.cooperative_matrix = has_extension(pd, "VK_KHR_cooperative_matrix") || has_extension(pd, "VK_NV_cooperative_matrix");
 
   if (p.apiVersion < VK_API_VERSION_1_2) {

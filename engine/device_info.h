@@ -28,6 +28,7 @@ struct DeviceInfo {
   bool timestamps = false;          // compute queue supports timestamp queries
   double timestamp_period_ns = 0;   // ns per timestamp tick
   bool float16 = false;             // shaderFloat16 + storageBuffer16BitAccess
+  bool int64 = false;               // shaderInt64 (enabled when present: 64-bit paired loads)
   bool cooperative_matrix = false;  // VK_KHR_cooperative_matrix or VK_NV_cooperative_matrix
   std::uint32_t compute_queue_family = 0;
   bool supported = false;          // usable by this engine

@@ -1,4 +1,4 @@
-// The forward convolution kernels' shared parts (conv2d.comp, conv2d_tile.comp): their push
+// The forward convolution kernels' shared parts (conv2d_direct.glsl, conv2d_tile.comp): their push
 // constants (ForwardPush in engine/ops/conv2d.cpp) and the output store with bias and epilogue.
 // Include after common.glsl and after declaring the EPILOGUE constant.
 

@@ -1,8 +1,8 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Repacks conv weights w [Cout, Cin, K, K] for conv2d.comp: packed [Cin, K*K, CoutPad] with the
-// output channels innermost (read as vec4) and zeros in the padding, so a kernel's COB output
-// channels are contiguous.
+// Repacks conv weights w [Cout, Cin, K, K] for the forward kernels (conv2d_direct.glsl,
+// conv2d_tile.comp): packed [Cin, K*K, CoutPad] with the output channels innermost (read as
+// vec4) and zeros in the padding, so a kernel's COB output channels are contiguous.
 // TRANSPOSE (backward data): packed [Cout, K*K, CinPad] with the taps flipped, which turns the
 // data gradient into a forward convolution of dL/dy.
 #include "common.glsl"

@@ -3,14 +3,15 @@
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
 #extension GL_EXT_control_flow_attributes : require
-// Direct 2-D convolution like conv2d.comp (same push constants, packed weights and epilogue), with
-// another register tile: each invocation owns PB x PX outputs spaced by the dilation,
+// Direct 2-D convolution like conv2d_direct.glsl (same push constants, packed weights and
+// epilogue), with another register tile: each invocation owns PB x PX outputs spaced by the dilation,
 //   rows y0 + i*d (i < PB), columns x0 + j*d (j < PX),
 // for COB output channels. The taps of neighbouring outputs then land on the same inputs, so one
 // input channel needs (PB+2)(PX+2) loads for all 9 taps instead of 9*PB. Output positions are
 // grouped by their residue modulo d: slot s along a row has x0 = (s / d)*PX*d + s % d (rows
-// alike). On lavapipe (Mesa 22.3) this is slower than conv2d.comp: tiles past 2x2 x 8 channels
-// fall off a cliff in its compiler (BENCHMARKS.md), so the autotuner offers it on GPUs only.
+// alike). On lavapipe (Mesa 22.3) this is slower than the direct kernel: tiles past 2x2 x 8
+// channels fall off a cliff in its compiler (BENCHMARKS.md), so the autotuner offers it on GPUs
+// only.
 // Launch: local (LX, 1, 1); groups (ceil(xslots/LX), yslots, N * cout_pad/COB) with
 // xslots = d * ceil(W / (PX*d)), yslots = d * ceil(H / (PB*d)).
 #include "common.glsl"
@@ -18,7 +19,7 @@
 layout(constant_id = 3) const int K = 3;
 layout(constant_id = 4) const int COB = 16;  // output channels per invocation, multiple of 4 (and of SG)
 layout(constant_id = 5) const int PB = 4;    // output rows per invocation
-layout(constant_id = 6) const int SG = 0;    // subgroup-shared weight loads (see conv2d.comp); 0: off
+layout(constant_id = 6) const int SG = 0;    // subgroup-shared weight loads (see conv2d_direct.glsl); 0: off
 layout(constant_id = 7) const int EPILOGUE = 0;
 layout(constant_id = 8) const int PX = 2;    // output columns per invocation
 

@@ -47,9 +47,11 @@ int check_weights(const char* op, const Tensor& w, std::int64_t cin, const Tenso
 
 void check_config(const char* op, const ConvForwardConfig& c) {
   KP_REQUIRE(c.cob >= 4 && c.cob % 4 == 0 && c.cob <= 128 && c.pb >= 1 && c.pb <= 16 && c.lx >= 1 && c.lx <= 1024 &&
-                 c.sg >= 0 && (c.sg == 0 || (c.cob % c.sg == 0 && c.lx % c.sg == 0)) && c.px >= 0 && c.px <= 8,
-             op, ": bad kernel config cob=", c.cob, " pb=", c.pb, " lx=", c.lx, " sg=", c.sg, " px=", c.px,
-             " (cob a multiple of 4 up to 128, pb 1-16, lx 1-1024, cob and lx multiples of sg, px 0-8)");
+                 c.sg >= 0 && (c.sg == 0 || (c.cob % c.sg == 0 && c.lx % c.sg == 0)) && c.px >= 0 && c.px <= 8 &&
+                 (c.nx == 1 || (c.nx == 2 && c.px == 0)),
+             op, ": bad kernel config cob=", c.cob, " pb=", c.pb, " lx=", c.lx, " sg=", c.sg, " px=", c.px, " nx=", c.nx,
+             " (cob a multiple of 4 up to 128, pb 1-16, lx 1-1024, cob and lx multiples of sg, px 0-8, nx 1 or 2 and"
+             " 2 only without px)");
 }
 
 bool use_subgroups(const DeviceInfo& d) { return d.type == "CPU" && d.subgroup_shuffle && d.subgroup_size >= 4; }
@@ -60,13 +62,13 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
   Context& ctx = in.ctx();
   const std::int64_t n = in.dim(0), cin = in.dim(1), h = in.dim(2), wd = in.dim(3);
   const std::int64_t cout = out.t.dim(1);
-  const bool automatic =
-      requested.cob == 0 && requested.pb == 0 && requested.lx == 0 && requested.sg < 0 && requested.px == 0;
+  const bool automatic = requested.cob == 0 && requested.pb == 0 && requested.lx == 0 && requested.sg < 0 &&
+                         requested.px == 0 && requested.nx == 0;
   ConvForwardConfig cfg = conv2d_defaults(ctx.info(), requested);
   if (automatic) {
     const auto t = ctx.tuning().get(conv2d_forward_key(n, cin, cout, h, wd, k, dilation, epi != nullptr));
-    if (t && (t->size() == 4 || t->size() == 5))
-      cfg = {(*t)[0], (*t)[1], (*t)[2], (*t)[3], t->size() == 5 ? (*t)[4] : 0};
+    if (t && t->size() >= 4 && t->size() <= 6)
+      cfg = {(*t)[0], (*t)[1], (*t)[2], (*t)[3], t->size() >= 5 ? (*t)[4] : 0, t->size() == 6 ? (*t)[5] : 1};
   }
   // Few output channels: a smaller block wastes fewer lanes (16 -> 16 layers, heads).
   if (requested.cob == 0) {
@@ -93,8 +95,14 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
   const auto lx = static_cast<std::uint32_t>(cfg.lx);
   const std::uint32_t co_groups = u32(op, n * (pad / cfg.cob));
   if (cfg.px == 0) {
-    const auto& kernel = ctx.kernel("conv2d", {lx, 1, 1}, {k, cfg.cob, cfg.pb, cfg.sg, epi ? 1 : 0});
-    launch(ctx, kernel, fp, {ceil_div(wd, cfg.lx), ceil_div(h, cfg.pb), co_groups}, fa, op);
+    // 64-bit pairs (conv2d_wide): inputs when every pair is 8-byte aligned (even width, even
+    // column offsets, aligned base), weights when each lane's share is a whole number of pairs.
+    const bool wide = ctx.info().int64;
+    const bool wide_x = wide && cfg.nx == 2 && wd % 2 == 0 && (k == 1 || dilation % 2 == 0) && addr(in) % 8 == 0;
+    const bool wide_w = wide && cfg.sg > 0 && (cfg.cob / cfg.sg) % 2 == 0 && addr(packed) % 8 == 0;
+    const auto& kernel = ctx.kernel(wide ? "conv2d_wide" : "conv2d", {lx, 1, 1},
+                                    {k, cfg.cob, cfg.pb, cfg.sg, epi ? 1 : 0, cfg.nx, wide_x, wide_w});
+    launch(ctx, kernel, fp, {ceil_div(wd, cfg.lx * cfg.nx), ceil_div(h, cfg.pb), co_groups}, fa, op);
     return;
   }
   // Tile kernel: output positions grouped by residue modulo the dilation (shaders/conv2d_tile.comp).
@@ -109,9 +117,13 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
 ConvForwardConfig conv2d_defaults(const DeviceInfo& d, ConvForwardConfig c) {
   const bool sub = use_subgroups(d);
   if (c.sg < 0) c.sg = sub ? static_cast<int>(d.subgroup_size) : 0;
+  // On a CPU device with 64-bit loads, 2 rows x 2 columns x 32 channels (BENCHMARKS.md); else
+  // 4 rows x 1 column. Only when the blocking is not set by hand, so 128 accumulators stay 128.
+  const bool pairs = sub && d.int64 && c.sg > 0 && c.pb == 0 && c.nx == 0 && c.px == 0;
   if (c.cob == 0) c.cob = c.sg > 0 ? std::max(32, c.sg) : 16;
-  if (c.pb == 0) c.pb = 4;
-  if (c.lx == 0) c.lx = 64;
+  if (c.pb == 0) c.pb = pairs ? 2 : 4;
+  if (c.lx == 0) c.lx = pairs ? 32 : 64;
+  if (c.nx == 0) c.nx = pairs ? 2 : 1;
   return c;
 }
 
@@ -198,11 +210,17 @@ void conv2d_backward_weight(const Tensor& x, const Tensor& dy, int dilation, con
   // large inputs run as several slices that accumulate into dw.
   constexpr std::int64_t kMaxChunkPixels = kMaxLoopTrips / 4, kMaxChunks = 256;
   const std::int64_t want = std::clamp<std::int64_t>(256 / (gx * gy), 1, std::max<std::int64_t>(1, pixels / 64));
-  const std::int64_t per_chunk = std::min((pixels + want - 1) / want, kMaxChunkPixels);
+  // Pixel pairs with 64-bit loads (conv2d_bwd_weight_wide): every pair must be 8-byte aligned
+  // and lie in one row, so even width, even column offsets and even chunk bounds.
+  const bool pairs = ctx.info().int64 && wd % 2 == 0 && (k == 1 || dilation % 2 == 0) && addr(x) % 8 == 0 &&
+                     addr(dy) % 8 == 0;
+  std::int64_t per_chunk = std::min((pixels + want - 1) / want, kMaxChunkPixels);
+  if (pairs) per_chunk = round_up(per_chunk, 2);
   const std::int64_t chunks = (pixels + per_chunk - 1) / per_chunk;
   const std::int64_t slice_chunks = std::min(chunks, kMaxChunks);
   Tensor part = Tensor::empty(ctx, {slice_chunks, dw.t.numel()});
-  const auto& kernel = ctx.kernel("conv2d_bwd_weight", {lx, 1, 1}, {k, cfg.cob, cfg.sg});
+  const auto& kernel = ctx.kernel(ctx.info().int64 ? "conv2d_bwd_weight_wide" : "conv2d_bwd_weight", {lx, 1, 1},
+                                  {k, cfg.cob, cfg.sg, pairs});
   for (std::int64_t begin = 0, slice = 0; begin < pixels; begin += slice_chunks * per_chunk, ++slice) {
     const std::int64_t end = std::min(pixels, begin + slice_chunks * per_chunk);
     const std::int64_t used = (end - begin + per_chunk - 1) / per_chunk;

@@ -10,7 +10,8 @@ namespace kp::ops {
 
 // Register blocking of the forward kernel: cob output channels x pb rows per invocation, lx
 // invocations along a row per workgroup; sg > 0 shares weight loads across subgroups of sg lanes
-// (see shaders/conv2d.comp). px > 0 selects the tile kernel (shaders/conv2d_tile.comp): pb rows x
+// (see shaders/conv2d_direct.glsl); nx adjacent columns per invocation, whose inputs come in
+// pairs through 64-bit loads on devices with shaderInt64. px > 0 selects the tile kernel (shaders/conv2d_tile.comp): pb rows x
 // px columns spaced by the dilation, which shares input loads between taps. Zeros mean "the
 // device's default" (conv2d_defaults).
 struct ConvForwardConfig {
@@ -19,6 +20,7 @@ struct ConvForwardConfig {
   int lx = 0;
   int sg = -1;
   int px = 0;
+  int nx = 0;  // adjacent output columns per invocation of the direct kernel, 1 or 2 (0: default)
 };
 // Of the weight-gradient kernel: cob output channels per invocation (all K*K taps), sg as above.
 struct ConvWeightConfig {

@@ -47,14 +47,18 @@ std::vector<ConvForwardConfig> forward_candidates(const DeviceInfo& d, std::int6
     const int sg = static_cast<int>(d.subgroup_size);
     // Accumulators past ~128 per lane spill and halve the FMA rate; a cob that does not divide
     // cout wastes lanes, so only divisors (and the default 32) are worth timing.
-    for (int cob : {16, 24, 32, 48, 64})
-      for (int pb : {2, 3, 4, 6})
-        if (cob % sg == 0 && cob * pb <= 144 && cob <= cout && (cout % cob == 0 || cob == 32)) c.push_back({cob, pb, 64, sg});
+    for (int nx : {1, 2})
+      for (int cob : {16, 24, 32, 48, 64})
+        for (int pb : {1, 2, 3, 4, 6})
+          if (cob % sg == 0 && cob * pb * nx <= 144 && (nx == 2 || pb > 1) && cob <= cout &&
+              (cout % cob == 0 || cob == 32))
+            c.push_back({cob, pb, nx == 2 ? 32 : 64, sg, 0, nx});
   } else {
-    for (int cob : {4, 8, 16, 32})
-      for (int pb : {1, 2, 4, 8})
-        for (int lx : {32, 64, 128})
-          if (cob * pb <= 128) c.push_back({cob, pb, lx, 0});
+    for (int nx : {1, 2})
+      for (int cob : {4, 8, 16, 32})
+        for (int pb : {1, 2, 4, 8})
+          for (int lx : {32, 64, 128})
+            if (cob * pb * nx <= 128) c.push_back({cob, pb, lx, 0, 0, nx});
     // Tiles spaced by the dilation share input loads between taps (shaders/conv2d_tile.comp);
     // not offered on CPU devices, where lavapipe's compiler makes them slower.
     for (int cob : {8, 16})
@@ -89,15 +93,15 @@ std::vector<TuneResult> tune_conv2d(Context& ctx, const Shape& xs, const Shape& 
         else conv2d_forward(x, w, {}, d, {y}, cfg);
       });
     };
-    const ConvForwardConfig def = conv2d_defaults(ctx.info(), ConvForwardConfig{0, 0, 0, -1});
+    const ConvForwardConfig def = conv2d_defaults(ctx.info(), ConvForwardConfig{});
     r.default_ms = run(ConvForwardConfig{});
     r.best_ms = r.default_ms;
-    r.choice = {def.cob, def.pb, def.lx, def.sg, def.px};
+    r.choice = {def.cob, def.pb, def.lx, def.sg, def.px, def.nx};
     for (const auto& cfg : forward_candidates(ctx.info(), co)) {
       const double ms = run(cfg);
       if (ms < r.best_ms) {
         r.best_ms = ms;
-        r.choice = {cfg.cob, cfg.pb, cfg.lx, cfg.sg, cfg.px};
+        r.choice = {cfg.cob, cfg.pb, cfg.lx, cfg.sg, cfg.px, cfg.nx};
       }
     }
     ctx.tuning().put(key, r.choice);

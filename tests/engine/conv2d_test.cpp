@@ -57,6 +57,8 @@ const ConvCase kCases[] = {
     {1, 6, 8, 33, 17, 3, 32, true},   {1, 6, 8, 120, 180, 3, 1, true}, {3, 6, 8, 120, 180, 3, 4, false},
     {1, 8, 4, 120, 180, 3, 32, false}, {3, 7, 10, 33, 17, 1, 1, true}, {1, 16, 3, 120, 180, 1, 1, true},
     {1, 40, 36, 17, 23, 3, 2, false},
+    // Even widths with even dilations: the 64-bit paired loads (shaders/pairs.glsl).
+    {3, 5, 7, 10, 12, 3, 2, true},    {2, 6, 20, 8, 16, 3, 4, false},
 };
 
 INSTANTIATE_TEST_SUITE_P(Cases, Conv2d, ::testing::Combine(::testing::ValuesIn(kCases), ::testing::Values(0, 8)),
@@ -64,19 +66,25 @@ INSTANTIATE_TEST_SUITE_P(Cases, Conv2d, ::testing::Combine(::testing::ValuesIn(k
                            return name(std::get<0>(info.param)) + "_sg" + std::to_string(std::get<1>(info.param));
                          });
 
-// The tile kernel (pb x px outputs spaced by the dilation, shaders/conv2d_tile.comp): forward,
-// backward data (the same kernel on flipped weights) and the fused epilogue, at every case above,
-// for tile shapes with and without subgroup-shared weights, and with accumulation.
-struct TileConfig {
-  int cob, pb, px, sg;
+// Kernel variants: forward, backward data (the same kernel on flipped weights) and the fused
+// epilogue, at every case above, with accumulation. The tile kernel (pb x px outputs spaced by
+// the dilation, shaders/conv2d_tile.comp) with and without subgroup-shared weights; the direct
+// kernel with two adjacent columns per invocation (nx 2: paired input loads where aligned) and
+// with weight pairs (cob/sg even) or single weight loads (cob/sg odd).
+struct Variant {
+  int cob, pb, px, nx, sg;
 };
-void PrintTo(const TileConfig& t, std::ostream* os) { *os << "cob " << t.cob << ", " << t.pb << "x" << t.px << ", sg " << t.sg; }
-class Conv2dTile : public ::testing::TestWithParam<std::tuple<ConvCase, TileConfig>> {};
+std::string name(const Variant& t) {
+  return t.px ? detail::concat("tile_cob", t.cob, "_", t.pb, "x", t.px, "_sg", t.sg)
+              : detail::concat("direct_cob", t.cob, "_pb", t.pb, "_nx", t.nx, "_sg", t.sg);
+}
+void PrintTo(const Variant& t, std::ostream* os) { *os << name(t); }
+class Conv2dVariants : public ::testing::TestWithParam<std::tuple<ConvCase, Variant>> {};
 
-TEST_P(Conv2dTile, ForwardBackwardDataAndEpilogueMatchReference) {
+TEST_P(Conv2dVariants, ForwardBackwardDataAndEpilogueMatchReference) {
   const auto [c, t] = GetParam();
   if (t.sg > 0 && !ctx().info().subgroup_shuffle) GTEST_SKIP() << "device has no subgroup shuffle";
-  const ops::ConvForwardConfig cfg{t.cob, t.pb, 32, t.sg, t.px};
+  const ops::ConvForwardConfig cfg{t.cob, t.pb, 32, t.sg, t.px, t.nx};
   const auto x = random_array({c.n, c.cin, c.h, c.w});
   const auto w = random_array({c.cout, c.cin, c.k, c.k}, 0.3f);
   const auto b = random_array({c.cout}), scale = random_array({c.cout}), shift = random_array({c.cout});
@@ -98,15 +106,36 @@ TEST_P(Conv2dTile, ForwardBackwardDataAndEpilogueMatchReference) {
   EXPECT_CLOSE(fused, ref::leaky_relu(ref::channel_affine(ref_y, scale, shift), 0.1));
 }
 
-INSTANTIATE_TEST_SUITE_P(Cases, Conv2dTile,
+INSTANTIATE_TEST_SUITE_P(Cases, Conv2dVariants,
                          ::testing::Combine(::testing::ValuesIn(kCases),
-                                            ::testing::Values(TileConfig{8, 4, 2, 8}, TileConfig{16, 3, 3, 8},
-                                                              TileConfig{4, 2, 4, 0})),
+                                            ::testing::Values(Variant{8, 4, 2, 1, 8}, Variant{16, 3, 3, 1, 8},
+                                                              Variant{4, 2, 4, 1, 0}, Variant{16, 2, 0, 2, 8},
+                                                              Variant{24, 3, 0, 2, 8}, Variant{8, 3, 0, 2, 0})),
                          [](const auto& info) {
-                           const TileConfig& t = std::get<1>(info.param);
-                           return name(std::get<0>(info.param)) +
-                                  detail::concat("_cob", t.cob, "_", t.pb, "x", t.px, "_sg", t.sg);
+                           return name(std::get<0>(info.param)) + "_" + name(std::get<1>(info.param));
                          });
+
+// Views that start at an odd float offset cannot take 64-bit pairs: the kernels fall back to
+// single loads and stay exact.
+TEST(Conv2dOp, MisalignedViewsFallBackToSingleLoads) {
+  const Shape xs{2, 3, 6, 8}, ws{16, 3, 3, 3}, ys{2, 16, 6, 8};
+  const auto x = random_array(xs), w = random_array(ws, 0.3f), dy = random_array(ys);
+  auto odd_view = [](const ref::Array& a) {
+    std::vector<float> v(a.v.size() + 1, 0.0f);
+    std::copy(a.v.begin(), a.v.end(), v.begin() + 1);
+    return Tensor::from(ctx(), {static_cast<std::int64_t>(v.size())}, v).slice(1, a.numel()).reshape(a.shape);
+  };
+  const Tensor tx = odd_view(x), tdy = odd_view(dy), tw = to_device(w);
+  ASSERT_NE(tx.address() % 8, 0u);
+  for (int sg : {0, 8}) {
+    if (sg > 0 && !ctx().info().subgroup_shuffle) continue;
+    Tensor y = poisoned(ys), dw = poisoned(ws);
+    ops::conv2d_forward(tx, tw, {}, 2, {y}, {16, 2, 32, sg, 0, 2});
+    ops::conv2d_backward_weight(tx, tdy, 2, {dw}, {16, sg});
+    EXPECT_CLOSE(y, ref::conv2d(x, w, nullptr, 2));
+    EXPECT_CLOSE(dw, ref::conv2d_backward(x, w, dy, 2).dw);
+  }
+}
 
 TEST(Conv2dOp, AccumulateAddsIntoOutput) {
   const auto x = random_array({2, 3, 9, 11});
