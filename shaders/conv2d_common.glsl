@@ -22,14 +22,31 @@ layout(push_constant) uniform Push {
   float slope;    // EPILOGUE 1: leaky ReLU slope
 } p;
 
-// y[b, co, yy, xx] (+)= acc + bias[co], through the epilogue.
-void conv_store(uint b, uint co, int yy, int xx, float acc) {
-  float v = acc;
-  if (p.has_bias != 0) v += p.bias.v[co];
+// Output channel co's epilogue parameters: (bias, scale, shift); bias 0 without one, scale 1
+// and shift 0 without the epilogue. Loaded once per channel, not once per output.
+vec3 conv_channel(uint co) {
+  vec3 q = vec3(0.0, 1.0, 0.0);
+  if (p.has_bias != 0) q.x = p.bias.v[co];
+  if (EPILOGUE == 1) q.yz = vec2(p.scale.v[co], p.shift.v[co]);
+  return q;
+}
+
+// acc + bias through the epilogue (y = leaky(v * scale + shift)).
+float conv_finish(float acc, vec3 q) {
+  float v = acc + q.x;
   if (EPILOGUE == 1) {
-    v = v * p.scale.v[co] + p.shift.v[co];
+    v = v * q.y + q.z;
     v = v > 0.0 ? v : p.slope * v;
   }
-  const uint o = ((b * p.cout + co) * p.h + uint(yy)) * p.width + uint(xx);
-  p.y.v[o] = p.accumulate != 0 ? p.y.v[o] + v : v;
+  return v;
+}
+
+uint conv_out_index(uint b, uint co, int yy, int xx) { return ((b * p.cout + co) * p.h + uint(yy)) * p.width + uint(xx); }
+
+// y[b, co, yy, xx] (+)= acc + bias[co], through the epilogue.
+void conv_store(uint b, uint co, int yy, int xx, float acc) {
+  const float v = conv_finish(acc, conv_channel(co));
+  const uint o = conv_out_index(b, co, yy, xx);
+  if (p.accumulate != 0) p.y.v[o] += v;
+  else p.y.v[o] = v;
 }

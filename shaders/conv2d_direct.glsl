@@ -12,7 +12,10 @@
 //           subgroupShuffle. On CPU devices (lavapipe), where every load is a per-lane loop and
 //           shuffles are register moves, this cuts weight loads SG-fold.
 // Pairs: one 64-bit load brings two weights (SG > 0, COB/SG even) or the inputs of both columns
-// of a tap (NX = 2, W even and the tap's column offset even, so the pair is 8-byte aligned).
+// of a tap (NX = 2, W even and the tap's column offset even, so the pair is 8-byte aligned); one
+// 64-bit store writes both columns' outputs (NX = 2, W even).
+// Epilogue: bias, scale and shift are loaded once per output channel and shared over the
+// subgroup, not loaded per output (that cost more than a third of a fused layer on lavapipe).
 // Launch: local (LX, 1, 1), LX a multiple of SG; groups (ceil(W/(LX*NX)), ceil(H/PB), N * cout_pad/COB).
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
@@ -31,6 +34,7 @@ layout(constant_id = 8) const int NX = 1;    // adjacent output columns per invo
 // runtime flags: lavapipe runs both sides of a branch it cannot prove uniform.
 layout(constant_id = 9) const int WIDE_X = 0;   // NX = 2, W even, every tap's column offset even
 layout(constant_id = 10) const int WIDE_W = 0;  // SG > 0, COB/SG even
+layout(constant_id = 11) const int WIDE_Y = 0;  // NX = 2, W even: both columns' outputs in one store
 
 #include "conv2d_common.glsl"
 
@@ -42,8 +46,8 @@ const int NG = COB / G;
 
 // Every register array below is indexed by the induction variables of loops whose trip counts
 // equal the array's dimensions: that is what makes Mesa's NIR unroll them fully (its
-// array-access heuristic). An index such as k*G + j is not, and a loop that stays rolled turns
-// the accumulators into memory: 5-10x slower on lavapipe (BENCHMARKS.md).
+// array-access heuristic). An index such as k*G + j is not, and a loop that stays rolled indexes
+// its arrays dynamically: 5-10x slower on lavapipe (BENCHMARKS.md).
 void main() {
   const int W = int(p.width), H = int(p.h);
   const int x = int(gl_WorkGroupID.x * gl_WorkGroupSize.x + gl_LocalInvocationID.x) * NX;
@@ -112,12 +116,37 @@ void main() {
     }
   }
 
-  for (int i = 0; i < PB; ++i)
-    for (int c = 0; c < NX; ++c)
-      for (int k = 0; k < NG; ++k)
-        for (int g = 0; g < G; ++g) {
-          const int yy = y0 + i, xx = x + c;
-          const uint co = co0 + uint(k * G + g);
-          if (yy < H && xx < W && co < p.cout) conv_store(b, co, yy, xx, acc[i][c][k][g]);
+  for (int k = 0; k < NG; ++k) {
+    // The group's epilogue parameters, loaded once per channel: lane l loads channel
+    // k*G + h*SG + l and the subgroup shares them (SG = 0: one channel per h).
+    vec3 q[G / SGS][SGS];
+    for (int h = 0; h < G / SGS; ++h) {
+      const vec3 mine = conv_channel(min(co0 + uint(k * G + h * SGS) + lane, p.cout - 1u));
+      for (int s = 0; s < SGS; ++s)
+        q[h][s] = SG > 0 ? vec3(subgroupShuffle(mine.x, uint(s)), subgroupShuffle(mine.y, uint(s)),
+                                subgroupShuffle(mine.z, uint(s)))
+                         : mine;
+    }
+    for (int g = 0; g < G; ++g) {
+      const uint co = co0 + uint(k * G + g);
+      for (int i = 0; i < PB; ++i) {
+        const int yy = y0 + i;
+        if (co >= p.cout || yy >= H || x >= W) continue;
+        const vec3 qq = q[g / SGS][g % SGS];
+        const uint o = conv_out_index(b, co, yy, x);
+        if (WIDE_Y != 0 && NX == 2) {  // x even and W even: x + 1 < W too
+          vec2 v = vec2(conv_finish(acc[i][0][k][g], qq), conv_finish(acc[i][NX - 1][k][g], qq));
+          if (p.accumulate != 0) v += load_pair(p.y, o);
+          store_pair(p.y, o, v);
+        } else {
+          for (int c = 0; c < NX; ++c) {
+            if (x + c >= W) continue;
+            const float v = conv_finish(acc[i][c][k][g], qq);
+            if (p.accumulate != 0) p.y.v[o + uint(c)] += v;
+            else p.y.v[o + uint(c)] = v;
+          }
         }
+      }
+    }
+  }
 }

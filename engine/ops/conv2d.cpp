@@ -96,12 +96,14 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
   const std::uint32_t co_groups = u32(op, n * (pad / cfg.cob));
   if (cfg.px == 0) {
     // 64-bit pairs (conv2d_wide): inputs when every pair is 8-byte aligned (even width, even
-    // column offsets, aligned base), weights when each lane's share is a whole number of pairs.
+    // column offsets, aligned base), weights when each lane's share is a whole number of pairs,
+    // outputs when the width is even and the output aligned.
     const bool wide = ctx.info().int64;
     const bool wide_x = wide && cfg.nx == 2 && wd % 2 == 0 && (k == 1 || dilation % 2 == 0) && addr(in) % 8 == 0;
     const bool wide_w = wide && cfg.sg > 0 && (cfg.cob / cfg.sg) % 2 == 0 && addr(packed) % 8 == 0;
+    const bool wide_y = wide && cfg.nx == 2 && wd % 2 == 0 && addr(out.t) % 8 == 0;
     const auto& kernel = ctx.kernel(wide ? "conv2d_wide" : "conv2d", {lx, 1, 1},
-                                    {k, cfg.cob, cfg.pb, cfg.sg, epi ? 1 : 0, cfg.nx, wide_x, wide_w});
+                                    {k, cfg.cob, cfg.pb, cfg.sg, epi ? 1 : 0, cfg.nx, wide_x, wide_w, wide_y});
     launch(ctx, kernel, fp, {ceil_div(wd, cfg.lx * cfg.nx), ceil_div(h, cfg.pb), co_groups}, fa, op);
     return;
   }
@@ -117,12 +119,13 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
 ConvForwardConfig conv2d_defaults(const DeviceInfo& d, ConvForwardConfig c) {
   const bool sub = use_subgroups(d);
   if (c.sg < 0) c.sg = sub ? static_cast<int>(d.subgroup_size) : 0;
-  // On a CPU device with 64-bit loads, 2 rows x 2 columns x 32 channels (BENCHMARKS.md); else
-  // 4 rows x 1 column. Only when the blocking is not set by hand, so 128 accumulators stay 128.
+  // On a CPU device with 64-bit loads, 2 rows x 2 columns x 64 channels in workgroups of 16
+  // (BENCHMARKS.md); else 4 rows x 1 column x 32 channels. Only when the blocking is not set by
+  // hand, so that a hand-set pb or cob keeps its accumulator count.
   const bool pairs = sub && d.int64 && c.sg > 0 && c.pb == 0 && c.nx == 0 && c.px == 0;
-  if (c.cob == 0) c.cob = c.sg > 0 ? std::max(32, c.sg) : 16;
+  if (c.cob == 0) c.cob = c.sg > 0 ? std::max(pairs ? 64 : 32, c.sg) : 16;
   if (c.pb == 0) c.pb = pairs ? 2 : 4;
-  if (c.lx == 0) c.lx = pairs ? 32 : 64;
+  if (c.lx == 0) c.lx = pairs ? 16 : 64;
   if (c.nx == 0) c.nx = pairs ? 2 : 1;
   return c;
 }
@@ -130,7 +133,7 @@ ConvForwardConfig conv2d_defaults(const DeviceInfo& d, ConvForwardConfig c) {
 ConvWeightConfig conv2d_defaults(const DeviceInfo& d, ConvWeightConfig c) {
   const bool sub = use_subgroups(d);
   if (c.sg < 0) c.sg = sub ? static_cast<int>(d.subgroup_size) : 0;
-  if (c.cob == 0) c.cob = c.sg > 0 ? std::max(16, c.sg) : 8;
+  if (c.cob == 0) c.cob = c.sg > 0 ? std::max(32, c.sg) : 8;
   return c;
 }
 

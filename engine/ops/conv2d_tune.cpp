@@ -45,14 +45,18 @@ std::vector<ConvForwardConfig> forward_candidates(const DeviceInfo& d, std::int6
   const bool cpu = d.type == "CPU" && d.subgroup_shuffle && d.subgroup_size >= 4;
   if (cpu) {
     const int sg = static_cast<int>(d.subgroup_size);
-    // Accumulators past ~128 per lane spill and halve the FMA rate; a cob that does not divide
-    // cout wastes lanes, so only divisors (and the default 32) are worth timing.
-    for (int nx : {1, 2})
-      for (int cob : {16, 24, 32, 48, 64})
-        for (int pb : {1, 2, 3, 4, 6})
-          if (cob % sg == 0 && cob * pb * nx <= 144 && (nx == 2 || pb > 1) && cob <= cout &&
-              (cout % cob == 0 || cob == 32))
-            c.push_back({cob, pb, nx == 2 ? 32 : 64, sg, 0, nx});
+    // Two columns per invocation in workgroups of 16 (nx 2, lx 16) and up to 384 accumulators:
+    // they live in memory on a CPU either way, and more of them per load pays (BENCHMARKS.md).
+    // A cob that does not divide cout wastes lanes, so cout itself (rounded up to the subgroup,
+    // at most 64), 32 and 16; and the one-column kernel as a fallback.
+    std::vector<int> cobs;
+    for (std::int64_t cob : {std::min<std::int64_t>((cout + sg - 1) / sg * sg, 64), std::int64_t{32}, std::int64_t{16}})
+      if (cob % sg == 0 && (cob <= cout || cobs.empty()) && std::find(cobs.begin(), cobs.end(), cob) == cobs.end())
+        cobs.push_back(static_cast<int>(cob));
+    for (int cob : cobs)
+      for (int pb : {1, 2, 3, 4})
+        if (cob * pb * 2 <= 384 && (pb > 1 || cob >= 32)) c.push_back({cob, pb, 16, sg, 0, 2});
+    if (cout >= 32) c.push_back({32, 4, 64, sg, 0, 1});
   } else {
     for (int nx : {1, 2})
       for (int cob : {4, 8, 16, 32})
@@ -120,7 +124,7 @@ std::vector<TuneResult> tune_conv2d(Context& ctx, const Shape& xs, const Shape& 
       r.best_ms = r.default_ms;
       r.choice = {def.cob, def.sg};
       const bool cpu = def.sg > 0;
-      for (int cob : cpu ? std::vector<int>{8, 16, 24} : std::vector<int>{4, 8, 16}) {
+      for (int cob : cpu ? std::vector<int>{16, 24, 32, 48} : std::vector<int>{4, 8, 16}) {
         const double ms = run({cob, def.sg});
         if (ms < r.best_ms) {
           r.best_ms = ms;
