@@ -87,8 +87,9 @@ void run_bench_ops(const BenchOpsOptions& o, const GlobalOptions& g) {
     j["timing"] = peak.device_timed ? "device timestamps" : "host wall clock";
     j["fma_peak_gflops"] = peak.gflops;
     j["layer"] = shape;
-    j["conv_config"] = {{"forward", {{"cob", fwd.cob}, {"pb", fwd.pb}, {"lx", fwd.lx}, {"sg", fwd.sg}, {"px", fwd.px}, {"nx", fwd.nx}}},
-                        {"backward_weight", {{"cob", wgt.cob}, {"sg", wgt.sg}}}};
+    j["conv_config"] = {
+        {"forward", {{"cob", fwd.cob}, {"pb", fwd.pb}, {"lx", fwd.lx}, {"sg", fwd.sg}, {"px", fwd.px}, {"nx", fwd.nx}}},
+        {"backward_weight", {{"cob", wgt.cob}, {"sg", wgt.sg}}}};
     for (auto& r : rows) {
       nlohmann::json e{{"op", r.name}, {"ms", r.ms}};
       if (r.gflop > 0) {

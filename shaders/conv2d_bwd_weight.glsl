@@ -25,6 +25,9 @@ const int SGS = SG > 0 ? SG : 1;
 const int NG = COB / SGS;
 const int PP = PAIRS != 0 ? 2 : 1;  // pixels per iteration
 
+// f.v[i] and, with PAIRS, f.v[i + 1] (else 0).
+vec2 load_pixels(Floats f, uint i) { return PAIRS != 0 ? load_pair(f, i) : vec2(f.v[i], 0.0); }
+
 layout(push_constant) uniform Push {
   Floats x;
   Floats dy;
@@ -68,7 +71,7 @@ void main() {
       // SG > 0: this lane loads channel k*SG + lane and the subgroup shares it; else one channel.
       const uint co = min(co0 + uint(k * SGS) + (SG > 0 ? gl_SubgroupInvocationID : 0u), p.cout - 1);
       const uint i = (b * p.cout + co) * hw + s;
-      const vec2 mine = PAIRS != 0 ? load_pair(p.dy, i) : vec2(p.dy.v[i], 0.0);
+      const vec2 mine = load_pixels(p.dy, i);
       for (int j = 0; j < SGS; ++j) {
         g[k][j][0] = SG > 0 ? subgroupShuffle(mine.x, uint(j)) : mine.x;
         if (PAIRS != 0) g[k][j][PP - 1] = SG > 0 ? subgroupShuffle(mine.y, uint(j)) : mine.y;
@@ -82,7 +85,7 @@ void main() {
         const int xx = x + (kx - r) * p.dilation;
         if (xx < 0 || xx >= W) continue;  // with PAIRS, xx + 1 is in or out with xx
         const uint i = xb + uint(yy * W + xx);
-        const vec2 v = PAIRS != 0 ? load_pair(p.x, i) : vec2(p.x.v[i], 0.0);
+        const vec2 v = load_pixels(p.x, i);
         for (int k = 0; k < NG; ++k)
           for (int j = 0; j < SGS; ++j) {
             float a = fma(v.x, g[k][j][0], acc[ky][kx][k][j]);

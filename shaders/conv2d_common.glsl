@@ -43,10 +43,13 @@ float conv_finish(float acc, vec3 q) {
 
 uint conv_out_index(uint b, uint co, int yy, int xx) { return ((b * p.cout + co) * p.h + uint(yy)) * p.width + uint(xx); }
 
-// y[b, co, yy, xx] (+)= acc + bias[co], through the epilogue.
-void conv_store(uint b, uint co, int yy, int xx, float acc) {
-  const float v = conv_finish(acc, conv_channel(co));
-  const uint o = conv_out_index(b, co, yy, xx);
+// y.v[o] (+)= v; y is read only when accumulating.
+void conv_write(uint o, float v) {
   if (p.accumulate != 0) p.y.v[o] += v;
   else p.y.v[o] = v;
+}
+
+// y[b, co, yy, xx] (+)= acc + bias[co], through the epilogue.
+void conv_store(uint b, uint co, int yy, int xx, float acc) {
+  conv_write(conv_out_index(b, co, yy, xx), conv_finish(acc, conv_channel(co)));
 }

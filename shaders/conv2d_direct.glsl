@@ -139,12 +139,8 @@ void main() {
           if (p.accumulate != 0) v += load_pair(p.y, o);
           store_pair(p.y, o, v);
         } else {
-          for (int c = 0; c < NX; ++c) {
-            if (x + c >= W) continue;
-            const float v = conv_finish(acc[i][c][k][g], qq);
-            if (p.accumulate != 0) p.y.v[o + uint(c)] += v;
-            else p.y.v[o + uint(c)] = v;
-          }
+          for (int c = 0; c < NX; ++c)
+            if (x + c < W) conv_write(o + uint(c), conv_finish(acc[i][c][k][g], qq));
         }
       }
     }

@@ -54,7 +54,12 @@ void check_config(const char* op, const ConvForwardConfig& c) {
              " 2 only without px)");
 }
 
-bool use_subgroups(const DeviceInfo& d) { return d.type == "CPU" && d.subgroup_shuffle && d.subgroup_size >= 4; }
+// 64-bit pairs (the *_wide kernels) along a row: the device has shaderInt64 and every pair a tap
+// reads starts at an even column of an even-width row (column offsets even: 1x1 or even dilation).
+bool pairs_fit(const DeviceInfo& d, std::int64_t width, int k, int dilation) {
+  return d.int64 && width % 2 == 0 && (k == 1 || dilation % 2 == 0);
+}
+bool aligned8(const Tensor& t) { return addr(t) % 8 == 0; }
 
 // Packs w for the forward kernel ("transpose" for backward data) and runs it: out (+)= conv(in).
 void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor& bias, int dilation, int k,
@@ -99,9 +104,9 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
     // column offsets, aligned base), weights when each lane's share is a whole number of pairs,
     // outputs when the width is even and the output aligned.
     const bool wide = ctx.info().int64;
-    const bool wide_x = wide && cfg.nx == 2 && wd % 2 == 0 && (k == 1 || dilation % 2 == 0) && addr(in) % 8 == 0;
-    const bool wide_w = wide && cfg.sg > 0 && (cfg.cob / cfg.sg) % 2 == 0 && addr(packed) % 8 == 0;
-    const bool wide_y = wide && cfg.nx == 2 && wd % 2 == 0 && addr(out.t) % 8 == 0;
+    const bool wide_x = cfg.nx == 2 && pairs_fit(ctx.info(), wd, k, dilation) && aligned8(in);
+    const bool wide_w = wide && cfg.sg > 0 && (cfg.cob / cfg.sg) % 2 == 0 && aligned8(packed);
+    const bool wide_y = wide && cfg.nx == 2 && wd % 2 == 0 && aligned8(out.t);
     const auto& kernel = ctx.kernel(wide ? "conv2d_wide" : "conv2d", {lx, 1, 1},
                                     {k, cfg.cob, cfg.pb, cfg.sg, epi ? 1 : 0, cfg.nx, wide_x, wide_w, wide_y});
     launch(ctx, kernel, fp, {ceil_div(wd, cfg.lx * cfg.nx), ceil_div(h, cfg.pb), co_groups}, fa, op);
@@ -116,8 +121,12 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
 
 }  // namespace
 
+bool conv2d_uses_subgroups(const DeviceInfo& d) {
+  return d.type == "CPU" && d.subgroup_shuffle && d.subgroup_size >= 4;
+}
+
 ConvForwardConfig conv2d_defaults(const DeviceInfo& d, ConvForwardConfig c) {
-  const bool sub = use_subgroups(d);
+  const bool sub = conv2d_uses_subgroups(d);
   if (c.sg < 0) c.sg = sub ? static_cast<int>(d.subgroup_size) : 0;
   // On a CPU device with 64-bit loads, 2 rows x 2 columns x 64 channels in workgroups of 16
   // (BENCHMARKS.md); else 4 rows x 1 column x 32 channels. Only when the blocking is not set by
@@ -131,8 +140,7 @@ ConvForwardConfig conv2d_defaults(const DeviceInfo& d, ConvForwardConfig c) {
 }
 
 ConvWeightConfig conv2d_defaults(const DeviceInfo& d, ConvWeightConfig c) {
-  const bool sub = use_subgroups(d);
-  if (c.sg < 0) c.sg = sub ? static_cast<int>(d.subgroup_size) : 0;
+  if (c.sg < 0) c.sg = conv2d_uses_subgroups(d) ? static_cast<int>(d.subgroup_size) : 0;
   if (c.cob == 0) c.cob = c.sg > 0 ? std::max(32, c.sg) : 8;
   return c;
 }
@@ -215,8 +223,7 @@ void conv2d_backward_weight(const Tensor& x, const Tensor& dy, int dilation, con
   const std::int64_t want = std::clamp<std::int64_t>(256 / (gx * gy), 1, std::max<std::int64_t>(1, pixels / 64));
   // Pixel pairs with 64-bit loads (conv2d_bwd_weight_wide): every pair must be 8-byte aligned
   // and lie in one row, so even width, even column offsets and even chunk bounds.
-  const bool pairs = ctx.info().int64 && wd % 2 == 0 && (k == 1 || dilation % 2 == 0) && addr(x) % 8 == 0 &&
-                     addr(dy) % 8 == 0;
+  const bool pairs = pairs_fit(ctx.info(), wd, k, dilation) && aligned8(x) && aligned8(dy);
   std::int64_t per_chunk = std::min((pixels + want - 1) / want, kMaxChunkPixels);
   if (pairs) per_chunk = round_up(per_chunk, 2);
   const std::int64_t chunks = (pixels + per_chunk - 1) / per_chunk;

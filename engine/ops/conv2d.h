@@ -11,9 +11,9 @@ namespace kp::ops {
 // Register blocking of the forward kernel: cob output channels x pb rows per invocation, lx
 // invocations along a row per workgroup; sg > 0 shares weight loads across subgroups of sg lanes
 // (see shaders/conv2d_direct.glsl); nx adjacent columns per invocation, whose inputs come in
-// pairs through 64-bit loads on devices with shaderInt64. px > 0 selects the tile kernel (shaders/conv2d_tile.comp): pb rows x
-// px columns spaced by the dilation, which shares input loads between taps. Zeros mean "the
-// device's default" (conv2d_defaults).
+// pairs through 64-bit loads on devices with shaderInt64. px > 0 selects the tile kernel
+// (shaders/conv2d_tile.comp): pb rows x px columns spaced by the dilation, which shares input
+// loads between taps. Zeros mean "the device's default" (conv2d_defaults).
 struct ConvForwardConfig {
   int cob = 0;
   int pb = 0;
@@ -27,6 +27,10 @@ struct ConvWeightConfig {
   int cob = 0;
   int sg = -1;
 };
+
+// Whether the kernels share loads across subgroups on this device: CPU devices (lavapipe), where
+// loads are expensive and shuffles cheap.
+bool conv2d_uses_subgroups(const DeviceInfo& device);
 
 // The variants chosen for a device: subgroup-shared loads where loads are expensive and shuffles
 // cheap (CPU devices), uniform loads elsewhere. Fields already set in `requested` are kept.

@@ -42,8 +42,7 @@ double time_op(Context& ctx, F record) {
 
 std::vector<ConvForwardConfig> forward_candidates(const DeviceInfo& d, std::int64_t cout) {
   std::vector<ConvForwardConfig> c;
-  const bool cpu = d.type == "CPU" && d.subgroup_shuffle && d.subgroup_size >= 4;
-  if (cpu) {
+  if (conv2d_uses_subgroups(d)) {
     const int sg = static_cast<int>(d.subgroup_size);
     // Two columns per invocation in workgroups of 16 (nx 2, lx 16) and up to 384 accumulators:
     // they live in memory on a CPU either way, and more of them per load pays (BENCHMARKS.md).
