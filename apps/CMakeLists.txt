@@ -8,6 +8,7 @@ add_executable(keypose
   cmd_demo.cpp
   cmd_board.cpp
   json_file.cpp
+  learning_curve.cpp
   cmd_devices.cpp
   cmd_eval.cpp
   cmd_label.cpp

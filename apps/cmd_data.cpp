@@ -16,7 +16,7 @@ namespace {
 struct InspectOptions {
   std::vector<std::string> paths;
   bool json = false;
-  std::string show;
+  std::string show, config;
   int max_frames = 4;
 };
 
@@ -109,7 +109,8 @@ void run_inspect(const InspectOptions& o) {
     for (const auto& p : d.problems) std::fprintf(stderr, "skipped: %s\n", p.c_str());
   }
   if (!o.show.empty()) {
-    const TrainConfig cfg;  // the model camera and crop of the reference defaults
+    // The model camera and crop of the config given, else of the reference defaults.
+    const TrainConfig cfg = o.config.empty() ? TrainConfig{} : load_config(o.config).config;
     std::vector<cv::Mat> rows;
     for (const auto& s : d.sequences)
       for (const auto& f : s.frames)
@@ -132,6 +133,8 @@ void add_data_command(CLI::App& app) {
   inspect->add_option("paths", o->paths, "Sequence folders, object folders or whole trees")->required()->check(CLI::ExistingDirectory);
   inspect->add_flag("--json", o->json, "Print JSON instead of text");
   inspect->add_option("--show", o->show, "Write a PNG of keypoints and crops on the model-camera images");
+  inspect->add_option("--config", o->config, "Training config whose model camera and crop --show draws (default: the reference's)")
+      ->check(CLI::ExistingFile);
   inspect->add_option("--max-frames", o->max_frames, "Frames in the --show picture")->check(CLI::Range(1, 64));
   inspect->callback([o] { run_inspect(*o); });
 }

@@ -1,6 +1,9 @@
-// keypose demo: the whole product on data it makes itself. Renders a synthetic glass-bottle scan,
-// labels it from its simulated clicks, renders a held-out scan on another texture, trains the
-// small config, evaluates against the predict-the-mean baseline and draws predictions. Each step
+// keypose demo: the whole product on data it makes itself. Renders a synthetic glass-bottle scan
+// and labels it from its simulated clicks, renders a small training corpus (several bottle
+// instances on many board textures, with a split that holds out a texture and an instance),
+// trains the CPU recipe on the corpus and the labels, evaluates the best checkpoint on the
+// held-out texture and the held-out instance against the predict-the-mean baseline and draws
+// predictions on both. Each step
 // is this tool run again as a child (the same code a user runs by hand), logged to
 // <out>/logs/<step>.log; a finished step is marked in <out>/.steps and reused by the next run.
 #include <algorithm>
@@ -13,6 +16,7 @@
 #include "apps/json_file.h"
 #include "engine/error.h"
 #include "keypose/data/atomic_file.h"
+#include "keypose/data/split.h"
 
 namespace kp::app {
 
@@ -25,7 +29,10 @@ constexpr const char* kStepUnfinished = " (the step that writes it did not finis
 struct DemoOptions {
   std::string out = "demo";
   std::string config = KEYPOSE_SOURCE_DIR "/configs/small_cpu.yaml";
-  int frames = 40, heldout_frames = 16, predict_frames = 4;
+  int frames = 40, predict_frames = 4;
+  // The corpus: bottles only (one model per category), 480x270 renders (the recipe's model
+  // camera is 378x212, so nothing is lost).
+  int instances = 3, textures = 16, poses = 2, corpus_frames = 8, width = 480;
   std::int64_t steps = -1;
   bool quiet = false, json = false, fresh = false;
 };
@@ -50,8 +57,11 @@ class Steps {
   // Runs `keypose args...` unless reused. `outputs` are removed before a run (a half-finished one
   // is not trusted), except that with a `resume` flag an earlier run of the same `resume_key`
   // (the command without what may change, such as --steps) is continued from its checkpoint.
+  // `continues`: the command itself continues an interrupted run of the same command line, so
+  // its outputs are kept when the last attempt was that command line.
   void run(const std::string& name, const std::string& title, std::vector<std::string> args,
-           const std::vector<fs::path>& outputs, const std::string& resume = "", const std::string& resume_key = "") {
+           const std::vector<fs::path>& outputs, const std::string& resume = "", const std::string& resume_key = "",
+           bool continues = false) {
     ++number_;
     if (!device_.empty()) args.insert(args.begin(), {"--device", device_});
     const fs::path marker = out_ / ".steps" / (name + ".done");
@@ -67,8 +77,10 @@ class Steps {
     const fs::path started = out_ / ".steps" / (name + ".started");
     const bool can_resume = !resume.empty() && !upstream_ran_ && !outputs.empty() && fs::exists(outputs[0] / "model.json") &&
                             fs::exists(started) && read_text(started) == resume_key;
-    if (!can_resume)
+    const bool can_continue = continues && !upstream_ran_ && fs::exists(started) && read_text(started) == key;
+    if (!can_resume && !can_continue)
       for (const auto& p : outputs) fs::remove_all(p);
+    if (can_continue) std::fprintf(say_, "      continuing the interrupted run\n");
     std::vector<std::string> full = args;
     if (can_resume) {
       full.push_back(resume);
@@ -76,7 +88,7 @@ class Steps {
     }
     std::fprintf(say_, "      $ keypose %s\n      log: %s\n", joined(full).c_str(), log.string().c_str());
     std::fflush(say_);
-    if (!resume.empty()) write_atomically(started, [&](std::ostream& o) { o << resume_key; });
+    if (!resume.empty() || continues) write_atomically(started, [&](std::ostream& o) { o << (continues ? key : resume_key); });
     const int rc = run_logged(exe_, full, log, quiet_);
     if (rc != 0)
       throw Error(detail::concat("demo step ", number_, " (", name, ": ", title, ") failed with exit status ", rc, last_error(log),
@@ -116,64 +128,111 @@ std::vector<fs::path> pngs_in(const fs::path& dir) {
   return v;
 }
 
+// The numbers of one held-out set against the baseline, for the summary.
+nlohmann::json heldout_summary(const nlohmann::json& ev) {
+  const auto& m = ev["overall"];
+  const auto& b = ev["baseline"]["overall"];
+  nlohmann::json j{{"model", {{"mae_mm", m["mae_mm"]}, {"under_2cm", m["under_2cm"]}, {"auc_10cm", m["auc_10cm"]},
+                              {"uv_px", m["uv_mae_px"]}, {"disparity_px", m["disparity_mae_px"]}}},
+                   {"baseline", {{"mae_mm", b["mae_mm"]}, {"under_2cm", b["under_2cm"]}, {"auc_10cm", b["auc_10cm"]},
+                                 {"uv_px", b["uv_mae_px"]}, {"disparity_px", b["disparity_mae_px"]}}}};
+  bool all = true;
+  for (const char* k : {"mae_mm", "uv_px", "disparity_px"}) {
+    const bool wins = j["model"][k].get<double>() < j["baseline"][k].get<double>();
+    j["beats_baseline_on"][k] = wins;
+    all = all && wins;
+  }
+  j["beats_baseline"] = all;
+  return j;
+}
+
+void print_heldout(const char* title, const nlohmann::json& h) {
+  const auto& m = h["model"];
+  const auto& b = h["baseline"];
+  std::printf("%s\n", title);
+  std::printf("  trained model:     MAE %6.1f mm, <2cm %5.1f %%, AUC %.3f, UV %5.2f px, disparity %5.2f px\n",
+              m["mae_mm"].get<double>(), 100 * m["under_2cm"].get<double>(), m["auc_10cm"].get<double>(), m["uv_px"].get<double>(),
+              m["disparity_px"].get<double>());
+  std::printf("  predict-the-mean:  MAE %6.1f mm, <2cm %5.1f %%, AUC %.3f, UV %5.2f px, disparity %5.2f px\n",
+              b["mae_mm"].get<double>(), 100 * b["under_2cm"].get<double>(), b["auc_10cm"].get<double>(), b["uv_px"].get<double>(),
+              b["disparity_px"].get<double>());
+  std::string lost;
+  for (const auto& [k, wins] : h["beats_baseline_on"].items())
+    if (!wins.get<bool>()) lost += (lost.empty() ? "" : ", ") + k;
+  std::printf("  %s\n", lost.empty() ? "beats the baseline on 3D, image and disparity error."
+                                       : ("does NOT beat the baseline on: " + lost + " (train longer: --steps)").c_str());
+}
+
 void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   KP_REQUIRE(fs::exists(o.config), o.config, ": the demo's training config is missing; give --config");
   const fs::path out = fs::absolute(o.out);
   if (o.fresh) fs::remove_all(out / ".steps");
   fs::create_directories(out);
-  const fs::path train_scan = out / "scans" / "bottle_wood", heldout = out / "scans" / "bottle_pebbles";
-  const fs::path labels = out / "labels", model = out / "model", overlays = out / "overlays";
+  const fs::path scan = out / "scans" / "bottle_wood", corpus = out / "corpus", split = corpus / "split.json";
+  const fs::path labels = out / "labels", model = out / "model", best = model / "best", overlays = out / "overlays";
   const auto p = [](const fs::path& x) { return x.string(); };
   std::FILE* say = o.json ? stderr : stdout;
-  Steps steps(out, g.device, o.quiet || o.json, 6, say);
+  Steps steps(out, g.device, o.quiet || o.json, 8, say);
 
-  steps.run("synth-train", detail::concat("render a synthetic scan: a glass bottle on a wood-textured AprilTag board, ", o.frames, " stereo frames"),
-            {"synth", "--out", p(train_scan), "--object", "bottle", "--texture", "wood", "--frames", std::to_string(o.frames),
+  steps.run("synth-scan", detail::concat("render a synthetic scan to label: a glass bottle on a wood-textured AprilTag board, ", o.frames,
+                                         " stereo frames"),
+            {"synth", "--out", p(scan), "--object", "bottle", "--texture", "wood", "--frames", std::to_string(o.frames),
              "--seed", "1", "--no-depth", "--overwrite"},
-            {train_scan});
+            {scan});
   steps.run("label", "label it: detect tags and board poses, select views, triangulate the simulated clicks, propagate",
-            {"label", "run", "--scan", p(train_scan), "--out", p(labels), "--clicks", p(train_scan / "clicks.json"), "--cad",
-             p(train_scan / "object.obj"), "--truth", p(train_scan / "truth.json"), "--overwrite"},
+            {"label", "run", "--scan", p(scan), "--out", p(labels), "--clicks", p(scan / "clicks.json"), "--cad",
+             p(scan / "object.obj"), "--truth", p(scan / "truth.json"), "--overwrite"},
             {labels});
   const auto truth = read_json_file(labels / "truth_error.json", kStepUnfinished);
   std::fprintf(say, "      label error against the synthetic truth: mean %.2f mm, max %.2f mm\n", truth["mean_mm"].get<double>(),
               truth["max_mm"].get<double>());
 
-  steps.run("synth-heldout", detail::concat("render a held-out scan: the same bottle on a pebbles texture never seen in training, ",
-                                            o.heldout_frames, " frames"),
-            {"synth", "--out", p(heldout), "--object", "bottle", "--texture", "pebbles", "--frames",
-             std::to_string(o.heldout_frames), "--seed", "2", "--no-depth", "--overwrite"},
-            {heldout});
-  std::vector<std::string> train{"train", "--config", o.config, "--data", p(labels / "sequence"), "--val", p(heldout),
-                                 "--out", p(model)};
+  steps.run("corpus",
+            detail::concat("render a training corpus: ", o.instances, " bottle instances x ", o.textures, " board textures x ", o.poses,
+                           " poses, ", o.corpus_frames, " frames each; one texture and one instance held out for testing"),
+            {"synth", "corpus", "--out", p(corpus), "--objects", "bottle", "--instances", std::to_string(o.instances),
+             "--heldout-instances", "1", "--textures", std::to_string(o.textures), "--test-textures", "1", "--val-textures", "1",
+             "--poses", std::to_string(o.poses), "--frames", std::to_string(o.corpus_frames), "--width", std::to_string(o.width),
+             "--seed", "1"},
+            {corpus}, "", "", true);
+  std::vector<std::string> train{"train", "--config", o.config, "--split", p(split), "--data", p(labels / "sequence"), "--out", p(model)};
   const std::string same_training = joined(train);  // --steps may grow: the run goes on from its checkpoint
   if (o.steps >= 0) train.insert(train.end(), {"--steps", std::to_string(o.steps)});
-  steps.run("train", "train the small KeyPose config on the labels (lavapipe: a few minutes)", train, {model}, "--resume",
-            same_training);
-  steps.run("eval", "evaluate on the held-out scan, against the predict-the-mean baseline",
-            {"eval", "--model", p(model), "--data", p(heldout), "--json", p(out / "eval.json"), "--plot",
-             p(out / "error_curve.png"), "--baseline", p(labels / "sequence")},
-            {out / "eval.json", out / "error_curve.png"});
-  steps.run("predict", detail::concat("predict ", o.predict_frames, " held-out frame", o.predict_frames == 1 ? "" : "s",
-                                      ": keypoints and the 6D pose from the CAD points"),
-            {"predict", "--model", p(model), "--data", p(heldout), "--frames", std::to_string(o.predict_frames), "--cad",
-             p(heldout / "object.obj"), "--overlay", p(overlays), "--out", p(out / "predictions.json")},
-            {overlays, out / "predictions.json"});
+  steps.run("train", "train the CPU recipe on the corpus and the labels, keeping the checkpoint best on the validation texture",
+            train, {model}, "--resume", same_training);
+  const tod::Split sets = tod::read_split(split);
+  nlohmann::json heldout;
+  for (const auto& [set, what] : {std::pair{"test_texture", "texture"}, std::pair{"test_instance", "instance"}}) {
+    const fs::path ev = out / ("eval_" + std::string(what) + ".json"), curve = out / ("error_curve_" + std::string(what) + ".png");
+    steps.run(std::string("eval-") + what,
+              detail::concat("evaluate the best checkpoint on the held-out ", what, " (", sets.sets.at(set).size(),
+                             " scans), against the predict-the-mean baseline"),
+              {"eval", "--model", p(best), "--split", p(split), "--set", set, "--json", p(ev), "--plot", p(curve)}, {ev, curve});
+    heldout[what] = heldout_summary(read_json_file(ev, kStepUnfinished));
+  }
+  for (const auto& [set, what] : {std::pair{"test_texture", "texture"}, std::pair{"test_instance", "instance"}}) {
+    const fs::path seq = corpus / sets.sets.at(set).front();
+    const fs::path shots = overlays / what, preds = out / ("predictions_" + std::string(what) + ".json");
+    steps.run(std::string("predict-") + what,
+              detail::concat("predict ", o.predict_frames, " frame", o.predict_frames == 1 ? "" : "s", " of the held-out ", what,
+                             ": keypoints and the 6D pose from the CAD points"),
+              {"predict", "--model", p(best), "--data", p(seq), "--frames", std::to_string(o.predict_frames), "--cad",
+               p(seq / "object.obj"), "--overlay", p(shots), "--out", p(preds)},
+              {shots, preds});
+  }
 
-  const auto ev = read_json_file(out / "eval.json", kStepUnfinished);
-  const auto& m = ev["overall"];
-  const auto& b = ev["baseline"]["overall"];
-  const double mae = m["mae_mm"].get<double>(), base = b["mae_mm"].get<double>();
-  const auto shots = pngs_in(overlays);
+  const auto shots = pngs_in(overlays / "texture");
   nlohmann::json summary{
       {"label_error_mm", {{"mean", truth["mean_mm"]}, {"max", truth["max_mm"]}}},
-      {"heldout", {{"mae_mm", mae}, {"under_2cm", m["under_2cm"]}, {"auc_10cm", m["auc_10cm"]}}},
-      {"baseline", {{"mae_mm", base}, {"under_2cm", b["under_2cm"]}, {"auc_10cm", b["auc_10cm"]}}},
-      {"beats_baseline", mae < base},
+      {"heldout_texture", heldout["texture"]},
+      {"heldout_instance", heldout["instance"]},
+      {"beats_baseline", heldout["texture"]["beats_baseline"]},
       {"artefacts",
-       {{"overlays", p(overlays)}, {"error_curve", p(out / "error_curve.png")}, {"eval", p(out / "eval.json")},
-        {"predictions", p(out / "predictions.json")}, {"model", p(model)}, {"labels", p(labels / "sequence")},
-        {"training_scan", p(train_scan)}, {"heldout_scan", p(heldout)}, {"logs", p(out / "logs")}}}};
+       {{"overlays", p(overlays)}, {"learning_curve", p(model / "learning_curve.png")},
+        {"error_curves", {p(out / "error_curve_texture.png"), p(out / "error_curve_instance.png")}},
+        {"eval", {p(out / "eval_texture.json"), p(out / "eval_instance.json")}}, {"model", p(best)},
+        {"labels", p(labels / "sequence")}, {"corpus", p(corpus)}, {"split", p(split)}, {"labelled_scan", p(scan)},
+        {"logs", p(out / "logs")}}}};
   write_json_file(out / "summary.json", summary);
   if (o.json) {
     std::printf("%s\n", summary.dump(2).c_str());
@@ -182,18 +241,15 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   std::printf("\n== results ==\n");
   std::printf("label error (triangulated vs synthetic truth): mean %.2f mm, max %.2f mm\n", truth["mean_mm"].get<double>(),
               truth["max_mm"].get<double>());
-  std::printf("held-out scan, trained model:        MAE %6.2f mm, <2cm %5.1f %%, AUC %.3f\n", mae,
-              100 * m["under_2cm"].get<double>(), m["auc_10cm"].get<double>());
-  std::printf("held-out scan, predict-the-mean:     MAE %6.2f mm, <2cm %5.1f %%, AUC %.3f\n", base,
-              100 * b["under_2cm"].get<double>(), b["auc_10cm"].get<double>());
-  std::printf("%s\n", mae < base ? "the model beats the baseline." : "the model does NOT beat the baseline (train longer: --steps).");
+  print_heldout("held-out texture (the training bottles on a board texture no training scan shows):", heldout["texture"]);
+  print_heldout("held-out instance (a bottle of another shape and glass, never seen in training):", heldout["instance"]);
   std::printf("\nopen first: %s (predicted keypoints: numbered circles; labels: white crosses; CAD points placed by the predicted pose)\n",
               shots.empty() ? p(overlays).c_str() : shots.front().string().c_str());
-  std::printf("then:       %s (cumulative 3D error curve)\n", p(out / "error_curve.png").c_str());
-  std::printf("also:       %s  %s  %s\n", p(out / "eval.json").c_str(), p(out / "predictions.json").c_str(),
-              p(out / "summary.json").c_str());
-  std::printf("            model %s, labels %s, scans %s, logs %s\n", p(model).c_str(), p(labels / "sequence").c_str(),
-              p(out / "scans").c_str(), p(out / "logs").c_str());
+  std::printf("then:       %s (training loss and validation errors against the step)\n", p(model / "learning_curve.png").c_str());
+  std::printf("            %s, %s (cumulative 3D error curves)\n", p(out / "error_curve_texture.png").c_str(),
+              p(out / "error_curve_instance.png").c_str());
+  std::printf("also:       %s; model %s, labels %s, corpus %s, logs %s\n", p(out / "summary.json").c_str(), p(best).c_str(),
+              p(labels / "sequence").c_str(), p(corpus).c_str(), p(out / "logs").c_str());
 }
 
 }  // namespace
@@ -204,9 +260,14 @@ void add_demo_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--out", o->out, "Demo folder (scans, labels, model, plots, overlays, logs)")
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // scripts/demo.sh gives demo/ first
   cmd->add_option("--config", o->config, "Training config")->check(CLI::ExistingFile);
-  cmd->add_option("--frames", o->frames, "Frames of the training scan")->check(CLI::Range(8, 2000));
-  cmd->add_option("--heldout-frames", o->heldout_frames, "Frames of the held-out scan")->check(CLI::Range(2, 2000));
-  cmd->add_option("--predict-frames", o->predict_frames, "Held-out frames to draw predictions on")->check(CLI::Range(1, 100));
+  cmd->add_option("--frames", o->frames, "Frames of the scan to label")->check(CLI::Range(8, 2000));
+  cmd->add_option("--instances", o->instances, "Bottle instances in the corpus (one is held out)")->check(CLI::Range(2, 100));
+  cmd->add_option("--textures", o->textures, "Board textures in the corpus (one held out for testing, one for validation)")
+      ->check(CLI::Range(3, 1000));
+  cmd->add_option("--poses", o->poses, "Object placements per texture")->check(CLI::Range(1, 20));
+  cmd->add_option("--corpus-frames", o->corpus_frames, "Stereo frames per corpus scan")->check(CLI::Range(2, 10000));
+  cmd->add_option("--width", o->width, "Corpus image width (the TOD camera's field of view)")->check(CLI::Range(160, 1280));
+  cmd->add_option("--predict-frames", o->predict_frames, "Frames of each held-out set to draw predictions on")->check(CLI::Range(1, 100));
   cmd->add_option("--steps", o->steps, "Training steps (default: the config's)")->check(CLI::Range(std::int64_t{1}, std::int64_t{1000000}));
   cmd->add_flag("--fresh", o->fresh, "Redo every step (ignore what an earlier run finished)");
   cmd->add_flag("--quiet", o->quiet, "Only the step lines and the results (the steps' output stays in the logs)");

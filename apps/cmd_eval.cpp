@@ -8,13 +8,14 @@
 #include "apps/progress.h"
 #include "apps/report.h"
 #include "keypose/checkpoint.h"
+#include "keypose/data/split.h"
 #include "keypose/evaluate.h"
 
 namespace kp::app {
 
 void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   struct Options {
-    std::string model, json, plot;
+    std::string model, json, plot, split, set = "test_texture";
     std::vector<std::string> data, baseline;
     int batch = 16;
     bool quiet = false;
@@ -22,7 +23,11 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   auto o = std::make_shared<Options>();
   auto* cmd = app.add_subcommand("eval", "Evaluate a model: 3D MAE, <2 cm, AUC, UV and disparity errors");
   cmd->add_option("--model", o->model, "Model folder from keypose train")->required()->check(CLI::ExistingDirectory);
-  cmd->add_option("--data", o->data, "TOD folders to evaluate on")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--data", o->data, "TOD folders to evaluate on (or --split)")->check(CLI::ExistingDirectory);
+  cmd->add_option("--split", o->split,
+                  "A split file: evaluates on its --set and scores the baseline from its 'train' set unless --baseline is given")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--set", o->set, "The split's set to evaluate: test_texture (default), test_instance, val or train");
   cmd->add_option("--json", o->json, "Write the metrics as JSON to this file");
   cmd->add_option("--plot", o->plot, "Write the cumulative 3D error curve as a PNG");
   cmd->add_option("--baseline", o->baseline, "Training folders: also score the predict-the-mean baseline")
@@ -30,9 +35,16 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--batch", o->batch, "Batch size")->check(CLI::Range(1, 1024));
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, &global] {
+    KP_REQUIRE(!o->data.empty() || !o->split.empty(), "eval: give the data with --data or --split");
+    std::vector<std::filesystem::path> folders(o->data.begin(), o->data.end()), baseline(o->baseline.begin(), o->baseline.end());
+    if (!o->split.empty()) {
+      const tod::Split split = tod::read_split(o->split);
+      if (folders.empty()) folders = tod::split_set(split, o->set, o->split);
+      if (baseline.empty()) baseline = tod::split_set(split, "train", o->split);
+    }
     Context ctx({global.device});
     LoadedModel m = load_model(ctx, o->model);
-    const tod::Dataset data = tod::read_dataset({o->data.begin(), o->data.end()});
+    const tod::Dataset data = tod::read_dataset(folders);
     for (const auto& p : data.problems) std::fprintf(stderr, "skipped: %s\n", p.c_str());
     Progress progress("eval", o->quiet);
     const EvalReport r = evaluate(ctx, *m.model, data, m.info.config, o->batch, [&](std::size_t done, std::size_t total) {
@@ -42,8 +54,8 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     print_report(r, detail::concat("model ", o->model, " (step ", m.info.step, ")").c_str());
     nlohmann::json j = report_json(r);
     std::optional<EvalReport> b;
-    if (!o->baseline.empty()) {
-      const tod::Dataset train = tod::read_dataset({o->baseline.begin(), o->baseline.end()});
+    if (!baseline.empty()) {
+      const tod::Dataset train = tod::read_dataset(baseline);
       b = evaluate_mean_baseline(train, data, m.info.config, m.info.spec.num_kp);
       print_report(*b, "\npredict-the-mean baseline:");
       j["baseline"] = report_json(*b);

@@ -8,7 +8,9 @@
 #include "apps/commands.h"
 #include "apps/progress.h"
 #include "engine/error.h"
+#include "synth/corpus.h"
 #include "synth/scan.h"
+#include "synth/texture.h"
 
 namespace kp::app {
 
@@ -28,7 +30,7 @@ void add_scan_options(CLI::App* cmd, SynthOptions& o) {
   cmd->add_option("--radius", s.params.radius, "Object radius, m (default per object)");
   cmd->add_option("--height", s.params.height, "Object height, m (default per object)");
   cmd->add_option("--wall", s.params.wall, "Glass wall thickness, m (default per object)");
-  cmd->add_option("--texture", s.texture, "Board texture: pebbles, wood, fabric, noise, checker, or an image file");
+  cmd->add_option("--texture", s.texture, "Board texture: pebbles, wood, fabric, noise, checker, stripes, blobs, or an image file");
   cmd->add_option("--frames", s.trajectory.frames, "Frames in the scan")->check(CLI::Range(1, 100000));
   cmd->add_option("--seed", s.seed, "Seed: the same seed gives the same scan");
   cmd->add_option("--board", o.board, "Board YAML (default: 8 tag36h11 tags along the borders)")->check(CLI::ExistingFile);
@@ -45,21 +47,79 @@ void add_scan_options(CLI::App* cmd, SynthOptions& o) {
   cmd->add_option("--threads", s.threads, "Render threads (default: one per core)");
 }
 
-void apply_camera(SynthOptions& o) {
-  auto& c = o.scan.camera;
-  if (o.width > 0 || o.height > 0) {
+// --width / --image-height / --fx / --baseline on the TOD camera.
+void apply_camera_options(tod::CameraModel& c, int width, int height, double fx, double baseline) {
+  if (width > 0 || height > 0) {
     // Another resolution keeps the horizontal field of view (width given) and a central principal point.
-    const double scale = o.width > 0 ? static_cast<double>(o.width) / c.resx : static_cast<double>(o.height) / c.resy;
+    const double scale = width > 0 ? static_cast<double>(width) / c.resx : static_cast<double>(height) / c.resy;
     c.fx *= scale;
     c.fy *= scale;
-    c.resx = o.width > 0 ? o.width : static_cast<int>(std::lround(c.resx * scale));
-    c.resy = o.height > 0 ? o.height : static_cast<int>(std::lround(c.resy * scale));
+    c.resx = width > 0 ? width : static_cast<int>(std::lround(c.resx * scale));
+    c.resy = height > 0 ? height : static_cast<int>(std::lround(c.resy * scale));
     c.cx = (c.resx - 1) / 2.0;
     c.cy = (c.resy - 1) / 2.0;
   }
-  if (o.fx > 0) c.fx = c.fy = o.fx;
-  if (o.baseline > 0) c.baseline = o.baseline;
+  if (fx > 0) c.fx = c.fy = fx;
+  if (baseline > 0) c.baseline = baseline;
+}
+
+void apply_camera(SynthOptions& o) {
+  apply_camera_options(o.scan.camera, o.width, o.height, o.fx, o.baseline);
   if (!o.board.empty()) o.scan.board = read_board(o.board);
+}
+
+void add_corpus_command(CLI::App* synth) {
+  struct Options {
+    synth::CorpusOptions corpus;
+    std::string objects = "bottle,cup,mug,ball";
+    int width = 0, height = 0;
+    bool quiet = false, json = false;
+  };
+  auto o = std::make_shared<Options>();
+  auto& c = o->corpus;
+  auto* cmd = synth->add_subcommand("corpus", "Render a training corpus: many instances, textures, poses and scenes, with a split file");
+  cmd->add_option("--out", c.out, "Corpus folder (<object>_<i>/texture_<j>_pose_<k>/, objects/, textures/, split.json)")->required();
+  cmd->add_option("--objects", o->objects, "Comma-separated object kinds (ball, bottle, cup, mug)");
+  cmd->add_option("--instances", c.instances, "Instances per object, each with its own shape and glass")->check(CLI::Range(1, 100));
+  cmd->add_option("--textures", c.textures, "Procedural board textures (families with parameters drawn per texture)")->check(CLI::Range(0, 1000));
+  cmd->add_option("--texture-images", c.texture_images, "More board textures from image files")->check(CLI::ExistingFile);
+  cmd->add_option("--poses", c.poses, "Object placements per texture (the dataset has 2)")->check(CLI::Range(1, 20));
+  cmd->add_option("--frames", c.frames, "Stereo frames per scan")->check(CLI::Range(2, 10000));
+  cmd->add_option("--test-textures", c.test_textures, "Textures held out for testing (instance level)");
+  cmd->add_option("--val-textures", c.val_textures, "Textures held out for choosing the checkpoint");
+  cmd->add_option("--heldout-instances", c.heldout_instances, "Instances per object held out for testing (category level)");
+  cmd->add_option("--max-distractors", c.max_distractors, "Most opaque clutter objects per scan")->check(CLI::Range(0, 8));
+  cmd->add_option("--seed", c.seed, "Seed: the same seed and options give the same corpus");
+  cmd->add_option("--width", o->width, "Image width (default 1280, the TOD camera; 640 renders 4x faster)");
+  cmd->add_option("--image-height", o->height, "Image height (default: the TOD aspect)");
+  cmd->add_option("--threads", c.threads, "Render threads (default: one per core)");
+  cmd->add_flag("--overwrite", c.overwrite, "Start again: remove what the folder holds");
+  cmd->add_flag("--quiet", o->quiet, "No progress output");
+  cmd->add_flag("--json", o->json, "Print a JSON summary");
+  cmd->callback([o] {
+    auto& c = o->corpus;
+    c.objects.clear();
+    for (std::size_t a = 0; a <= o->objects.size();) {
+      const std::size_t b = std::min(o->objects.find(',', a), o->objects.size());
+      if (b > a) c.objects.push_back(o->objects.substr(a, b - a));
+      a = b + 1;
+    }
+    apply_camera_options(c.camera, o->width, o->height, 0, 0);
+    Progress progress("corpus", o->quiet);
+    c.progress = [&](int done, int total, const std::string& scan) { progress.update(done, total, scan); };
+    const synth::CorpusResult r = synth::make_corpus(c);
+    progress.finish(detail::concat(r.scans, " scans (", r.rendered, " rendered, ", r.reused, " already there), ", r.frames,
+                                   " frames in ", r.seconds, " s"));
+    if (o->json) {
+      std::printf("%s\n", nlohmann::json{{"out", c.out.string()}, {"scans", r.scans}, {"rendered", r.rendered}, {"reused", r.reused},
+                                         {"frames", r.frames}, {"seconds", r.seconds}, {"split", r.split.string()}}
+                              .dump(2)
+                              .c_str());
+    } else {
+      std::printf("%s: %d scans, %d frames (%d rendered now, %d from an earlier run); split: %s\n", c.out.string().c_str(),
+                  r.scans, r.frames, r.rendered, r.reused, r.split.string().c_str());
+    }
+  });
 }
 
 }  // namespace
@@ -67,7 +127,8 @@ void apply_camera(SynthOptions& o) {
 void add_synth_command(CLI::App& app) {
   auto o = std::make_shared<SynthOptions>();
   auto* cmd = app.add_subcommand("synth", "Render a synthetic stereo scan of a glass object on an AprilTag board (TOD folder)");
-  cmd->add_option("--out", o->scan.out, "Output folder (a TOD sequence folder)")->required();
+  cmd->add_option("--out", o->scan.out, "Output folder (a TOD sequence folder)");
+  add_corpus_command(cmd);
   add_scan_options(cmd, *o);
   cmd->add_option("--clicks", o->scan.click_views, "Views with simulated keypoint clicks (clicks.json)");
   cmd->add_option("--click-noise", o->scan.click_noise, "Pixel noise of the simulated clicks (sd)");
@@ -76,7 +137,9 @@ void add_synth_command(CLI::App& app) {
   cmd->add_flag("--overwrite", o->scan.overwrite, "Replace an existing output folder");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->add_flag("--json", o->json, "Print a JSON summary");
-  cmd->callback([o] {
+  cmd->callback([o, cmd] {
+    if (cmd->got_subcommand("corpus")) return;
+    KP_REQUIRE(!o->scan.out.empty(), "synth: --out is required (or use `keypose synth corpus`)");
     apply_camera(*o);
     o->scan.depth = !o->no_depth;
     Progress progress("synth", o->quiet);

@@ -4,17 +4,21 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/learning_curve.h"
 #include "apps/progress.h"
 #include "apps/report.h"
+#include "keypose/data/split.h"
 #include "keypose/trainer.h"
 
 namespace kp::app {
+
+namespace fs = std::filesystem;
 
 void add_train_command(CLI::App& app, const GlobalOptions& global) {
   struct Options {
     std::string config;
     std::vector<std::string> data, val;
-    std::string out;
+    std::string out, split;
     bool resume = false, quiet = false, json = false, no_tune = false;
     std::int64_t steps = -1, val_every = 0;
     std::uint64_t seed = 1;
@@ -23,7 +27,11 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
   auto o = std::make_shared<Options>();
   auto* cmd = app.add_subcommand("train", "Train a KeyPose model");
   cmd->add_option("--config", o->config, "Training config YAML (reference keys)")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--data", o->data, "Training TOD folders")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--data", o->data, "Training TOD folders (or --split)")->check(CLI::ExistingDirectory);
+  cmd->add_option("--split", o->split,
+                  "A split file (keypose synth corpus writes split.json): trains on its 'train' set (plus any --data) and "
+                  "validates on its 'val' set unless --val is given")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--out", o->out, "Model folder (checkpoints, model.json, train_log.jsonl)")->required();
   cmd->add_option("--val", o->val, "Validation TOD folders (a held-out texture, say)")->check(CLI::ExistingDirectory);
   cmd->add_flag("--resume", o->resume, "Continue from the checkpoint in --out");
@@ -39,12 +47,19 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->add_flag("--json", o->json, "Print the final result as JSON");
   cmd->callback([o, &global] {
+    KP_REQUIRE(!o->data.empty() || !o->split.empty(), "train: give the training data with --data or --split");
     const LoadedConfig cfg = load_config(o->config);
     for (const auto& w : cfg.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
     Context ctx({global.device});
     TrainOptions t;
     t.data.assign(o->data.begin(), o->data.end());
     t.val.assign(o->val.begin(), o->val.end());
+    if (!o->split.empty()) {
+      const tod::Split split = tod::read_split(o->split);
+      const auto train = tod::split_set(split, "train", o->split);
+      t.data.insert(t.data.begin(), train.begin(), train.end());  // --data adds to the split's train set
+      if (t.val.empty() && split.sets.count("val") && !split.sets.at("val").empty()) t.val = tod::split_set(split, "val", o->split);
+    }
     t.out = o->out;
     t.resume = o->resume;
     t.steps = o->steps;
@@ -69,16 +84,25 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
                     static_cast<long long>(step), r.overall.mae_mm, 100 * r.overall.under_2cm, r.overall.auc_10cm,
                     r.overall.uv_px, r.overall.disparity_px);
       progress.note(d);
+      plot_learning_curve(fs::path(o->out) / "train_log.jsonl", fs::path(o->out) / "learning_curve.png");
     };
     const TrainResult res = train(ctx, cfg.config, t, cb);
     progress.finish(detail::concat("step ", res.steps, ", loss ", res.final_loss));
+    const fs::path curve = fs::path(o->out) / "learning_curve.png";
+    const bool plotted = plot_learning_curve(fs::path(o->out) / "train_log.jsonl", curve);
     if (o->json) {
       nlohmann::json j{{"steps", res.steps}, {"final_loss", res.final_loss}, {"model", o->out}};
       if (res.validation) j["validation"] = report_json(*res.validation);
+      if (res.best_step >= 0) j["best"] = {{"step", res.best_step}, {"mae_mm", res.best_mae_mm}, {"model", (fs::path(o->out) / "best").string()}};
+      if (plotted) j["learning_curve"] = curve.string();
       std::printf("%s\n", j.dump(2).c_str());
     } else {
       if (res.validation) print_report(*res.validation, "\nvalidation:");
       std::printf("model: %s (model.safetensors, model.json)\n", o->out.c_str());
+      if (res.best_step >= 0)
+        std::printf("best validation MAE %.2f mm at step %lld: %s\n", res.best_mae_mm, static_cast<long long>(res.best_step),
+                    (fs::path(o->out) / "best").string().c_str());
+      if (plotted) std::printf("learning curve: %s\n", curve.string().c_str());
     }
   });
 }

@@ -1,25 +1,55 @@
-# A small KeyPose for CPUs (lavapipe) and quick experiments: 16 channels, 5 dilated layers,
-# 96x64 crops, the integral head. Trains in minutes on 2 cores; not for accuracy records.
+# The CPU recipe: a small KeyPose that trains in minutes on 2 cores under lavapipe, for the demo
+# and quick experiments on a synthetic corpus (keypose synth corpus). 16 channels, 6 dilated
+# layers, the integral head.
+#
+# Geometry. The model camera is the paper's at half resolution (378x212, fx 200): a 96x80 crop
+# covers what 192x160 covers at fx 400. The corpus's robot paths (0.35-1.05 m from the keypoints)
+# give disparities of 23-66 px at fx 200 (5-95 %: 24-60); the right crop's offset of 42 centres that
+# range, so the shift the network must match is at most +-24 px, inside its +-32 px receptive
+# field, and both crops hold the whole bottle at either end (`keypose data inspect CORPUS --show
+# OUT.png --config configs/small_cpu.yaml` draws the crops). Dither 10 px keeps the top and
+# bottom keypoints inside the 80 px height.
+#
+# Schedule. No projection loss: at this budget (under 1k steps) it only adds noise, and switched
+# on at steps 100-200 it sent the held-out error to 300-2500 mm before recovering (BENCHMARKS.md,
+# "Accuracy"). head_init 0.01 starts the predictions at the mean target; a constant learning rate
+# of 0.001 then a linear decay (0.003 diverged on the corpus); batch-norm momentum 0.95 so the
+# running statistics that validation uses follow a short run.
+#
+# Augmentation: the reference's operations and order (keypose/data/augment.h). Deviations, for
+# this budget: blur sigma 0.5-1.0 px instead of 1-4 (half the resolution, and the corpus already
+# renders lens blur 0.35-1 px); occluders up to half the reference's size (occ_fraction 0.1).
+#
+# What it reaches, on the demo's corpus (keypose demo; BENCHMARKS.md, "Accuracy"), in 9 minutes of
+# training at about 14 samples/s on 2 cores under lavapipe: held-out texture 3D MAE 77 mm (the
+# predict-the-mean baseline 176 mm), disparity error 4.2 px (9.7), image error 3.36 px (3.29);
+# held-out instance 71 mm (180), 3.4 px (9.9), 3.32 px (3.71).
 batch_size: 8
-steps: 400
-learning_rate: [200, 400, 0.003, 0.001, 0.0003]
+steps: 900
+learning_rate: [450, 900, 0.001, 0.0003, 0.00005]
+model_camera: [378, 212, 200]
 model_params:
-  batchnorm: [0.99, 1.0e-5, False]
+  batchnorm: [0.95, 1.0e-5, False]
   num_filters: 16
   dilations: [1, 2, 4, 8, 16, 1]
   use_regress: False
   use_stereo: True
-  crop: [96, 64, 30]
+  crop: [96, 80, 42]
+  head_init: 0.01
   loss_kp: 1.0
   loss_kp_step: [0, 20]
-  loss_proj: 2.5
-  loss_proj_step: [100, 200]
+  loss_proj: 0.0
+  loss_proj_step: [5000, 10000]
   loss_prob: 0.001
   loss_reg: 0.01
   sym: [0]
   rot: [5, 0, 0]
-  occ_fraction: 0.2
+  occ_fraction: 0.1
   noise: 4.0
   gamma: [0.8, 1.2]
-  blur: [1.0, 2.0]
-  dither: 12
+  blur: [0.5, 1.0]
+  hue: 0.1
+  saturation: [0.6, 1.2]
+  contrast: [0.7, 1.2]
+  brightness: 32.0
+  dither: 10

@@ -28,11 +28,12 @@ add_library(keypose_data STATIC
   data/loader.cpp
   data/model_camera.cpp
   data/sample.cpp
+  data/split.cpp
   data/targets.cpp
   data/tod_io.cpp
 )
 target_include_directories(keypose_data PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(keypose_data PUBLIC protobuf::libprotobuf ${OpenCV_LIBS} Eigen3::Eigen yaml-cpp Threads::Threads)
+target_link_libraries(keypose_data PUBLIC protobuf::libprotobuf ${OpenCV_LIBS} Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)
 # engine/error.h only (no Vulkan): labeling and synth use this library without the engine.
 target_compile_options(keypose_data PRIVATE -Wno-deprecated-declarations)
 

@@ -26,6 +26,7 @@ ModelSpec model_spec(const TrainConfig& c, int num_kp) {
   s.crop_width = m.crop_width;
   s.crop_height = m.crop_height;
   s.crop_offset = m.crop_offset;
+  s.head_init = static_cast<float>(m.head_init);
   return s;
 }
 
@@ -37,7 +38,13 @@ KeyPoseModel::KeyPoseModel(Context& ctx, const ModelSpec& spec, std::uint64_t se
                   nn::BatchNorm2d(ctx, name + ".bn", cout, spec.bn_scale, spec.bn_momentum, spec.bn_eps)};
   };
   auto out_conv = [&](const std::string& name, std::int64_t cin, std::int64_t cout, int k) {
-    return ConvBn{name, nn::Conv2d(ctx, name + ".conv", cin, cout, k, 1, true, rng), std::nullopt};
+    ConvBn c{name, nn::Conv2d(ctx, name + ".conv", cin, cout, k, 1, true, rng), std::nullopt};
+    if (spec.head_init != 1) {  // small output weights: the first predictions are the mean target the bias holds
+      std::vector<float> w = c.conv.weight->value.download();
+      for (auto& v : w) v *= spec.head_init;
+      c.conv.weight->value.upload(w);
+    }
+    return c;
   };
   std::int64_t cin = spec.fusion == Fusion::early ? 6 : 3;
   for (std::size_t i = 0; i < spec.dilations.size(); ++i) {

@@ -35,6 +35,7 @@ struct ModelSpec {
   bool bn_scale = false;
   int crop_width = 180, crop_height = 120, crop_offset = 30;
   int head_channels = 64;
+  float head_init = 1;  // scale of the output convolutions' initial weights (training from scratch only)
 };
 
 ModelSpec model_spec(const TrainConfig& config, int num_kp);

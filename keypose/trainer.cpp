@@ -7,6 +7,7 @@
 #include "engine/error.h"
 #include "keypose/batch_tensors.h"
 #include "keypose/checkpoint.h"
+#include "keypose/data/atomic_file.h"
 #include "keypose/data/targets.h"
 #include "keypose/loss.h"
 
@@ -44,6 +45,18 @@ double mean(const std::vector<float>& v) {
   double s = 0;
   for (float x : v) s += x;
   return v.empty() ? 0 : s / static_cast<double>(v.size());
+}
+
+// The best checkpoint so far (<out>/best/best.json), if any.
+std::optional<std::pair<std::int64_t, double>> read_best(const fs::path& out) {
+  std::ifstream in(out / "best" / "best.json");
+  if (!in) return std::nullopt;
+  try {
+    const auto j = nlohmann::json::parse(in);
+    return std::pair{j.at("step").get<std::int64_t>(), j.at("mae_mm").get<double>()};
+  } catch (const nlohmann::json::exception&) {
+    return std::nullopt;  // a damaged record: the next validation writes a new one
+  }
 }
 
 void log_line(const fs::path& out, const nlohmann::json& j) {
@@ -121,11 +134,26 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   std::int64_t window_steps = 0;
   double rate = 0;
   auto save = [&](std::int64_t step) { save_checkpoint(o.out, model, &adam, {step, config, spec}); };
+  if (const auto best = o.resume ? read_best(o.out) : std::nullopt) std::tie(result.best_step, result.best_mae_mm) = *best;
+  if (val && !resumed) {
+    const EvalReport base = evaluate_mean_baseline(data, *val, config, num_kp, o.val_crops);
+    log_line(o.out, {{"step", 0}, {"baseline", report_json(base)}});
+  }
   auto validate = [&](std::int64_t step) {
     if (!val) return;
     EvalReport r = evaluate(ctx, model, *val, config, config.batch_size, {}, o.val_crops);
     log_line(o.out, {{"step", step}, {"validation", report_json(r)}});
     if (cb.validation) cb.validation(step, r);
+    if (result.best_step < 0 || r.overall.mae_mm < result.best_mae_mm) {
+      result.best_step = step;
+      result.best_mae_mm = r.overall.mae_mm;
+      // Weights only (no optimizer state): the best model is for evaluating, not for resuming.
+      save_checkpoint(o.out / "best", model, nullptr, {step, config, spec});
+      const std::string text =
+          nlohmann::json{{"step", step}, {"mae_mm", r.overall.mae_mm}, {"uv_px", r.overall.uv_px},
+                         {"disparity_px", r.overall.disparity_px}}.dump(2) + "\n";
+      write_atomically(o.out / "best" / "best.json", [&](std::ostream& f) { f << text; });
+    }
     result.validation = std::move(r);
   };
 

@@ -4,6 +4,9 @@
 // ramps, loss_reg (weight decay = loss_reg * 1e-3 on conv kernels: 1e-5 for the reference's
 // 0.01). Adam: beta 0.9 / 0.999, epsilon 1e-8, each gradient tensor clipped to norm 5.
 // A batch depends only on (seed, step), so a resumed run continues exactly as an unbroken one.
+// With validation data the run also keeps the checkpoint of the best validation MAE in
+// <out>/best/ (best.json says which step), and logs the predict-the-mean baseline on the
+// validation data once, so the learning curve can show the line a model must get under.
 #pragma once
 
 #include <filesystem>
@@ -47,6 +50,8 @@ struct TrainResult {
   std::int64_t steps = 0;
   double final_loss = 0;
   std::optional<EvalReport> validation;
+  std::int64_t best_step = -1;  // the step of <out>/best/, -1 without validation
+  double best_mae_mm = 0;
 };
 
 TrainResult train(Context& ctx, const TrainConfig& config, const TrainOptions& options, const TrainCallbacks& cb = {});

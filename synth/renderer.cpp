@@ -67,6 +67,76 @@ struct Tracer {
     return false;
   }
 
+  // The nearest clutter object along the ray: its parameter, normal and albedo.
+  double hit_distractor(const Ray& r, V3& normal, V3& albedo) const {
+    double best = 1e9;
+    for (const auto& d : s.distractors) {
+      double t = 1e9;
+      V3 n;
+      const V3 o = r.o - d.centre;
+      switch (d.kind) {
+        case Distractor::Kind::sphere: {
+          const double rad = d.half.x(), b = o.dot(r.d), c = o.squaredNorm() - rad * rad, disc = b * b - c;
+          if (disc < 0) break;
+          const double t0 = -b - std::sqrt(disc);
+          if (t0 > 1e-6) {
+            t = t0;
+            n = (o + t0 * r.d).normalized();
+          }
+          break;
+        }
+        case Distractor::Kind::box: {
+          double t0 = -1e9, t1 = 1e9;
+          int axis = 0;
+          for (int i = 0; i < 3; ++i) {
+            const double inv = 1.0 / r.d[i];
+            double a = (-d.half[i] - o[i]) * inv, b = (d.half[i] - o[i]) * inv;
+            if (a > b) std::swap(a, b);
+            if (a > t0) {
+              t0 = a;
+              axis = i;
+            }
+            t1 = std::min(t1, b);
+          }
+          if (t0 <= t1 && t0 > 1e-6) {
+            t = t0;
+            n = V3::Zero();
+            n[axis] = r.d[axis] > 0 ? -1 : 1;
+          }
+          break;
+        }
+        case Distractor::Kind::cylinder: {  // upright, capped
+          const double rad = d.half.x(), hh = d.half.z();
+          const double a = r.d.x() * r.d.x() + r.d.y() * r.d.y(), b = o.x() * r.d.x() + o.y() * r.d.y(),
+                       c = o.x() * o.x() + o.y() * o.y() - rad * rad;
+          if (a > 1e-12 && b * b - a * c >= 0) {
+            const double t0 = (-b - std::sqrt(b * b - a * c)) / a;
+            const double z = o.z() + t0 * r.d.z();
+            if (t0 > 1e-6 && std::abs(z) <= hh) {
+              t = t0;
+              n = V3(o.x() + t0 * r.d.x(), o.y() + t0 * r.d.y(), 0).normalized();
+            }
+          }
+          if (std::abs(r.d.z()) > 1e-12) {
+            const double tc = ((r.d.z() < 0 ? hh : -hh) - o.z()) / r.d.z();
+            const V3 q = o + tc * r.d;
+            if (tc > 1e-6 && tc < t && q.x() * q.x() + q.y() * q.y() <= rad * rad) {
+              t = tc;
+              n = V3(0, 0, r.d.z() < 0 ? 1 : -1);
+            }
+          }
+          break;
+        }
+      }
+      if (t < best) {
+        best = t;
+        normal = n;
+        albedo = d.colour;
+      }
+    }
+    return best;
+  }
+
   // The room around the table: walls at x = +-1.0 m, y = +0.45 m (behind the board as first seen)
   // and y = -1.2 m; what a ray meets past them is the ceiling light.
   static constexpr double kWallX = 1.0, kWallBack = 0.45, kWallFront = -1.2;
@@ -77,7 +147,7 @@ struct Tracer {
         const V3 p = r.o + t * r.d;
         if (p.z() >= -1e-6) {
           best = t;
-          albedo = colour * (0.78 + 0.22 * std::exp(-p.z()));  // darker towards the ceiling
+          albedo = colour.cwiseProduct(s.wall_tint) * (0.78 + 0.22 * std::exp(-p.z()));  // darker towards the ceiling
         }
       }
     };
@@ -140,7 +210,7 @@ struct Tracer {
       double u = std::fmod(p.x() + 1000 * tile, tile) / 0.001, v = std::fmod(p.y() + 1000 * tile, tile) / 0.001;
       albedo = texel(s.table, u, v);
     }
-    const double lit = 0.62 + 0.38 * std::max(0.0, light.z()) * shadow(p);
+    const double lit = s.ambient + s.light_strength * std::max(0.0, light.z()) * shadow(p);
     return albedo * lit;
   }
 
@@ -151,8 +221,13 @@ struct Tracer {
     const bool obj = depth < 10 && hit_object(r, t_obj, p_obj);
     double t_plane = r.d.z() < -1e-9 ? -r.o.z() / r.d.z() : 1e9;
     if (t_plane < 0) t_plane = 1e9;
+    V3 dn, dalbedo;
+    const double t_dis = s.distractors.empty() ? 1e9 : hit_distractor(r, dn, dalbedo);
     V3 c;
-    if (obj && t_obj < t_plane) {
+    if (t_dis < 1e9 && t_dis < t_plane && (!obj || t_dis < t_obj)) {
+      c = dalbedo * (s.ambient + s.light_strength * std::max(0.0, dn.dot(light)));
+      t_obj = std::min(t_obj, t_dis);  // for the absorption below when seen through the glass
+    } else if (obj && t_obj < t_plane) {
       const V3 n_obj = s.shape.normal(p_obj);
       const V3 n = s.object_to_world.topLeftCorner<3, 3>() * n_obj;
       const V3 p = r.o + t_obj * r.d;
@@ -201,7 +276,10 @@ struct Tracer {
     if (object) cos_obj = std::abs(r.d.dot(s.object_to_world.topLeftCorner<3, 3>() * s.shape.normal(p_obj)));
     double t_plane = r.d.z() < -1e-9 ? -r.o.z() / r.d.z() : 1e9;
     if (t_plane < 0) t_plane = 1e9;
-    const double t = std::min({object ? t_obj : 1e9, t_plane, hit_wall(r, wall)});
+    V3 dn, dalbedo;
+    const double t_dis = s.distractors.empty() ? 1e9 : hit_distractor(r, dn, dalbedo);
+    if (object && t_dis < t_obj) object = false;
+    const double t = std::min({object ? t_obj : 1e9, t_plane, hit_wall(r, wall), t_dis});
     return t >= 1e9 ? -1 : t;
   }
 };
@@ -228,10 +306,12 @@ RenderResult render(const Scene& scene, const View& view, const RenderOptions& o
       V3 p_obj;
       if (tr.hit_object(ray, t_obj, p_obj)) {
         double t_plane = dir.z() < 0 ? -origin.z() / dir.z() : 1e9;
+        V3 dn, dalbedo;
+        if (!scene.distractors.empty()) t_plane = std::min(t_plane, tr.hit_distractor(ray, dn, dalbedo));
         if (t_obj < t_plane) out.mask.at<uchar>(y, x) = 255;
       }
       if (opt.image) {
-        const V3 c = tr.trace(ray, 0, false);
+        const V3 c = scene.exposure * tr.trace(ray, 0, false);
         radiance.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()));
       }
       if (opt.depth != DepthKind::none) {

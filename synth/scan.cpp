@@ -62,16 +62,52 @@ int tags_visible(const Board& b, const tod::CameraModel& c, const Eigen::Matrix4
   return n;
 }
 
+// Clutter on the board's texture, 9-16 cm from the object and low enough (2-5 cm) that it seldom
+// hides the object from the robot's elevations.
+void place_distractors(Scene& scene, int count, std::uint64_t seed) {
+  std::mt19937_64 rng(seed * 2654435761ull + 99);
+  std::uniform_real_distribution<double> u(0, 1);
+  const V3 object = scene.object_to_world.topRightCorner<3, 1>();
+  const auto& r = scene.board.texture_region;
+  for (int i = 0, tries = 0; i < count && tries < 200; ++tries) {
+    Distractor d;
+    d.kind = static_cast<Distractor::Kind>(static_cast<int>(u(rng) * 3) % 3);
+    const double size = 0.012 + 0.013 * u(rng), height = 0.01 + 0.015 * u(rng);
+    d.half = d.kind == Distractor::Kind::sphere ? V3::Constant(size) : V3(size, size * (0.6 + 0.8 * u(rng)), height);
+    const double ang = 2 * M_PI * u(rng), dist = 0.09 + 0.07 * u(rng);
+    d.centre = V3(object.x() + dist * std::cos(ang), object.y() + dist * std::sin(ang),
+                  d.kind == Distractor::Kind::sphere ? size : height);
+    const double reach = d.half.head<2>().norm();
+    if (d.centre.x() - reach < r[0] || d.centre.x() + reach > r[2] || d.centre.y() - reach < r[1] || d.centre.y() + reach > r[3])
+      continue;
+    bool clear = true;
+    for (const auto& e : scene.distractors) clear = clear && (e.centre - d.centre).head<2>().norm() > reach + e.half.head<2>().norm();
+    if (!clear) continue;
+    const double grey = 40 + 180 * u(rng);
+    d.colour = V3(grey * (0.5 + u(rng)), grey * (0.5 + u(rng)), grey * (0.5 + u(rng))).cwiseMin(250);
+    scene.distractors.push_back(d);
+    ++i;
+  }
+}
+
 Setup prepare(const ScanOptions& o) {
   validate_board(o.board, "board");
   Setup s;
   s.scene.board = o.board;
   s.scene.metres_per_pixel = 0.0005;
-  s.scene.board_image = Scene::print_board(o.board, o.texture, o.seed, s.scene.metres_per_pixel);
-  s.scene.table = make_texture("noise", 512, 512, o.seed + 101);
-  // A pale table: blend the noise towards light grey.
-  s.scene.table.convertTo(s.scene.table, -1, 0.08, 196);
+  s.scene.board_image = Scene::print_board(o.board, o.texture, o.texture_seed ? o.texture_seed : o.seed, s.scene.metres_per_pixel);
+  const SceneLook& look = o.look;
+  s.scene.table = make_texture(look.table_texture, 512, 512, o.seed + 101);
+  // A pale table: blend the texture towards a grey level.
+  s.scene.table.convertTo(s.scene.table, -1, look.table_contrast, look.table_level);
   s.scene.shape = Shape(object_kind(o.object), o.params);
+  s.scene.light = look.light;
+  s.scene.ambient = look.ambient;
+  s.scene.light_strength = look.light_strength;
+  s.scene.exposure = look.exposure;
+  s.scene.ior = look.ior;
+  s.scene.absorption = look.absorption;
+  s.scene.wall_tint = look.wall_tint;
   std::mt19937_64 rng(o.seed * 31 + 7);
   std::uniform_real_distribution<double> u(0, 1);
   const auto& r = o.board.texture_region;
@@ -82,6 +118,7 @@ Setup prepare(const ScanOptions& o) {
   t.topRightCorner<3, 1>() = V3((r[0] + r[2]) / 2 + 0.02 * (u(rng) - 0.5), (r[1] + r[3]) / 2 + 0.02 * (u(rng) - 0.5),
                                s.scene.shape.kind() == ObjectKind::ball ? s.scene.shape.params().radius : bottom);
   s.scene.object_to_world = t;
+  place_distractors(s.scene, look.distractors, o.seed);
   for (const auto& k : s.scene.shape.keypoints()) s.keypoints.push_back(tod::apply(t, k));
   const V3 centre = tod::apply(t, V3::Zero());
   s.poses = robot_trajectory(o.trajectory, o.seed, V3(centre.x(), centre.y(), 0.02));
@@ -90,7 +127,7 @@ Setup prepare(const ScanOptions& o) {
     s.tags_seen.push_back(tags_visible(o.board, o.camera, p));
     best = std::max(best, s.tags_seen.back());
   }
-  KP_REQUIRE(best >= 3, "synth: the trajectory never sees 3 tags of the board at once (best ", best,
+  KP_REQUIRE(best >= 3 || !o.require_tags, "synth: the trajectory never sees 3 tags of the board at once (best ", best,
              " of ", o.board.tags.size(), "); move the camera farther (--max-distance), lower the elevation range, "
              "or use a board whose tags fit in the ", o.camera.resx, "x", o.camera.resy, " view");
   return s;
@@ -170,8 +207,10 @@ StereoRender render_stereo(const ScanOptions& o, const Setup& s, std::size_t i, 
       const V3 shift = f * (b - a);
       pose.topRightCorner<3, 1>() -= pose.topLeftCorner<3, 3>() * shift;
     }
-    const RenderResult l = render(scene, {o.camera, pose}, {});
-    const RenderResult r = render(scene, {o.camera, tod::right_from_left(pose, o.camera.baseline)}, {});
+    RenderOptions ro;
+    ro.lens_blur = o.look.lens_blur;
+    const RenderResult l = render(scene, {o.camera, pose}, ro);
+    const RenderResult r = render(scene, {o.camera, tod::right_from_left(pose, o.camera.baseline)}, ro);
     cv::Mat fl, fr;
     l.image.convertTo(fl, CV_32FC3);
     r.image.convertTo(fr, CV_32FC3);
@@ -324,6 +363,9 @@ ScanResult make_scan(const ScanOptions& o) {
                        {"object", o.object},
                        {"texture", o.texture},
                        {"seed", o.seed},
+                       {"texture_seed", o.texture_seed ? o.texture_seed : o.seed},
+                       {"object_params", {{"radius", s.scene.shape.params().radius}, {"height", s.scene.shape.params().height},
+                                          {"wall", s.scene.shape.params().wall}}},
                        {"object_to_world", flat(s.scene.object_to_world)},
                        {"frames", nlohmann::json::array()}};
   for (const auto& k : s.keypoints) truth["keypoints_world"].push_back({k.x(), k.y(), k.z()});

@@ -34,17 +34,35 @@ struct DepthCamera {
   Eigen::Vector3d offset{0.03, -0.05, 0.0};
 };
 
+// How the capture looks, beyond the board and object: light, exposure, the glass, the room and
+// clutter. The defaults are the scene `keypose synth` has always rendered.
+struct SceneLook {
+  Eigen::Vector3d light{0.35, -0.45, 0.82};  // direction towards the light
+  double ambient = 0.62, light_strength = 0.38;
+  double exposure = 1.0;
+  double ior = 1.5;
+  Eigen::Vector3d absorption{1.5, 0.6, 1.2};  // per metre, B G R: the glass tint
+  Eigen::Vector3d wall_tint{1, 1, 1};
+  std::string table_texture = "noise";  // the table around the board (texture.h names)
+  double table_contrast = 0.08, table_level = 196;  // the table texture blended towards a grey level
+  double lens_blur = 0.6;  // px sigma
+  int distractors = 0;     // opaque clutter objects on the board, away from the object
+};
+
 struct ScanOptions {
   std::filesystem::path out;
   std::string object = "bottle";
   ObjectParams params;
   std::string texture = "wood";
   std::uint64_t seed = 1;
+  std::uint64_t texture_seed = 0;  // the board texture's seed; 0: `seed` (a corpus shares one texture over scans)
   tod::CameraModel camera = tod_camera();
   Board board = default_board();
   TrajectoryOptions trajectory;
+  SceneLook look;
   double noise = 2.0;       // sensor noise sd, 0..255
   int motion_blur = 0;      // sub-frames averaged along the path (0: none)
+  bool require_tags = true;  // refuse a path that never sees 3 tags at once (labeling needs them; training does not)
   int click_views = 6;
   double click_noise = 2.0;  // px sd of the simulated clicks
   bool depth = true;

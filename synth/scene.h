@@ -4,11 +4,21 @@
 
 #include <Eigen/Dense>
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "keypose/data/board.h"
 #include "synth/shapes.h"
 
 namespace kp::synth {
+
+// An opaque clutter object standing on the board (world frame, z up): a sphere, a box or an
+// upright cylinder, diffuse, in one colour.
+struct Distractor {
+  enum class Kind { sphere, box, cylinder } kind = Kind::box;
+  Eigen::Vector3d centre{0, 0, 0};
+  Eigen::Vector3d half{0.02, 0.02, 0.02};  // sphere: half.x() is the radius; cylinder: x radius, z half-height
+  Eigen::Vector3d colour{120, 120, 120};   // BGR albedo, 0..255
+};
 
 struct Scene {
   Board board;
@@ -21,6 +31,10 @@ struct Scene {
   double ior = 1.5;
   Eigen::Vector3d absorption{1.5, 0.6, 1.2};  // per metre inside the glass, B G R: a faint tint
   Eigen::Vector3d light{0.35, -0.45, 0.82};   // towards the light (normalised on use)
+  double ambient = 0.62, light_strength = 0.38;  // plane shading: ambient + strength * cos * shadow
+  double exposure = 1.0;                         // scales the traced radiance (camera exposure)
+  Eigen::Vector3d wall_tint{1, 1, 1};            // per-channel factor on the room's walls
+  std::vector<Distractor> distractors;
 
   // Board printed from its tags and texture, `texture` a name or image path (see texture.h).
   static cv::Mat print_board(const Board& b, const std::string& texture, std::uint64_t seed, double metres_per_pixel);

@@ -45,7 +45,7 @@ cv::Mat ramp(const cv::Mat& f, cv::Vec3f a, cv::Vec3f b) {
 
 cv::Mat pebbles(int w, int h, cv::RNG& rng) {
   // Worley cells: each pixel takes its nearest seed's colour, darkened towards cell borders.
-  const int n = std::max(8, w * h / 900);
+  const int n = std::max(8, static_cast<int>(w * h / rng.uniform(400.0, 1600.0)));
   std::vector<cv::Point2f> seeds(static_cast<std::size_t>(n));
   std::vector<cv::Vec3f> colours(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) {
@@ -100,7 +100,43 @@ cv::Mat wood(int w, int h, cv::RNG& rng) {
       const double ring = 0.5 + 0.5 * std::sin(2 * M_PI * r / period);
       f.at<float>(y, x) = static_cast<float>(0.55 * std::pow(ring, 4) + 0.45 * grain.at<float>(y, x));
     }
-  return ramp(f, {50, 95, 150}, {105, 160, 205});
+  // Ramp colours vary around oak: every seed a different stain.
+  const float tone = rng.uniform(0.6f, 1.25f);
+  const cv::Vec3f dark(50 * tone * rng.uniform(0.7f, 1.3f), 95 * tone, 150 * tone * rng.uniform(0.85f, 1.1f));
+  const cv::Vec3f light(105 * tone * rng.uniform(0.8f, 1.2f), 160 * tone, std::min(250.0f, 205 * tone));
+  return ramp(f, dark, light);
+}
+
+cv::Mat stripes(int w, int h, cv::RNG& rng) {
+  // Bands of 2-4 colours at a random angle and period, softly wavy.
+  const int n = rng.uniform(2, 5);
+  std::vector<cv::Vec3f> colours;
+  for (int i = 0; i < n; ++i) colours.emplace_back(rng.uniform(20.0f, 235.0f), rng.uniform(20.0f, 235.0f), rng.uniform(20.0f, 235.0f));
+  const double ang = rng.uniform(0.0, M_PI), period = rng.uniform(10.0, 40.0), wave = rng.uniform(0.0, 8.0);
+  const cv::Mat turb = fbm(w, h, 4, 2, rng);
+  cv::Mat out(h, w, CV_8UC3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double t = (x * std::cos(ang) + y * std::sin(ang) + wave * 6 * turb.at<float>(y, x)) / period;
+      const int band = static_cast<int>(std::floor(t)) % n;
+      const cv::Vec3f c = colours[static_cast<std::size_t>(band < 0 ? band + n : band)];
+      out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
+    }
+  return out;
+}
+
+cv::Mat blobs(int w, int h, cv::RNG& rng) {
+  // Camouflage: three fractal fields, each thresholded into patches of its own colour.
+  cv::Mat out(h, w, CV_8UC3, cv::Scalar(rng.uniform(30, 220), rng.uniform(30, 220), rng.uniform(30, 220)));
+  for (int layer = 0; layer < 3; ++layer) {
+    const cv::Mat f = fbm(w, h, rng.uniform(3.0, 12.0), 3, rng);
+    const float cut = rng.uniform(0.45f, 0.7f);
+    const cv::Vec3b c(rng.uniform(20, 235), rng.uniform(20, 235), rng.uniform(20, 235));
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        if (f.at<float>(y, x) > cut) out.at<cv::Vec3b>(y, x) = c;
+  }
+  return out;
 }
 
 cv::Mat fabric(int w, int h, cv::RNG& rng) {
@@ -134,7 +170,7 @@ cv::Mat checker(int w, int h, cv::RNG& rng) {
 }  // namespace
 
 const std::vector<std::string>& texture_names() {
-  static const std::vector<std::string> names{"pebbles", "wood", "fabric", "noise", "checker"};
+  static const std::vector<std::string> names{"pebbles", "wood", "fabric", "noise", "checker", "stripes", "blobs"};
   return names;
 }
 
@@ -145,6 +181,8 @@ cv::Mat make_texture(const std::string& name, int w, int h, std::uint64_t seed) 
   if (name == "wood") return wood(w, h, rng);
   if (name == "fabric") return fabric(w, h, rng);
   if (name == "checker") return checker(w, h, rng);
+  if (name == "stripes") return stripes(w, h, rng);
+  if (name == "blobs") return blobs(w, h, rng);
   if (name == "noise") {
     cv::Mat f = fbm(w, h, 24, 5, rng);
     return ramp(f, {rng.uniform(10.0f, 60.0f), rng.uniform(10.0f, 60.0f), rng.uniform(10.0f, 60.0f)},

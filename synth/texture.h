@@ -9,7 +9,8 @@
 
 namespace kp::synth {
 
-// Names make_texture knows: "pebbles", "wood", "fabric", "noise", "checker".
+// Names make_texture knows: "pebbles", "wood", "fabric", "noise", "checker", "stripes", "blobs".
+// Each is a family: its parameters (colours, scales, angles) are drawn from the seed.
 const std::vector<std::string>& texture_names();
 
 // A width x height BGR texture. `name` is one of texture_names() or a path to an image file

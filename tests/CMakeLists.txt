@@ -70,6 +70,26 @@ add_test(NAME cli.bench_synth COMMAND keypose bench synth --count 2 --json)
 set_tests_properties(cli.bench_synth PROPERTIES PASS_REGULAR_EXPRESSION "frames_per_s")
 set_tests_properties(cli.synth cli.synth_unknown_object cli.bench_synth PROPERTIES TIMEOUT 300)
 
+# A corpus from the command line, then training and evaluation through its split file: the
+# training keeps a best checkpoint and draws its learning curve.
+set(KP_CORPUS ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus)
+add_test(NAME cli.synth_corpus COMMAND keypose synth corpus --out ${KP_CORPUS} --objects cup --instances 2 --textures 3
+         --test-textures 1 --val-textures 1 --poses 1 --frames 3 --width 480 --overwrite --json)
+set_tests_properties(cli.synth_corpus PROPERTIES FIXTURES_SETUP cli_corpus PASS_REGULAR_EXPRESSION "\"scans\": 6")
+add_test(NAME cli.train_split COMMAND keypose train --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml
+         --split ${KP_CORPUS}/split.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model --quiet --json)
+set_tests_properties(cli.train_split PROPERTIES FIXTURES_REQUIRED cli_corpus FIXTURES_SETUP cli_corpus_model
+                     PASS_REGULAR_EXPRESSION "\"best\".*\"learning_curve\": \"[^\"]*learning_curve.png\"")
+add_test(NAME cli.eval_split COMMAND keypose eval --model ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model/best
+         --split ${KP_CORPUS}/split.json --set test_instance --quiet)
+set_tests_properties(cli.eval_split PROPERTIES FIXTURES_REQUIRED cli_corpus_model
+                     PASS_REGULAR_EXPRESSION "all +6 .*predict-the-mean baseline")
+add_test(NAME cli.eval_split_unknown_set
+         COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;eval;--model;${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model/best;--split;${KP_CORPUS}/split.json;--set;test"
+                 "-DEXPECT=split.json: no sequences in set 'test'; it has test_instance \\(2\\), test_texture \\(1\\)" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+set_tests_properties(cli.eval_split_unknown_set PROPERTIES FIXTURES_REQUIRED cli_corpus_model)
+set_tests_properties(cli.synth_corpus cli.train_split cli.eval_split PROPERTIES TIMEOUT 300)
+
 # The labeling commands on a small synthetic scan: synth -> label steps -> run.
 set(KP_LABEL_SCAN ${CMAKE_CURRENT_BINARY_DIR}/cli_label_scan)
 set(KP_LABELS ${CMAKE_CURRENT_BINARY_DIR}/cli_labels)
@@ -103,23 +123,36 @@ set_tests_properties(cli.label_select cli.label_triangulate cli.label_annotate_w
 set_tests_properties(cli.label_scan cli.label_detect cli.label_select cli.label_triangulate cli.label_propagate cli.label_mc
                      cli.label_warp_depth cli.label_run cli.label_annotate_without_display PROPERTIES TIMEOUT 300)
 
-# The demo on a very small scale (8 frames, the tiny model): every step runs, the summary names
-# both numbers; a second run reuses every step; a step that fails is named with its log.
+# The demo on a very small scale (8 frames, a 2-instance, 3-texture corpus, the tiny model):
+# every step runs, the summary names both held-out sets; a second run reuses every step; a step
+# that fails is named with its log.
 set(KP_DEMO ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
-set(KP_DEMO_ARGS demo --out ${KP_DEMO} --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --frames 8 --heldout-frames 2
-    --predict-frames 1)
+set(KP_DEMO_ARGS demo --out ${KP_DEMO} --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --frames 8 --instances 2
+    --textures 3 --poses 1 --corpus-frames 3 --predict-frames 1)
 add_test(NAME cli.demo COMMAND keypose ${KP_DEMO_ARGS} --fresh --json)
-set_tests_properties(cli.demo PROPERTIES FIXTURES_SETUP cli_demo PASS_REGULAR_EXPRESSION "\"beats_baseline\": (true|false)")
+set_tests_properties(cli.demo PROPERTIES FIXTURES_SETUP cli_demo
+                     PASS_REGULAR_EXPRESSION "\"heldout_instance\".*\"beats_baseline\": (true|false).*\"heldout_texture\"")
 add_test(NAME cli.demo_reuses_finished_steps COMMAND keypose ${KP_DEMO_ARGS} --quiet)
 set_tests_properties(cli.demo_reuses_finished_steps PROPERTIES FIXTURES_REQUIRED cli_demo FIXTURES_SETUP cli_demo_reused
-                     PASS_REGULAR_EXPRESSION "reused.*reused.*reused.*reused.*reused.*reused: finished by an earlier run")
+                     PASS_REGULAR_EXPRESSION "reused.*reused.*reused.*reused.*reused.*reused.*reused.*reused: finished by an earlier run")
 add_test(NAME cli.demo_failing_step
          COMMAND ${CMAKE_COMMAND}
-                 "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${KP_DEMO};--config;${CMAKE_CURRENT_SOURCE_DIR}/configs/broken.yaml;--frames;8;--heldout-frames;2;--quiet"
+                 "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${KP_DEMO};--config;${CMAKE_CURRENT_SOURCE_DIR}/configs/broken.yaml;--frames;8;--instances;2;--textures;3;--poses;1;--corpus-frames;3;--quiet"
                  "-DENV=KEYPOSE_X=1" "-DEXPECT=demo step 4 \\(train: .*failed.*its log is .*cli_demo/logs/train.log"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
 set_tests_properties(cli.demo_failing_step PROPERTIES FIXTURES_REQUIRED cli_demo_reused)
 set_tests_properties(cli.demo cli.demo_reuses_finished_steps cli.demo_failing_step PROPERTIES TIMEOUT 300)
+
+# The demo as a user runs it (the CPU recipe on its corpus, about 10 minutes on 2 cores): it must
+# beat the predict-the-mean baseline on 3D and disparity error on the held-out texture and the
+# held-out instance. (Image error is reported too; on the held-out texture it is at the
+# baseline's, see BENCHMARKS.md "Accuracy".)
+add_test(NAME demo.beats_the_baseline
+         COMMAND ${CMAKE_COMMAND}
+                 "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${CMAKE_CURRENT_BINARY_DIR}/demo_full;--fresh;--json"
+                 "-DTRUE=heldout_texture.beats_baseline_on.mae_mm;heldout_texture.beats_baseline_on.disparity_px;heldout_instance.beats_baseline_on.mae_mm;heldout_instance.beats_baseline_on.disparity_px"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_json.cmake)
+set_tests_properties(demo.beats_the_baseline PROPERTIES TIMEOUT 2400 LABELS demo)
 
 # The printable board: the picture and its YAML; a name that is not a PNG is refused.
 add_test(NAME cli.board COMMAND keypose board --out ${CMAKE_CURRENT_BINARY_DIR}/cli_board/board.png --dpi 50)

@@ -1,5 +1,6 @@
 #include "keypose/data/augment.h"
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
@@ -34,6 +35,22 @@ cv::Mat to_cv(const Eigen::Matrix3d& m) {
 
 }  // namespace
 
+ImageJitter draw_jitter(const AugmentConfig& c, std::mt19937_64& rng) {
+  // The reference's do_composite: gamma ~ U(gamma), noise sd ~ U(0, noise) * 0.5 (its 0..255
+  // "noise" scaled by 0.5 / 255 on [0, 1] images), blur sigma ~ U(blur); then inputs.py's
+  // random_hue / _saturation / _contrast / _brightness.
+  ImageJitter j;
+  j.gamma = uniform(rng, c.gamma_min, c.gamma_max);
+  j.noise = 0.5 * uniform(rng, 0, c.noise);
+  j.blur = uniform(rng, c.blur_min, c.blur_max);
+  j.hue = uniform(rng, -c.hue, c.hue);
+  j.saturation = uniform(rng, c.saturation_min, c.saturation_max);
+  j.contrast = uniform(rng, c.contrast_min, c.contrast_max);
+  j.brightness = uniform(rng, -c.brightness, c.brightness);
+  j.noise_seed = rng();
+  return j;
+}
+
 Augmentation draw_augmentation(const AugmentConfig& c, const CropSpec& crop, std::mt19937_64& rng) {
   Augmentation a;
   // Draw every value whether or not it is used, so switching one augmentation off leaves the
@@ -41,35 +58,24 @@ Augmentation draw_augmentation(const AugmentConfig& c, const CropSpec& crop, std
   const bool mirror = coin(rng);
   const double rot = uniform(rng, -1, 1) * c.rot_x_deg * M_PI / 180.0;
   const double du = uniform(rng, -1, 1) * c.dither, dv = uniform(rng, -1, 1) * c.dither;
-  const bool occ = coin(rng);
-  const double area = uniform(rng, 0.25, 1.0) * c.occ_fraction * crop.width * crop.height;
-  const double aspect = uniform(rng, 0.5, 2.0), angle = uniform(rng, 0, 180);
-  const double ex = uniform(rng, 0, crop.width), ey = uniform(rng, 0, crop.height);
-  const double gamma = uniform(rng, c.gamma_min, c.gamma_max);
-  const bool blur = coin(rng);
-  const double sigma = uniform(rng, c.blur_min, c.blur_max);
-  const double hue = uniform(rng, -c.hue, c.hue), sat = uniform(rng, c.saturation_min, c.saturation_max);
-  const double con = uniform(rng, c.contrast_min, c.contrast_max), bri = uniform(rng, -c.brightness, c.brightness);
-  a.noise_seed = rng();
+  // The reference's do_occlude: always one ellipse, centred on a random pixel of the crop, each
+  // semi-axis ~ U(1, 2 sqrt(area / pi) occ_fraction), any orientation.
+  const double reach = 2.0 * std::sqrt(crop.width * crop.height / M_PI) * c.occ_fraction;
+  const double ax = uniform(rng, 1, std::max(1.0, reach)), ay = uniform(rng, 1, std::max(1.0, reach));
+  const double angle = uniform(rng, -180, 180);
+  const double ex = std::floor(uniform(rng, 0, crop.width)), ey = std::floor(uniform(rng, 0, crop.height));
+  a.left = draw_jitter(c, rng);
+  a.right = draw_jitter(c, rng);
 
   a.mirror = c.mirror && mirror;
   a.rot_x = rot;
   a.dither_u = du;
   a.dither_v = dv;
-  if (c.occ_fraction > 0 && occ) {
+  if (c.occ_fraction > 0) {
     a.occlude = true;
-    const double r = std::sqrt(area / M_PI);  // axes r*sqrt(aspect), r/sqrt(aspect) keep the area
     a.ellipse = cv::RotatedRect(cv::Point2f(static_cast<float>(ex), static_cast<float>(ey)),
-                                cv::Size2f(static_cast<float>(2 * r * std::sqrt(aspect)), static_cast<float>(2 * r / std::sqrt(aspect))),
-                                static_cast<float>(angle));
+                                cv::Size2f(static_cast<float>(2 * ax), static_cast<float>(2 * ay)), static_cast<float>(angle));
   }
-  a.gamma = gamma;
-  a.noise = c.noise;
-  a.blur = (c.blur_max > 0 && blur) ? sigma : 0;
-  a.hue = hue;
-  a.saturation = sat;
-  a.contrast = con;
-  a.brightness = bri;
   return a;
 }
 
@@ -143,52 +149,70 @@ cv::Mat warp_crop(const cv::Mat& source, const Eigen::Matrix3d& from, int x0, in
   return out;
 }
 
-void photometric(cv::Mat& left, cv::Mat& right, const Augmentation& a) {
-  std::uint64_t noise_offset = a.noise_seed;
-  for (cv::Mat* img : {&left, &right}) {
-    cv::Mat& m = *img;
-    if (a.hue != 0 || a.saturation != 1) {
-      cv::Mat hsv;
-      cv::cvtColor(m, hsv, cv::COLOR_BGR2HSV_FULL);
-      const int shift = static_cast<int>(std::lround(a.hue * 256));
-      for (int y = 0; y < hsv.rows; ++y)
-        for (auto* p = hsv.ptr<cv::Vec3b>(y), *e = p + hsv.cols; p != e; ++p) {
-          (*p)[0] = static_cast<uchar>(((*p)[0] + shift) & 255);
-          (*p)[1] = cv::saturate_cast<uchar>((*p)[1] * a.saturation);
-        }
-      cv::cvtColor(hsv, m, cv::COLOR_HSV2BGR_FULL);
-    }
-    if (a.contrast != 1 || a.brightness != 0) {
-      const double mean = cv::mean(m)[0] / 3 + cv::mean(m)[1] / 3 + cv::mean(m)[2] / 3;
-      m.convertTo(m, -1, a.contrast, (1 - a.contrast) * mean + a.brightness);
-    }
-    if (a.gamma != 1) {
-      cv::Mat lut(1, 256, CV_8U);
-      for (int i = 0; i < 256; ++i) lut.at<uchar>(i) = cv::saturate_cast<uchar>(255.0 * std::pow(i / 255.0, a.gamma));
-      cv::LUT(m, lut, m);
-    }
-    if (a.blur > 0) cv::GaussianBlur(m, m, cv::Size(0, 0), a.blur);
-    if (a.noise > 0) {
-      const auto& table = normal_table();
-      const std::size_t count = m.total() * 3;
-      if (count <= table.size()) {
-        noise_offset = (noise_offset * 0x9e3779b97f4a7c15ull) >> 11;
-        const std::size_t start = noise_offset % (table.size() - count + 1);
-        const cv::Mat n(m.rows, m.cols, CV_32FC3, const_cast<float*>(table.data() + start));
-        cv::Mat f;
-        m.convertTo(f, CV_32FC3);
-        cv::scaleAdd(n, a.noise, f, f);
-        f.convertTo(m, CV_8UC3);
-      } else {  // crops larger than the table: draw the noise
-        cv::Mat n(m.size(), CV_32FC3), f;
-        cv::RNG(noise_offset++).fill(n, cv::RNG::NORMAL, 0.0, a.noise);
-        m.convertTo(f, CV_32FC3);
-        f += n;
-        f.convertTo(m, CV_8UC3);
-      }
-    }
-    if (a.occlude) cv::ellipse(m, a.ellipse, cv::Scalar(128, 128, 128), cv::FILLED, cv::LINE_8);
+namespace {
+
+// Adds N(0, sd) noise (0..1 units) from the normal table at a seeded offset, or drawn when the
+// image is larger than the table.
+void add_noise(cv::Mat& f, double sd, std::uint64_t seed) {
+  if (sd <= 0) return;
+  const auto& table = normal_table();
+  const std::size_t count = f.total() * 3;
+  if (count <= table.size()) {
+    const std::size_t start = ((seed * 0x9e3779b97f4a7c15ull) >> 11) % (table.size() - count + 1);
+    const cv::Mat n(f.rows, f.cols, CV_32FC3, const_cast<float*>(table.data() + start));
+    cv::scaleAdd(n, sd, f, f);
+  } else {
+    cv::Mat n(f.size(), CV_32FC3);
+    cv::RNG(seed).fill(n, cv::RNG::NORMAL, 0.0, sd);
+    f += n;
   }
+}
+
+void clip01(cv::Mat& f) {
+  cv::max(f, 0.0, f);
+  cv::min(f, 1.0, f);
+}
+
+}  // namespace
+
+void jitter_image(cv::Mat& image, const ImageJitter& j, const cv::Mat& occluder) {
+  cv::Mat f;
+  image.convertTo(f, CV_32FC3, 1.0 / 255);
+  if (j.gamma != 1) cv::pow(f, j.gamma, f);
+  add_noise(f, j.noise / 255, j.noise_seed);
+  clip01(f);
+  if (!occluder.empty()) f.setTo(cv::Scalar::all(0.5), occluder);
+  if (j.blur > 0) cv::GaussianBlur(f, f, cv::Size(0, 0), j.blur);
+  add_noise(f, j.noise / 255, j.noise_seed ^ 0x5bd1e995u);
+  clip01(f);
+  if (j.hue != 0 || j.saturation != 1) {
+    cv::Mat hsv;
+    cv::cvtColor(f, hsv, cv::COLOR_BGR2HSV);  // float: H in [0, 360), S and V in [0, 1]
+    const float shift = static_cast<float>(j.hue * 360), sat = static_cast<float>(j.saturation);
+    for (int y = 0; y < hsv.rows; ++y)
+      for (auto *p = hsv.ptr<cv::Vec3f>(y), *e = p + hsv.cols; p != e; ++p) {
+        float h = (*p)[0] + shift;
+        (*p)[0] = h - 360.0f * std::floor(h / 360.0f);
+        (*p)[1] = std::clamp((*p)[1] * sat, 0.0f, 1.0f);
+      }
+    cv::cvtColor(hsv, f, cv::COLOR_HSV2BGR);
+  }
+  if (j.contrast != 1) {  // tf.image.adjust_contrast: about each channel's mean
+    const cv::Scalar mean = cv::mean(f);
+    f = (f - mean) * j.contrast + mean;
+  }
+  if (j.brightness != 0) f += cv::Scalar::all(j.brightness / 255);
+  f.convertTo(image, CV_8UC3, 255.0);  // saturating: the final clip to [0, 1]
+}
+
+void photometric(cv::Mat& left, cv::Mat& right, const Augmentation& a) {
+  cv::Mat occluder;
+  if (a.occlude) {
+    occluder = cv::Mat::zeros(left.size(), CV_8UC1);
+    cv::ellipse(occluder, a.ellipse, cv::Scalar(255), cv::FILLED, cv::LINE_8);
+  }
+  jitter_image(left, a.left, occluder);
+  jitter_image(right, a.right, occluder);
 }
 
 }  // namespace kp::tod

@@ -5,9 +5,12 @@
 //  - rotation by up to +-rot degrees about the camera x axis warps both images with the
 //    homography K R^T K^-1 (cameras rotated by R about their x axes stay rectified) and moves
 //    the left camera's keypoints and pose with it;
-// and both fold into one warp per crop from the cached frame. Photometric parts (colour,
-// gamma, blur, noise, one grey occluding ellipse at the same pixels in both crops) change pixels
-// only. All draws come from one seeded generator.
+// and both fold into one warp per crop from the cached frame. Photometric parts change pixels
+// only, in the reference's order (its utils.do_occlude, do_composite and the tf.image calls of
+// inputs.py): one grey occluding ellipse at the same pixels of both crops, then per image, each
+// with its own draws: gamma, noise, the occluder painted grey, blur, noise again, then hue,
+// saturation, contrast (about each channel's mean), brightness, clipped to 0..255. All draws
+// come from one seeded generator.
 #pragma once
 
 #include <Eigen/Dense>
@@ -20,15 +23,22 @@
 
 namespace kp::tod {
 
+// What one image of the pair gets (the reference draws these separately for left and right).
+struct ImageJitter {
+  double gamma = 1;
+  double noise = 0;  // sd in 0..255 units of each of the two noise passes (before and after blur)
+  double blur = 0;   // Gaussian sigma, px
+  double hue = 0, saturation = 1, contrast = 1, brightness = 0;
+  std::uint64_t noise_seed = 0;
+};
+
 struct Augmentation {
   bool mirror = false;
   double rot_x = 0;  // radians
   double dither_u = 0, dither_v = 0;
   bool occlude = false;
   cv::RotatedRect ellipse;  // in crop pixels
-  double gamma = 1, noise = 0, blur = 0;
-  double hue = 0, saturation = 1, contrast = 1, brightness = 0;
-  std::uint64_t noise_seed = 0;  // picks the noise (different for left and right)
+  ImageJitter left, right;
 };
 
 Augmentation draw_augmentation(const AugmentConfig& cfg, const CropSpec& crop, std::mt19937_64& rng);
@@ -50,7 +60,9 @@ Eigen::Matrix3d rotate_view(View& view, double angle);
 // Renders a crop of `source` through `from` (augmented full-image pixel -> source pixel).
 cv::Mat warp_crop(const cv::Mat& source, const Eigen::Matrix3d& from, int x0, int y0, int width, int height);
 
-// Pixel-only augmentation of the two crops.
+// Pixel-only augmentation of the two crops (8-bit BGR; computed in float, rounded once).
 void photometric(cv::Mat& left, cv::Mat& right, const Augmentation& a);
+// One image's part of it; `occluder` (CV_8U, non-zero inside) or empty.
+void jitter_image(cv::Mat& image, const ImageJitter& j, const cv::Mat& occluder);
 
 }  // namespace kp::tod

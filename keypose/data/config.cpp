@@ -122,6 +122,8 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
     if (v.size() != 2 || v[0] > v[1]) throw r.bad(k, "expected [start step, full-weight step]");
   }
   r.get("sym", m.sym);
+  r.get("head_init", m.head_init);
+  if (m.head_init < 0 || m.head_init > 1) throw r.bad("head_init", "must be in [0, 1]");
   if (r.has("crop")) {
     std::vector<int> crop;
     r.get("crop", crop);
@@ -164,7 +166,8 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   r.report_unknown({"batchnorm", "filter_size", "loss_prob", "loss_onscreen", "loss_kp", "loss_kp_step", "loss_proj",
                     "loss_proj_step", "loss_reg", "num_filters", "noise", "gamma", "motion", "blur", "occ_fraction", "rot",
                     "shear", "scale", "max_dilation", "sym", "use_regress", "use_stereo", "dilation_rep", "crop",
-                    "dilations", "mirror", "dither", "hue", "saturation", "contrast", "brightness", "late_fusion"},
+                    "dilations", "mirror", "dither", "hue", "saturation", "contrast", "brightness", "late_fusion",
+                    "head_init"},
                    warnings);
 }
 
@@ -286,6 +289,7 @@ std::string to_yaml(const TrainConfig& c) {
   e << YAML::Key << "loss_onscreen" << YAML::Value << m.loss_onscreen;
   e << YAML::Key << "sym" << YAML::Value;
   flow(m.sym);
+  e << YAML::Key << "head_init" << YAML::Value << m.head_init;
   e << YAML::Key << "crop" << YAML::Value;
   flow(std::vector<int>{m.crop_width, m.crop_height, m.crop_offset});
   e << YAML::Key << "rot" << YAML::Value;

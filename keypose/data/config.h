@@ -41,6 +41,10 @@ struct ModelConfig {
   std::vector<double> loss_kp_step{0, 200}, loss_proj_step{5000, 10000};
   std::vector<int> sym{0};  // symmetric keypoints: their cyclic permutations give equal losses
   int crop_width = 180, crop_height = 120, crop_offset = 30;
+  // head_init (this project's key): scale of the output convolutions' initial (Glorot) weights.
+  // 1 is the reference; small values start every prediction at the mean target the output bias
+  // is set to, instead of tens of pixels away, which steadies the first steps of small models.
+  double head_init = 1;
 };
 
 struct TrainConfig {

@@ -10,7 +10,8 @@ CropWindow crop_window(double u, double v, const CropSpec& s) {
   CropWindow c;
   c.width = s.width;
   c.height = s.height;
-  c.left_x = static_cast<int>(std::lround(u - s.width / 2.0 - s.offset));
+  // The reference's do_occlude_crop: centroid - W/2 - (W - H)/2, whatever the right offset.
+  c.left_x = static_cast<int>(std::lround(u - s.width / 2.0 - (s.width - s.height) / 2.0));
   c.right_x = c.left_x - s.offset;
   c.top = static_cast<int>(std::lround(v - s.height / 2.0));
   return c;

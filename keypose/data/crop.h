@@ -1,8 +1,10 @@
 // The network's input window: a crop of the left model image placed by the keypoints' centroid
 // and a crop of the right image on the same rows, `offset` px further left (the object sits at a
 // disparity of tens of pixels, so both crops hold it). The left crop's left edge is at
-// centroid_u - width/2 - offset (120 px for 180x120 with offset 30), its top at centroid_v -
-// height/2. A sample is dropped when either crop comes within `margin` px of an image edge.
+// centroid_u - width/2 - (width - height)/2, as the reference places it (120 px for 180x120; the
+// object sits height/2 from the left crop's right edge), its top at centroid_v - height/2. The
+// right crop's offset is chosen for the disparity range: the object sits at width - height/2 +
+// offset - d in the right crop. A sample is dropped when either crop comes within `margin` px of an image edge.
 #pragma once
 
 #include <opencv2/core.hpp>

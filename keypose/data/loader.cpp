@@ -5,18 +5,12 @@
 #include <random>
 
 #include "engine/error.h"
+#include "keypose/data/seed_mix.h"
 
 namespace kp::tod {
 
 namespace {
-// SplitMix64: independent, well-mixed seeds from (seed, a, b).
-std::uint64_t mix(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ull;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-  return x ^ (x >> 31);
-}
-std::uint64_t seed_of(std::uint64_t seed, std::uint64_t a, std::uint64_t b) { return mix(mix(mix(seed) ^ a) ^ b); }
+std::uint64_t seed_of(std::uint64_t seed, std::uint64_t a, std::uint64_t b) { return mix64(mix64(mix64(seed) ^ a) ^ b); }
 
 constexpr int kMaxAttempts = 64;
 }  // namespace

@@ -199,9 +199,54 @@ TEST(Augment, OcclusionCoversTheSamePixelsInBothCrops) {
 TEST(Augment, GammaFollowsItsFormula) {
   cv::Mat left(4, 4, CV_8UC3, cv::Scalar::all(100)), right = left.clone();
   Augmentation a;
-  a.gamma = 1.2;
+  a.left.gamma = 1.2;
+  a.right.gamma = 0.8;
   photometric(left, right, a);
   EXPECT_EQ(left.at<cv::Vec3b>(0, 0)[0], cv::saturate_cast<uchar>(255 * std::pow(100 / 255.0, 1.2)));
+  EXPECT_EQ(right.at<cv::Vec3b>(0, 0)[0], cv::saturate_cast<uchar>(255 * std::pow(100 / 255.0, 0.8)));
+}
+
+// The reference draws gamma, noise, blur and the colour changes separately for the two images,
+// blurs always (sigma in the blur range) and takes the noise sd from U(0, noise) / 2.
+TEST(Augment, EachImageGetsItsOwnDrawsInTheReferenceRanges) {
+  const AugmentConfig c;  // the reference defaults
+  int differ = 0;
+  for (std::uint64_t seed = 1; seed <= 50; ++seed) {
+    std::mt19937_64 rng(seed);
+    const Augmentation a = draw_augmentation(c, {}, rng);
+    EXPECT_TRUE(a.occlude) << "the reference occludes every training sample";
+    for (const ImageJitter* j : {&a.left, &a.right}) {
+      EXPECT_GE(j->blur, c.blur_min);
+      EXPECT_LE(j->blur, c.blur_max);
+      EXPECT_GE(j->noise, 0);
+      EXPECT_LE(j->noise, c.noise / 2);
+      EXPECT_GE(j->gamma, c.gamma_min);
+      EXPECT_LE(j->gamma, c.gamma_max);
+      EXPECT_LE(std::abs(j->hue), c.hue);
+      EXPECT_LE(std::abs(j->brightness), c.brightness);
+    }
+    differ += a.left.gamma != a.right.gamma && a.left.blur != a.right.blur && a.left.contrast != a.right.contrast;
+    // Semi-axes U(1, 2 sqrt(area / pi) occ_fraction).
+    const double reach = 2 * std::sqrt(180 * 120 / M_PI) * c.occ_fraction;
+    EXPECT_LE(std::max(a.ellipse.size.width, a.ellipse.size.height), 2 * reach + 1e-3);
+    EXPECT_GE(std::min(a.ellipse.size.width, a.ellipse.size.height), 2 - 1e-3);
+  }
+  EXPECT_EQ(differ, 50);
+}
+
+// The occluder is painted before blur and noise, as in the reference: its rim is blurred into
+// the image around it.
+TEST(Augment, TheOccluderIsBlurredWithTheImage) {
+  cv::Mat left(60, 60, CV_8UC3, cv::Scalar::all(20)), right = left.clone();
+  Augmentation a;
+  a.occlude = true;
+  a.ellipse = cv::RotatedRect(cv::Point2f(30, 30), cv::Size2f(30, 30), 0);
+  a.left.blur = a.right.blur = 2.0;
+  photometric(left, right, a);
+  EXPECT_NEAR(left.at<cv::Vec3b>(30, 30)[0], 128, 1);
+  const int rim = left.at<cv::Vec3b>(30, 45)[0];  // on the edge: between the two levels
+  EXPECT_GT(rim, 40);
+  EXPECT_LT(rim, 110);
   EXPECT_EQ(cv::norm(left, right, cv::NORM_INF), 0.0);
 }
 

@@ -38,6 +38,26 @@ TEST(Config, ReferenceConfigsLoad) {
   EXPECT_EQ(trunk_dilations(t.model), (std::vector<int>{1, 1, 2, 4, 8, 16, 32, 1, 2, 4, 8, 16, 32, 1}));
 }
 
+// The shipped recipes load without a warning; the paper's two differ only in width and match the
+// reference's training schedule.
+TEST(Config, ShippedConfigsLoadCleanly) {
+  const std::filesystem::path dir = kData.parent_path().parent_path() / "configs";
+  for (const char* name : {"small_cpu.yaml", "instance_48.yaml", "category_64.yaml"}) {
+    const LoadedConfig c = load_config(dir / name);
+    EXPECT_TRUE(c.warnings.empty()) << name << ": " << c.warnings[0];
+  }
+  const TrainConfig inst = load_config(dir / "instance_48.yaml").config, cat = load_config(dir / "category_64.yaml").config;
+  const TrainConfig ref = load_config(kData / "reference_configs/bottle_0_t5.yaml").config;
+  EXPECT_EQ(inst.model.num_filters, 48);
+  EXPECT_EQ(cat.model.num_filters, 64);
+  EXPECT_EQ(inst.learning_rate, ref.learning_rate);
+  EXPECT_EQ(inst.steps, ref.steps);
+  EXPECT_EQ(trunk_dilations(inst.model), trunk_dilations(ref.model));
+  TrainConfig widened = inst;
+  widened.model.num_filters = 64;
+  EXPECT_EQ(to_yaml(widened), to_yaml(cat));
+}
+
 TEST(Config, UnknownKeysAreReported) {
   const LoadedConfig c = parse_config("batch_size: 8\nbatchsize: 4\nmodel_params:\n  num_filter: 3\n", "x.yaml", ".");
   EXPECT_EQ(c.config.batch_size, 8);

@@ -146,6 +146,11 @@ TEST(Crop, WindowRuleAndEdgeMargin) {
   const CropWindow b = crop_window_for_box(350, 200, 100, 60, spec);
   EXPECT_EQ(b.left_x, 400 - 120);
   EXPECT_EQ(b.top, 230 - 60);
+  // Another shape: the reference's rule centroid - W/2 - (W - H)/2 does not depend on the offset.
+  const CropWindow s = crop_window(200, 100, {96, 80, 42, 10});
+  EXPECT_EQ(s.left_x, 200 - 48 - 8);
+  EXPECT_EQ(s.right_x, 200 - 48 - 8 - 42);
+  EXPECT_EQ(s.top, 100 - 40);
 }
 
 TEST(Targets, MapBackToTheFrameAndIntoTheOtherViews) {

@@ -38,6 +38,7 @@ class Learning : public ::testing::Test {
     o.out = out_;
     o.val_crops = kValCrops;
     o.val_every = 200;
+    o.steps = 400;  // the recipe's schedule, cut at 400 steps: the suite's time stays fixed
     config_ = new TrainConfig(load_config(kConfig).config);
     result_ = new TrainResult(train(ctx(), *config_, o));
   }

@@ -1,0 +1,259 @@
+#include "synth/corpus.h"
+
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <random>
+
+#include "engine/error.h"
+#include "keypose/data/atomic_file.h"
+#include "keypose/data/seed_mix.h"
+#include "keypose/data/split.h"
+#include "keypose/data/tod_io.h"
+#include "synth/scene.h"
+#include "synth/texture.h"
+
+namespace kp::synth {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using V3 = Eigen::Vector3d;
+
+// An independent seed for every (corpus seed, what, i, j, k).
+std::uint64_t seed_of(std::initializer_list<std::uint64_t> v) {
+  std::uint64_t h = 0x6b657970;
+  for (std::uint64_t x : v) h = mix64(h ^ x);
+  return h | 1;  // never 0 (0 means "use the scan seed" for textures)
+}
+std::uint64_t name_code(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
+double uniform(std::mt19937_64& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
+
+// The families a corpus draws its board textures from ("noise" is kept for tables).
+const std::vector<std::string>& board_families() {
+  static const std::vector<std::string> f{"pebbles", "wood", "fabric", "checker", "stripes", "blobs"};
+  return f;
+}
+
+struct TextureSpec {
+  std::string name;  // a family or an image file
+  std::uint64_t seed = 0;
+};
+
+std::vector<TextureSpec> corpus_textures(const CorpusOptions& o) {
+  std::vector<TextureSpec> t;
+  const auto& fam = board_families();
+  for (int j = 0; j < o.textures; ++j) {
+    // Cycle through the families in a seeded order so a few textures already span several.
+    const std::uint64_t s = seed_of({o.seed, 0x7e47, static_cast<std::uint64_t>(j)});
+    t.push_back({fam[(static_cast<std::size_t>(j) + o.seed) % fam.size()], s});
+  }
+  for (const auto& img : o.texture_images) t.push_back({img, 1});
+  return t;
+}
+
+// The glass of an instance: index of refraction and a faint tint.
+void instance_glass(const std::string& object, int index, std::uint64_t seed, SceneLook& look) {
+  std::mt19937_64 rng(seed_of({seed, 0x91a5, name_code(object), static_cast<std::uint64_t>(index)}));
+  look.ior = uniform(rng, 1.44, 1.6);
+  const double strength = uniform(rng, 0.2, 1.6);
+  look.absorption = V3(uniform(rng, 0.3, 2.0), uniform(rng, 0.3, 2.0), uniform(rng, 0.3, 2.0)) * strength;
+}
+
+// Everything a real capture varies from session to session.
+void draw_look(std::mt19937_64& rng, int max_distractors, SceneLook& look) {
+  const double el = uniform(rng, 35, 80) * M_PI / 180, az = uniform(rng, 0, 2 * M_PI);
+  look.light = V3(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+  look.ambient = uniform(rng, 0.45, 0.72);
+  look.light_strength = uniform(rng, 0.2, 0.55);
+  look.exposure = uniform(rng, 0.78, 1.2);
+  look.wall_tint = V3(uniform(rng, 0.8, 1.1), uniform(rng, 0.8, 1.1), uniform(rng, 0.8, 1.1));
+  static const char* tables[] = {"noise", "fabric", "wood", "blobs"};
+  look.table_texture = tables[std::uniform_int_distribution<int>(0, 3)(rng)];
+  look.table_contrast = uniform(rng, 0.05, 0.45);
+  look.table_level = uniform(rng, 90, 200);
+  look.lens_blur = uniform(rng, 0.35, 1.0);
+  look.distractors = std::uniform_int_distribution<int>(0, std::max(0, max_distractors))(rng);
+}
+
+std::string texture_dir(int j, int k) { return "texture_" + std::to_string(j) + "_pose_" + std::to_string(k); }
+
+nlohmann::json options_json(const CorpusOptions& o) {
+  const auto& c = o.camera;
+  return {{"format", "keypose-corpus"},
+          {"version", 1},
+          {"objects", o.objects},
+          {"instances", o.instances},
+          {"textures", o.textures},
+          {"texture_images", o.texture_images},
+          {"poses", o.poses},
+          {"frames", o.frames},
+          {"test_textures", o.test_textures},
+          {"val_textures", o.val_textures},
+          {"heldout_instances", o.heldout_instances},
+          {"max_distractors", o.max_distractors},
+          {"seed", o.seed},
+          {"camera", {c.fx, c.fy, c.cx, c.cy, c.baseline, c.resx, c.resy}}};
+}
+
+void validate(const CorpusOptions& o) {
+  KP_REQUIRE(!o.out.empty(), "synth corpus: no output folder");
+  KP_REQUIRE(!o.objects.empty(), "synth corpus: no objects");
+  for (const auto& name : o.objects) object_kind(name);  // throws listing the known ones
+  KP_REQUIRE(o.instances >= 1 && o.instances <= 100, "synth corpus: instances ", o.instances, " must be 1..100");
+  KP_REQUIRE(o.heldout_instances >= 0 && o.heldout_instances < o.instances, "synth corpus: held-out instances ",
+             o.heldout_instances, " must leave at least one of the ", o.instances, " instances for training");
+  const int textures = o.textures + static_cast<int>(o.texture_images.size());
+  KP_REQUIRE(o.textures >= 0 && textures >= 1 && textures <= 1000, "synth corpus: ", textures, " textures; need 1..1000");
+  KP_REQUIRE(o.test_textures >= 0 && o.val_textures >= 0 && o.test_textures + o.val_textures < textures,
+             "synth corpus: ", o.test_textures, " test and ", o.val_textures, " validation textures leave none of the ",
+             textures, " for training");
+  KP_REQUIRE(o.poses >= 1 && o.poses <= 20, "synth corpus: poses ", o.poses, " must be 1..20");
+  KP_REQUIRE(o.frames >= 2 && o.frames <= 10000, "synth corpus: frames ", o.frames, " must be 2..10000");
+  for (const auto& img : o.texture_images)
+    KP_REQUIRE(fs::is_regular_file(img), "synth corpus: texture image ", img, " does not exist");
+}
+
+}  // namespace
+
+ObjectParams instance_params(const std::string& object, int index, std::uint64_t seed) {
+  const Shape base(object_kind(object), {});
+  std::mt19937_64 rng(seed_of({seed, 0x5a9e, name_code(object), static_cast<std::uint64_t>(index)}));
+  ObjectParams p;
+  p.radius = base.params().radius * uniform(rng, 0.78, 1.25);
+  p.height = base.params().height * uniform(rng, 0.8, 1.3);
+  p.wall = base.params().wall * uniform(rng, 0.8, 1.25);
+  return p;
+}
+
+CorpusResult make_corpus(const CorpusOptions& o) {
+  validate(o);
+  const auto t0 = std::chrono::steady_clock::now();
+  const fs::path manifest = o.out / "corpus.json";
+  const nlohmann::json want = options_json(o);
+  if (fs::exists(manifest) && !o.overwrite) {
+    std::ifstream in(manifest);
+    nlohmann::json have;
+    try {
+      have = nlohmann::json::parse(in);
+    } catch (const nlohmann::json::exception&) {
+      throw Error(detail::concat(manifest.string(), ": unreadable; pass --overwrite to start the corpus again"));
+    }
+    KP_REQUIRE(have == want, o.out.string(), " holds a corpus made with other options (", manifest.string(),
+               "); continue it with the same options, choose another --out, or pass --overwrite");
+  } else {
+    KP_REQUIRE(o.overwrite || !fs::exists(o.out) || fs::is_empty(o.out), "synth corpus: ", o.out.string(),
+               " exists, is not empty and holds no corpus.json; choose another --out or pass --overwrite");
+    if (o.overwrite) fs::remove_all(o.out);
+    fs::create_directories(o.out);
+    write_atomically(manifest, [&](std::ostream& s) { s << want.dump(2) << "\n"; });
+  }
+
+  const std::vector<TextureSpec> textures = corpus_textures(o);
+  const int T = static_cast<int>(textures.size());
+  // Which textures are held out: a seeded shuffle, test first, then validation.
+  std::vector<int> order(static_cast<std::size_t>(T));
+  std::iota(order.begin(), order.end(), 0);
+  std::mt19937_64 split_rng(seed_of({o.seed, 0x5b17}));
+  std::shuffle(order.begin(), order.end(), split_rng);
+  tod::Split split;
+  for (int n = 0; n < T; ++n)
+    split.textures[n < o.test_textures ? "test" : n < o.test_textures + o.val_textures ? "val" : "train"].push_back(order[static_cast<std::size_t>(n)]);
+  for (auto& [name, ids] : split.textures) std::sort(ids.begin(), ids.end());
+  auto texture_set = [&](int j) {
+    for (const auto& [name, ids] : split.textures)
+      if (std::find(ids.begin(), ids.end(), j) != ids.end()) return name;
+    return std::string("train");
+  };
+
+  fs::create_directories(o.out / "textures");
+  fs::create_directories(o.out / "objects");
+  const Board board = default_board();
+  const auto& region = board.texture_region;
+  const int tw = static_cast<int>(std::lround((region[2] - region[0]) / 0.0005)), th = static_cast<int>(std::lround((region[3] - region[1]) / 0.0005));
+  for (int j = 0; j < T; ++j) {
+    const fs::path png = o.out / "textures" / ("texture_" + std::to_string(j) + ".png");
+    if (!fs::exists(png)) tod::write_image(png, make_texture(textures[static_cast<std::size_t>(j)].name, tw, th, textures[static_cast<std::size_t>(j)].seed));
+  }
+
+  struct Job {
+    ScanOptions scan;
+    std::string rel, set;
+  };
+  std::vector<Job> jobs;
+  for (const auto& object : o.objects)
+    for (int i = 0; i < o.instances; ++i) {
+      const std::string instance = object + "_" + std::to_string(i);
+      const bool heldout = i >= o.instances - o.heldout_instances;
+      split.instances[heldout ? "heldout" : "train"].push_back(instance);
+      const ObjectParams params = instance_params(object, i, o.seed);
+      const fs::path cad = o.out / "objects" / (instance + ".obj");
+      if (!fs::exists(cad)) write_cad(cad, Shape(object_kind(object), params), 1000, seed_of({o.seed, 0xcad, name_code(instance)}));
+      for (int j = 0; j < T; ++j)
+        for (int k = 0; k < o.poses; ++k) {
+          Job job;
+          ScanOptions& s = job.scan;
+          s.object = object;
+          s.params = params;
+          s.texture = textures[static_cast<std::size_t>(j)].name;
+          s.texture_seed = textures[static_cast<std::size_t>(j)].seed;
+          s.seed = seed_of({o.seed, 0x5ca7, name_code(instance), static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(k)});
+          s.camera = o.camera;
+          s.board = board;
+          s.trajectory.frames = o.frames;
+          std::mt19937_64 rng(s.seed);
+          draw_look(rng, o.max_distractors, s.look);
+          instance_glass(object, i, o.seed, s.look);
+          s.noise = uniform(rng, 1.0, 4.0);
+          s.click_views = 0;
+          s.require_tags = false;  // training scans; a short path may see fewer than 3 tags
+          s.depth = false;
+          s.threads = o.threads;
+          job.rel = instance + "/" + texture_dir(j, k);
+          s.out = o.out / job.rel;
+          const std::string tset = texture_set(j);
+          job.set = heldout ? (tset == "val" ? "" : "test_instance") : (tset == "train" ? "train" : tset == "val" ? "val" : "test_texture");
+          jobs.push_back(std::move(job));
+        }
+    }
+
+  CorpusResult r;
+  const int total = static_cast<int>(jobs.size()) * o.frames;
+  int done = 0;
+  for (const Job& job : jobs) {
+    if (!job.set.empty()) split.sets[job.set].push_back(job.rel);
+    ++r.scans;
+    r.frames += o.frames;
+    if (fs::exists(job.scan.out / "data_params.pbtxt")) {  // finished by an earlier run
+      ++r.reused;
+      done += o.frames;
+      if (o.progress) o.progress(done, total, job.rel);
+      continue;
+    }
+    ScanOptions s = job.scan;
+    s.overwrite = true;  // a scan folder without data_params.pbtxt is a leftover
+    if (o.progress) s.progress = [&](int d, int) { o.progress(done + d, total, job.rel); };
+    make_scan(s);
+    done += o.frames;
+    ++r.rendered;
+  }
+  split.protocol = detail::concat("instance level: test_texture holds the training instances on ", split.textures["test"].size(),
+                                  " board texture(s) no training scan shows; category level: test_instance holds ",
+                                  split.instances["heldout"].size(), " instance(s) no training scan shows (on every texture but the "
+                                  "validation ones); val: the training instances on ", split.textures["val"].size(),
+                                  " other unseen texture(s), for choosing a checkpoint");
+  r.split = o.out / "split.json";
+  tod::write_split(r.split, split);
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+}  // namespace kp::synth

@@ -1,0 +1,55 @@
+// A synthetic training corpus in the public dataset's layout, for models that must work on scenes
+// they have never seen:
+//   <out>/<object>_<i>/texture_<j>_pose_<k>/   one scan (scan.h) per instance, texture and pose
+//   <out>/objects/<object>_<i>.obj             the instance's CAD keypoint file
+//   <out>/textures/texture_<j>.png             the board texture j as printed (shared by every
+//                                              scan of texture j, as a real backdrop is)
+//   <out>/split.json                           the paper's protocol (split.h)
+//   <out>/corpus.json                          the options it was made with
+// Instances vary the object's shape (radius, height, wall) and glass (index, tint); textures are
+// procedural families with parameters drawn per texture, or image files; every scan draws its own
+// light, exposure, noise, blur, table, room and clutter. A scan folder appears only when complete,
+// so a killed run continues where it stopped.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "synth/scan.h"
+
+namespace kp::synth {
+
+struct CorpusOptions {
+  std::filesystem::path out;
+  std::vector<std::string> objects{"bottle", "cup", "mug", "ball"};
+  int instances = 3;          // per object
+  int textures = 10;          // procedural board textures
+  std::vector<std::string> texture_images;  // more textures from image files (after the procedural ones)
+  int poses = 2;              // object placements per texture, as in the dataset
+  int frames = 20;            // stereo frames per scan
+  int test_textures = 2;      // held out for testing (instance level)
+  int val_textures = 1;       // held out for model selection
+  int heldout_instances = 1;  // per object, held out for testing (category level)
+  int max_distractors = 2;
+  std::uint64_t seed = 1;
+  tod::CameraModel camera = tod_camera();
+  bool overwrite = false;
+  int threads = 0;
+  std::function<void(int done, int total, const std::string& scan)> progress;  // stereo frames
+};
+
+struct CorpusResult {
+  int scans = 0, rendered = 0, reused = 0, frames = 0;
+  double seconds = 0;
+  std::filesystem::path split;
+};
+
+CorpusResult make_corpus(const CorpusOptions& options);
+
+// The shape of instance `index` of `object` in a corpus made with `seed` (instance 0 too is drawn).
+ObjectParams instance_params(const std::string& object, int index, std::uint64_t seed);
+
+}  // namespace kp::synth

@@ -1,0 +1,180 @@
+// Training corpora: the dataset's layout, instances that differ, a split file whose held-out data
+// no training scan shows (checked against what each rendered scan's truth.json says it shows,
+// not against the split's own lists), and a killed run that continues to the same corpus.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <unistd.h>
+
+#include "keypose/data/split.h"
+#include "keypose/data/tod_io.h"
+#include "synth/corpus.h"
+#include "tests/expect_error.h"
+
+namespace kp::synth {
+namespace {
+
+namespace fs = std::filesystem;
+
+CorpusOptions tiny(const fs::path& out) {
+  CorpusOptions o;
+  o.out = out;
+  o.objects = {"bottle", "mug"};
+  o.instances = 2;
+  o.heldout_instances = 1;
+  o.textures = 4;
+  o.test_textures = 1;
+  o.val_textures = 1;
+  o.poses = 2;
+  o.frames = 2;
+  o.seed = 5;
+  o.camera = tod_camera();
+  o.camera.fx = o.camera.fy = o.camera.fx * 480 / 1280;
+  o.camera.resx = 480;
+  o.camera.resy = 270;
+  o.camera.cx = 239.5;
+  o.camera.cy = 134.5;
+  return o;
+}
+
+std::string file_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+nlohmann::json truth_of(const fs::path& scan) {
+  std::ifstream in(scan / "truth.json");
+  return nlohmann::json::parse(in);
+}
+
+class Corpus : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("keypose_corpus_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    result_ = new CorpusResult(make_corpus(tiny(dir_)));
+  }
+  static void TearDownTestSuite() {
+    delete result_;
+    fs::remove_all(dir_);
+  }
+  static fs::path dir_;
+  static CorpusResult* result_;
+};
+fs::path Corpus::dir_;
+CorpusResult* Corpus::result_ = nullptr;
+
+TEST_F(Corpus, FollowsTheDatasetLayout) {
+  EXPECT_EQ(result_->scans, 2 * 2 * 4 * 2);
+  EXPECT_EQ(result_->rendered, result_->scans);
+  for (const std::string object : {"bottle", "mug"})
+    for (int i = 0; i < 2; ++i) {
+      const std::string instance = object + "_" + std::to_string(i);
+      EXPECT_TRUE(fs::is_regular_file(dir_ / "objects" / (instance + ".obj"))) << instance;
+      for (int j = 0; j < 4; ++j)
+        for (int k = 0; k < 2; ++k) {
+          const fs::path scan = dir_ / instance / ("texture_" + std::to_string(j) + "_pose_" + std::to_string(k));
+          const tod::Sequence s = tod::read_sequence(scan);
+          EXPECT_EQ(s.frames.size(), 2u) << scan;
+          EXPECT_EQ(s.params.num_kp, object == std::string("mug") ? 3 : 2);
+        }
+    }
+  for (int j = 0; j < 4; ++j) EXPECT_TRUE(fs::is_regular_file(dir_ / "textures" / ("texture_" + std::to_string(j) + ".png")));
+}
+
+TEST_F(Corpus, InstancesPosesAndTexturesDiffer) {
+  // Two poses of one texture: the same board texture, the object elsewhere.
+  const auto a = truth_of(dir_ / "bottle_0" / "texture_1_pose_0"), b = truth_of(dir_ / "bottle_0" / "texture_1_pose_1");
+  EXPECT_EQ(a["texture_seed"], b["texture_seed"]);
+  EXPECT_NE(a["object_to_world"], b["object_to_world"]);
+  EXPECT_EQ(a["object_params"], b["object_params"]);
+  const auto c = truth_of(dir_ / "bottle_1" / "texture_1_pose_0"), d = truth_of(dir_ / "bottle_0" / "texture_2_pose_0");
+  EXPECT_NE(a["object_params"], c["object_params"]) << "instances must differ in shape";
+  EXPECT_NE(a["texture_seed"], d["texture_seed"]);
+}
+
+TEST_F(Corpus, HeldOutDataNeverAppearsInTraining) {
+  const tod::Split split = tod::read_split(dir_ / "split.json");
+  for (const char* set : {"train", "val", "test_texture", "test_instance"})
+    ASSERT_FALSE(split.sets.count(set) == 0 || split.sets.at(set).empty()) << set;
+  // What the training scans show, from their own truth files.
+  std::set<std::uint64_t> train_textures;
+  std::set<std::string> train_shapes, train_instances;
+  for (const auto& rel : split.sets.at("train")) {
+    const auto t = truth_of(dir_ / rel);
+    train_textures.insert(t["texture_seed"].get<std::uint64_t>());
+    train_shapes.insert(t["object"].get<std::string>() + t["object_params"].dump());
+    train_instances.insert(fs::path(rel).parent_path().string());
+  }
+  std::set<std::string> listed;
+  for (const auto& [name, list] : split.sets)
+    for (const auto& rel : list) {
+      EXPECT_TRUE(listed.insert(rel).second) << rel << " is in two sets";
+      if (name == "train") continue;
+      const auto t = truth_of(dir_ / rel);
+      if (name == "val" || name == "test_texture") {
+        EXPECT_EQ(train_textures.count(t["texture_seed"].get<std::uint64_t>()), 0u) << rel << ": its texture trains";
+        EXPECT_EQ(train_shapes.count(t["object"].get<std::string>() + t["object_params"].dump()), 1u)
+            << rel << ": instance-level tests use the training instances";
+      }
+      if (name == "test_instance") {
+        EXPECT_EQ(train_shapes.count(t["object"].get<std::string>() + t["object_params"].dump()), 0u) << rel << ": its object trains";
+        EXPECT_EQ(train_instances.count(fs::path(rel).parent_path().string()), 0u) << rel;
+      }
+    }
+  // The validation and test textures are distinct too.
+  std::set<std::uint64_t> val;
+  for (const auto& rel : split.sets.at("val")) val.insert(truth_of(dir_ / rel)["texture_seed"].get<std::uint64_t>());
+  for (const auto& rel : split.sets.at("test_texture"))
+    EXPECT_EQ(val.count(truth_of(dir_ / rel)["texture_seed"].get<std::uint64_t>()), 0u) << rel;
+}
+
+TEST(CorpusRun, AKilledRunContinuesToTheSameCorpus) {
+  const fs::path dir = fs::temp_directory_path() / ("keypose_corpus_resume_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  CorpusOptions o = tiny(dir);
+  o.objects = {"bottle"};
+  o.textures = 3;
+  o.poses = 1;
+  const CorpusResult first = make_corpus(o);
+  ASSERT_EQ(first.scans, 6);
+  const fs::path scan = dir / "bottle_1" / "texture_2_pose_0";
+  const std::string png = file_bytes(scan / "000002_L.png");
+  // As a kill leaves it: one scan gone, one half-written folder beside it.
+  fs::remove_all(scan);
+  fs::create_directories(scan.string() + ".partial");
+  const CorpusResult second = make_corpus(o);
+  EXPECT_EQ(second.rendered, 1);
+  EXPECT_EQ(second.reused, 5);
+  EXPECT_EQ(file_bytes(scan / "000002_L.png"), png) << "the continued run must render the same scan";
+  EXPECT_FALSE(fs::exists(scan.string() + ".partial"));
+
+  CorpusOptions other = o;
+  other.frames = 3;
+  test::expect_error([&] { make_corpus(other); }, {"other options"});
+  fs::remove_all(dir);
+}
+
+TEST(CorpusRun, BadOptionsGiveClearErrors) {
+  const fs::path dir = fs::temp_directory_path() / ("keypose_corpus_bad_" + std::to_string(::getpid()));
+  CorpusOptions o = tiny(dir);
+  o.objects = {"teapot"};
+  test::expect_error([&] { make_corpus(o); }, {"unknown object 'teapot'"});
+  o = tiny(dir);
+  o.heldout_instances = 2;
+  test::expect_error([&] { make_corpus(o); }, {"at least one of the 2 instances"});
+  o = tiny(dir);
+  o.test_textures = 2;
+  o.val_textures = 2;
+  test::expect_error([&] { make_corpus(o); }, {"leave none of the 4"});
+  o = tiny(dir);
+  o.texture_images = {"/nonexistent/texture.png"};
+  test::expect_error([&] { make_corpus(o); }, {"/nonexistent/texture.png"});
+  EXPECT_FALSE(fs::exists(dir)) << "a refused corpus writes nothing";
+}
+
+}  // namespace
+}  // namespace kp::synth
