@@ -7,8 +7,9 @@
 # give disparities of 23-66 px at fx 200 (5-95 %: 24-60); the right crop's offset of 42 centres that
 # range, so the shift the network must match is at most +-24 px, inside its +-32 px receptive
 # field, and both crops hold the whole bottle at either end (`keypose data inspect CORPUS --show
-# OUT.png --config configs/small_cpu.yaml` draws the crops). Dither 10 px keeps the top and
-# bottom keypoints inside the 80 px height.
+# OUT.png --config configs/small_cpu.yaml` draws the crops). Dither 5 px, not the reference's 20
+# (at twice this resolution): with 10 the held-out image error stayed at the baseline's (3.36
+# against 3.29 px), with 5 it fell to 2.1 px and the 3D error from 77 to 66 mm (BENCHMARKS.md).
 #
 # Schedule. No projection loss: at this budget (under 1k steps) it only adds noise, and switched
 # on at steps 100-200 it sent the held-out error to 300-2500 mm before recovering (BENCHMARKS.md,
@@ -21,9 +22,9 @@
 # renders lens blur 0.35-1 px); occluders up to half the reference's size (occ_fraction 0.1).
 #
 # What it reaches, on the demo's corpus (keypose demo; BENCHMARKS.md, "Accuracy"), in 9 minutes of
-# training at about 14 samples/s on 2 cores under lavapipe: held-out texture 3D MAE 77 mm (the
-# predict-the-mean baseline 176 mm), disparity error 4.2 px (9.7), image error 3.36 px (3.29);
-# held-out instance 71 mm (180), 3.4 px (9.9), 3.32 px (3.71).
+# training at about 14 samples/s on 2 cores under lavapipe: held-out texture 3D MAE 66 mm (the
+# predict-the-mean baseline 176 mm), disparity error 3.7 px (9.7), image error 2.1 px (3.3);
+# held-out instance 53 mm (180), 2.8 px (9.9), 2.1 px (3.7).
 batch_size: 8
 steps: 900
 learning_rate: [450, 900, 0.001, 0.0003, 0.00005]
@@ -52,4 +53,4 @@ model_params:
   saturation: [0.6, 1.2]
   contrast: [0.7, 1.2]
   brightness: 32.0
-  dither: 10
+  dither: 5

@@ -135,6 +135,10 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   double rate = 0;
   auto save = [&](std::int64_t step) { save_checkpoint(o.out, model, &adam, {step, config, spec}); };
   if (const auto best = o.resume ? read_best(o.out) : std::nullopt) std::tie(result.best_step, result.best_mae_mm) = *best;
+  if (!o.resume) {  // a fresh run's log and best checkpoint are its own, not an earlier run's
+    fs::remove_all(o.out / "best");
+    fs::remove(o.out / "train_log.jsonl");
+  }
   if (val && !resumed) {
     const EvalReport base = evaluate_mean_baseline(data, *val, config, num_kp, o.val_crops);
     log_line(o.out, {{"step", 0}, {"baseline", report_json(base)}});

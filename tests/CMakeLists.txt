@@ -144,13 +144,12 @@ set_tests_properties(cli.demo_failing_step PROPERTIES FIXTURES_REQUIRED cli_demo
 set_tests_properties(cli.demo cli.demo_reuses_finished_steps cli.demo_failing_step PROPERTIES TIMEOUT 300)
 
 # The demo as a user runs it (the CPU recipe on its corpus, about 10 minutes on 2 cores): it must
-# beat the predict-the-mean baseline on 3D and disparity error on the held-out texture and the
-# held-out instance. (Image error is reported too; on the held-out texture it is at the
-# baseline's, see BENCHMARKS.md "Accuracy".)
+# beat the predict-the-mean baseline on 3D, image and disparity error on the held-out texture and
+# on the held-out instance.
 add_test(NAME demo.beats_the_baseline
          COMMAND ${CMAKE_COMMAND}
                  "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${CMAKE_CURRENT_BINARY_DIR}/demo_full;--fresh;--json"
-                 "-DTRUE=heldout_texture.beats_baseline_on.mae_mm;heldout_texture.beats_baseline_on.disparity_px;heldout_instance.beats_baseline_on.mae_mm;heldout_instance.beats_baseline_on.disparity_px"
+                 "-DTRUE=heldout_texture.beats_baseline_on.mae_mm;heldout_texture.beats_baseline_on.uv_px;heldout_texture.beats_baseline_on.disparity_px;heldout_instance.beats_baseline_on.mae_mm;heldout_instance.beats_baseline_on.uv_px;heldout_instance.beats_baseline_on.disparity_px;beats_baseline"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_json.cmake)
 set_tests_properties(demo.beats_the_baseline PROPERTIES TIMEOUT 2400 LABELS demo)
 

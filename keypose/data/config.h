@@ -13,9 +13,9 @@ namespace kp {
 
 struct AugmentConfig {
   double rot_x_deg = 5;       // rot: [x, y, z]; uniform in +-x about the camera x axis; 0: off
-  double occ_fraction = 0.2;  // occ_fraction: largest occluder area as a share of the crop; 0: off
+  double occ_fraction = 0.2;  // occ_fraction: occluder semi-axes up to 2 sqrt(crop area / pi) times this; 0: off
   double gamma_min = 0.8, gamma_max = 1.2;  // gamma: [min, max]; [] or [1, 1]: off
-  double noise = 4.0;                       // noise: Gaussian sd in 0..255 units; 0: off
+  double noise = 4.0;                       // noise: sd ~ U(0, noise) / 2 in 0..255 units, twice; 0: off
   double blur_min = 1.0, blur_max = 4.0;    // blur: [min, max] Gaussian sigma in px; []: off
   // Colour jitter (this project's keys; the reference trainer hard-codes them).
   double hue = 0.1;                          // hue: max shift as a fraction of the colour circle
