@@ -205,13 +205,13 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   for (const auto& [set, what] : {std::pair{"test_texture", "texture"}, std::pair{"test_instance", "instance"}}) {
     const fs::path ev = out / ("eval_" + std::string(what) + ".json"), curve = out / ("error_curve_" + std::string(what) + ".png");
     steps.run(std::string("eval-") + what,
-              detail::concat("evaluate the best checkpoint on the held-out ", what, " (", sets.sets.at(set).size(),
+              detail::concat("evaluate the best checkpoint on the held-out ", what, " (", tod::split_set(sets, set, p(split)).size(),
                              " scans), against the predict-the-mean baseline"),
               {"eval", "--model", p(best), "--split", p(split), "--set", set, "--json", p(ev), "--plot", p(curve)}, {ev, curve});
     heldout[what] = heldout_summary(read_json_file(ev, kStepUnfinished));
   }
   for (const auto& [set, what] : {std::pair{"test_texture", "texture"}, std::pair{"test_instance", "instance"}}) {
-    const fs::path seq = corpus / sets.sets.at(set).front();
+    const fs::path seq = tod::split_set(sets, set, p(split)).front();
     const fs::path shots = overlays / what, preds = out / ("predictions_" + std::string(what) + ".json");
     steps.run(std::string("predict-") + what,
               detail::concat("predict ", o.predict_frames, " frame", o.predict_frames == 1 ? "" : "s", " of the held-out ", what,
