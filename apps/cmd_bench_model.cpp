@@ -2,6 +2,7 @@
 // path), training samples per second, peak device memory, a per-layer breakdown against the FMA
 // peak measured in the same run.
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -18,8 +19,33 @@ namespace {
 
 struct BenchModelOptions {
   int channels = 48, batch = 1, reps = 5;
-  bool train = false, integral = false, no_tune = false, json = false;
+  bool batch_given = false;
+  std::string config;  // take the model (and batch) from a training config instead
+  bool train = false, integral = false, no_tune = false, json = false, profile = false;
 };
+
+struct StepProfileRow {
+  std::string family;
+  int dispatches = 0;
+  double ms = 0;
+};
+
+// Per-command device times grouped by op family (the label after its scopes), largest first.
+std::vector<StepProfileRow> profile_by_family(const std::vector<DispatchTime>& times) {
+  std::map<std::string, StepProfileRow> rows;
+  for (const auto& t : times) {
+    const auto slash = t.label.rfind('/');
+    const std::string family = slash == std::string::npos ? t.label : t.label.substr(slash + 1);
+    auto& r = rows[family];
+    r.family = family;
+    ++r.dispatches;
+    r.ms += t.ms;
+  }
+  std::vector<StepProfileRow> out;
+  for (auto& [k, r] : rows) out.push_back(r);
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.ms > b.ms; });
+  return out;
+}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -29,18 +55,25 @@ double median(std::vector<double> v) {
 void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   Context ctx({g.device});
   TrainConfig cfg;
-  cfg.model.num_filters = o.channels;
-  cfg.model.use_regress = !o.integral;
+  if (!o.config.empty()) {
+    cfg = load_config(o.config).config;
+  } else {
+    cfg.model.num_filters = o.channels;
+    cfg.model.use_regress = !o.integral;
+  }
   const ModelSpec spec = model_spec(cfg, 2);
+  const int batch = o.config.empty() || o.batch_given ? o.batch : cfg.batch_size;
+  const int channels = spec.channels;
+  const bool integral = !spec.regression;
   KeyPoseModel model(ctx, spec, 1);
-  const int tuned = o.no_tune ? 0 : model.tune(ctx, o.batch, o.train);
+  const int tuned = o.no_tune ? 0 : model.tune(ctx, batch, o.train);
   ctx.tuning().set_enabled(!o.no_tune);
   const PeakResult peak = measure_fma_peak(ctx);
   std::mt19937 rng(3);
   std::normal_distribution<float> nd;
-  std::vector<float> img(static_cast<std::size_t>(o.batch) * 6 * spec.crop_height * spec.crop_width);
+  std::vector<float> img(static_cast<std::size_t>(batch) * 6 * spec.crop_height * spec.crop_width);
   for (auto& v : img) v = nd(rng);
-  Var x = make_var(Tensor::from(ctx, {o.batch, 6, spec.crop_height, spec.crop_width}, img));
+  Var x = make_var(Tensor::from(ctx, {batch, 6, spec.crop_height, spec.crop_width}, img));
 
   // Inference (fused), timed without per-dispatch barriers.
   auto infer = [&] {
@@ -71,42 +104,57 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   ctx.stream().set_profiling(false);
   std::map<std::string, double> layer_gflop;
   const auto state = model.state();
-  for (const auto& r : model.summary(o.batch))
+  for (const auto& r : model.summary(batch))
     if (r.trainable > 0)
       for (const auto& [name, t] : state)
         if (name == r.name + ".conv.weight")
-          layer_gflop[r.name] = ops::conv2d_flops({o.batch, t.dim(1), spec.crop_height, spec.crop_width}, t.shape()) * 1e-9;
+          layer_gflop[r.name] = ops::conv2d_flops({batch, t.dim(1), spec.crop_height, spec.crop_width}, t.shape()) * 1e-9;
 
-  double train_sps = 0, train_peak_mib = 0, train_ms = 0;
+  double train_sps = 0, train_peak_mib = 0, train_ms = 0, train_host_ms = 0;
+  std::vector<StepProfileRow> train_profile;
   if (o.train) {
     Adam adam(model.parameters(1e-5f), {0.9f, 0.999f, 1e-8f, 5.0f});
+    // Returns {wall ms of the whole step, ms of its submit}: the difference is host recording time.
     auto step = [&] {
+      const auto t0 = std::chrono::steady_clock::now();
       Tape tape;
       Var loss = fn::sum_squares(tape, model.forward(tape, x, true).uvd);
       tape.backward(loss);
       adam.step(1e-4f);
       loss->value.download();
-      return ctx.stream().last_submit_ms();
+      const double wall = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      return std::pair{wall, ctx.stream().last_submit_ms()};
     };
     step();
     ctx.reset_peak_memory();
-    std::vector<double> st;
-    for (int r = 0; r < std::max(2, o.reps / 2); ++r) st.push_back(step());
+    std::vector<double> st, host;
+    for (int r = 0; r < std::max(2, o.reps / 2); ++r) {
+      const auto [wall, submit] = step();
+      st.push_back(wall);
+      host.push_back(wall - submit);
+    }
     train_ms = median(st);
-    train_sps = o.batch / (train_ms * 1e-3);
+    train_host_ms = median(host);
+    train_sps = batch / (train_ms * 1e-3);
     train_peak_mib = ctx.memory_stats().peak / 1048576.0;
+    if (o.profile) {
+      ctx.stream().set_profiling(true);
+      step();
+      train_profile = profile_by_family(ctx.stream().last_profile());
+      ctx.stream().set_profiling(false);
+    }
   }
 
   double gflop = 0;
   for (const auto& [l, gf] : layer_gflop) gflop += gf;
   if (o.json) {
     nlohmann::json j{{"device", ctx.info().name},
-                     {"channels", o.channels},
-                     {"head", o.integral ? "integral" : "regression"},
-                     {"batch", o.batch},
+                     {"channels", channels},
+                     {"head", integral ? "integral" : "regression"},
+                     {"batch", batch},
                      {"fma_peak_gflops", peak.gflops},
                      {"shapes_tuned", tuned},
-                     {"inference_ms_per_sample", infer_ms / o.batch},
+                     {"inference_ms_per_sample", infer_ms / batch},
                      {"inference_gflops", gflop / (infer_ms * 1e-3)},
                      {"inference_peak_mib", infer_peak_mib}};
     for (const auto& l : order)
@@ -114,19 +162,22 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
     if (o.train) {
       j["train_samples_per_s"] = train_sps;
       j["train_ms_per_step"] = train_ms;
+      j["train_host_ms_per_step"] = train_host_ms;
       j["train_peak_mib"] = train_peak_mib;
+      for (const auto& r : train_profile)
+        j["train_profile"].push_back({{"family", r.family}, {"dispatches", r.dispatches}, {"ms", r.ms}});
     }
     std::printf("%s\n", j.dump(2).c_str());
     return;
   }
   std::printf("device: %s; FMA peak %.1f GFLOP/s; %d shape(s) newly tuned\n", ctx.info().name.c_str(), peak.gflops, tuned);
-  std::printf("KeyPose %d channels, %s head, batch %d: %.2f GFLOP per sample\n\n", o.channels,
-              o.integral ? "integral" : "regression", o.batch, gflop / o.batch);
+  std::printf("KeyPose %d channels, %s head, batch %d: %.2f GFLOP per sample\n\n", channels,
+              integral ? "integral" : "regression", batch, gflop / batch);
   std::printf("inference (fused): %.2f ms per sample (%.1f ms per batch), %.1f GFLOP/s = %.0f%% of peak, peak memory %.0f MiB\n",
-              infer_ms / o.batch, infer_ms, gflop / (infer_ms * 1e-3), 100 * gflop / (infer_ms * 1e-3) / peak.gflops,
+              infer_ms / batch, infer_ms, gflop / (infer_ms * 1e-3), 100 * gflop / (infer_ms * 1e-3) / peak.gflops,
               infer_peak_mib);
   if (o.train)
-    std::printf("training: %.1f samples/s (%.1f ms per step of %d), peak memory %.0f MiB\n", train_sps, train_ms, o.batch,
+    std::printf("training: %.1f samples/s (%.1f ms per step of %d), peak memory %.0f MiB\n", train_sps, train_ms, batch,
                 train_peak_mib);
   std::printf("\n%-22s %10s %8s %10s %8s\n", "layer (profiled run)", "ms", "GFLOP", "GFLOP/s", "% peak");
   for (const auto& l : order) {
@@ -138,6 +189,16 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
       std::printf("%-22s %10.3f %8s %10s %8s\n", l.c_str(), layer_ms[l], "-", "-", "-");
   }
   std::printf("%-22s %10.3f\n", "total", total_profiled);
+  if (train_profile.empty()) return;
+  // Profiled commands each wait for the one before, so their sum exceeds the unprofiled step.
+  double sum = 0;
+  int count = 0;
+  for (const auto& r : train_profile) sum += r.ms, count += r.dispatches;
+  std::printf("\n%-28s %10s %10s %8s\n", "training step, by op family", "commands", "ms", "share");
+  for (const auto& r : train_profile)
+    std::printf("%-28s %10d %10.2f %7.1f%%\n", r.family.c_str(), r.dispatches, r.ms, 100 * r.ms / sum);
+  std::printf("%-28s %10d %10.2f (serialised; the unprofiled step: %.1f ms device, %.1f ms host)\n", "total", count, sum,
+              train_ms - train_host_ms, train_host_ms);
 }
 
 }  // namespace
@@ -151,8 +212,14 @@ void add_bench_model_command(CLI::App& bench, const GlobalOptions& global) {
   cmd->add_flag("--train", o->train, "Also time training steps (forward, backward, Adam)");
   cmd->add_flag("--integral", o->integral, "The integral head instead of the regression head");
   cmd->add_flag("--no-tune", o->no_tune, "Use the default kernel variants (no autotuning)");
+  cmd->add_option("--config", o->config, "Take the model and batch from a training config (e.g. configs/small_cpu.yaml)")
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--profile", o->profile, "With --train: device time of one training step per op family");
   cmd->add_flag("--json", o->json, "Print JSON");
-  cmd->callback([o, &global] { run_bench_model(*o, global); });
+  cmd->callback([o, &global, cmd] {
+    o->batch_given = cmd->count("--batch") > 0;
+    run_bench_model(*o, global);
+  });
 }
 
 }  // namespace kp::app

@@ -32,7 +32,7 @@ struct DemoOptions {
   int frames = 40, predict_frames = 4;
   // The corpus: bottles only (one model per category), 480x270 renders (the recipe's model
   // camera is 378x212, so nothing is lost).
-  int instances = 3, textures = 16, poses = 2, corpus_frames = 8, width = 480;
+  int instances = 3, textures = 16, heldout_textures = 1, poses = 2, corpus_frames = 8, width = 480;
   std::int64_t steps = -1;
   bool quiet = false, json = false, fresh = false;
 };
@@ -189,9 +189,11 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
 
   steps.run("corpus",
             detail::concat("render a training corpus: ", o.instances, " bottle instances x ", o.textures, " board textures x ", o.poses,
-                           " poses, ", o.corpus_frames, " frames each; one texture and one instance held out for testing"),
+                           " poses, ", o.corpus_frames, " frames each; ", o.heldout_textures, " texture(s) and one instance held out for testing, ",
+                           o.heldout_textures, " texture(s) for validation"),
             {"synth", "corpus", "--out", p(corpus), "--objects", "bottle", "--instances", std::to_string(o.instances),
-             "--heldout-instances", "1", "--textures", std::to_string(o.textures), "--test-textures", "1", "--val-textures", "1",
+             "--heldout-instances", "1", "--textures", std::to_string(o.textures), "--test-textures",
+             std::to_string(o.heldout_textures), "--val-textures", std::to_string(o.heldout_textures),
              "--poses", std::to_string(o.poses), "--frames", std::to_string(o.corpus_frames), "--width", std::to_string(o.width),
              "--seed", "1"},
             {corpus}, "", "", true);
@@ -262,8 +264,10 @@ void add_demo_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--config", o->config, "Training config")->check(CLI::ExistingFile);
   cmd->add_option("--frames", o->frames, "Frames of the scan to label")->check(CLI::Range(8, 2000));
   cmd->add_option("--instances", o->instances, "Bottle instances in the corpus (one is held out)")->check(CLI::Range(2, 100));
-  cmd->add_option("--textures", o->textures, "Board textures in the corpus (one held out for testing, one for validation)")
+  cmd->add_option("--textures", o->textures, "Board textures in the corpus (some held out for testing and validation)")
       ->check(CLI::Range(3, 1000));
+  cmd->add_option("--heldout-textures", o->heldout_textures, "Textures held out for testing, and as many for validation")
+      ->check(CLI::Range(1, 100));
   cmd->add_option("--poses", o->poses, "Object placements per texture")->check(CLI::Range(1, 20));
   cmd->add_option("--corpus-frames", o->corpus_frames, "Stereo frames per corpus scan")->check(CLI::Range(2, 10000));
   cmd->add_option("--width", o->width, "Corpus image width (the TOD camera's field of view)")->check(CLI::Range(160, 1280));
@@ -272,7 +276,11 @@ void add_demo_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_flag("--fresh", o->fresh, "Redo every step (ignore what an earlier run finished)");
   cmd->add_flag("--quiet", o->quiet, "Only the step lines and the results (the steps' output stays in the logs)");
   cmd->add_flag("--json", o->json, "Print the results as JSON (also written to <out>/summary.json)");
-  cmd->callback([o, &global] { run_demo(*o, global); });
+  cmd->callback([o, &global] {
+    KP_REQUIRE(2 * o->heldout_textures < o->textures, "demo: --heldout-textures ", o->heldout_textures, " leaves no training texture of ",
+               o->textures, " (--textures must exceed twice it)");
+    run_demo(*o, global);
+  });
 }
 
 }  // namespace kp::app

@@ -15,16 +15,20 @@ namespace kp::fn {
 namespace {
 bool wants(const Var& v) { return v && v->requires_grad; }
 
-// The backward of a batch norm whose input values were `input`, for whichever of x, gamma, beta
-// want a gradient.
+// The backward of a batch norm whose input values were `input` (with slope: of leaky(bn(x)) whose
+// output was `input`), for whichever of x, gamma, beta want a gradient.
 void batch_norm_grads(const Tensor& input, const Tensor& dy, const Var& x, const Var& gamma, const Var& beta,
-                      const ops::BatchNormArgs& args, const ops::BatchNormSaved& saved, bool training) {
+                      const ops::BatchNormArgs& args, const ops::BatchNormSaved& saved, bool training,
+                      std::optional<float> slope = std::nullopt) {
   ops::Out dx = wants(x) ? Tape::grad_of(x) : ops::Out{};
   ops::Out dgamma = wants(gamma) ? Tape::grad_of(gamma) : ops::Out{};
   ops::Out dbeta = wants(beta) ? Tape::grad_of(beta) : ops::Out{};
   // dgamma comes out of the same kernel as dbeta: give it a scratch dbeta if beta is frozen.
   if (dgamma.t.defined() && !dbeta.t.defined()) dbeta.t = Tensor::empty(beta->value.ctx(), beta->value.shape());
-  ops::batch_norm_backward(input, dy, args, saved, training, dx, dgamma, dbeta);
+  if (slope)
+    ops::batch_norm_leaky_relu_backward(input, dy, args, saved, training, *slope, dx, dgamma, dbeta);
+  else
+    ops::batch_norm_backward(input, dy, args, saved, training, dx, dgamma, dbeta);
 }
 }  // namespace
 
@@ -72,10 +76,7 @@ Var batch_norm_leaky_relu_inplace(Tape& tape, const Var& x, const Var& gamma, co
     std::vector<Var> inputs{x, beta};
     if (gamma) inputs.push_back(gamma);
     tape.record("batch_norm_leaky_relu_inplace", inputs, y, [x, gamma, beta, y, args, saved, training, slope] {
-      // Nothing reads dy after this node: it becomes the batch norm's dy in place.
-      ops::leaky_relu_backward(y->value, y->grad, slope, {y->grad, false});
-      batch_norm_grads(ops::batch_norm_input_from_output(y->value, args, saved, slope), y->grad, x, gamma, beta, args,
-                       saved, training);
+      batch_norm_grads(y->value, y->grad, x, gamma, beta, args, saved, training, slope);
     });
   }
   return y;

@@ -143,6 +143,15 @@ add_test(NAME cli.demo_failing_step
 set_tests_properties(cli.demo_failing_step PROPERTIES FIXTURES_REQUIRED cli_demo_reused)
 set_tests_properties(cli.demo cli.demo_reuses_finished_steps cli.demo_failing_step PROPERTIES TIMEOUT 300)
 
+# A training step's profile for a recipe: the model taken from the config, device time per op
+# family, the convolutions among them.
+add_test(NAME cli.bench_model_profile
+         COMMAND ${CMAKE_COMMAND}
+                 "-DCMD=$<TARGET_FILE:keypose>;bench;model;--config;${CMAKE_SOURCE_DIR}/configs/small_cpu.yaml;--batch;1;--train;--profile;--no-tune;--reps;1;--json"
+                 "-DTRUE=train_profile.0.ms;train_profile.0.dispatches;train_samples_per_s;train_host_ms_per_step"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_json.cmake)
+set_tests_properties(cli.bench_model_profile PROPERTIES TIMEOUT 300)
+
 # The demo as a user runs it (the CPU recipe on its corpus, about 10 minutes on 2 cores): it must
 # beat the predict-the-mean baseline on 3D, image and disparity error on the held-out texture and
 # on the held-out instance.

@@ -11,9 +11,53 @@ enum StatsMode : std::int32_t { kMean = 0, kFinalize = 1, kEval = 2, kGrads = 3,
 
 struct NormPush {
   std::uint64_t x, dy, o, mean, invstd, gamma, beta, sums;
-  std::uint32_t n, hw, channels, accumulate;
+  std::uint32_t rows, hw, channels;
+  float count, slope;
+};
+
+struct SumsPush {
+  std::uint64_t x, dy, o, mean, invstd, gamma, beta;
+  std::uint32_t rows, hw, channels;
   float slope;
 };
+
+enum SumsMode : std::int32_t { kSumX = 0, kSumSquares = 1, kSumGrads = 2, kSumGradsActivated = 3 };
+
+// Both batch-norm shaders run one workgroup per (n, c) plane; pairs need even planes and 8-byte
+// aligned tensors (views may start anywhere).
+bool plane_pairs_fit(std::int64_t hw, std::initializer_list<const Tensor*> ts) {
+  if (hw % 2 != 0) return false;
+  for (const Tensor* t : ts)
+    if (t && t->defined() && !aligned8(*t)) return false;
+  return true;
+}
+
+const Kernel& plane_kernel(Context& ctx, const char* shader, std::int64_t hw, const char* op,
+                           std::initializer_list<std::int32_t> spec) {
+  const std::string name = std::string(shader) + (ctx.info().int64 ? "_wide" : "");
+  return ctx.kernel(name, {row_local_size(op, ctx, hw, 1), 1, 1}, spec);
+}
+
+// Per-plane sums of x (and dy) into [N, C] (one sum) or [N, 2, C] (two), then over n into out.
+void channel_sums(SumsMode mode, const Tensor& x, const Tensor& dy, const BatchNormArgs& a, const BatchNormSaved& s,
+                  float slope, const Tensor& out, const char* op) {
+  Context& ctx = x.ctx();
+  const std::int64_t n = x.dim(0), c = x.dim(1), hw = x.dim(2) * x.dim(3);
+  const bool two = mode >= kSumGrads;
+  Tensor per_plane = Tensor::empty(ctx, {n, two ? 2 * c : c});
+  const bool act = mode == kSumGradsActivated;
+  SumsPush p{addr(x), two ? addr(dy) : 0, addr(per_plane), act ? 0 : addr(s.mean), act ? addr(s.invstd) : 0,
+             act ? addr(a.gamma) : 0, act ? addr(a.beta) : 0, u32(op, n * c), u32(op, hw), u32(op, c), slope};
+  Accesses acc;
+  acc.read(x).write(per_plane);
+  if (two) acc.read(dy);
+  if (mode == kSumSquares || mode == kSumGrads) acc.read(s.mean);
+  if (act) acc.read(s.invstd).read(a.gamma).read(a.beta);
+  const bool pairs = plane_pairs_fit(hw, {&x, two ? &dy : nullptr});
+  launch(ctx, plane_kernel(ctx, "batchnorm_sums", hw, op, {mode, act && a.gamma.defined() ? 1 : 0, pairs ? 1 : 0}), p,
+         ctx.grid(static_cast<std::uint64_t>(n * c)), acc, "batch_norm_sums");
+  reduce_leading(per_plane, 1.0f, {out});
+}
 
 struct StatsPush {
   std::uint64_t sums, mean, invstd, running_mean, running_var, dgamma, dbeta;
@@ -64,15 +108,27 @@ void check_slope(const char* op, std::optional<float> slope) {
              " must be positive (the backward inverts the activation)");
 }
 
+// One elementwise pass of shaders/batchnorm.glsl over the planes of `in` into out.
+void plane_pass(NormMode mode, const Tensor& in, const Tensor& dy, const BatchNormArgs& a, const BatchNormSaved& s,
+                const Tensor& sums, const Out& out, std::optional<float> slope, const char* op) {
+  Context& ctx = in.ctx();
+  const std::int64_t n = in.dim(0), c = in.dim(1), hw = in.dim(2) * in.dim(3);
+  NormPush p{addr(in), addr(dy), addr(out.t), addr(s.mean), addr(s.invstd), addr(a.gamma), addr(a.beta), addr(sums),
+             u32(op, n * c), u32(op, hw), u32(op, c), static_cast<float>(n * hw), slope.value_or(1.0f)};
+  Accesses acc;
+  acc.read(in).read(dy).read(s.mean).read(s.invstd).read(a.gamma).read(a.beta).read(sums).write(out.t);
+  if (out.accumulate) acc.read(out.t);
+  const bool pairs = plane_pairs_fit(hw, {&in, &dy, &out.t});
+  launch(ctx,
+         plane_kernel(ctx, "batchnorm", hw, op,
+                      {mode, a.gamma.defined() ? 1 : 0, slope ? 1 : 0, pairs ? 1 : 0, out.accumulate ? 1 : 0}),
+         p, ctx.grid(static_cast<std::uint64_t>(n * c)), acc, op);
+}
+
 // MODE 0 (normalize, y from x) or MODE 3 (x from y): elementwise with per-channel statistics.
 void elementwise(NormMode mode, const Tensor& in, const BatchNormArgs& a, const BatchNormSaved& s, const Tensor& out,
                  std::optional<float> slope, const char* op) {
-  Context& ctx = in.ctx();
-  NormPush p{addr(in), 0, addr(out), addr(s.mean), addr(s.invstd), addr(a.gamma), addr(a.beta), 0,
-             u32(op, in.numel()), u32(op, in.dim(2) * in.dim(3)), u32(op, in.dim(1)), 0, slope.value_or(1.0f)};
-  Accesses acc;
-  acc.read(in).read(s.mean).read(s.invstd).read(a.gamma).read(a.beta).write(out);
-  launch_1d(ctx, "batchnorm", {mode, a.gamma.defined() ? 1 : 0, slope ? 1 : 0}, p, in.numel(), acc, op);
+  plane_pass(mode, in, Tensor(), a, s, Tensor(), {out}, slope, op);
 }
 
 void normalize(const Tensor& x, const BatchNormArgs& a, const BatchNormSaved& s, const Tensor& y,
@@ -93,10 +149,10 @@ BatchNormSaved batch_norm_train(const Tensor& x, const BatchNormArgs& a, const T
   BatchNormSaved s{Tensor::empty(ctx, {c}), Tensor::empty(ctx, {c})};
   // Two passes (mean, then squared deviations): stable where E[x^2] - E[x]^2 is not.
   Tensor sums = Tensor::empty(ctx, {c});
-  channel_reduce(RowReduce::sum, x, {}, {}, {sums});
+  channel_sums(kSumX, x, {}, a, s, 1.0f, sums, "batch_norm_train");
   stats(ctx, kMean, sums, s, a, count, false, {}, {});
   Tensor sq = Tensor::empty(ctx, {c});
-  channel_reduce(RowReduce::centered_squares, x, {}, s.mean, {sq});
+  channel_sums(kSumSquares, x, {}, a, s, 1.0f, sq, "batch_norm_train");
   stats(ctx, kFinalize, sq, s, a, count, update_running, {}, {});
   normalize(x, a, s, y, slope);
   return s;
@@ -126,22 +182,25 @@ Tensor batch_norm_input_from_output(const Tensor& y, const BatchNormArgs& a, con
   return x;
 }
 
-void batch_norm_backward(const Tensor& x, const Tensor& dy, const BatchNormArgs& a, const BatchNormSaved& s,
-                         bool training, const Out& dx, const Out& dgamma, const Out& dbeta) {
-  const char* op = "batch_norm_backward";
-  check(op, x, a, Tensor());
-  common_context(op, {{"x", &x}, {"dy", &dy}, {"dx", &dx.t}, {"dgamma", &dgamma.t}, {"dbeta", &dbeta.t}});
-  require_shape(op, "dy", dy, x.shape());
-  if (dx.t.defined()) require_shape(op, "dx", dx.t, x.shape());
-  Context& ctx = x.ctx();
-  const std::int64_t c = x.dim(1);
+namespace {
+
+// The backward of bn(x) (from x) or of leaky(bn(x)) (from its output y, with slope): two
+// per-channel sums in one pass, then dx in another.
+void backward(const char* op, const Tensor& in, const Tensor& dy, const BatchNormArgs& a, const BatchNormSaved& s,
+              bool training, std::optional<float> slope, const Out& dx, const Out& dgamma, const Out& dbeta) {
+  check(op, in, a, Tensor());
+  common_context(op, {{"x", &in}, {"dy", &dy}, {"dx", &dx.t}, {"dgamma", &dgamma.t}, {"dbeta", &dbeta.t},
+                      {"mean", &s.mean}, {"invstd", &s.invstd}});
+  require_shape(op, "dy", dy, in.shape());
+  if (dx.t.defined()) require_shape(op, "dx", dx.t, in.shape());
+  Context& ctx = in.ctx();
+  const std::int64_t c = in.dim(1);
   const bool need_sums = training ? dx.t.defined() || dgamma.t.defined() || dbeta.t.defined()
                                   : dgamma.t.defined() || dbeta.t.defined();
   Tensor sums;  // [2, C]: sum dy, sum dy*(x - mean)
   if (need_sums) {
     sums = Tensor::empty(ctx, {2, c});
-    channel_reduce(RowReduce::sum, dy, {}, {}, {sums.slice(0, 1).reshape({c})});
-    channel_reduce(RowReduce::centered_dot, x, dy, s.mean, {sums.slice(1, 1).reshape({c})});
+    channel_sums(slope ? kSumGradsActivated : kSumGrads, in, dy, a, s, slope.value_or(1.0f), sums, op);
   }
   if (dgamma.t.defined() || dbeta.t.defined()) {
     KP_REQUIRE(dbeta.t.defined(), op, ": dgamma is computed together with dbeta; pass both");
@@ -152,15 +211,20 @@ void batch_norm_backward(const Tensor& x, const Tensor& dy, const BatchNormArgs&
     require_shape(op, "dbeta", dbeta.t, {c});
     stats(ctx, kGrads, sums, s, a, 1.0f, false, dgamma, dbeta);
   }
-  if (dx.t.defined()) {
-    const NormMode mode = training ? kBackwardBatch : kBackwardRunning;
-    NormPush p{addr(x), addr(dy), addr(dx.t), addr(s.mean), addr(s.invstd), addr(a.gamma), 0, addr(sums),
-               u32(op, x.numel()), u32(op, x.dim(2) * x.dim(3)), u32(op, c), dx.accumulate, 1.0f};
-    Accesses acc;
-    acc.read(x).read(dy).read(s.mean).read(s.invstd).read(a.gamma).read(sums).write(dx.t);
-    if (dx.accumulate) acc.read(dx.t);
-    launch_1d(ctx, "batchnorm", {mode, a.gamma.defined() ? 1 : 0, 0}, p, x.numel(), acc, op);
-  }
+  if (dx.t.defined()) plane_pass(training ? kBackwardBatch : kBackwardRunning, in, dy, a, s, sums, dx, slope, op);
+}
+
+}  // namespace
+
+void batch_norm_backward(const Tensor& x, const Tensor& dy, const BatchNormArgs& a, const BatchNormSaved& s,
+                         bool training, const Out& dx, const Out& dgamma, const Out& dbeta) {
+  backward("batch_norm_backward", x, dy, a, s, training, std::nullopt, dx, dgamma, dbeta);
+}
+
+void batch_norm_leaky_relu_backward(const Tensor& y, const Tensor& dy, const BatchNormArgs& a, const BatchNormSaved& s,
+                                    bool training, float slope, const Out& dx, const Out& dgamma, const Out& dbeta) {
+  check_slope("batch_norm_leaky_relu_backward", slope);
+  backward("batch_norm_leaky_relu_backward", y, dy, a, s, training, slope, dx, dgamma, dbeta);
 }
 
 FoldedBatchNorm batch_norm_fold(const BatchNormArgs& a) {
@@ -197,16 +261,12 @@ Tensor channel_affine(const Tensor& x, const Tensor& scale, const Tensor& shift)
 
 void channel_affine_backward(const Tensor& dy, const Tensor& scale, const Out& dx) {
   const char* op = "channel_affine_backward";
-  Context& ctx = common_context(op, {{"dy", &dy}, {"scale", &scale}, {"dx", &dx.t}});
+  common_context(op, {{"dy", &dy}, {"scale", &scale}, {"dx", &dx.t}});
   require_rank(op, "dy", dy, 4);
   require_shape(op, "scale", scale, {dy.dim(1)});
   require_shape(op, "dx", dx.t, dy.shape());
-  NormPush p{0, addr(dy), addr(dx.t), 0, addr(scale), 0, 0, 0,
-             u32(op, dy.numel()), u32(op, dy.dim(2) * dy.dim(3)), u32(op, dy.dim(1)), dx.accumulate, 1.0f};
-  Accesses acc;
-  acc.read(dy).read(scale).write(dx.t);
-  if (dx.accumulate) acc.read(dx.t);
-  launch_1d(ctx, "batchnorm", {kBackwardRunning, 0, 0}, p, dy.numel(), acc, op);
+  const BatchNormSaved saved{Tensor(), scale};
+  plane_pass(kBackwardRunning, dy, dy, {}, saved, Tensor(), dx, std::nullopt, op);
 }
 
 }  // namespace kp::ops

@@ -41,6 +41,13 @@ Tensor batch_norm_input_from_output(const Tensor& y, const BatchNormArgs& args, 
 void batch_norm_backward(const Tensor& x, const Tensor& dy, const BatchNormArgs& args, const BatchNormSaved& saved,
                          bool training, const Out& dx, const Out& dgamma, const Out& dbeta);
 
+// The backward of y = leaky_relu(batch_norm(x), slope) from y and dy alone (y may be the forward's
+// in-place output; x is not needed): what batch_norm_input_from_output, leaky_relu_backward and
+// batch_norm_backward compute together, in two passes over memory instead of six.
+void batch_norm_leaky_relu_backward(const Tensor& y, const Tensor& dy, const BatchNormArgs& args,
+                                    const BatchNormSaved& saved, bool training, float slope, const Out& dx,
+                                    const Out& dgamma, const Out& dbeta);
+
 // The inference-mode batch norm as one per-channel affine map, to fold into the preceding
 // convolution: scale = gamma / sqrt(running_var + eps), shift = beta - running_mean * scale.
 struct FoldedBatchNorm {

@@ -59,7 +59,6 @@ void check_config(const char* op, const ConvForwardConfig& c) {
 bool pairs_fit(const DeviceInfo& d, std::int64_t width, int k, int dilation) {
   return d.int64 && width % 2 == 0 && (k == 1 || dilation % 2 == 0);
 }
-bool aligned8(const Tensor& t) { return addr(t) % 8 == 0; }
 
 // Packs w for the forward kernel ("transpose" for backward data) and runs it: out (+)= conv(in).
 void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor& bias, int dilation, int k,

@@ -61,6 +61,8 @@ class Accesses {
 
 // Address for a push constant; 0 for an undefined (unused) tensor.
 inline std::uint64_t addr(const Tensor& t) { return t.defined() ? t.address() : 0; }
+// Whether 64-bit paired loads (shaders/pairs.glsl) may address t: views can start anywhere.
+inline bool aligned8(const Tensor& t) { return addr(t) % 8 == 0; }
 
 template <class Push>
 void launch(Context& ctx, const Kernel& kernel, const Push& push, std::array<std::uint32_t, 3> groups,

@@ -92,6 +92,49 @@ TEST_P(BatchNorm, LeakyReluInPlaceAndInputFromOutput) {
   EXPECT_THROW(ops::batch_norm_input_from_output(io, args, saved, 0.0f), Error);
 }
 
+// The backward of leaky(bn(x)) from its in-place output y and dy alone, against the reference
+// chain (leaky ReLU backward, then the batch norm backward from x), training and inference, into
+// poisoned and into accumulating outputs.
+TEST_P(BatchNorm, LeakyReluBackwardFromOutput) {
+  const auto [shape, scale] = GetParam();
+  const std::int64_t c = shape[1];
+  const double eps = 1e-5, slope = 0.2;
+  auto x = random_array(shape, 2.0f);
+  for (auto& v : x.v) v += 0.5;
+  const auto gamma = random_array({c}), beta = random_array({c}), dy = random_array(shape), dx0 = random_array(shape);
+  auto rv = random_array({c});
+  for (auto& v : rv.v) v = std::abs(v) + 0.5;
+  const auto rm = random_array({c});
+  for (const bool training : {true, false}) {
+    SCOPED_TRACE(training ? "training" : "inference");
+    Tensor tg = scale ? to_device(gamma) : Tensor();
+    ops::BatchNormArgs args{tg, to_device(beta), to_device(rm), to_device(rv), 0.9f, static_cast<float>(eps)};
+    Tensor io = to_device(x);
+    const auto saved = training ? ops::batch_norm_train(io, args, io, false, static_cast<float>(slope))
+                                : ops::batch_norm_eval(io, args, io, static_cast<float>(slope));
+    Tensor dx = poisoned(shape), dg = poisoned({c}), db = poisoned({c}), acc = to_device(dx0);
+    ops::batch_norm_leaky_relu_backward(io, to_device(dy), args, saved, training, static_cast<float>(slope), {dx},
+                                        {scale ? dg : Tensor()}, {db});
+    ops::batch_norm_leaky_relu_backward(io, to_device(dy), args, saved, training, static_cast<float>(slope),
+                                        {acc, true}, {}, {});
+
+    ref::BatchNormGrads g;
+    if (training) {
+      const auto f = ref::batch_norm_train(x, scale ? &gamma : nullptr, beta, eps);
+      g = ref::batch_norm_backward_train(x, scale ? &gamma : nullptr, f, ref::leaky_relu_backward(f.y, dy, slope));
+    } else {
+      const auto y = ref::batch_norm_eval(x, scale ? &gamma : nullptr, beta, rm, rv, eps);
+      g = ref::batch_norm_backward_eval(x, scale ? &gamma : nullptr, rm, rv, eps, ref::leaky_relu_backward(y, dy, slope));
+    }
+    EXPECT_CLOSE(dx, g.dx);
+    EXPECT_CLOSE(db, g.dbeta);
+    if (scale) EXPECT_CLOSE(dg, g.dgamma);
+    ref::Array sum = dx0;
+    for (std::size_t i = 0; i < sum.v.size(); ++i) sum.v[i] += g.dx.v[i];
+    EXPECT_CLOSE(acc, sum);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Shapes, BatchNorm,
                          ::testing::Values(BnCase{{1, 3, 5, 7}, false}, BnCase{{3, 4, 5, 7}, true},
                                            BnCase{{3, 5, 33, 17}, false}, BnCase{{1, 6, 120, 180}, true},
@@ -117,6 +160,29 @@ TEST(BatchNormReference, GradientsMatchFiniteDifferences) {
   auto e_of_g = [&](const ref::Array& v) { return ref::batch_norm_eval(x, &v, beta, rm, rv, eps); };
   EXPECT_LT(gradient_error(e_of_x, x, dy, ge.dx), 1e-6);
   EXPECT_LT(gradient_error(e_of_g, gamma, dy, ge.dgamma), 1e-6);
+}
+
+// Views that start 4 bytes into their storage cannot take the 64-bit pair loads: the kernels
+// must fall back to single loads and give the same results as aligned tensors.
+TEST(BatchNormViews, MisalignedViewsFallBackToSingleLoads) {
+  const Shape s{2, 3, 4, 6};  // even planes: aligned tensors take the pair loads
+  const std::int64_t n = 2 * 3 * 4 * 6;
+  const auto x = random_array(s, 2.0f), dy = random_array(s), beta = random_array({3});
+  auto shifted = [&](const ref::Array& a) {
+    ref::Array big({n + 1});
+    for (std::int64_t i = 0; i < n; ++i) big.v[static_cast<std::size_t>(i + 1)] = a.v[static_cast<std::size_t>(i)];
+    return to_device(big).slice(1, n).reshape(s);
+  };
+  ops::BatchNormArgs args{Tensor(), to_device(beta), Tensor::zeros(ctx(), {3}), Tensor::full(ctx(), {3}, 1.0f), 0.9f,
+                          1e-5f};
+  Tensor xm = shifted(x);
+  ASSERT_NE(xm.address() % 8, 0u);
+  const auto saved = ops::batch_norm_train(xm, args, xm, false, 0.1f);
+  const auto f = ref::batch_norm_train(x, nullptr, beta, 1e-5);
+  EXPECT_CLOSE(xm, ref::leaky_relu(f.y, 0.1));
+  Tensor dx = shifted(random_array(s));
+  ops::batch_norm_leaky_relu_backward(xm, shifted(dy), args, saved, true, 0.1f, {dx}, {}, {});
+  EXPECT_CLOSE(dx, ref::batch_norm_backward_train(x, nullptr, f, ref::leaky_relu_backward(f.y, dy, 0.1)).dx);
 }
 
 }  // namespace
