@@ -1,6 +1,6 @@
 // keypose demo: the whole product on data it makes itself. Renders a synthetic glass-bottle scan
 // and labels it from its simulated clicks, renders a small training corpus (several bottle
-// instances on many board textures, with a split that holds out a texture and an instance),
+// instances on many board textures, with a split that holds out textures and an instance),
 // trains the CPU recipe on the corpus and the labels, evaluates the best checkpoint on the
 // held-out texture and the held-out instance against the predict-the-mean baseline and draws
 // predictions on both. Each step
@@ -32,7 +32,7 @@ struct DemoOptions {
   int frames = 40, predict_frames = 4;
   // The corpus: bottles only (one model per category), 480x270 renders (the recipe's model
   // camera is 378x212, so nothing is lost).
-  int instances = 3, textures = 16, heldout_textures = 1, poses = 2, corpus_frames = 8, width = 480;
+  int instances = 3, textures = 28, heldout_textures = 2, poses = 2, corpus_frames = 8, width = 480;
   std::int64_t steps = -1;
   bool quiet = false, json = false, fresh = false;
 };

@@ -11,23 +11,24 @@
 # (at twice this resolution): with 10 the held-out image error stayed at the baseline's (3.36
 # against 3.29 px), with 5 it fell to 2.1 px and the 3D error from 77 to 66 mm (BENCHMARKS.md).
 #
-# Schedule. No projection loss: at this budget (under 1k steps) it only adds noise, and switched
+# Schedule. No projection loss: at this budget (under 2k steps) it only adds noise, and switched
 # on at steps 100-200 it sent the held-out error to 300-2500 mm before recovering (BENCHMARKS.md,
 # "Accuracy"). head_init 0.01 starts the predictions at the mean target; a constant learning rate
-# of 0.001 then a linear decay (0.003 diverged on the corpus); batch-norm momentum 0.95 so the
-# running statistics that validation uses follow a short run.
+# of 0.001 to step 800, then a linear decay (0.003 diverged on the corpus); batch-norm momentum
+# 0.95 so the running statistics that validation uses follow a short run. 1600 steps: the
+# validation error still falls at 2000-2400 steps (BENCHMARKS.md), so `--steps` buys accuracy.
 #
 # Augmentation: the reference's operations and order (keypose/data/augment.h). Deviations, for
 # this budget: blur sigma 0.5-1.0 px instead of 1-4 (half the resolution, and the corpus already
 # renders lens blur 0.35-1 px); occluders up to half the reference's size (occ_fraction 0.1).
 #
-# What it reaches, on the demo's corpus (keypose demo; BENCHMARKS.md, "Accuracy"), in 9 minutes of
-# training at about 14 samples/s on 2 cores under lavapipe: held-out texture 3D MAE 66 mm (the
-# predict-the-mean baseline 176 mm), disparity error 3.7 px (9.7), image error 2.1 px (3.3);
-# held-out instance 53 mm (180), 2.8 px (9.9), 2.1 px (3.7).
+# What it reaches, on the demo's corpus (keypose demo; BENCHMARKS.md, "Accuracy"), in 11 minutes of
+# training at 20-28 samples/s on 2 cores under lavapipe: held-out textures 3D MAE 52 mm (the
+# predict-the-mean baseline 184 mm), disparity error 3.0 px (10.0), image error 1.9 px (3.3);
+# held-out instance 45 mm (180), 2.3 px (10.0), 2.2 px (3.7).
 batch_size: 8
-steps: 900
-learning_rate: [450, 900, 0.001, 0.0003, 0.00005]
+steps: 1600
+learning_rate: [800, 1600, 0.001, 0.0003, 0.00005]
 model_camera: [378, 212, 200]
 model_params:
   batchnorm: [0.95, 1.0e-5, False]

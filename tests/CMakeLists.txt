@@ -128,7 +128,7 @@ set_tests_properties(cli.label_scan cli.label_detect cli.label_select cli.label_
 # that fails is named with its log.
 set(KP_DEMO ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
 set(KP_DEMO_ARGS demo --out ${KP_DEMO} --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --frames 8 --instances 2
-    --textures 3 --poses 1 --corpus-frames 3 --predict-frames 1)
+    --textures 3 --heldout-textures 1 --poses 1 --corpus-frames 3 --predict-frames 1)
 add_test(NAME cli.demo COMMAND keypose ${KP_DEMO_ARGS} --fresh --json)
 set_tests_properties(cli.demo PROPERTIES FIXTURES_SETUP cli_demo
                      PASS_REGULAR_EXPRESSION "\"heldout_instance\".*\"beats_baseline\": (true|false).*\"heldout_texture\"")
@@ -137,7 +137,7 @@ set_tests_properties(cli.demo_reuses_finished_steps PROPERTIES FIXTURES_REQUIRED
                      PASS_REGULAR_EXPRESSION "reused.*reused.*reused.*reused.*reused.*reused.*reused.*reused: finished by an earlier run")
 add_test(NAME cli.demo_failing_step
          COMMAND ${CMAKE_COMMAND}
-                 "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${KP_DEMO};--config;${CMAKE_CURRENT_SOURCE_DIR}/configs/broken.yaml;--frames;8;--instances;2;--textures;3;--poses;1;--corpus-frames;3;--quiet"
+                 "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${KP_DEMO};--config;${CMAKE_CURRENT_SOURCE_DIR}/configs/broken.yaml;--frames;8;--instances;2;--textures;3;--heldout-textures;1;--poses;1;--corpus-frames;3;--quiet"
                  "-DENV=KEYPOSE_X=1" "-DEXPECT=demo step 4 \\(train: .*failed.*its log is .*cli_demo/logs/train.log"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
 set_tests_properties(cli.demo_failing_step PROPERTIES FIXTURES_REQUIRED cli_demo_reused)
