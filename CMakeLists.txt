@@ -17,6 +17,7 @@ find_package(Threads REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
+add_subdirectory(core)
 add_subdirectory(shaders)
 add_subdirectory(engine)
 add_subdirectory(keypose)

@@ -11,7 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "engine/error.h"
+#include "core/error.h"
 
 extern char** environ;
 

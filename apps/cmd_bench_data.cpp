@@ -7,7 +7,7 @@
 #include <thread>
 
 #include "apps/commands.h"
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/loader.h"
 
 namespace kp::app {

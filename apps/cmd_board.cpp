@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/board.h"
 #include "keypose/data/tod_io.h"
 #include "synth/scene.h"

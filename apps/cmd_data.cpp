@@ -6,7 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "apps/commands.h"
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/sample.h"
 
 namespace kp::app {

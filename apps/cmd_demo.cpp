@@ -14,8 +14,8 @@
 #include "apps/child_process.h"
 #include "apps/commands.h"
 #include "apps/json_file.h"
-#include "engine/error.h"
-#include "keypose/data/atomic_file.h"
+#include "core/error.h"
+#include "core/atomic_file.h"
 #include "keypose/data/split.h"
 
 namespace kp::app {

@@ -5,7 +5,7 @@
 
 #include "apps/commands.h"
 #include "engine/device_info.h"
-#include "engine/error.h"
+#include "core/error.h"
 
 namespace kp::app {
 

@@ -8,7 +8,7 @@
 #include "apps/commands.h"
 #include "apps/json_file.h"
 #include "apps/progress.h"
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/tod_io.h"
 #include "labeling/annotate.h"
 #include "labeling/monte_carlo.h"

@@ -7,7 +7,7 @@
 
 #include "apps/commands.h"
 #include "apps/progress.h"
-#include "engine/error.h"
+#include "core/error.h"
 #include "synth/corpus.h"
 #include "synth/scan.h"
 #include "synth/texture.h"

@@ -2,8 +2,8 @@
 
 #include <fstream>
 
-#include "engine/error.h"
-#include "keypose/data/atomic_file.h"
+#include "core/error.h"
+#include "core/atomic_file.h"
 
 namespace kp::app {
 

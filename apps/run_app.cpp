@@ -4,7 +4,7 @@
 #include <exception>
 
 #include "apps/commands.h"
-#include "engine/error.h"
+#include "core/error.h"
 
 namespace kp::app {
 

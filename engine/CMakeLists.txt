@@ -31,4 +31,4 @@ add_library(keypose_engine STATIC
   ref/points_ref.cpp
 )
 target_include_directories(keypose_engine PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(keypose_engine PUBLIC Vulkan::Vulkan Threads::Threads PRIVATE keypose_shaders)
+target_link_libraries(keypose_engine PUBLIC keypose_core Vulkan::Vulkan Threads::Threads PRIVATE keypose_shaders)

@@ -1,6 +1,6 @@
 #include "engine/autograd.h"
 
-#include "engine/error.h"
+#include "core/error.h"
 
 namespace kp {
 

@@ -6,9 +6,8 @@
 #include <fstream>
 #include <vector>
 
-#include <unistd.h>
-
-#include "engine/error.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 #include "engine/instance.h"
 #include "engine/vk_check.h"
 
@@ -154,13 +153,12 @@ Context::~Context() {
       if (vkGetPipelineCacheData(device_, pipeline_cache_, &size, data.data()) == VK_SUCCESS) {
         std::error_code ec;
         std::filesystem::create_directories(std::filesystem::path(pipeline_cache_path_).parent_path(), ec);
-        const std::string tmp = pipeline_cache_path_ + ".tmp" + std::to_string(::getpid());
-        {
-          std::ofstream out(tmp, std::ios::binary);
-          if (out) out.write(data.data(), static_cast<std::streamsize>(size));
+        try {
+          write_atomically(pipeline_cache_path_,
+                           [&](std::ostream& out) { out.write(data.data(), static_cast<std::streamsize>(size)); });
+        } catch (const Error&) {
+          // A cache that cannot be saved costs the next run its pipeline compiles, nothing more.
         }
-        std::filesystem::rename(tmp, pipeline_cache_path_, ec);
-        if (ec) std::filesystem::remove(tmp, ec);
       }
     }
   }

@@ -1,6 +1,6 @@
 #include "engine/functional.h"
 
-#include "engine/error.h"
+#include "core/error.h"
 
 #include "engine/ops/batchnorm.h"
 #include "engine/ops/concat.h"

@@ -1,6 +1,6 @@
 #include "engine/kernel.h"
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "engine/shader_registry.h"
 #include "engine/vk_check.h"
 

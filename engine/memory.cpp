@@ -1,6 +1,6 @@
 #include "engine/memory.h"
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "engine/vk_check.h"
 
 namespace kp {

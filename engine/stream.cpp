@@ -3,7 +3,7 @@
 #include <chrono>
 #include <cstdlib>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "engine/vk_check.h"
 
 namespace kp {

@@ -4,7 +4,7 @@
 #include <limits>
 
 #include "engine/context.h"
-#include "engine/error.h"
+#include "core/error.h"
 
 namespace kp {
 

@@ -4,7 +4,8 @@
 #include <fstream>
 #include <sstream>
 
-#include <unistd.h>
+#include "core/atomic_file.h"
+#include "core/error.h"
 
 namespace kp {
 
@@ -36,18 +37,17 @@ void TuningCache::put(const std::string& key, const std::vector<int>& values) {
   if (path_.empty()) return;
   std::error_code ec;
   std::filesystem::create_directories(std::filesystem::path(path_).parent_path(), ec);
-  const std::string tmp = path_ + ".tmp" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    for (const auto& [k, v] : entries_) {
-      out << k << " =";
-      for (int x : v) out << " " << x;
-      out << "\n";
-    }
-    if (!out) return;  // the choices stay in memory; the file is only a convenience
+  try {
+    write_atomically(path_, [&](std::ostream& out) {
+      for (const auto& [k, v] : entries_) {
+        out << k << " =";
+        for (int x : v) out << " " << x;
+        out << "\n";
+      }
+    });
+  } catch (const Error&) {
+    // The choices stay in memory; the file is only a convenience.
   }
-  std::filesystem::rename(tmp, path_, ec);
-  if (ec) std::filesystem::remove(tmp, ec);
 }
 
 }  // namespace kp

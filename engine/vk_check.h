@@ -3,7 +3,7 @@
 
 #include <vulkan/vulkan.h>
 
-#include "engine/error.h"
+#include "core/error.h"
 
 namespace kp {
 

@@ -16,7 +16,6 @@ add_custom_command(
 
 add_library(keypose_data STATIC
   ${KEYPOSE_PROTO_OUT}/tod.pb.cc
-  data/atomic_file.cpp
   data/augment.cpp
   data/batch.cpp
   data/board.cpp
@@ -33,8 +32,7 @@ add_library(keypose_data STATIC
   data/tod_io.cpp
 )
 target_include_directories(keypose_data PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(keypose_data PUBLIC protobuf::libprotobuf ${OpenCV_LIBS} Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)
-# engine/error.h only (no Vulkan): labeling and synth use this library without the engine.
+target_link_libraries(keypose_data PUBLIC keypose_core protobuf::libprotobuf ${OpenCV_LIBS} Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_options(keypose_data PRIVATE -Wno-deprecated-declarations)
 
 # The model side: data on the engine (the KeyPose network and training build on this).

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/targets.h"
 #include "keypose/loss.h"
 

@@ -2,7 +2,7 @@
 
 #include <random>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "engine/ops/batchnorm.h"
 #include "engine/ops/conv2d.h"
 #include "engine/ops/conv2d_tune.h"

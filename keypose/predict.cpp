@@ -2,7 +2,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/batch.h"
 #include "keypose/data/model_camera.h"
 #include "keypose/loss.h"

@@ -6,8 +6,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "engine/error.h"
-#include "keypose/data/atomic_file.h"
+#include "core/error.h"
+#include "core/atomic_file.h"
 
 namespace kp {
 

@@ -4,10 +4,10 @@
 #include <cmath>
 #include <fstream>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/batch_tensors.h"
 #include "keypose/checkpoint.h"
-#include "keypose/data/atomic_file.h"
+#include "core/atomic_file.h"
 #include "keypose/data/targets.h"
 #include "keypose/loss.h"
 

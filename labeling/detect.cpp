@@ -16,7 +16,8 @@
 #include <set>
 #include <thread>
 
-#include "engine/error.h"
+#include "core/error.h"
+#include "core/parallel.h"
 
 namespace kp::label {
 
@@ -229,65 +230,53 @@ DetectReport detect_scan(const ScanInput& scan, const Board& board, const Detect
   const auto t0 = std::chrono::steady_clock::now();
   DetectReport r;
   r.frames.resize(scan.frames.size());
-  std::atomic<std::size_t> next{0}, done{0};
-  std::mutex err_mutex;
-  std::string error;
+  std::mutex tags_mutex;
   std::set<int> seen_ids;
   auto keep_board_tags = [&](std::vector<TagObservation> all) {
     std::vector<TagObservation> kept;
-    std::lock_guard lock(err_mutex);
+    std::lock_guard lock(tags_mutex);
     for (auto& t : all) {
       seen_ids.insert(t.id);
       if (board.find(t.id)) kept.push_back(t);
     }
     return kept;
   };
-  auto worker = [&] {
-    TagDetector det(board.family);
-    for (std::size_t i; (i = next++) < scan.frames.size();) {
-      const ScanFrame& sf = scan.frames[i];
-      FramePoses& f = r.frames[i];
-      f.id = sf.id;
-      try {
-        for (int side = 0; side < 2; ++side) {
-          const fs::path& path = side ? sf.right : sf.left;
-          const cv::Mat gray = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
-          KP_REQUIRE(!gray.empty(), path.string(), ": cannot read the image (missing, truncated or not an image)");
-          KP_REQUIRE(gray.cols == scan.camera.resx && gray.rows == scan.camera.resy, path.string(), ": ", gray.cols, "x",
-                     gray.rows, " differs from data_params.pbtxt's ", scan.camera.resx, "x", scan.camera.resy);
-          (side ? f.right_tags : f.left_tags) = keep_board_tags(det.detect(gray));
-        }
-        f.left = board_pose(board, f.left_tags, scan.camera, o.ransac_px);
-        tod::CameraModel right_cam = scan.camera;
-        f.right = board_pose(board, f.right_tags, right_cam, o.ransac_px);
-        if (static_cast<int>(f.left_tags.size()) < o.min_tags) {
-          f.rejected = detail::concat(f.left_tags.size(), " board tag(s) in the left image, fewer than ", o.min_tags);
-        } else if (!f.left.ok) {
-          f.rejected = "PnP found no consistent pose for the left image";
-        } else {
-          f.ok = true;
-          f.world_to_left = f.left.world_to_camera;
-          f.rmse_px = f.left.rmse_px;
-          if (o.stereo && f.right_tags.size() >= 2) f.rmse_px = refine_stereo(board, f.left_tags, f.right_tags, scan.camera, f.world_to_left);
-        }
-      } catch (const std::exception& e) {
-        std::lock_guard lock(err_mutex);
-        if (error.empty()) error = e.what();
-        next = scan.frames.size();
-      }
-      ++done;
+  // One detector per thread: libapriltag's detector is not safe to share.
+  thread_local std::unique_ptr<TagDetector> det;
+  thread_local std::string det_family;
+  auto frame = [&](std::size_t i) {
+    if (!det || det_family != board.family) {
+      det = std::make_unique<TagDetector>(board.family);
+      det_family = board.family;
+    }
+    const ScanFrame& sf = scan.frames[i];
+    FramePoses& f = r.frames[i];
+    f.id = sf.id;
+    for (int side = 0; side < 2; ++side) {
+      const fs::path& path = side ? sf.right : sf.left;
+      const cv::Mat gray = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
+      KP_REQUIRE(!gray.empty(), path.string(), ": cannot read the image (missing, truncated or not an image)");
+      KP_REQUIRE(gray.cols == scan.camera.resx && gray.rows == scan.camera.resy, path.string(), ": ", gray.cols, "x",
+                 gray.rows, " differs from data_params.pbtxt's ", scan.camera.resx, "x", scan.camera.resy);
+      (side ? f.right_tags : f.left_tags) = keep_board_tags(det->detect(gray));
+    }
+    f.left = board_pose(board, f.left_tags, scan.camera, o.ransac_px);
+    tod::CameraModel right_cam = scan.camera;
+    f.right = board_pose(board, f.right_tags, right_cam, o.ransac_px);
+    if (static_cast<int>(f.left_tags.size()) < o.min_tags) {
+      f.rejected = detail::concat(f.left_tags.size(), " board tag(s) in the left image, fewer than ", o.min_tags);
+    } else if (!f.left.ok) {
+      f.rejected = "PnP found no consistent pose for the left image";
+    } else {
+      f.ok = true;
+      f.world_to_left = f.left.world_to_camera;
+      f.rmse_px = f.left.rmse_px;
+      if (o.stereo && f.right_tags.size() >= 2) f.rmse_px = refine_stereo(board, f.left_tags, f.right_tags, scan.camera, f.world_to_left);
     }
   };
-  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
-  while (done < scan.frames.size()) {
-    if (o.progress) o.progress(static_cast<int>(done), static_cast<int>(scan.frames.size()));
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  for (auto& t : pool) t.join();
-  if (!error.empty()) throw Error(error);
-  if (o.progress) o.progress(static_cast<int>(scan.frames.size()), static_cast<int>(scan.frames.size()));
+  parallel_for(scan.frames.size(), o.threads, frame, [&](std::size_t done, std::size_t total) {
+    if (o.progress) o.progress(static_cast<int>(done), static_cast<int>(total));
+  });
   bool any = false;
   for (const auto& f : r.frames) any = any || !f.left_tags.empty() || !f.right_tags.empty();
   if (!any) {

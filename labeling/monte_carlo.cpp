@@ -3,11 +3,10 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <mutex>
 #include <random>
-#include <thread>
 
-#include "engine/error.h"
+#include "core/error.h"
+#include "core/parallel.h"
 #include "labeling/detect.h"
 #include "labeling/triangulate.h"
 
@@ -20,56 +19,47 @@ McResult monte_carlo(const Board& board, const tod::CameraModel& cam, const std:
              " must be positive and the noise levels non-negative");
   const double sc = o.corner_rms_px, sk = o.click_rms_px;
   std::vector<std::vector<double>> per_trial(static_cast<std::size_t>(o.trials));
-  std::atomic<int> next{0}, done{0}, failed{0};
+  std::atomic<int> failed{0};
   auto project = [&](const Eigen::Matrix4d& w2c, const Eigen::Vector3d& p) {
     const Eigen::Vector3d q = tod::apply(w2c, p);
     return Eigen::Vector2d(cam.fx * q.x() / q.z() + cam.cx, cam.fy * q.y() / q.z() + cam.cy);
   };
-  auto worker = [&] {
-    for (int t; (t = next++) < o.trials;) {
-      std::mt19937_64 rng(o.seed * 1000003ull + static_cast<std::uint64_t>(t));
-      std::normal_distribution<double> nc(0, sc), nk(0, sk);
-      std::vector<Eigen::Matrix4d> est;
-      bool ok = true;
-      for (const auto& v : views) {
-        std::vector<TagObservation> obs;
-        for (int id : v.tag_ids) {
-          const BoardTag* bt = board.find(id);
-          if (!bt) continue;
-          TagObservation ob;
-          ob.id = id;
-          const auto corners = board.corners(static_cast<std::size_t>(bt - board.tags.data()));
-          for (int c = 0; c < 4; ++c)
-            ob.corners[static_cast<std::size_t>(c)] = project(v.world_to_left, corners[static_cast<std::size_t>(c)]) + Eigen::Vector2d(nc(rng), nc(rng));
-          obs.push_back(ob);
-        }
-        const CameraPose p = board_pose(board, obs, cam, 0);  // simulated corners have no outliers
-        ok = ok && p.ok;
-        est.push_back(p.world_to_camera);
+  auto trial = [&](std::size_t ti) {
+    const int t = static_cast<int>(ti);
+    std::mt19937_64 rng(o.seed * 1000003ull + static_cast<std::uint64_t>(t));
+    std::normal_distribution<double> nc(0, sc), nk(0, sk);
+    std::vector<Eigen::Matrix4d> est;
+    bool ok = true;
+    for (const auto& v : views) {
+      std::vector<TagObservation> obs;
+      for (int id : v.tag_ids) {
+        const BoardTag* bt = board.find(id);
+        if (!bt) continue;
+        TagObservation ob;
+        ob.id = id;
+        const auto corners = board.corners(static_cast<std::size_t>(bt - board.tags.data()));
+        for (int c = 0; c < 4; ++c)
+          ob.corners[static_cast<std::size_t>(c)] = project(v.world_to_left, corners[static_cast<std::size_t>(c)]) + Eigen::Vector2d(nc(rng), nc(rng));
+        obs.push_back(ob);
       }
-      if (!ok) {
-        ++failed;
-        ++done;
-        continue;
-      }
-      for (const auto& k : keypoints) {
-        std::vector<Observation> obs;
-        for (std::size_t i = 0; i < views.size(); ++i)
-          obs.push_back({est[i], project(views[i].world_to_left, k) + Eigen::Vector2d(nk(rng), nk(rng))});
-        per_trial[static_cast<std::size_t>(t)].push_back(1000 * (triangulate_point(obs, cam) - k).norm());
-      }
-      ++done;
+      const CameraPose p = board_pose(board, obs, cam, 0);  // simulated corners have no outliers
+      ok = ok && p.ok;
+      est.push_back(p.world_to_camera);
+    }
+    if (!ok) {
+      ++failed;
+      return;
+    }
+    for (const auto& k : keypoints) {
+      std::vector<Observation> obs;
+      for (std::size_t i = 0; i < views.size(); ++i)
+        obs.push_back({est[i], project(views[i].world_to_left, k) + Eigen::Vector2d(nk(rng), nk(rng))});
+      per_trial[static_cast<std::size_t>(t)].push_back(1000 * (triangulate_point(obs, cam) - k).norm());
     }
   };
-  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  for (int i = 0; i < threads; ++i) pool.emplace_back(worker);
-  while (done < o.trials) {
-    if (o.progress) o.progress(done, o.trials);
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  for (auto& th : pool) th.join();
-  if (o.progress) o.progress(o.trials, o.trials);
+  parallel_for(static_cast<std::size_t>(o.trials), o.threads, trial, [&](std::size_t done, std::size_t total) {
+    if (o.progress) o.progress(static_cast<int>(done), static_cast<int>(total));
+  });
   McResult r;
   r.failed = failed;
   for (const auto& e : per_trial) r.errors_mm.insert(r.errors_mm.end(), e.begin(), e.end());

@@ -3,7 +3,7 @@
 #include <opencv2/imgproc.hpp>
 #include <set>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/tod_io.h"
 
 namespace kp::label {

@@ -7,8 +7,8 @@
 #include <numeric>
 #include <random>
 
-#include "engine/error.h"
-#include "keypose/data/atomic_file.h"
+#include "core/error.h"
+#include "core/atomic_file.h"
 #include "keypose/data/seed_mix.h"
 #include "keypose/data/split.h"
 #include "keypose/data/tod_io.h"

@@ -1,17 +1,15 @@
 #include "synth/scan.h"
 
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <fstream>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
-#include <thread>
 
-#include "engine/error.h"
-#include "keypose/data/atomic_file.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/parallel.h"
 #include "keypose/data/tod_io.h"
 #include "synth/renderer.h"
 #include "synth/texture.h"
@@ -299,34 +297,15 @@ ScanResult make_scan(const ScanOptions& o) {
   std::vector<std::vector<std::size_t>> proj(n);
   for (std::size_t i = 0; i < n; ++i) proj[i] = farthest_frames(s.poses, i, std::min<std::size_t>(6, n - 1), all);
 
-  std::atomic<std::size_t> next{0}, done{0};
-  std::mutex err_mutex;
-  std::string error;
-  auto worker = [&] {
-    for (std::size_t i; (i = next++) < n;) {
-      try {
-        write_frame(o, s, i, dir, proj[i]);
-      } catch (const std::exception& e) {
-        std::lock_guard lock(err_mutex);
-        if (error.empty()) error = e.what();
-        next = n;
-      }
-      ++done;
-    }
-  };
-  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
-  while (done < n && error.empty()) {
-    if (o.progress) o.progress(static_cast<int>(done), static_cast<int>(n));
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  for (auto& t : pool) t.join();
-  if (!error.empty()) {
+  try {
+    parallel_for(n, o.threads, [&](std::size_t i) { write_frame(o, s, i, dir, proj[i]); },
+                 [&](std::size_t done, std::size_t total) {
+                   if (o.progress) o.progress(static_cast<int>(done), static_cast<int>(total));
+                 });
+  } catch (const std::exception& e) {
     fs::remove_all(dir);
-    throw Error("synth: " + error);
+    throw Error(std::string("synth: ") + e.what());
   }
-  if (o.progress) o.progress(static_cast<int>(n), static_cast<int>(n));
 
   tod::write_data_params(dir / "data_params.pbtxt", {o.camera.resx, o.camera.resy, static_cast<int>(s.keypoints.size()), o.camera});
   write_board(dir / "board.yaml", o.board);
@@ -395,15 +374,8 @@ double time_stereo_frame(const ScanOptions& o, int frames) {
   ScanOptions q = o;
   q.trajectory.frames = std::max(frames, 1);
   const Setup s = prepare(q);
-  std::atomic<int> next{0};
   const auto t0 = std::chrono::steady_clock::now();
-  auto worker = [&] {
-    for (int i; (i = next++) < frames;) render_stereo(q, s, static_cast<std::size_t>(i), s.scene);
-  };
-  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
-  for (auto& t : pool) t.join();
+  parallel_for(static_cast<std::size_t>(frames), o.threads, [&](std::size_t i) { render_stereo(q, s, i, s.scene); });
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / frames;
 }
 

@@ -6,7 +6,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
-#include "engine/error.h"
+#include "core/error.h"
 
 namespace kp::synth {
 

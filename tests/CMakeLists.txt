@@ -1,5 +1,13 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+
+# A CLI test of `keypose ARGS...` whose exit code counts: the output reaches CTest's
+# PASS_REGULAR_EXPRESSION only when the command exits 0 (cli/expect_success.cmake).
+function(kp_cli_test name)
+  add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;${ARGN}"
+                                -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_success.cmake)
+endfunction()
+add_subdirectory(core)
 add_subdirectory(engine)
 add_subdirectory(keypose)
 add_subdirectory(synth)
@@ -17,17 +25,17 @@ add_test(NAME cli.bench_without_vulkan_driver
 add_test(NAME cli.unknown_device
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;--device;no-such-gpu;devices" "-DENV=KEYPOSE_X=1"
                  "-DEXPECT=no-such-gpu matches no Vulkan device" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
-add_test(NAME cli.data_inspect COMMAND keypose data inspect ${PROJECT_SOURCE_DIR}/tests/data/tod_sample --json
+kp_cli_test(cli.data_inspect data inspect ${PROJECT_SOURCE_DIR}/tests/data/tod_sample --json
          --show ${CMAKE_CURRENT_BINARY_DIR}/inspect.png)
 set_tests_properties(cli.data_inspect PROPERTIES PASS_REGULAR_EXPRESSION "\"frame_count\": 3")
 add_test(NAME cli.data_inspect_empty_folder
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;data;inspect;${CMAKE_CURRENT_SOURCE_DIR}/cli" "-DENV=KEYPOSE_X=1"
                  "-DEXPECT=no TOD sequences found" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
-add_test(NAME cli.bench_data COMMAND keypose bench data --batch 8 --batches 2 --json)
+kp_cli_test(cli.bench_data bench data --batch 8 --batches 2 --json)
 set_tests_properties(cli.bench_data PROPERTIES PASS_REGULAR_EXPRESSION "samples_per_s")
-add_test(NAME cli.devices COMMAND keypose devices --json)
+kp_cli_test(cli.devices devices --json)
 set_tests_properties(cli.devices PROPERTIES PASS_REGULAR_EXPRESSION "\"chosen\": 0")
-add_test(NAME cli.bench_ops_small COMMAND keypose bench ops --channels 8 --height 24 --width 32 --reps 1 --json)
+kp_cli_test(cli.bench_ops_small bench ops --channels 8 --height 24 --width 32 --reps 1 --json)
 set_tests_properties(cli.bench_ops_small PROPERTIES PASS_REGULAR_EXPRESSION "percent_of_peak")
 set_tests_properties(cli.devices_without_vulkan_driver cli.bench_without_vulkan_driver cli.unknown_device cli.devices
                      cli.bench_ops_small cli.data_inspect cli.data_inspect_empty_folder cli.bench_data PROPERTIES TIMEOUT 120)
@@ -36,20 +44,20 @@ set_tests_properties(cli.devices_without_vulkan_driver cli.bench_without_vulkan_
 set(KP_CLI_MODEL ${CMAKE_CURRENT_BINARY_DIR}/cli_model)
 set(KP_SAMPLE ${PROJECT_SOURCE_DIR}/tests/data/tod_sample)
 set(KP_FRAME ${KP_SAMPLE}/bottle_0/texture_5_pose_0)
-add_test(NAME cli.train COMMAND keypose train --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --data ${KP_SAMPLE}
+kp_cli_test(cli.train train --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --data ${KP_SAMPLE}
          --val ${KP_SAMPLE} --out ${KP_CLI_MODEL} --json)
 set_tests_properties(cli.train PROPERTIES FIXTURES_SETUP cli_model PASS_REGULAR_EXPRESSION "\"steps\": 4")
-add_test(NAME cli.model_table COMMAND keypose model --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml)
+kp_cli_test(cli.model_table model --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml)
 set_tests_properties(cli.model_table PROPERTIES PASS_REGULAR_EXPRESSION "trainable, [0-9]+ non-trainable")
-add_test(NAME cli.eval COMMAND keypose eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --json ${CMAKE_CURRENT_BINARY_DIR}/eval.json
+kp_cli_test(cli.eval eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --json ${CMAKE_CURRENT_BINARY_DIR}/eval.json
          --plot ${CMAKE_CURRENT_BINARY_DIR}/eval.png --baseline ${KP_SAMPLE})
 set_tests_properties(cli.eval PROPERTIES FIXTURES_REQUIRED cli_model PASS_REGULAR_EXPRESSION "predict-the-mean baseline")
-add_test(NAME cli.predict COMMAND keypose predict --model ${KP_CLI_MODEL} --left ${KP_FRAME}/000001_L.png
+kp_cli_test(cli.predict predict --model ${KP_CLI_MODEL} --left ${KP_FRAME}/000001_L.png
          --right ${KP_FRAME}/000001_R.png --camera ${KP_FRAME}/data_params.pbtxt --box 380,380,80,120
          --cad ${PROJECT_SOURCE_DIR}/tests/data/tod_objects/bottle_0.obj --out ${CMAKE_CURRENT_BINARY_DIR}/pred.json
          --overlay ${CMAKE_CURRENT_BINARY_DIR}/pred.png)
 set_tests_properties(cli.predict PROPERTIES FIXTURES_REQUIRED cli_model PASS_REGULAR_EXPRESSION "device time")
-add_test(NAME cli.predict_batch COMMAND keypose predict --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --quiet
+kp_cli_test(cli.predict_batch predict --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --quiet
          --out ${CMAKE_CURRENT_BINARY_DIR}/preds.json --overlay ${CMAKE_CURRENT_BINARY_DIR}/overlays)
 set_tests_properties(cli.predict_batch PROPERTIES FIXTURES_REQUIRED cli_model PASS_REGULAR_EXPRESSION "3 frame")
 add_test(NAME cli.predict_crop_outside
@@ -60,27 +68,27 @@ set_tests_properties(cli.train cli.model_table cli.eval cli.predict cli.predict_
                      PROPERTIES TIMEOUT 300)
 
 # Synthetic scans from the command line.
-add_test(NAME cli.synth COMMAND keypose synth --out ${CMAKE_CURRENT_BINARY_DIR}/cli_scan --object cup --frames 3
+kp_cli_test(cli.synth synth --out ${CMAKE_CURRENT_BINARY_DIR}/cli_scan --object cup --frames 3
          --texture checker --overwrite --json)
 set_tests_properties(cli.synth PROPERTIES PASS_REGULAR_EXPRESSION "\"frames\": 3")
 add_test(NAME cli.synth_unknown_object
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;synth;--out;${CMAKE_CURRENT_BINARY_DIR}/cli_bad_scan;--object;vase"
                  "-DENV=KEYPOSE_X=1" "-DEXPECT=unknown object 'vase'" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
-add_test(NAME cli.bench_synth COMMAND keypose bench synth --count 2 --json)
+kp_cli_test(cli.bench_synth bench synth --count 2 --json)
 set_tests_properties(cli.bench_synth PROPERTIES PASS_REGULAR_EXPRESSION "frames_per_s")
 set_tests_properties(cli.synth cli.synth_unknown_object cli.bench_synth PROPERTIES TIMEOUT 300)
 
 # A corpus from the command line, then training and evaluation through its split file: the
 # training keeps a best checkpoint and draws its learning curve.
 set(KP_CORPUS ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus)
-add_test(NAME cli.synth_corpus COMMAND keypose synth corpus --out ${KP_CORPUS} --objects cup --instances 2 --textures 3
+kp_cli_test(cli.synth_corpus synth corpus --out ${KP_CORPUS} --objects cup --instances 2 --textures 3
          --test-textures 1 --val-textures 1 --poses 1 --frames 3 --width 480 --overwrite --json)
 set_tests_properties(cli.synth_corpus PROPERTIES FIXTURES_SETUP cli_corpus PASS_REGULAR_EXPRESSION "\"scans\": 6")
-add_test(NAME cli.train_split COMMAND keypose train --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml
+kp_cli_test(cli.train_split train --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml
          --split ${KP_CORPUS}/split.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model --quiet --json)
 set_tests_properties(cli.train_split PROPERTIES FIXTURES_REQUIRED cli_corpus FIXTURES_SETUP cli_corpus_model
                      PASS_REGULAR_EXPRESSION "\"best\".*\"learning_curve\": \"[^\"]*learning_curve.png\"")
-add_test(NAME cli.eval_split COMMAND keypose eval --model ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model/best
+kp_cli_test(cli.eval_split eval --model ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model/best
          --split ${KP_CORPUS}/split.json --set test_instance --quiet)
 set_tests_properties(cli.eval_split PROPERTIES FIXTURES_REQUIRED cli_corpus_model
                      PASS_REGULAR_EXPRESSION "all +6 .*predict-the-mean baseline")
@@ -95,24 +103,24 @@ set(KP_LABEL_SCAN ${CMAKE_CURRENT_BINARY_DIR}/cli_label_scan)
 set(KP_LABELS ${CMAKE_CURRENT_BINARY_DIR}/cli_labels)
 add_test(NAME cli.label_scan COMMAND keypose synth --out ${KP_LABEL_SCAN} --object bottle --frames 12 --overwrite --quiet)
 set_tests_properties(cli.label_scan PROPERTIES FIXTURES_SETUP label_scan)
-add_test(NAME cli.label_detect COMMAND keypose label detect --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --quiet)
+kp_cli_test(cli.label_detect label detect --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --quiet)
 set_tests_properties(cli.label_detect PROPERTIES FIXTURES_REQUIRED label_scan FIXTURES_SETUP label_detect
                      PASS_REGULAR_EXPRESSION "12 of 12 frames posed")
 add_test(NAME cli.label_select COMMAND keypose label select --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --views 6)
-add_test(NAME cli.label_triangulate COMMAND keypose label triangulate --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
+kp_cli_test(cli.label_triangulate label triangulate --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
          --clicks ${KP_LABEL_SCAN}/clicks.json)
 set_tests_properties(cli.label_triangulate PROPERTIES FIXTURES_SETUP label_triangulate PASS_REGULAR_EXPRESSION "accepted")
-add_test(NAME cli.label_propagate COMMAND keypose label propagate --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
+kp_cli_test(cli.label_propagate label propagate --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
          --clicks ${KP_LABEL_SCAN}/clicks.json --cad ${KP_LABEL_SCAN}/object.obj --overwrite)
 set_tests_properties(cli.label_propagate PROPERTIES FIXTURES_REQUIRED "label_detect;label_triangulate"
                      PASS_REGULAR_EXPRESSION "12 frames labelled")
-add_test(NAME cli.label_mc COMMAND keypose label mc --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --trials 300 --quiet)
+kp_cli_test(cli.label_mc label mc --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --trials 300 --quiet)
 set_tests_properties(cli.label_mc PROPERTIES FIXTURES_REQUIRED "label_detect;label_triangulate" PASS_REGULAR_EXPRESSION "3D RMSE")
-add_test(NAME cli.label_warp_depth COMMAND keypose label warp-depth --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
+kp_cli_test(cli.label_warp_depth label warp-depth --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
          --depth ${KP_LABEL_SCAN}/depth/000004_true.png --depth-camera ${KP_LABEL_SCAN}/depth/camera.json --frame 000004
          --output ${CMAKE_CURRENT_BINARY_DIR}/warped_depth.png)
 set_tests_properties(cli.label_warp_depth PROPERTIES FIXTURES_REQUIRED label_detect PASS_REGULAR_EXPRESSION "into frame 000004")
-add_test(NAME cli.label_run COMMAND keypose label run --scan ${KP_LABEL_SCAN} --out ${CMAKE_CURRENT_BINARY_DIR}/cli_labels_run
+kp_cli_test(cli.label_run label run --scan ${KP_LABEL_SCAN} --out ${CMAKE_CURRENT_BINARY_DIR}/cli_labels_run
          --clicks ${KP_LABEL_SCAN}/clicks.json --overwrite --quiet)
 set_tests_properties(cli.label_run PROPERTIES FIXTURES_REQUIRED label_scan PASS_REGULAR_EXPRESSION "frames labelled")
 add_test(NAME cli.label_annotate_without_display
@@ -129,10 +137,10 @@ set_tests_properties(cli.label_scan cli.label_detect cli.label_select cli.label_
 set(KP_DEMO ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
 set(KP_DEMO_ARGS demo --out ${KP_DEMO} --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --frames 8 --instances 2
     --textures 3 --heldout-textures 1 --poses 1 --corpus-frames 3 --predict-frames 1)
-add_test(NAME cli.demo COMMAND keypose ${KP_DEMO_ARGS} --fresh --json)
+kp_cli_test(cli.demo ${KP_DEMO_ARGS} --fresh --json)
 set_tests_properties(cli.demo PROPERTIES FIXTURES_SETUP cli_demo
                      PASS_REGULAR_EXPRESSION "\"heldout_instance\".*\"beats_baseline\": (true|false).*\"heldout_texture\"")
-add_test(NAME cli.demo_reuses_finished_steps COMMAND keypose ${KP_DEMO_ARGS} --quiet)
+kp_cli_test(cli.demo_reuses_finished_steps ${KP_DEMO_ARGS} --quiet)
 set_tests_properties(cli.demo_reuses_finished_steps PROPERTIES FIXTURES_REQUIRED cli_demo FIXTURES_SETUP cli_demo_reused
                      PASS_REGULAR_EXPRESSION "reused.*reused.*reused.*reused.*reused.*reused.*reused.*reused: finished by an earlier run")
 add_test(NAME cli.demo_failing_step
@@ -163,7 +171,7 @@ add_test(NAME demo.beats_the_baseline
 set_tests_properties(demo.beats_the_baseline PROPERTIES TIMEOUT 2400 LABELS demo)
 
 # The printable board: the picture and its YAML; a name that is not a PNG is refused.
-add_test(NAME cli.board COMMAND keypose board --out ${CMAKE_CURRENT_BINARY_DIR}/cli_board/board.png --dpi 50)
+kp_cli_test(cli.board board --out ${CMAKE_CURRENT_BINARY_DIR}/cli_board/board.png --dpi 50)
 set_tests_properties(cli.board PROPERTIES PASS_REGULAR_EXPRESSION "1102x866 px at 50 dpi = 559.8 x 439.9 mm, 8 tag36h11 tags")
 add_test(NAME cli.board_not_png
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;board;--out;${CMAKE_CURRENT_BINARY_DIR}/board.jpg"

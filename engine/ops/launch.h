@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "engine/context.h"
-#include "engine/error.h"
+#include "core/error.h"
 #include "engine/tensor.h"
 
 namespace kp::ops {

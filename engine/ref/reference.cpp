@@ -1,6 +1,6 @@
 #include "engine/ref/reference.h"
 
-#include "engine/error.h"
+#include "core/error.h"
 
 namespace kp::ref {
 

@@ -1,6 +1,6 @@
 #include "keypose/data/batch.h"
 
-#include "engine/error.h"
+#include "core/error.h"
 
 namespace kp::tod {
 

@@ -8,8 +8,8 @@
 #include <set>
 #include <sstream>
 
-#include "engine/error.h"
-#include "keypose/data/atomic_file.h"
+#include "core/error.h"
+#include "core/atomic_file.h"
 
 namespace kp {
 

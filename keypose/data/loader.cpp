@@ -4,7 +4,7 @@
 #include <numeric>
 #include <random>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/seed_mix.h"
 
 namespace kp::tod {

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
-#include "engine/error.h"
+#include "core/error.h"
 
 namespace kp::tod {
 

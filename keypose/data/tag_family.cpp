@@ -8,7 +8,7 @@
 #include <apriltag/tagStandard41h12.h>
 #include <apriltag/tagStandard52h13.h>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/board.h"
 
 extern "C" void image_u8_destroy(image_u8_t* im);

@@ -1,6 +1,6 @@
 #include "keypose/data/targets.h"
 
-#include "engine/error.h"
+#include "core/error.h"
 
 namespace kp::tod {
 

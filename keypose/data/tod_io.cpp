@@ -8,8 +8,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
-#include "engine/error.h"
-#include "keypose/data/atomic_file.h"
+#include "core/error.h"
+#include "core/atomic_file.h"
 #include "keypose/proto/tod.pb.h"
 
 namespace kp::tod {

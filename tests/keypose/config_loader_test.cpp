@@ -2,7 +2,7 @@
 // values named. The loader builds deterministic batches on threads from the real sample.
 #include <gtest/gtest.h>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/loader.h"
 
 namespace kp {

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <random>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/targets.h"
 #include "keypose/loss.h"
 

@@ -7,7 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/sample.h"
 #include "tests/expect_error.h"
 

@@ -6,7 +6,7 @@
 
 #include <fstream>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/checkpoint.h"
 #include "keypose/predict.h"
 #include "keypose/trainer.h"

@@ -5,13 +5,15 @@
 // against the dataset's; and bad input.
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/rgbd/depth.hpp>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/tod_io.h"
 #include "labeling/monte_carlo.h"
 #include "labeling/propagate.h"
@@ -302,6 +304,31 @@ TEST_F(Synthetic, BadInputIsReportedClearly) {
   expect_error([&] { detect_scan(read_scan(bad), *board_, {}); }, {"000001_R.png", "cannot read"});
   fs::remove(bad / "000001_R.png");
   expect_error([&] { read_scan(bad); }, {"000001_R.png", "missing"});
+  fs::remove_all(bad);
+}
+
+// One truncated image in the middle of a 10-frame scan: detect stops with the file named, in
+// seconds, on several threads (it used to wait forever for the frames the failure skipped).
+TEST_F(Synthetic, ATruncatedFrameInALongScanFailsFastNamingIt) {
+  const fs::path bad = fs::temp_directory_path() / "keypose_label_truncated_scan";
+  fs::remove_all(bad);
+  fs::copy(dir_, bad, fs::copy_options::recursive);
+  std::vector<fs::path> lefts;
+  for (const auto& e : fs::directory_iterator(bad))
+    if (e.path().string().ends_with("_L.png")) lefts.push_back(e.path());
+  std::sort(lefts.begin(), lefts.end());
+  ASSERT_GE(lefts.size(), 10u);
+  for (std::size_t i = 10; i < lefts.size(); ++i) {  // keep 10 frames
+    fs::remove(lefts[i]);
+    fs::remove(fs::path(lefts[i].string().substr(0, lefts[i].string().size() - 6) + "_R.png"));
+  }
+  const fs::path victim = lefts[5];
+  fs::resize_file(victim, fs::file_size(victim) / 3);
+  const auto t0 = std::chrono::steady_clock::now();
+  DetectOptions o;
+  o.threads = 3;
+  expect_error([&] { detect_scan(read_scan(bad), *board_, o); }, {victim.filename().string(), "cannot read"});
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 30.0);
   fs::remove_all(bad);
 }
 

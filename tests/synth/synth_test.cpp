@@ -11,7 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "engine/error.h"
+#include "core/error.h"
 #include "keypose/data/tag_family.h"
 #include "keypose/data/tod_io.h"
 #include "synth/renderer.h"

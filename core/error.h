@@ -1,5 +1,5 @@
-// Errors the engine reports to users. Every failure names the operation, the values involved and,
-// where there is one, the fix; nothing in the engine aborts the process.
+// The error type of the whole project. Every failure names the operation or file, the values
+// involved and, where there is one, the fix; nothing in the project aborts the process.
 #pragma once
 
 #include <sstream>

@@ -1,8 +1,10 @@
-#include "keypose/data/atomic_file.h"
+#include "core/atomic_file.h"
+
+#include <unistd.h>
 
 #include <fstream>
 
-#include "engine/error.h"
+#include "core/error.h"
 
 namespace kp {
 
@@ -16,7 +18,8 @@ void commit_file(const std::filesystem::path& tmp, const std::filesystem::path& 
 }
 
 void write_atomically(const std::filesystem::path& path, const std::function<void(std::ostream&)>& write) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
+  // The process id keeps two processes writing the same file (a shared cache) off each other's temporary.
+  const std::filesystem::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     KP_REQUIRE(out, tmp.string(), ": cannot create (folder missing or not writable?)");

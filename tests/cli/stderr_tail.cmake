@@ -1,0 +1,10 @@
+# kp_stderr_tail(TEXT VAR): the last 2000 characters of TEXT in VAR, for failure messages.
+function(kp_stderr_tail text var)
+  string(LENGTH "${text}" n)
+  math(EXPR start "${n} - 2000")
+  if(start LESS 0)
+    set(start 0)
+  endif()
+  string(SUBSTRING "${text}" ${start} -1 tail)
+  set(${var} "${tail}" PARENT_SCOPE)
+endfunction()
