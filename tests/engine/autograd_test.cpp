@@ -29,10 +29,23 @@ double reference_loss(const Params& p) {
          0.5 * ref::sum(ref::spatial_mean(h));
 }
 
+// How close the leaky ReLU's input comes to its kink, where the loss has no derivative.
+double closest_to_the_kink(const Params& p) {
+  const auto bn = ref::batch_norm_train(ref::conv2d(p.x, p.w1, nullptr, 2), &p.gamma, p.beta, 1e-3);
+  double closest = INFINITY;
+  for (double v : bn.y.v) closest = std::min(closest, std::abs(v));
+  return closest;
+}
+
 TEST(Tape, GradientsOfAGraphMatchFiniteDifferences) {
-  Params p{random_array({2, 3, 6, 7}), random_array({4, 3, 3, 3}, 0.5f), random_array({4}),
-           random_array({4}),          random_array({2, 7, 3, 3}, 0.5f), random_array({2, 7, 1, 1}),
-           random_array({2}),          random_array({2, 2, 2})};
+  Params p;
+  // A central difference that straddles the kink measures the average of two slopes: draw
+  // until every pre-activation is far from 0 next to the 1e-5 steps.
+  do {
+    p = Params{random_array({2, 3, 6, 7}), random_array({4, 3, 3, 3}, 0.5f), random_array({4}),
+               random_array({4}),          random_array({2, 7, 3, 3}, 0.5f), random_array({2, 7, 1, 1}),
+               random_array({2}),          random_array({2, 2, 2})};
+  } while (closest_to_the_kink(p) < 1e-3);
   Tape tape;
   auto var = [](const ref::Array& a, bool grad) { return make_var(to_device(a), grad); };
   Var x = var(p.x, true), w1 = var(p.w1, true), b3 = var(p.b3, true), gamma = var(p.gamma, true),
@@ -85,8 +98,8 @@ class InPlaceBatchNorm : public ::testing::TestWithParam<std::tuple<bool, bool>>
 
 TEST_P(InPlaceBatchNorm, MatchesBatchNormThenLeakyRelu) {
   const auto [with_gamma, training] = GetParam();
-  const auto px = random_array({2, 3, 6, 7}), pw = random_array({4, 3, 3, 3}, 0.5f), pg = random_array({4}),
-             pb = random_array({4});
+  const auto px = random_array({2, 3, 6, 7}), pw = random_array({4, 3, 3, 3}, 0.5f), pb = random_array({4});
+  const auto pg = random_scales(4);  // the in-place path recovers x from y
   struct Result {
     std::vector<float> h, dx, dw, dgamma, dbeta;
   };
@@ -105,9 +118,13 @@ TEST_P(InPlaceBatchNorm, MatchesBatchNormThenLeakyRelu) {
                   gamma ? gamma->grad.download() : std::vector<float>{}, beta->grad.download()};
   };
   const Result a = run(false), b = run(true);
+  // The two paths sum in different orders, and a weight gradient that cancels to near zero
+  // keeps the rounding of its large terms: the tolerance scales with the largest entry.
   auto same = [](const std::vector<float>& u, const std::vector<float>& v, const char* what) {
     ASSERT_EQ(u.size(), v.size()) << what;
-    for (std::size_t i = 0; i < u.size(); ++i) ASSERT_NEAR(u[i], v[i], 1e-5f * (1 + std::abs(u[i]))) << what << " [" << i << "]";
+    float largest = 0;
+    for (float x : u) largest = std::max(largest, std::abs(x));
+    for (std::size_t i = 0; i < u.size(); ++i) ASSERT_NEAR(u[i], v[i], 5e-5f * (1 + largest)) << what << " [" << i << "]";
   };
   same(a.h, b.h, "output");
   same(a.dx, b.dx, "dx");

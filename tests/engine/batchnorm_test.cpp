@@ -80,7 +80,7 @@ TEST_P(BatchNorm, LeakyReluInPlaceAndInputFromOutput) {
   const double eps = 1e-5, slope = 0.1;
   auto x = random_array(shape, 2.0f);
   for (auto& v : x.v) v += 0.5;
-  const auto gamma = random_array({c}), beta = random_array({c});
+  const auto gamma = random_scales(c), beta = random_array({c});
   Tensor tg = scale ? to_device(gamma) : Tensor();
   ops::BatchNormArgs args{tg, to_device(beta), Tensor::zeros(ctx(), {c}), Tensor::full(ctx(), {c}, 1.0f), 0.9f,
                           static_cast<float>(eps)};
@@ -101,7 +101,7 @@ TEST_P(BatchNorm, LeakyReluBackwardFromOutput) {
   const double eps = 1e-5, slope = 0.2;
   auto x = random_array(shape, 2.0f);
   for (auto& v : x.v) v += 0.5;
-  const auto gamma = random_array({c}), beta = random_array({c}), dy = random_array(shape), dx0 = random_array(shape);
+  const auto gamma = random_scales(c), beta = random_array({c}), dy = random_array(shape), dx0 = random_array(shape);
   auto rv = random_array({c});
   for (auto& v : rv.v) v = std::abs(v) + 0.5;
   const auto rm = random_array({c});
@@ -118,13 +118,15 @@ TEST_P(BatchNorm, LeakyReluBackwardFromOutput) {
     ops::batch_norm_leaky_relu_backward(io, to_device(dy), args, saved, training, static_cast<float>(slope),
                                         {acc, true}, {}, {});
 
+    // The slope at an output within rounding of 0 follows the sign the device computed: among
+    // 10^5 elements a float can land on the other side of the kink from the double reference.
+    const auto dz = ref::leaky_relu_backward(ref::Array::from(shape, io.download()), dy, slope);
     ref::BatchNormGrads g;
     if (training) {
       const auto f = ref::batch_norm_train(x, scale ? &gamma : nullptr, beta, eps);
-      g = ref::batch_norm_backward_train(x, scale ? &gamma : nullptr, f, ref::leaky_relu_backward(f.y, dy, slope));
+      g = ref::batch_norm_backward_train(x, scale ? &gamma : nullptr, f, dz);
     } else {
-      const auto y = ref::batch_norm_eval(x, scale ? &gamma : nullptr, beta, rm, rv, eps);
-      g = ref::batch_norm_backward_eval(x, scale ? &gamma : nullptr, rm, rv, eps, ref::leaky_relu_backward(y, dy, slope));
+      g = ref::batch_norm_backward_eval(x, scale ? &gamma : nullptr, rm, rv, eps, dz);
     }
     EXPECT_CLOSE(dx, g.dx);
     EXPECT_CLOSE(db, g.dbeta);

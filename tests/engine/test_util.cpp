@@ -1,5 +1,6 @@
 #include "tests/engine/test_util.h"
 
+#include <cmath>
 #include <memory>
 
 namespace kp::test {
@@ -25,6 +26,12 @@ std::vector<float> random_values(std::int64_t n, float scale) {
 }
 
 ref::Array random_array(const Shape& s, float scale) { return ref::Array::from(s, random_values(s.numel(), scale)); }
+
+ref::Array random_scales(std::int64_t channels) {
+  auto g = random_array({channels});
+  for (auto& v : g.v) v = std::copysign(0.5 + std::abs(v), v);
+  return g;
+}
 
 Tensor to_device(const ref::Array& a) { return Tensor::from(ctx(), a.shape, a.to_float()); }
 

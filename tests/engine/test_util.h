@@ -26,6 +26,9 @@ Context& ctx();
 // Fresh random values (normal, mean 0, sd 1) from a seed that differs per call.
 std::vector<float> random_values(std::int64_t n, float scale = 1.0f);
 ref::Array random_array(const Shape& s, float scale = 1.0f);
+// Batch norm scales with |gamma| >= 0.5 and a random sign: the paths that recover a batch
+// norm's input from its output divide by gamma, so their float error grows as 1/|gamma|.
+ref::Array random_scales(std::int64_t channels);
 // The same values on the device.
 Tensor to_device(const ref::Array& a);
 // A device tensor filled with NaN, for outputs: elements a kernel does not write fail the check.
