@@ -88,7 +88,7 @@ void run_bench_ops(const BenchOpsOptions& o, const GlobalOptions& g) {
     j["fma_peak_gflops"] = peak.gflops;
     j["layer"] = shape;
     j["conv_config"] = {
-        {"forward", {{"cob", fwd.cob}, {"pb", fwd.pb}, {"lx", fwd.lx}, {"sg", fwd.sg}, {"px", fwd.px}, {"nx", fwd.nx}}},
+        {"forward", {{"cob", fwd.cob}, {"pb", fwd.pb}, {"lx", fwd.lx}, {"sg", fwd.sg}, {"px", fwd.px}, {"nx", fwd.nx}, {"wino", fwd.wino}}},
         {"backward_weight", {{"cob", wgt.cob}, {"sg", wgt.sg}}}};
     for (auto& r : rows) {
       nlohmann::json e{{"op", r.name}, {"ms", r.ms}};
@@ -104,8 +104,10 @@ void run_bench_ops(const BenchOpsOptions& o, const GlobalOptions& g) {
   std::printf("device: %s (%s), timing by %s\n", ctx.info().name.c_str(), ctx.info().type.c_str(),
               peak.device_timed ? "device timestamps" : "host wall clock");
   std::printf("FMA peak: %.1f GFLOP/s\n", peak.gflops);
-  std::printf("layer: %s (conv %.3f GFLOP); forward config cob=%d pb=%d lx=%d sg=%d px=%d nx=%d, weight config cob=%d sg=%d\n\n",
-              shape.c_str(), conv_gflop, fwd.cob, fwd.pb, fwd.lx, fwd.sg, fwd.px, fwd.nx, wgt.cob, wgt.sg);
+  std::printf(
+      "layer: %s (conv %.3f GFLOP); forward config cob=%d pb=%d lx=%d sg=%d px=%d nx=%d wino=%d, weight config cob=%d "
+      "sg=%d\n\n",
+      shape.c_str(), conv_gflop, fwd.cob, fwd.pb, fwd.lx, fwd.sg, fwd.px, fwd.nx, fwd.wino, wgt.cob, wgt.sg);
   std::printf("%-24s %10s %10s %8s\n", "op", "ms", "GFLOP/s", "% peak");
   for (auto& r : rows) {
     if (r.gflop > 0)
@@ -137,6 +139,8 @@ CLI::App* add_bench_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--px", o->fwd.px, "Forward kernel: the tile kernel with this many columns per invocation (0: off)")
       ->check(CLI::Range(0, 8));
   cmd->add_option("--nx", o->fwd.nx, "Forward kernel: adjacent columns per invocation (1 or 2)")->check(CLI::Range(1, 2));
+  cmd->add_option("--wino", o->fwd.wino, "Forward kernel: Winograd F(4x4, 3x3) with 4 (0: direct)")
+      ->check(CLI::IsMember({0, 4}));
   cmd->add_option("--wcob", o->wgt.cob, "Weight-gradient kernel: output channels per invocation");
   cmd->add_option("--wsg", o->wgt.sg, "Weight-gradient kernel: subgroup size for shared loads (0: off)");
   cmd->callback([o, &global] { run_bench_ops(*o, global); });

@@ -14,6 +14,11 @@ struct PackPush {
   std::uint32_t cout, cin, kk, out_pad;
 };
 
+struct WinogradPackPush {
+  std::uint64_t w, packed;
+  std::uint32_t cout, cin, out_pad;
+};
+
 struct ForwardPush {
   std::uint64_t x, w4, w1, bias, y, scale, shift;
   std::uint32_t n, cin, cout, h, width;
@@ -52,12 +57,44 @@ void check_config(const char* op, const ConvForwardConfig& c) {
              op, ": bad kernel config cob=", c.cob, " pb=", c.pb, " lx=", c.lx, " sg=", c.sg, " px=", c.px, " nx=", c.nx,
              " (cob a multiple of 4 up to 128, pb 1-16, lx 1-1024, cob and lx multiples of sg, px 0-8, nx 1 or 2 and"
              " 2 only without px)");
+  KP_REQUIRE(c.wino == 0 || (c.wino == 4 && c.px == 0 && c.cob <= 64), op, ": bad kernel config wino=", c.wino,
+             " cob=", c.cob, " (wino is 0 or 4, and 4 takes cob up to 64 and no px)");
 }
 
 // 64-bit pairs (the *_wide kernels) along a row: the device has shaderInt64 and every pair a tap
 // reads starts at an even column of an even-width row (column offsets even: 1x1 or even dilation).
 bool pairs_fit(const DeviceInfo& d, std::int64_t width, int k, int dilation) {
   return d.int64 && width % 2 == 0 && (k == 1 || dilation % 2 == 0);
+}
+
+// The Winograd F(4x4, 3x3) path of run_forward: weights transformed (and, for backward data,
+// transposed and flipped) into [cin, 36, pad], then conv2d_winograd over tiles of 4x4 outputs.
+void run_winograd(const char* op, const Tensor& in, const Tensor& w, const Tensor& bias, int dilation, bool transpose,
+                  const Out& out, const ConvForwardConfig& cfg, std::int64_t pad, const ConvEpilogue* epi) {
+  Context& ctx = in.ctx();
+  const std::int64_t n = in.dim(0), cin = in.dim(1), h = in.dim(2), wd = in.dim(3), cout = out.t.dim(1);
+  Tensor packed = Tensor::empty(ctx, {cin * 36 * pad});
+  WinogradPackPush pp{addr(w), addr(packed), u32(op, w.dim(0)), u32(op, w.dim(1)), u32(op, pad)};
+  Accesses pa;
+  pa.read(w).write(packed);
+  launch_1d(ctx, "conv2d_winograd_pack", {transpose ? 1 : 0}, pp, cin * pad, pa, "conv2d_winograd_pack");
+
+  ForwardPush fp{addr(in),      addr(packed),  addr(packed),   addr(bias),     addr(out.t),
+                 epi ? addr(epi->scale) : 0, epi ? addr(epi->shift) : 0,
+                 u32(op, n),    u32(op, cin),  u32(op, cout),  u32(op, h),     u32(op, wd),
+                 dilation,      u32(op, pad),  bias.defined(), out.accumulate, epi ? epi->slope : 0.0f};
+  Accesses fa;
+  fa.read(in).read(packed).read(bias).write(out.t);
+  if (epi) fa.read(epi->scale).read(epi->shift);
+  if (out.accumulate) fa.read(out.t);
+  const bool wide = ctx.info().int64;
+  const bool wide_w = wide && cfg.sg > 0 && (cfg.cob / cfg.sg) % 2 == 0 && aligned8(packed);
+  const std::int64_t span = 4 * static_cast<std::int64_t>(dilation);
+  const std::int64_t xslots = dilation * ((wd + span - 1) / span), yslots = dilation * ((h + span - 1) / span);
+  const auto& kernel = ctx.kernel(wide ? "conv2d_winograd_wide" : "conv2d_winograd",
+                                  {static_cast<std::uint32_t>(cfg.lx), 1, 1},
+                                  {cfg.cob, cfg.sg, epi ? 1 : 0, wide_w});
+  launch(ctx, kernel, fp, {ceil_div(xslots, cfg.lx), u32(op, yslots), u32(op, n * (pad / cfg.cob))}, fa, op);
 }
 
 // Packs w for the forward kernel ("transpose" for backward data) and runs it: out (+)= conv(in).
@@ -71,9 +108,11 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
   ConvForwardConfig cfg = conv2d_defaults(ctx.info(), requested);
   if (automatic) {
     const auto t = ctx.tuning().get(conv2d_forward_key(n, cin, cout, h, wd, k, dilation, epi != nullptr));
-    if (t && t->size() >= 4 && t->size() <= 6)
-      cfg = {(*t)[0], (*t)[1], (*t)[2], (*t)[3], t->size() >= 5 ? (*t)[4] : 0, t->size() == 6 ? (*t)[5] : 1};
+    if (t && t->size() >= 4 && t->size() <= 7)
+      cfg = {(*t)[0], (*t)[1], (*t)[2], (*t)[3], t->size() >= 5 ? (*t)[4] : 0, t->size() >= 6 ? (*t)[5] : 1,
+             t->size() == 7 ? (*t)[6] : 0};
   }
+  if (k != 3) cfg.wino = 0;  // Winograd is for 3x3 kernels; a 1x1 layer runs direct
   // Few output channels: a smaller block wastes fewer lanes (16 -> 16 layers, heads).
   if (requested.cob == 0) {
     const int step = std::max(4, cfg.sg);
@@ -81,6 +120,10 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
   }
   check_config(op, cfg);
   const std::int64_t pad = round_up(cout, cfg.cob);
+  if (cfg.wino == 4) {
+    run_winograd(op, in, w, bias, dilation, transpose, out, cfg, pad, epi);
+    return;
+  }
   const std::int64_t kk = k * k;
   Tensor packed = Tensor::empty(ctx, {cin * kk * pad});
   PackPush pp{addr(w), addr(packed), u32(op, w.dim(0)), u32(op, w.dim(1)), u32(op, kk), u32(op, pad)};

@@ -21,6 +21,9 @@ struct ConvForwardConfig {
   int sg = -1;
   int px = 0;
   int nx = 0;  // adjacent output columns per invocation of the direct kernel, 1 or 2 (0: default)
+  // 4: Winograd F(4x4, 3x3) (shaders/conv2d_winograd.glsl, 3x3 kernels only; cob, sg and lx
+  // apply, pb, px and nx do not); 0: the direct or tile kernel.
+  int wino = 0;
 };
 // Of the weight-gradient kernel: cob output channels per invocation (all K*K taps), sg as above.
 struct ConvWeightConfig {

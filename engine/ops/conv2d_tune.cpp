@@ -40,7 +40,7 @@ double time_op(Context& ctx, F record) {
   return best;
 }
 
-std::vector<ConvForwardConfig> forward_candidates(const DeviceInfo& d, std::int64_t cout) {
+std::vector<ConvForwardConfig> forward_candidates(const DeviceInfo& d, std::int64_t cout, int k) {
   std::vector<ConvForwardConfig> c;
   if (conv2d_uses_subgroups(d)) {
     const int sg = static_cast<int>(d.subgroup_size);
@@ -67,6 +67,13 @@ std::vector<ConvForwardConfig> forward_candidates(const DeviceInfo& d, std::int6
     for (int cob : {8, 16})
       for (auto [pb, px] : {std::pair{2, 2}, {4, 2}, {2, 4}})
         for (int lx : {64, 128}) c.push_back({cob, pb, lx, 0, px});
+    // Winograd F(4x4, 3x3): 4x fewer multiplies, 36 accumulators per output channel, so few
+    // channels per invocation. Not offered on CPU devices: on lavapipe its loads cost what the
+    // multiplies save (16 -> 16 channels: 14.2 against 12.6 ms; 48 -> 48: 57 against 60 ms;
+    // BENCHMARKS.md) and each variant takes seconds to compile.
+    if (k == 3)
+      for (int cob : {4, 8})
+        for (int lx : {32, 64, 128}) c.push_back({cob, 1, lx, 0, 0, 1, 4});
   }
   return c;
 }
@@ -99,12 +106,12 @@ std::vector<TuneResult> tune_conv2d(Context& ctx, const Shape& xs, const Shape& 
     const ConvForwardConfig def = conv2d_defaults(ctx.info(), ConvForwardConfig{});
     r.default_ms = run(ConvForwardConfig{});
     r.best_ms = r.default_ms;
-    r.choice = {def.cob, def.pb, def.lx, def.sg, def.px, def.nx};
-    for (const auto& cfg : forward_candidates(ctx.info(), co)) {
+    r.choice = {def.cob, def.pb, def.lx, def.sg, def.px, def.nx, def.wino};
+    for (const auto& cfg : forward_candidates(ctx.info(), co, k)) {
       const double ms = run(cfg);
       if (ms < r.best_ms) {
         r.best_ms = ms;
-        r.choice = {cfg.cob, cfg.pb, cfg.lx, cfg.sg, cfg.px, cfg.nx};
+        r.choice = {cfg.cob, cfg.pb, cfg.lx, cfg.sg, cfg.px, cfg.nx, cfg.wino};
       }
     }
     ctx.tuning().put(key, r.choice);

@@ -71,10 +71,13 @@ INSTANTIATE_TEST_SUITE_P(Cases, Conv2d, ::testing::Combine(::testing::ValuesIn(k
 // the dilation, shaders/conv2d_tile.comp) with and without subgroup-shared weights; the direct
 // kernel with two adjacent columns per invocation (nx 2: paired input loads where aligned) and
 // with weight pairs (cob/sg even) or single weight loads (cob/sg odd).
+// Winograd F(4x4, 3x3) with weight pairs (cob/sg even), single weight loads (cob/sg odd) and
+// vec4 weights (sg 0); at 1x1 cases it runs the direct kernel.
 struct Variant {
-  int cob, pb, px, nx, sg;
+  int cob, pb, px, nx, sg, wino = 0;
 };
 std::string name(const Variant& t) {
+  if (t.wino) return detail::concat("winograd", t.wino, "_cob", t.cob, "_sg", t.sg);
   return t.px ? detail::concat("tile_cob", t.cob, "_", t.pb, "x", t.px, "_sg", t.sg)
               : detail::concat("direct_cob", t.cob, "_pb", t.pb, "_nx", t.nx, "_sg", t.sg);
 }
@@ -84,7 +87,7 @@ class Conv2dVariants : public ::testing::TestWithParam<std::tuple<ConvCase, Vari
 TEST_P(Conv2dVariants, ForwardBackwardDataAndEpilogueMatchReference) {
   const auto [c, t] = GetParam();
   if (t.sg > 0 && !ctx().info().subgroup_shuffle) GTEST_SKIP() << "device has no subgroup shuffle";
-  const ops::ConvForwardConfig cfg{t.cob, t.pb, 32, t.sg, t.px, t.nx};
+  const ops::ConvForwardConfig cfg{t.cob, t.pb, t.wino ? 8 : 32, t.sg, t.px, t.nx, t.wino};
   const auto x = random_array({c.n, c.cin, c.h, c.w});
   const auto w = random_array({c.cout, c.cin, c.k, c.k}, 0.3f);
   const auto b = random_array({c.cout}), scale = random_array({c.cout}), shift = random_array({c.cout});
@@ -110,7 +113,9 @@ INSTANTIATE_TEST_SUITE_P(Cases, Conv2dVariants,
                          ::testing::Combine(::testing::ValuesIn(kCases),
                                             ::testing::Values(Variant{8, 4, 2, 1, 8}, Variant{16, 3, 3, 1, 8},
                                                               Variant{4, 2, 4, 1, 0}, Variant{16, 2, 0, 2, 8},
-                                                              Variant{24, 3, 0, 2, 8}, Variant{8, 3, 0, 2, 0})),
+                                                              Variant{24, 3, 0, 2, 8}, Variant{8, 3, 0, 2, 0},
+                                                              Variant{16, 1, 0, 1, 8, 4}, Variant{8, 1, 0, 1, 8, 4},
+                                                              Variant{8, 1, 0, 1, 0, 4})),
                          [](const auto& info) {
                            return name(std::get<0>(info.param)) + "_" + name(std::get<1>(info.param));
                          });
@@ -154,6 +159,31 @@ TEST(Conv2dOp, AccumulateAddsIntoOutput) {
   auto g = ref::conv2d_backward(x, w, dy, 2);
   for (std::size_t i = 0; i < g.dw.v.size(); ++i) g.dw.v[i] += dw0.v[i];
   EXPECT_CLOSE(dw, g.dw);
+}
+
+// The fp32 error Winograd F(4x4, 3x3) reaches, against the direct kernel's, on the paper
+// model's layer (48 -> 48 channels) and the CPU recipe's (16 -> 16), dilated and not: its
+// transforms scale values by up to 10x (B and A have entries 4, 5 and 8), so it rounds about 10x
+// more. Measured on lavapipe: direct 2-4e-7, Winograd 1.1-1.6e-6 relative L2; the bounds leave
+// a margin of 3-5x.
+TEST(Conv2dOp, WinogradErrorBound) {
+  struct Layer {
+    std::int64_t c, h, w;
+    int d;
+  };
+  for (const Layer l : {Layer{48, 40, 44, 1}, Layer{48, 40, 44, 4}, Layer{16, 80, 96, 2}}) {
+    SCOPED_TRACE(detail::concat(l.c, " channels ", l.h, "x", l.w, " dilation ", l.d));
+    const auto x = random_array({1, l.c, l.h, l.w}), w = random_array({l.c, l.c, 3, 3}, 0.1f);
+    const auto expect = ref::conv2d(x, w, nullptr, l.d);
+    const Tensor tx = to_device(x), tw = to_device(w);
+    Tensor direct = poisoned(expect.shape), wino = poisoned(expect.shape);
+    ops::conv2d_forward(tx, tw, {}, l.d, {direct}, {16, 2, 16, -1, 0, 2});
+    ops::conv2d_forward(tx, tw, {}, l.d, {wino}, {16, 1, 8, -1, 0, 1, 4});
+    const double e_direct = rel_l2(direct, expect), e_wino = rel_l2(wino, expect);
+    std::printf("relative L2 error: direct %.2e, Winograd F(4x4, 3x3) %.2e\n", e_direct, e_wino);
+    EXPECT_LT(e_direct, 1e-6);
+    EXPECT_LT(e_wino, 8e-6);
+  }
 }
 
 TEST(Conv2dOp, FusedEpilogueMatchesReference) {
