@@ -20,6 +20,8 @@ add_executable(keypose
   report.cpp
   run_app.cpp
 )
+# The apps may use every module (DESIGN.md): the whole source root.
+target_include_directories(keypose PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(keypose PRIVATE keypose_engine keypose_data keypose_model keypose_synth keypose_labeling CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(keypose PRIVATE KEYPOSE_SAMPLE_DATA="${PROJECT_SOURCE_DIR}/tests/data/tod_sample"
                                           KEYPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -27,5 +29,6 @@ target_compile_definitions(keypose PRIVATE KEYPOSE_SAMPLE_DATA="${PROJECT_SOURCE
 # The benchmarks alone, linked --as-needed so that only the engine's and the model's libraries
 # are needed at run time (no OpenCV or codecs): the binary scripts/gpu-pack.sh carries to a GPU.
 add_executable(keypose-bench bench_main.cpp cmd_bench.cpp cmd_bench_model.cpp cmd_devices.cpp run_app.cpp)
+target_include_directories(keypose-bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(keypose-bench PRIVATE keypose_engine keypose_model CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_link_options(keypose-bench PRIVATE -Wl,--as-needed)

@@ -8,7 +8,7 @@
 
 #include "apps/commands.h"
 #include "core/error.h"
-#include "keypose/data/board.h"
+#include "tags/board.h"
 #include "keypose/data/tod_io.h"
 #include "synth/scene.h"
 

@@ -55,5 +55,7 @@ function(keypose_embed_shaders target)
   file(CONFIGURE OUTPUT ${reg} CONTENT "${body}")
 
   add_library(${target} STATIC ${generated} ${reg})
-  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR})
+  # PRIVATE: the registry includes engine/shader_registry.h, and the engine must not inherit the
+  # whole source root from it (cmake/IncludeRoots.cmake).
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR})
 endfunction()

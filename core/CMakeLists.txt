@@ -1,5 +1,7 @@
-# The bottom layer (below the engine): errors, atomic file writes, the worker pool. It depends on
-# the standard library only, so every module may use it.
-add_library(keypose_core STATIC atomic_file.cpp parallel.cpp)
-target_include_directories(keypose_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(keypose_core PUBLIC Threads::Threads)
+# The bottom layer (below the engine): errors, atomic file writes, JSON and YAML loading with
+# file-and-line errors, the worker pool. It depends on the standard library, nlohmann-json and
+# yaml-cpp only, so every module may use it.
+find_package(yaml-cpp REQUIRED)
+add_library(keypose_core STATIC atomic_file.cpp json_yaml.cpp parallel.cpp)
+kp_include_root(keypose_core core)
+target_link_libraries(keypose_core PUBLIC Threads::Threads nlohmann_json::nlohmann_json yaml-cpp)

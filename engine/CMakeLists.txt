@@ -23,6 +23,13 @@ add_library(keypose_engine STATIC
   ops/pointwise.cpp
   ops/reduce.cpp
   ops/spatial.cpp
+)
+kp_include_root(keypose_engine engine)
+target_link_libraries(keypose_engine PUBLIC keypose_core Vulkan::Vulkan Threads::Threads PRIVATE keypose_shaders)
+
+# The CPU references of the ops (double precision), for the tests only: never in the shipped
+# engine.
+add_library(keypose_engine_ref STATIC
   ref/reference.cpp
   ref/conv2d_ref.cpp
   ref/batchnorm_ref.cpp
@@ -30,5 +37,4 @@ add_library(keypose_engine STATIC
   ref/optim_ref.cpp
   ref/points_ref.cpp
 )
-target_include_directories(keypose_engine PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(keypose_engine PUBLIC keypose_core Vulkan::Vulkan Threads::Threads PRIVATE keypose_shaders)
+target_link_libraries(keypose_engine_ref PUBLIC keypose_engine)

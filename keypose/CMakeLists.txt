@@ -18,7 +18,6 @@ add_library(keypose_data STATIC
   ${KEYPOSE_PROTO_OUT}/tod.pb.cc
   data/augment.cpp
   data/batch.cpp
-  data/board.cpp
   data/cad.cpp
   data/config.cpp
   data/crop.cpp
@@ -31,16 +30,12 @@ add_library(keypose_data STATIC
   data/targets.cpp
   data/tod_io.cpp
 )
-target_include_directories(keypose_data PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} ${OpenCV_INCLUDE_DIRS})
+kp_include_root(keypose_data keypose/data GENERATED keypose/proto)
+target_include_directories(keypose_data PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(keypose_data PUBLIC keypose_core protobuf::libprotobuf ${OpenCV_LIBS} Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_options(keypose_data PRIVATE -Wno-deprecated-declarations)
 
 # The model side: data on the engine (the KeyPose network and training build on this).
 add_library(keypose_model STATIC batch_tensors.cpp checkpoint.cpp evaluate.cpp loss.cpp model.cpp predict.cpp safetensors.cpp trainer.cpp)
+kp_include_root(keypose_model keypose)
 target_link_libraries(keypose_model PUBLIC keypose_data keypose_engine nlohmann_json::nlohmann_json)
-
-# AprilTag families (libapriltag), for synth (printing tags) and labeling (detecting them).
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
-add_library(keypose_tags STATIC data/tag_family.cpp)
-target_link_libraries(keypose_tags PUBLIC keypose_data PkgConfig::APRILTAG apriltag-utils)

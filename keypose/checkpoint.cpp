@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/json_yaml.h"
 #include "core/atomic_file.h"
 #include "keypose/safetensors.h"
 
@@ -93,11 +94,9 @@ void save_checkpoint(const fs::path& dir, const KeyPoseModel& model, const Adam*
 
 Checkpoint read_checkpoint_info(const fs::path& dir) {
   const fs::path file = dir / "model.json";
-  std::ifstream in(file);
-  KP_REQUIRE(in, file.string(), ": missing; is ", dir.string(), " a model folder written by keypose train?");
-  nlohmann::json j;
+  KP_REQUIRE(fs::exists(file), file.string(), ": missing; is ", dir.string(), " a model folder written by keypose train?");
+  const nlohmann::json j = read_json_file(file, "the checkpoint's model.json");
   try {
-    j = nlohmann::json::parse(in);
     KP_REQUIRE(j.at("format") == "keypose-checkpoint", file.string(), ": not a keypose checkpoint");
     KP_REQUIRE(j.at("version").get<int>() <= kFormatVersion, file.string(), ": checkpoint format version ",
                j.at("version").get<int>(), " is newer than this build understands (", kFormatVersion, ")");

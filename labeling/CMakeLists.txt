@@ -11,5 +11,6 @@ add_library(keypose_labeling STATIC
   triangulate.cpp
   warp_depth.cpp
 )
+kp_include_root(keypose_labeling labeling)
 target_link_libraries(keypose_labeling PUBLIC keypose_data keypose_tags Ceres::ceres ${OpenCV_LIBS}
                                               nlohmann_json::nlohmann_json)

@@ -4,16 +4,15 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/json_yaml.h"
 #include "core/atomic_file.h"
 
 namespace kp::label {
 
 Clicks read_clicks(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  KP_REQUIRE(in, path.string(), ": cannot open the clicks file");
+  const nlohmann::json j = read_json_file(path, "the clicks file");
   Clicks c;
   try {
-    const auto j = nlohmann::json::parse(in);
     KP_REQUIRE(j.value("format", "") == "keypose-clicks", path.string(), ": not a clicks file (format keypose-clicks)");
     c.keypoints = j.at("keypoints");
     KP_REQUIRE(c.keypoints >= 1, path.string(), ": keypoints must be at least 1");

@@ -12,8 +12,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
-#include "keypose/data/board.h"
-#include "keypose/data/tag_family.h"
+#include "tags/board.h"
+#include "tags/tag_family.h"
 #include "labeling/scan_input.h"
 
 struct apriltag_detector;

@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
-#include "keypose/data/board.h"
+#include "tags/board.h"
 #include "keypose/data/geometry.h"
 
 namespace kp::label {

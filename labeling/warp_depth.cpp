@@ -6,16 +6,15 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/json_yaml.h"
 #include "labeling/select.h"
 
 namespace kp::label {
 
 DepthCameraModel read_depth_camera(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  KP_REQUIRE(in, path.string(), ": cannot open the depth camera file");
+  const nlohmann::json j = read_json_file(path, "the depth camera file");
   DepthCameraModel m;
   try {
-    const auto j = nlohmann::json::parse(in);
     m.camera.fx = j.at("fx");
     m.camera.fy = j.at("fy");
     m.camera.cx = j.at("cx");

@@ -18,7 +18,7 @@
 #include <functional>
 #include <string>
 
-#include "keypose/data/board.h"
+#include "tags/board.h"
 #include "keypose/data/geometry.h"
 #include "synth/shapes.h"
 #include "synth/trajectory.h"

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
-#include "keypose/data/tag_family.h"
+#include "tags/tag_family.h"
 #include "synth/texture.h"
 
 namespace kp::synth {

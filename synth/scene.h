@@ -6,7 +6,7 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
-#include "keypose/data/board.h"
+#include "tags/board.h"
 #include "synth/shapes.h"
 
 namespace kp::synth {

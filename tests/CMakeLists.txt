@@ -1,5 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+# Tests may include every module and the shared test helpers (tests/...).
+include_directories(${PROJECT_SOURCE_DIR})
 
 # A CLI test of `keypose ARGS...` whose exit code counts: the output reaches CTest's
 # PASS_REGULAR_EXPRESSION only when the command exits 0 (cli/expect_success.cmake).
@@ -177,3 +179,8 @@ add_test(NAME cli.board_not_png
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;board;--out;${CMAKE_CURRENT_BINARY_DIR}/board.jpg"
                  "-DENV=KEYPOSE_X=1" "-DEXPECT=board.jpg: the board picture must be a .png file"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+
+# The arrows of DESIGN.md: no include crosses one (scripts/check-arrows.sh; the build's include
+# roots enforce the same for every compiled file).
+add_test(NAME structure.arrows COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-arrows.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(structure.arrows PROPERTIES PASS_REGULAR_EXPRESSION "every include follows the arrows")

@@ -2,11 +2,11 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include <fstream>
 #include <set>
 #include <sstream>
 
 #include "core/error.h"
+#include "core/json_yaml.h"
 
 namespace kp {
 
@@ -206,22 +206,13 @@ fs::path resolve_default(const std::string& name, const fs::path& base_dir, cons
 
 LoadedConfig parse_impl(const std::string& text, const std::string& name, const fs::path& base_dir, int depth) {
   KP_REQUIRE(depth < 8, name, ": default_file chain deeper than 8 (a cycle?)");
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::ParserException& e) {
-    throw Error(detail::concat(name, ":", e.mark.line + 1, ":", e.mark.column + 1, ": ", e.msg));
-  }
+  YAML::Node root = parse_yaml(text, name);
   LoadedConfig out;
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   KP_REQUIRE(root.IsMap(), name, ": expected a YAML mapping of keys at the top level");
   if (root["default_file"].IsDefined()) {
     const fs::path base = resolve_default(root["default_file"].as<std::string>(), base_dir, name);
-    std::ifstream in(base);
-    KP_REQUIRE(in, base.string(), ": cannot open the config file");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    out = parse_impl(ss.str(), base.string(), base.parent_path(), depth + 1);
+    out = parse_impl(read_text_file(base, "the config file"), base.string(), base.parent_path(), depth + 1);
   }
   apply(root, name, out.config, out.warnings);
   out.files.insert(out.files.begin(), name);
@@ -235,11 +226,7 @@ LoadedConfig parse_config(const std::string& yaml, const std::string& name, cons
 }
 
 LoadedConfig load_config(const fs::path& file) {
-  std::ifstream in(file);
-  KP_REQUIRE(in, file.string(), ": cannot open the config file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_impl(ss.str(), file.string(), file.parent_path(), 0);
+  return parse_impl(read_text_file(file, "the config file"), file.string(), file.parent_path(), 0);
 }
 
 std::string to_yaml(const TrainConfig& c) {

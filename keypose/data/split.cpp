@@ -1,10 +1,10 @@
 #include "keypose/data/split.h"
 
-#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/atomic_file.h"
+#include "core/json_yaml.h"
 
 namespace kp::tod {
 
@@ -16,14 +16,7 @@ const std::vector<std::string>& split_set_names() {
 }
 
 Split read_split(const fs::path& file) {
-  std::ifstream in(file);
-  KP_REQUIRE(in, file.string(), ": cannot open the split file");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(detail::concat(file.string(), ": not valid JSON (", e.what(), ")"));
-  }
+  const nlohmann::json j = read_json_file(file, "the split file");
   KP_REQUIRE(j.is_object() && j.value("format", "") == "keypose-split", file.string(),
              ": not a keypose split file (no \"format\": \"keypose-split\")");
   Split s;

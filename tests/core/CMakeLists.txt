@@ -1,3 +1,3 @@
-add_executable(core_tests parallel_test.cpp)
+add_executable(core_tests json_yaml_test.cpp parallel_test.cpp)
 target_link_libraries(core_tests PRIVATE keypose_core GTest::gtest GTest::gtest_main)
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)

@@ -10,7 +10,6 @@ add_executable(engine_tests
   tensor_test.cpp
   training_test.cpp
 )
-target_include_directories(engine_tests PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(engine_tests PRIVATE keypose_engine GTest::gtest GTest::gtest_main)
+target_link_libraries(engine_tests PRIVATE keypose_engine_ref GTest::gtest GTest::gtest_main)
 # One CTest entry per test, so that CTest runs them in parallel and a failure names its test.
 gtest_discover_tests(engine_tests PROPERTIES TIMEOUT 600 DISCOVERY_TIMEOUT 120)

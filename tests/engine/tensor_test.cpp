@@ -137,23 +137,27 @@ TEST(LargeTensors, EveryOpFamilyHandles200MiB) {
   const auto mean = saved.mean.download(), uvv = uv.download();
   double grand = 0;
   for (std::int64_t ch = 0; ch < c; ++ch) {
-    double sum = 0, mx = -1e30, z = 0, su = 0;
+    double sum = 0, mx = -1e30, z = 0, su = 0, var = 0;
     const std::int64_t base = ch * h * w;
     for (std::int64_t i = 0; i < h * w; ++i) {
       sum += at(base + i);
       mx = std::max<double>(mx, at(base + i));
     }
+    const double m = sum / static_cast<double>(h * w);
     for (std::int64_t i = 0; i < h * w; ++i) {
       const double e = std::exp(at(base + i) - mx);
       z += e;
       su += e * static_cast<double>(i % w);
+      var += (at(base + i) - m) * (at(base + i) - m);
     }
+    var /= static_cast<double>(h * w);
     grand += sum;
     EXPECT_NEAR(mean[static_cast<std::size_t>(ch)], sum / static_cast<double>(h * w), 1e-5);
     EXPECT_NEAR(uvv[static_cast<std::size_t>(2 * ch)], su / z, 1e-2 * w / 100);
     const std::int64_t i = base + pick(rng) % (h * w);
     EXPECT_NEAR(pv[static_cast<std::size_t>(i)], std::exp(at(i) - mx) / z, 1e-6 / static_cast<double>(h * w) * 50);
-    EXPECT_NEAR(nv[static_cast<std::size_t>(i)], 0.0, 10.0);
+    const double normed_ref = (at(i) - m) / std::sqrt(var + static_cast<double>(bn.eps));
+    EXPECT_NEAR(nv[static_cast<std::size_t>(i)], normed_ref, 1e-4 * (1 + std::abs(normed_ref)));
   }
   EXPECT_NEAR(total.download()[0], grand, 1e-3 * std::sqrt(static_cast<double>(n)));
   const auto dwv = dw.download();

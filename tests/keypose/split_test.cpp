@@ -44,7 +44,7 @@ TEST(Split, RoundTripsAndResolvesBesideTheFile) {
 TEST(Split, BadFilesGiveClearErrors) {
   const fs::path bad = scratch("bad.json");
   write_text(bad, "{\"format\": \"keypose-split\", \"sets\": {\"train\": [\"a\"");
-  test::expect_error([&] { read_split(bad); }, {"bad.json", "not valid JSON"});
+  test::expect_error([&] { read_split(bad); }, {"bad.json:1:51: ", "unexpected end of input"});
   write_text(bad, "{\"sets\": {}}");
   test::expect_error([&] { read_split(bad); }, {"bad.json", "not a keypose split file"});
   write_text(bad, "{\"format\": \"keypose-split\", \"sets\": {\"train\": [\"../../etc\"]}}");

@@ -1,6 +1,7 @@
 // Learning, measured: the small CPU config (configs/small_cpu.yaml) trained on lavapipe on the
-// real sample with augmentation reaches a validation 3D error far under the predict-the-mean
-// baseline (both printed); the saved checkpoint then evaluates and predicts to the same numbers;
+// real sample with augmentation fits jittered crops of its own training frames far better than
+// the predict-the-mean baseline (both printed; accuracy on data the model never saw is the demo
+// test's job, demo.beats_the_baseline); the saved checkpoint then evaluates and predicts to the same numbers;
 // resuming is exact; and bad checkpoints, crops and cameras give clear errors.
 #include <gtest/gtest.h>
 
@@ -55,7 +56,7 @@ fs::path Learning::out_;
 TrainConfig* Learning::config_ = nullptr;
 TrainResult* Learning::result_ = nullptr;
 
-TEST_F(Learning, BeatsThePredictTheMeanBaselineOnHeldOutCrops) {
+TEST_F(Learning, FitsJitteredCropsOfItsTrainingFramesFarBetterThanTheMean) {
   ASSERT_TRUE(result_->validation);
   const tod::Dataset d = tod::read_dataset({kData});
   const EvalReport base = evaluate_mean_baseline(d, d, *config_, 2, kValCrops);

@@ -12,7 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
-#include "keypose/data/tag_family.h"
+#include "tags/tag_family.h"
 #include "keypose/data/tod_io.h"
 #include "synth/renderer.h"
 #include "synth/scan.h"

@@ -1,4 +1,4 @@
-#include "keypose/data/tag_family.h"
+#include "tags/tag_family.h"
 
 #include <apriltag/apriltag.h>
 #include <apriltag/tag16h5.h>
@@ -9,7 +9,7 @@
 #include <apriltag/tagStandard52h13.h>
 
 #include "core/error.h"
-#include "keypose/data/board.h"
+#include "tags/board.h"
 
 extern "C" void image_u8_destroy(image_u8_t* im);
 

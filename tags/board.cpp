@@ -1,15 +1,14 @@
-#include "keypose/data/board.h"
+#include "tags/board.h"
 
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
-#include <fstream>
 #include <opencv2/imgproc.hpp>
 #include <set>
-#include <sstream>
 
 #include "core/error.h"
 #include "core/atomic_file.h"
+#include "core/json_yaml.h"
 
 namespace kp {
 
@@ -111,12 +110,7 @@ void validate_board(const Board& b, const std::string& name) {
 }
 
 Board parse_board(const std::string& text, const std::string& name) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::ParserException& e) {
-    throw Error(detail::concat(name, ":", e.mark.line + 1, ":", e.mark.column + 1, ": ", e.msg));
-  }
+  const YAML::Node root = parse_yaml(text, name);
   KP_REQUIRE(root.IsMap(), name, ": expected a mapping with family, tag_size, board_size, texture_region, tags");
   Board b;
   b.tags.clear();
@@ -150,13 +144,7 @@ Board parse_board(const std::string& text, const std::string& name) {
   return b;
 }
 
-Board read_board(const std::filesystem::path& yaml) {
-  std::ifstream in(yaml);
-  KP_REQUIRE(in, yaml.string(), ": cannot open the board file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_board(ss.str(), yaml.string());
-}
+Board read_board(const std::filesystem::path& yaml) { return parse_board(read_text_file(yaml, "the board file"), yaml.string()); }
 
 void write_board(const std::filesystem::path& yaml, const Board& b) {
   YAML::Emitter e;

@@ -1,0 +1,10 @@
+# AprilTag families (libapriltag) and the board file: what synth prints on and labeling detects.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
+add_library(keypose_tags STATIC board.cpp tag_family.cpp)
+kp_include_root(keypose_tags tags)
+target_include_directories(keypose_tags PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(keypose_tags PUBLIC keypose_core ${OpenCV_LIBS} Eigen3::Eigen PRIVATE yaml-cpp PkgConfig::APRILTAG apriltag-utils)
