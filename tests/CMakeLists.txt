@@ -3,6 +3,18 @@ include(GoogleTest)
 # Tests may include every module and the shared test helpers (tests/...).
 include_directories(${PROJECT_SOURCE_DIR})
 
+# Every test uses the build's own cache folder (pipelines, kernel tuning), never the user's
+# ~/.cache/keypose: a test run neither reads a user's results nor leaves its own there.
+set(KP_TEST_CACHE "KEYPOSE_CACHE_DIR=set:${PROJECT_BINARY_DIR}/test_cache")
+# Gives every test added so far in the calling folder that cache (gtest_discover_tests' tests
+# take it through their PROPERTIES); each tests/ CMakeLists calls it last.
+function(kp_test_environment)
+  get_property(tests DIRECTORY PROPERTY TESTS)
+  if(tests)
+    set_tests_properties(${tests} PROPERTIES ENVIRONMENT_MODIFICATION "${KP_TEST_CACHE}")
+  endif()
+endfunction()
+
 # A CLI test of `keypose ARGS...` whose exit code counts: the output reaches CTest's
 # PASS_REGULAR_EXPRESSION only when the command exits 0 (cli/expect_success.cmake).
 function(kp_cli_test name)
@@ -184,3 +196,5 @@ add_test(NAME cli.board_not_png
 # roots enforce the same for every compiled file).
 add_test(NAME structure.arrows COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-arrows.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(structure.arrows PROPERTIES PASS_REGULAR_EXPRESSION "every include follows the arrows")
+
+kp_test_environment()

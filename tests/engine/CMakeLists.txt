@@ -12,4 +12,5 @@ add_executable(engine_tests
 )
 target_link_libraries(engine_tests PRIVATE keypose_engine_ref GTest::gtest GTest::gtest_main)
 # One CTest entry per test, so that CTest runs them in parallel and a failure names its test.
-gtest_discover_tests(engine_tests PROPERTIES TIMEOUT 600 DISCOVERY_TIMEOUT 120)
+gtest_discover_tests(engine_tests PROPERTIES ENVIRONMENT_MODIFICATION "${KP_TEST_CACHE}" TIMEOUT 600 DISCOVERY_TIMEOUT 120)
+kp_test_environment()

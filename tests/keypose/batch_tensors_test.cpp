@@ -13,7 +13,7 @@ TEST(BatchTensors, UploadKeepsValuesAndShapes) {
   o.batch_size = 2;
   tod::Loader loader(d, TrainConfig{}, o);
   const tod::HostBatch b = *loader.next();
-  Context ctx;
+  Context ctx(ContextOptions{.poison_new_tensors = true});  // an unwritten element reads NaN
   const BatchTensors t = upload_batch(ctx, b);
   EXPECT_EQ(t.images.shape(), Shape({2, 6, 120, 180}));
   EXPECT_EQ(t.proj_uv.shape(), Shape({2, 5, 2, 2}));

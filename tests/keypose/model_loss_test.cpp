@@ -14,7 +14,8 @@ namespace kp {
 namespace {
 
 Context& ctx() {
-  static Context c;
+  // Every tensor starts as NaN, so an element no kernel writes fails the comparisons.
+  static Context c(ContextOptions{.poison_new_tensors = true});
   return c;
 }
 

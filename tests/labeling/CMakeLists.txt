@@ -4,3 +4,4 @@ target_compile_definitions(labeling_tests PRIVATE KEYPOSE_TEST_DATA="${PROJECT_S
 # The suite renders one synthetic scan in SetUpTestSuite: one CTest entry for the binary.
 add_test(NAME labeling COMMAND labeling_tests)
 set_tests_properties(labeling PROPERTIES TIMEOUT 900)
+kp_test_environment()
