@@ -25,7 +25,10 @@
 # What it reaches, on the demo's corpus (keypose demo; BENCHMARKS.md, "Accuracy"), in 11 minutes of
 # training at 20-28 samples/s on 2 cores under lavapipe: held-out textures 3D MAE 52 mm (the
 # predict-the-mean baseline 184 mm), disparity error 3.0 px (10.0), image error 1.9 px (3.3);
-# held-out instance 45 mm (180), 2.3 px (10.0), 2.2 px (3.7).
+# held-out instance 45 mm (180), 2.3 px (10.0), 2.2 px (3.7). Stretched to 12000 steps
+# (learning_rate [6000, 12000, ...]) on a 6-bottle, 60-texture corpus, 1 h 45 min: held-out texture
+# 63 mm (177), instance 56 mm (178), the validation curve flat from step 9000 (BENCHMARKS.md, run N):
+# past the demo's budget, this 16-channel model gains little from more steps.
 batch_size: 8
 steps: 1600
 learning_rate: [800, 1600, 0.001, 0.0003, 0.00005]
