@@ -7,8 +7,11 @@ add_executable(keypose
   cmd_data.cpp
   cmd_demo.cpp
   cmd_board.cpp
+  error_curve_plot.cpp
   json_file.cpp
   learning_curve.cpp
+  plot.cpp
+  prediction_overlay.cpp
   cmd_devices.cpp
   cmd_eval.cpp
   cmd_label.cpp

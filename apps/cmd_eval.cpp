@@ -4,6 +4,7 @@
 #include <optional>
 
 #include "apps/commands.h"
+#include "apps/error_curve_plot.h"
 #include "apps/json_file.h"
 #include "apps/progress.h"
 #include "apps/report.h"

@@ -7,6 +7,7 @@
 
 #include "apps/commands.h"
 #include "apps/json_file.h"
+#include "apps/prediction_overlay.h"
 #include "apps/progress.h"
 #include "keypose/checkpoint.h"
 #include "keypose/predict.h"

@@ -18,14 +18,21 @@
 # 0.95 so the running statistics that validation uses follow a short run. 1600 steps: the
 # validation error still falls at 2000-2400 steps (BENCHMARKS.md), so `--steps` buys accuracy.
 #
+# Loss: the disparity term weighs 8 times the reference's (loss_disparity: 8; the reference's
+# (d/W)^2 counts a pixel of disparity a quarter of a pixel of u, yet at these depths one pixel of
+# disparity is about 20 mm of depth and one of u about 3.5 mm). On the demo's corpus it took the
+# held-out texture from 52 to 43 mm and the held-out instance from 45 to 35 mm; weights 4 and 16
+# did the same within noise (BENCHMARKS.md, "Accuracy", runs O-Q).
+#
 # Augmentation: the reference's operations and order (keypose/data/augment.h). Deviations, for
 # this budget: blur sigma 0.5-1.0 px instead of 1-4 (half the resolution, and the corpus already
 # renders lens blur 0.35-1 px); occluders up to half the reference's size (occ_fraction 0.1).
 #
 # What it reaches, on the demo's corpus (keypose demo; BENCHMARKS.md, "Accuracy"), in 11 minutes of
-# training at 20-28 samples/s on 2 cores under lavapipe: held-out textures 3D MAE 52 mm (the
-# predict-the-mean baseline 184 mm), disparity error 3.0 px (10.0), image error 1.9 px (3.3);
-# held-out instance 45 mm (180), 2.3 px (10.0), 2.2 px (3.7). Stretched to 12000 steps
+# training at 20-28 samples/s on 2 cores under lavapipe: held-out textures 3D MAE 43 mm (the
+# predict-the-mean baseline 184 mm), disparity error 2.4 px (10.0), image error 2.0 px (3.3);
+# held-out instance 35 mm (180), 1.8 px (10.0), 2.4 px (3.7). Before the disparity weight
+# (loss_disparity 1) and stretched to 12000 steps
 # (learning_rate [6000, 12000, ...]) on a 6-bottle, 60-texture corpus, 1 h 45 min: held-out texture
 # 63 mm (177), instance 56 mm (178), the validation curve flat from step 9000 (BENCHMARKS.md, run N):
 # past the demo's budget, this 16-channel model gains little from more steps.
@@ -47,6 +54,7 @@ model_params:
   loss_proj_step: [5000, 10000]
   loss_prob: 0.001
   loss_reg: 0.01
+  loss_disparity: 8.0
   sym: [0]
   rot: [5, 0, 0]
   occ_fraction: 0.1

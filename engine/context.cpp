@@ -67,6 +67,7 @@ Context::Context(const ContextOptions& options) {
     std::vector<DeviceInfo> infos;
     for (std::uint32_t i = 0; i < pds.size(); ++i) infos.push_back(describe_device(pds[i], i));
     info_ = choose_device(infos, options.device);
+    if (options.without_int64) info_.int64 = false;
     physical_ = pds[info_.index];
 
     float priority = 1.0f;

@@ -30,6 +30,9 @@ struct ContextOptions {
   // Fill every new tensor with NaN (a recorded fill), so that an element an op fails to write
   // shows up in its result. For tests; also set by KEYPOSE_POISON=1.
   bool poison_new_tensors = false;
+  // Leave shaderInt64 off where the device has it: the engine then runs its 32-bit kernels, as on
+  // a device without 64-bit integers (for testing those kernels on any device).
+  bool without_int64 = false;
 };
 
 class Context {

@@ -1,10 +1,25 @@
 #include "engine/kernel.h"
 
+#include <set>
+
 #include "core/error.h"
 #include "engine/shader_registry.h"
 #include "engine/vk_check.h"
 
 namespace kp {
+
+namespace {
+std::mutex used_mutex;
+std::set<std::string>& used() {
+  static std::set<std::string> s;
+  return s;
+}
+}  // namespace
+
+std::vector<std::string> shaders_used() {
+  std::lock_guard lock(used_mutex);
+  return {used().begin(), used().end()};
+}
 
 KernelCache::KernelCache(VkDevice device, VkPipelineCache cache) : device_(device), cache_(cache) {
   VkPushConstantRange range{VK_SHADER_STAGE_COMPUTE_BIT, 0, kPushConstantBytes};
@@ -57,6 +72,10 @@ const Kernel& KernelCache::get(std::string_view shader, std::array<std::uint32_t
   VkResult r = vkCreateComputePipelines(device_, cache_, 1, &ci, nullptr, &k->pipeline);
   vkDestroyShaderModule(device_, module, nullptr);
   vk_check(r, detail::concat("creating the pipeline for shader '", shader, "'").c_str());
+  {
+    std::lock_guard used_lock(used_mutex);
+    used().insert(k->name);
+  }
   auto& ref = *k;
   kernels_.emplace(std::move(key), std::move(k));
   return ref;

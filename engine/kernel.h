@@ -46,4 +46,8 @@ class KernelCache {
   std::mutex mutex_;
 };
 
+// The shaders this process has built a pipeline for, sorted (every dispatch builds or reuses one):
+// what the test suite's shader check reads to find a kernel no test runs.
+std::vector<std::string> shaders_used();
+
 }  // namespace kp

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 #include "keypose/data/targets.h"
@@ -18,8 +17,6 @@ Eigen::Vector3d to_xyz(const tod::HostBatch& b, std::size_t s, const Eigen::Vect
   const Eigen::Vector4d h = m * uvd_px.homogeneous();
   return h.head<3>() / h.w();
 }
-
-constexpr double kAucRangeMm = 100.0;
 
 }  // namespace
 
@@ -204,71 +201,6 @@ nlohmann::json report_json(const EvalReport& r) {
   nlohmann::json j{{"overall", summary(r.overall)}, {"ms_per_sample", r.ms_per_sample}, {"dropped", r.dropped}};
   for (const auto& [o, m] : r.objects) j["objects"][o] = summary(m);
   return j;
-}
-
-void plot_error_curves(const EvalReport& r, const std::filesystem::path& png, const EvalReport* baseline) {
-  const int width = 720, height = 480, left = 70, right = 20, top = 40, bottom = 60;
-  cv::Mat img(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
-  const int pw = width - left - right, ph = height - top - bottom;
-  auto px = [&](double mm, double frac) {
-    return cv::Point(left + static_cast<int>(mm / kAucRangeMm * pw), top + ph - static_cast<int>(frac * ph));
-  };
-  for (int i = 0; i <= 10; ++i) {
-    cv::line(img, px(i * 10.0, 0), px(i * 10.0, 1), cv::Scalar(230, 230, 230), 1);
-    cv::line(img, px(0, i / 10.0), px(kAucRangeMm, i / 10.0), cv::Scalar(230, 230, 230), 1);
-    cv::putText(img, std::to_string(i), px(i * 10.0, 0) + cv::Point(-4, 18), cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1,
-                cv::LINE_AA);
-    char f[8];
-    std::snprintf(f, sizeof f, "%.1f", i / 10.0);
-    cv::putText(img, f, px(0, i / 10.0) + cv::Point(-36, 4), cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
-  }
-  cv::rectangle(img, px(0, 1), px(kAucRangeMm, 0), cv::Scalar(0, 0, 0), 1);
-  cv::putText(img, "3D keypoint error (cm)", {left + pw / 2 - 90, height - 18}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1,
-              cv::LINE_AA);
-  cv::putText(img, "fraction of keypoints under the error", {left, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1,
-              cv::LINE_AA);
-  const cv::Scalar colours[] = {{200, 80, 0}, {0, 140, 255}, {40, 160, 40}, {0, 0, 200}, {160, 0, 160}, {120, 120, 0}};
-  auto curve = [&](const std::vector<KeypointResult>& ks, const cv::Scalar& c, int thick) {
-    std::vector<double> e;
-    for (const auto& k : ks) e.push_back(k.error_mm);
-    std::sort(e.begin(), e.end());
-    std::vector<cv::Point> pts;
-    for (int i = 0; i <= pw; ++i) {
-      const double t = kAucRangeMm * i / pw;
-      pts.push_back(px(t, e.empty() ? 0 : static_cast<double>(std::upper_bound(e.begin(), e.end(), t) - e.begin()) / e.size()));
-    }
-    cv::polylines(img, pts, false, c, thick, cv::LINE_AA);
-  };
-  int row = 0;
-  auto legend = [&](const std::string& name, const MetricSummary& m, const cv::Scalar& c) {
-    char text[160];
-    std::snprintf(text, sizeof text, "%s: MAE %.1f mm, <2cm %.0f%%, AUC %.3f", name.c_str(), m.mae_mm, 100 * m.under_2cm,
-                  m.auc_10cm);
-    int base = 0;
-    const int tw = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, 0.42, 1, &base).width;
-    const cv::Point at(left + pw - tw - 8, top + ph - 20 - 20 * row++);  // right-aligned inside the frame
-    cv::rectangle(img, at + cv::Point(-28, -14), at + cv::Point(tw + 4, 6), cv::Scalar(255, 255, 255), cv::FILLED);
-    cv::line(img, at + cv::Point(-24, -5), at + cv::Point(-6, -5), c, 2, cv::LINE_AA);
-    cv::putText(img, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.42, {0, 0, 0}, 1, cv::LINE_AA);
-  };
-  int ci = 0;
-  if (r.objects.size() > 1) {
-    for (const auto& [o, m] : r.objects) {
-      std::vector<KeypointResult> ks;
-      for (const auto& k : r.keypoints)
-        if (object_of(k.source) == o) ks.push_back(k);
-      const cv::Scalar c = colours[(ci++) % 6];
-      curve(ks, c, 1);
-      legend(o, m, c);
-    }
-  }
-  if (baseline) {
-    curve(baseline->keypoints, cv::Scalar(150, 150, 150), 2);
-    legend("mean baseline", baseline->overall, cv::Scalar(150, 150, 150));
-  }
-  curve(r.keypoints, cv::Scalar(0, 0, 0), 2);
-  legend(baseline ? "model, all" : "all", r.overall, cv::Scalar(0, 0, 0));
-  tod::write_image(png, img);
 }
 
 }  // namespace kp

@@ -18,6 +18,9 @@
 
 namespace kp {
 
+// The AUC and the error curves cover 3D errors from 0 to this (the paper's 0-10 cm).
+inline constexpr double kAucRangeMm = 100.0;
+
 struct KeypointResult {
   std::string source;  // "<object>/<sequence>/<frame>"
   int sample = 0;      // running number of the scored sample (a frame may be scored in several crops)
@@ -65,8 +68,5 @@ EvalReport evaluate_mean_baseline(const tod::Dataset& train, const tod::Dataset&
                                   int num_kp, const EvalCrops& crops = {});
 
 nlohmann::json report_json(const EvalReport& r);
-// The cumulative distribution of 3D errors (0-10 cm), one curve per object and overall, and the
-// baseline's overall curve (grey) when given, as a PNG.
-void plot_error_curves(const EvalReport& r, const std::filesystem::path& png, const EvalReport* baseline = nullptr);
 
 }  // namespace kp

@@ -48,12 +48,13 @@ void accumulate_targets(const tod::HostBatch& b, int w, int h, std::vector<doubl
 }
 
 LossTargets loss_targets(Context& ctx, const tod::HostBatch& b, const ModelSpec& spec,
-                         const std::vector<std::vector<int>>& perms) {
+                         const std::vector<std::vector<int>>& perms, double disparity_weight) {
   const std::int64_t n = b.size, k = b.num_kp, p = static_cast<std::int64_t>(perms.size()), v = tod::kProjViews;
   const int w = spec.crop_width, h = spec.crop_height;
   KP_REQUIRE(k == spec.num_kp, "loss: the batch has ", k, " keypoints, the model ", spec.num_kp);
   KP_REQUIRE(b.width == w && b.height == h, "loss: crops of ", b.width, "x", b.height, ", the model takes ", w, "x", h);
   KP_REQUIRE(p >= 1, "loss: no keypoint permutations");
+  KP_REQUIRE(disparity_weight > 0, "loss: the disparity weight is ", disparity_weight, "; it must be positive");
   LossTargets t;
   t.n = n;
   t.perms = p;
@@ -83,7 +84,7 @@ LossTargets loss_targets(Context& ctx, const tod::HostBatch& b, const ModelSpec&
         const Eigen::Vector3d nu = normalise_uvd(px, w, h);
         for (int c = 0; c < 3; ++c) {
           uvd.push_back(static_cast<float>(nu[c]));
-          uvd_w.push_back(b.visible[src]);
+          uvd_w.push_back(static_cast<float>(b.visible[src] * (c == 2 ? disparity_weight : 1.0)));
         }
       }
       for (std::int64_t i = 0; i < v; ++i) {

@@ -2,7 +2,8 @@
 // keypoints, the minimum over permutations taken per sample (an object symmetric under swapping
 // keypoints scores its best order):
 //  - keypoints: sum over keypoints of the squared error of normalised (u, v, d), i.e. u scaled by
-//    2/W, v by 2/H, d by 1/W, weighted by visibility;
+//    2/W, v by 2/H, d by 1/W, weighted by visibility (and the d term by disparity_weight, the
+//    config's loss_disparity: 1 in the reference, whose 3D error is dominated by disparity);
 //  - projection: the predicted keypoints taken to the world and into each of the first 5
 //    proj_targets views, squared error of (u, v) with the same scaling, mean over the real views;
 //  - locality (integral head): sum over pixels of p * (1 - exp(-r^2 / 2 sigma^2)), sigma 20 px,
@@ -33,7 +34,7 @@ struct LossTargets {
   std::vector<Tensor> locality; // per permutation [n, K, H, W] (integral head only)
 };
 LossTargets loss_targets(Context& ctx, const tod::HostBatch& batch, const ModelSpec& spec,
-                         const std::vector<std::vector<int>>& perms);
+                         const std::vector<std::vector<int>>& perms, double disparity_weight = 1.0);
 
 struct Loss {
   Var total;                    // [1]: mean over samples of the per-sample minimum

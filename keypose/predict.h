@@ -39,10 +39,4 @@ Eigen::Vector2d box_center(double x, double y, double w, double h);
 Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& model_camera, const PredictRequest& req,
                    const CadModel* cad = nullptr);
 
-// The left image with the crop, the predicted keypoints (numbered), the labelled ones (white
-// crosses, when known) and, with a pose, the CAD surface points projected; an enlarged copy of
-// the crop area in the top-left corner when the object is small in the frame.
-cv::Mat draw_prediction(const PredictRequest& req, const Prediction& p, const CadModel* cad,
-                        const std::vector<Eigen::Vector2d>& labelled = {});
-
 }  // namespace kp

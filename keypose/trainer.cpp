@@ -173,7 +173,7 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     }
     Tape tape;
     const BatchTensors t = upload_batch(ctx, batch);
-    const LossTargets targets = loss_targets(ctx, batch, spec, perms);
+    const LossTargets targets = loss_targets(ctx, batch, spec, perms, config.model.loss_disparity);
     const auto out = model.forward(tape, make_var(t.images), true);
     const Loss loss = keypose_loss(tape, out, targets, loss_weights(config.model, step));
     tape.backward(loss.total);

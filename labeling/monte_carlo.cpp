@@ -6,6 +6,7 @@
 #include <random>
 
 #include "core/error.h"
+#include "core/geometry.h"
 #include "core/parallel.h"
 #include "labeling/detect.h"
 #include "labeling/triangulate.h"
@@ -21,8 +22,7 @@ McResult monte_carlo(const Board& board, const tod::CameraModel& cam, const std:
   std::vector<std::vector<double>> per_trial(static_cast<std::size_t>(o.trials));
   std::atomic<int> failed{0};
   auto project = [&](const Eigen::Matrix4d& w2c, const Eigen::Vector3d& p) {
-    const Eigen::Vector3d q = tod::apply(w2c, p);
-    return Eigen::Vector2d(cam.fx * q.x() / q.z() + cam.cx, cam.fy * q.y() / q.z() + cam.cy);
+    return kp::project(cam, tod::apply(w2c, p));
   };
   auto trial = [&](std::size_t ti) {
     const int t = static_cast<int>(ti);

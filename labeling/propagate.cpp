@@ -4,6 +4,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/geometry.h"
 #include "keypose/data/tod_io.h"
 
 namespace kp::label {
@@ -31,7 +32,8 @@ cv::Mat silhouette(const CadModel& cad, const Eigen::Matrix4d& object_to_camera,
   for (const auto& s : cad.surface) {
     const Eigen::Vector3d q = tod::apply(object_to_camera, s);
     if (q.z() <= 0) continue;
-    const cv::Point2d p(c.fx * q.x() / q.z() + c.cx, c.fy * q.y() / q.z() + c.cy);
+    const Eigen::Vector2d uv = project(c, q);
+    const cv::Point2d p(uv.x(), uv.y());
     const int r = std::max(1, static_cast<int>(std::lround(c.fx * 0.002 / q.z())));
     cv::circle(m, p, r, cv::Scalar(255), cv::FILLED);
   }

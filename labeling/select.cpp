@@ -4,13 +4,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/geometry.h"
 #include "keypose/data/tod_io.h"
 
 namespace kp::label {
-
-Eigen::Vector3d camera_centre(const Eigen::Matrix4d& w2c) {
-  return -w2c.topLeftCorner<3, 3>().transpose() * w2c.topRightCorner<3, 1>();
-}
 
 std::vector<std::string> select_views(const DetectReport& r, int count) {
   KP_REQUIRE(count >= 2, "select: at least 2 views are needed to triangulate, asked for ", count);
@@ -29,17 +26,8 @@ std::vector<std::string> select_views(const DetectReport& r, int count) {
   std::size_t first = 0;
   for (std::size_t i = 1; i < c.size(); ++i)
     if ((c[i] - mean).norm() < (c[first] - mean).norm()) first = i;
-  std::vector<std::size_t> chosen{first};
-  std::vector<double> dist(c.size(), 1e30);
-  while (static_cast<int>(chosen.size()) < count) {
-    for (std::size_t i = 0; i < c.size(); ++i) dist[i] = std::min(dist[i], (c[i] - c[chosen.back()]).norm());
-    std::size_t best = 0;
-    for (std::size_t i = 1; i < c.size(); ++i)
-      if (dist[i] > dist[best]) best = i;
-    chosen.push_back(best);
-  }
   std::vector<std::string> ids;
-  for (std::size_t i : chosen) ids.push_back(posed[i]->id);
+  for (std::size_t i : farthest_point_sampling(c, first, static_cast<std::size_t>(count))) ids.push_back(posed[i]->id);
   return ids;
 }
 

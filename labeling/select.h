@@ -17,7 +17,4 @@ std::vector<std::string> select_views(const DetectReport& poses, int count);
 void write_previews(const ScanInput& scan, const std::vector<std::string>& views, const std::filesystem::path& dir,
                     int width = 640);
 
-// Camera centre of a world-to-camera pose.
-Eigen::Vector3d camera_centre(const Eigen::Matrix4d& world_to_camera);
-
 }  // namespace kp::label

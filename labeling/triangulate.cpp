@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/geometry.h"
 
 namespace kp::label {
 
@@ -25,8 +26,7 @@ struct ClickResidual {
 };
 
 Eigen::Vector2d project(const tod::CameraModel& c, const Eigen::Matrix4d& w2c, const Eigen::Vector3d& x) {
-  const Eigen::Vector3d p = w2c.topLeftCorner<3, 3>() * x + w2c.topRightCorner<3, 1>();
-  return {c.fx * p.x() / p.z() + c.cx, c.fy * p.y() / p.z() + c.cy};
+  return kp::project(c, Eigen::Vector3d(w2c.topLeftCorner<3, 3>() * x + w2c.topRightCorner<3, 1>()));
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/geometry.h"
 #include "core/json_yaml.h"
 #include "labeling/select.h"
 
@@ -80,7 +81,8 @@ cv::Mat warp_depth(const cv::Mat& depth, const tod::CameraModel& dc, const Eigen
       const double zd = mm / 1000.0;
       const Eigen::Vector3d p = r * Eigen::Vector3d((u - dc.cx) / dc.fx * zd, (v - dc.cy) / dc.fy * zd, zd) + tr;
       if (p.z() <= 0) continue;
-      const double x = t.fx * p.x() / p.z() + t.cx, y = t.fy * p.y() / p.z() + t.cy;
+      const Eigen::Vector2d xy = project(t, p);
+      const double x = xy.x(), y = xy.y();
       const double half = 0.5 * scale * zd / p.z();
       const int x0 = static_cast<int>(std::floor(x - half + 0.5)), x1 = static_cast<int>(std::floor(x + half + 0.5));
       const int y0 = static_cast<int>(std::floor(y - half + 0.5)), y1 = static_cast<int>(std::floor(y + half + 0.5));

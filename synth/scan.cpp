@@ -9,6 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/geometry.h"
 #include "core/parallel.h"
 #include "keypose/data/tod_io.h"
 #include "synth/renderer.h"
@@ -40,8 +41,9 @@ std::vector<double> flat(const Eigen::Matrix4d& m) {
 bool in_image(const tod::CameraModel& c, const Eigen::Matrix4d& w2c, const V3& p, double margin, Eigen::Vector2d* uv = nullptr) {
   const V3 q = tod::apply(w2c, p);
   if (q.z() <= 0.01) return false;
-  const double u = c.fx * q.x() / q.z() + c.cx, v = c.fy * q.y() / q.z() + c.cy;
-  if (uv) *uv = {u, v};
+  const Eigen::Vector2d at = project(c, q);
+  const double u = at.x(), v = at.y();
+  if (uv) *uv = at;
   return u >= margin && v >= margin && u <= c.resx - 1 - margin && v <= c.resy - 1 - margin;
 }
 
@@ -147,26 +149,14 @@ tod::View view_of(const ScanOptions& o, const Setup& s, const Eigen::Matrix4d& w
 std::vector<std::size_t> farthest_frames(const std::vector<Eigen::Matrix4d>& poses, std::size_t first, std::size_t k,
                                          const std::vector<bool>& allowed) {
   std::vector<V3> c;
-  for (const auto& p : poses) c.push_back(tod::apply(tod::invert_transform(p), V3::Zero()));
-  std::vector<double> dist(poses.size(), 1e30);
-  std::vector<std::size_t> chosen;
-  std::size_t last = first;
-  for (std::size_t n = 0; n < k; ++n) {
-    for (std::size_t i = 0; i < poses.size(); ++i) dist[i] = std::min(dist[i], (c[i] - c[last]).norm());
-    std::size_t best = poses.size();
-    for (std::size_t i = 0; i < poses.size(); ++i)
-      if (allowed[i] && i != first && std::find(chosen.begin(), chosen.end(), i) == chosen.end() &&
-          (best == poses.size() || dist[i] > dist[best]))
-        best = i;
-    if (best == poses.size()) break;
-    chosen.push_back(best);
-    last = best;
-  }
+  for (const auto& p : poses) c.push_back(camera_centre(p));
+  std::vector<std::size_t> chosen = farthest_point_sampling(c, first, k + 1, allowed);
+  chosen.erase(chosen.begin());  // the frame itself is not its own target
   return chosen;
 }
 
 std::string frame_id(std::size_t i) {
-  char b[16];
+  char b[24];  // room for any size_t
   std::snprintf(b, sizeof b, "%06zu", i + 1);
   return b;
 }

@@ -194,7 +194,9 @@ add_test(NAME cli.board_not_png
 
 # The arrows of DESIGN.md: no include crosses one (scripts/check-arrows.sh; the build's include
 # roots enforce the same for every compiled file).
+# Both pass on exit status 0 only.
 add_test(NAME structure.arrows COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-arrows.sh ${PROJECT_SOURCE_DIR})
-set_tests_properties(structure.arrows PROPERTIES PASS_REGULAR_EXPRESSION "every include follows the arrows")
+# The C++ style: every tracked file as scripts/format.sh (clang-format, .clang-format) leaves it.
+add_test(NAME structure.format COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check ${PROJECT_SOURCE_DIR})
 
 kp_test_environment()

@@ -113,6 +113,8 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   r.get("loss_proj", m.loss_proj);
   r.get("loss_prob", m.loss_prob);
   r.get("loss_reg", m.loss_reg);
+  r.get("loss_disparity", m.loss_disparity);
+  if (!(m.loss_disparity > 0)) throw r.bad("loss_disparity", "must be positive");
   r.get("loss_onscreen", m.loss_onscreen);
   if (m.loss_onscreen != 0) throw r.bad("loss_onscreen", "the on-screen loss is not implemented; set it to 0");
   r.get("loss_kp_step", m.loss_kp_step);
@@ -164,7 +166,7 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   r.get("brightness", a.brightness);
 
   r.report_unknown({"batchnorm", "filter_size", "loss_prob", "loss_onscreen", "loss_kp", "loss_kp_step", "loss_proj",
-                    "loss_proj_step", "loss_reg", "num_filters", "noise", "gamma", "motion", "blur", "occ_fraction", "rot",
+                    "loss_proj_step", "loss_reg", "loss_disparity", "num_filters", "noise", "gamma", "motion", "blur", "occ_fraction", "rot",
                     "shear", "scale", "max_dilation", "sym", "use_regress", "use_stereo", "dilation_rep", "crop",
                     "dilations", "mirror", "dither", "hue", "saturation", "contrast", "brightness", "late_fusion",
                     "head_init"},
@@ -274,6 +276,7 @@ std::string to_yaml(const TrainConfig& c) {
   e << YAML::Key << "loss_prob" << YAML::Value << m.loss_prob;
   e << YAML::Key << "loss_reg" << YAML::Value << m.loss_reg;
   e << YAML::Key << "loss_onscreen" << YAML::Value << m.loss_onscreen;
+  e << YAML::Key << "loss_disparity" << YAML::Value << m.loss_disparity;
   e << YAML::Key << "sym" << YAML::Value;
   flow(m.sym);
   e << YAML::Key << "head_init" << YAML::Value << m.head_init;

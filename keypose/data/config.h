@@ -38,6 +38,7 @@ struct ModelConfig {
   bool use_stereo = true;
   bool late_fusion = false;  // late_fusion (this project's key): siamese trunk, disparity from u difference
   double loss_kp = 1.0, loss_proj = 2.5, loss_prob = 0.001, loss_reg = 0.01, loss_onscreen = 0;
+  double loss_disparity = 1.0;  // weight of the keypoint loss's disparity term (not in the reference: 1)
   std::vector<double> loss_kp_step{0, 200}, loss_proj_step{5000, 10000};
   std::vector<int> sym{0};  // symmetric keypoints: their cyclic permutations give equal losses
   int crop_width = 180, crop_height = 120, crop_offset = 30;

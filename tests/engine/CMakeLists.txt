@@ -1,16 +1,34 @@
 add_executable(engine_tests
   test_util.cpp
+  shader_log.cpp
   autograd_test.cpp
   batchnorm_test.cpp
   conv2d_test.cpp
   errors_test.cpp
   geometry_ops_test.cpp
   optim_test.cpp
+  peak_test.cpp
   pointwise_test.cpp
   tensor_test.cpp
   training_test.cpp
 )
 target_link_libraries(engine_tests PRIVATE keypose_engine_ref GTest::gtest GTest::gtest_main)
+set(KP_SHADER_LOG ${CMAKE_CURRENT_BINARY_DIR}/shader_log)
+target_compile_definitions(engine_tests PRIVATE KEYPOSE_SHADER_LOG="${KP_SHADER_LOG}")
 # One CTest entry per test, so that CTest runs them in parallel and a failure names its test.
-gtest_discover_tests(engine_tests PROPERTIES ENVIRONMENT_MODIFICATION "${KP_TEST_CACHE}" TIMEOUT 600 DISCOVERY_TIMEOUT 120)
-kp_test_environment()
+# Each logs the shaders it dispatched; engine.every_shader_is_dispatched reads the logs after them all.
+gtest_discover_tests(engine_tests PROPERTIES
+  ENVIRONMENT_MODIFICATION "${KP_TEST_CACHE}" FIXTURES_REQUIRED engine_shader_log TIMEOUT 600 DISCOVERY_TIMEOUT 120)
+# The convolution and batch-norm suites again without shaderInt64: the 32-bit kernels that
+# devices without 64-bit integers run (lavapipe and most GPUs take the *_wide ones).
+add_executable(engine_tests_32bit test_util.cpp shader_log.cpp batchnorm_test.cpp conv2d_test.cpp)
+target_link_libraries(engine_tests_32bit PRIVATE keypose_engine_ref GTest::gtest GTest::gtest_main)
+target_compile_definitions(engine_tests_32bit PRIVATE KEYPOSE_SHADER_LOG="${KP_SHADER_LOG}" KEYPOSE_TEST_WITHOUT_INT64)
+gtest_discover_tests(engine_tests_32bit TEST_PREFIX "int32." PROPERTIES
+  ENVIRONMENT_MODIFICATION "${KP_TEST_CACHE}" FIXTURES_REQUIRED engine_shader_log TIMEOUT 600 DISCOVERY_TIMEOUT 120)
+add_test(NAME engine.shader_log_reset COMMAND ${CMAKE_COMMAND} -E rm -rf ${KP_SHADER_LOG})
+set_tests_properties(engine.shader_log_reset PROPERTIES FIXTURES_SETUP engine_shader_log)
+add_test(NAME engine.every_shader_is_dispatched
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-shader-use.sh ${KP_SHADER_LOG} ${PROJECT_SOURCE_DIR}/shaders
+                 $<TARGET_FILE:engine_tests> $<TARGET_FILE:engine_tests_32bit>)
+set_tests_properties(engine.every_shader_is_dispatched PROPERTIES FIXTURES_CLEANUP engine_shader_log SKIP_RETURN_CODE 77)

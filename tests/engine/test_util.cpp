@@ -7,7 +7,14 @@ namespace kp::test {
 
 Context& ctx() {
   // Every tensor an op allocates starts as NaN, so unwritten elements fail the comparisons.
-  static std::unique_ptr<Context> c = std::make_unique<Context>(ContextOptions{.poison_new_tensors = true});
+  // engine_tests_32bit builds the same tests without shaderInt64: the kernels of such devices.
+#ifdef KEYPOSE_TEST_WITHOUT_INT64
+  constexpr bool without_int64 = true;
+#else
+  constexpr bool without_int64 = false;
+#endif
+  static std::unique_ptr<Context> c =
+      std::make_unique<Context>(ContextOptions{.poison_new_tensors = true, .without_int64 = without_int64});
   return *c;
 }
 

@@ -81,6 +81,7 @@ TEST(Config, BadValuesNameFileAndKey) {
   expect("model_params:\n  gamma: [1.2, 0.8]\n", {"model_params.gamma", "min <= max"});
   expect("model_params:\n  shear: [0.1]\n", {"model_params.shear", "not implemented"});
   expect("model_params: [1, 2\n", {"bad.yaml:"});
+  expect("model_params:\n  loss_disparity: 0\n", {"model_params.loss_disparity", "positive"});
   expect("default_file: nowhere/none\n", {"default_file", "nowhere/none"});
 }
 
@@ -91,6 +92,8 @@ TEST(Config, ExplicitDilationsAndSwitches) {
   EXPECT_DOUBLE_EQ(c.config.augment.gamma_max, 1.0);
   EXPECT_TRUE(c.config.augment.mirror);
   EXPECT_DOUBLE_EQ(c.config.augment.rot_x_deg, 0.0);
+  EXPECT_DOUBLE_EQ(c.config.model.loss_disparity, 1.0);
+  EXPECT_DOUBLE_EQ(parse_config("model_params:\n  loss_disparity: 8\n", "x", ".").config.model.loss_disparity, 8.0);
 }
 
 TEST(Loader, TrainingBatchesAreDeterministicWhateverTheThreads) {

@@ -209,7 +209,7 @@ tod::HostBatch random_batch(int n, int k, int w, int h, std::mt19937& rng) {
 // The loss of normalised predictions pred [n, K, 3] and maps prob [n, K, H, W], in double, from
 // the batch's own matrices (not the device's folded ones).
 double reference_loss(const tod::HostBatch& b, const std::vector<double>& pred, const std::vector<double>& prob,
-                      const std::vector<std::vector<int>>& perms, const LossWeights& w) {
+                      const std::vector<std::vector<int>>& perms, const LossWeights& w, double dw = 1.0) {
   const int n = b.size, k = b.num_kp, W = b.width, H = b.height;
   auto mat = [](const std::vector<float>& v, std::size_t at) {
     Eigen::Matrix4d m;
@@ -230,7 +230,7 @@ double reference_loss(const tod::HostBatch& b, const std::vector<double>& pred, 
         const Eigen::Vector3d px = pixel_uvd(pn, W, H);
         const Eigen::Vector3d t(b.uvd[lj * 3], b.uvd[lj * 3 + 1], b.uvd[lj * 3 + 2]);
         const Eigen::Vector3d d = px - t;
-        kp_term += b.visible[lj] * (std::pow(d.x() * 2 / W, 2) + std::pow(d.y() * 2 / H, 2) + std::pow(d.z() / W, 2));
+        kp_term += b.visible[lj] * (std::pow(d.x() * 2 / W, 2) + std::pow(d.y() * 2 / H, 2) + dw * std::pow(d.z() / W, 2));
         const Eigen::Vector4d cam = mat(b.crop_to_camera, us * 16) * px.homogeneous();
         const Eigen::Vector4d world = mat(b.to_world, us * 16) * (cam / cam.w());
         for (int v = 0; v < 5; ++v) {
@@ -285,13 +285,14 @@ LossSetup loss_setup(bool with_prob, const std::vector<int>& sym) {
   return s;
 }
 
-double device_loss(const LossSetup& s, const std::vector<double>& pred, const LossWeights& w, std::vector<float>* grad) {
+double device_loss(const LossSetup& s, const std::vector<double>& pred, const LossWeights& w, std::vector<float>* grad,
+                   double dw = 1.0) {
   Tape tape;
   const std::vector<float> pf(pred.begin(), pred.end());
   KeyPoseModel::Output out;
   out.uvd = make_var(Tensor::from(ctx(), {4, 3, 3}, pf), true);
   if (!s.prob.empty()) out.prob = make_var(Tensor::from(ctx(), {4, 3, 16, 24}, std::vector<float>(s.prob.begin(), s.prob.end())));
-  const LossTargets t = loss_targets(ctx(), s.batch, s.spec, s.perms);
+  const LossTargets t = loss_targets(ctx(), s.batch, s.spec, s.perms, dw);
   const Loss l = keypose_loss(tape, out, t, w);
   if (grad) {
     tape.backward(l.total);
@@ -310,6 +311,31 @@ TEST(Loss, MatchesTheReferenceForEveryTerm) {
       EXPECT_NEAR(gpu, ref, 1e-4 * std::max(1.0, std::abs(ref))) << "weights " << w.kp << " " << w.proj << " " << w.prob;
     }
   }
+}
+
+TEST(Loss, DisparityWeightScalesOnlyTheDisparityTerm) {
+  for (bool with_prob : {false, true}) {
+    const LossSetup s = loss_setup(with_prob, {0, 2});
+    const LossWeights w{1, 2.5f, 0.001f};
+    for (double dw : {0.25, 4.0, 16.0}) {
+      const double ref = reference_loss(s.batch, s.pred, s.prob, s.perms, w, dw);
+      EXPECT_NEAR(device_loss(s, s.pred, w, nullptr, dw), ref, 1e-4 * std::max(1.0, std::abs(ref))) << "weight " << dw;
+      // The weight must matter: the reference at weight 1 is another number.
+      EXPECT_GT(std::abs(ref - reference_loss(s.batch, s.pred, s.prob, s.perms, w)), 1e-3 * std::abs(ref)) << "weight " << dw;
+    }
+    std::vector<float> grad;
+    device_loss(s, s.pred, w, &grad, 4.0);
+    for (std::size_t i = 0; i < s.pred.size(); ++i) {
+      auto p = s.pred, m = s.pred;
+      p[i] += 1e-6;
+      m[i] -= 1e-6;
+      const double numeric =
+          (reference_loss(s.batch, p, s.prob, s.perms, w, 4.0) - reference_loss(s.batch, m, s.prob, s.perms, w, 4.0)) / 2e-6;
+      EXPECT_NEAR(grad[i], numeric, 2e-3 * std::max(1.0, std::abs(numeric))) << "element " << i;
+    }
+  }
+  const LossSetup s = loss_setup(false, {0});
+  EXPECT_THROW(loss_targets(ctx(), s.batch, s.spec, s.perms, 0.0), Error);
 }
 
 TEST(Loss, GradientsMatchFiniteDifferencesOfTheReference) {

@@ -14,6 +14,7 @@
 #include <opencv2/rgbd/depth.hpp>
 
 #include "core/error.h"
+#include "core/geometry.h"
 #include "keypose/data/tod_io.h"
 #include "labeling/monte_carlo.h"
 #include "labeling/propagate.h"
@@ -214,6 +215,20 @@ TEST_F(Synthetic, MonteCarloWithThePapersNoiseLandsNearItsLabelError) {
   EXPECT_GT(r.rmse_mm, 3.4 / 2) << "the paper's study gives 3.4 mm for a geometry like this";
   EXPECT_LT(r.rmse_mm, 3.4 * 1.6);
   EXPECT_LE(r.p50, r.p95);
+}
+
+// Views that see no board tags: every trial fails to pose them, and mc says so, on several
+// threads, in seconds (a worker's failure used to end the process).
+TEST_F(Synthetic, MonteCarloOnViewsWithoutTagsFailsWithAClearError) {
+  std::vector<McView> views;
+  for (const auto& id : select_views(*poses_, 3)) views.push_back({poses_->find(id)->world_to_left, {}});
+  McOptions o;
+  o.trials = 500;
+  o.threads = 3;
+  const auto t0 = std::chrono::steady_clock::now();
+  expect_error([&] { monte_carlo(*board_, scan_->camera, views, true_keypoints(), o); },
+               {"every trial failed", "3 or more tags"});
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 30.0);
 }
 
 TEST_F(Synthetic, WarpedDepthMatchesRegisterDepthAndTheRenderedDepth) {

@@ -3,6 +3,8 @@
 // not against the split's own lists), and a killed run that continues to the same corpus.
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -156,6 +158,29 @@ TEST(CorpusRun, AKilledRunContinuesToTheSameCorpus) {
   other.frames = 3;
   test::expect_error([&] { make_corpus(other); }, {"other options"});
   fs::remove_all(dir);
+}
+
+// A texture image that cannot be decoded fails the run in seconds, naming the file, on several
+// threads, and leaves no half-written scan behind.
+TEST(CorpusRun, ACorruptTextureImageFailsFastNamingIt) {
+  const fs::path dir = fs::temp_directory_path() / ("keypose_corpus_corrupt_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const fs::path bad = fs::temp_directory_path() / ("keypose_corrupt_texture_" + std::to_string(::getpid()) + ".png");
+  { std::ofstream(bad) << "\x89PNG but not really"; }
+  CorpusOptions o = tiny(dir);
+  o.objects = {"bottle"};
+  o.texture_images = {bad.string()};
+  o.threads = 3;
+  const auto t0 = std::chrono::steady_clock::now();
+  test::expect_error([&] { make_corpus(o); }, {bad.filename().string(), "cannot read the texture image"});
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 60.0);
+  if (fs::exists(dir)) {
+    for (const auto& e : fs::recursive_directory_iterator(dir)) {
+      EXPECT_FALSE(e.path().string().ends_with(".partial")) << e.path();
+    }
+  }
+  fs::remove_all(dir);
+  fs::remove(bad);
 }
 
 TEST(CorpusRun, BadOptionsGiveClearErrors) {
