@@ -19,8 +19,8 @@ namespace kp::app {
 
 std::filesystem::path self_executable() { return std::filesystem::read_symlink("/proc/self/exe"); }
 
-int run_logged(const std::filesystem::path& exe, const std::vector<std::string>& args,
-               const std::filesystem::path& log, bool quiet) {
+int run_logged(const std::filesystem::path& exe, const std::vector<std::string>& args, const std::filesystem::path& log,
+               bool quiet) {
   std::filesystem::create_directories(log.parent_path());
   std::ofstream out(log, std::ios::trunc);
   KP_REQUIRE(out, log.string(), ": cannot write the log");
@@ -72,13 +72,17 @@ int run_logged(const std::filesystem::path& exe, const std::vector<std::string>&
       std::fflush(stderr);
     }
     for (ssize_t i = 0; i < n; ++i) {
-      if (in_escape) in_escape = !std::isalpha(static_cast<unsigned char>(buf[i]));
-      else if (buf[i] == '\033') in_escape = true;
-      else if (buf[i] == '\r') line.clear();
+      if (in_escape)
+        in_escape = !std::isalpha(static_cast<unsigned char>(buf[i]));
+      else if (buf[i] == '\033')
+        in_escape = true;
+      else if (buf[i] == '\r')
+        line.clear();
       else if (buf[i] == '\n') {
         out << line << "\n";
         line.clear();
-      } else line += buf[i];
+      } else
+        line += buf[i];
     }
     out << std::flush;
   }

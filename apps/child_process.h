@@ -15,7 +15,7 @@ std::filesystem::path self_executable();
 // their last state) and, unless quiet, to our stderr. KEYPOSE_PROGRESS=tty is set for the child
 // when our stderr is a terminal, so it draws bars although its output is a pipe. Returns the
 // exit status (128 + signal when killed).
-int run_logged(const std::filesystem::path& exe, const std::vector<std::string>& args,
-               const std::filesystem::path& log, bool quiet);
+int run_logged(const std::filesystem::path& exe, const std::vector<std::string>& args, const std::filesystem::path& log,
+               bool quiet);
 
 }  // namespace kp::app

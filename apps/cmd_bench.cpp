@@ -30,8 +30,8 @@ struct BenchOpsOptions {
 
 struct Row {
   std::string name;
-  double ms = 0;      // median device time of the op's kernels
-  double gflop = 0;   // work per run (0: not a FLOP-bound op)
+  double ms = 0;     // median device time of the op's kernels
+  double gflop = 0;  // work per run (0: not a FLOP-bound op)
 };
 
 Tensor random_tensor(Context& ctx, const Shape& s, std::mt19937& rng) {
@@ -70,11 +70,13 @@ void run_bench_ops(const BenchOpsOptions& o, const GlobalOptions& g) {
   ops::BatchNormArgs bn{Tensor(), Tensor::zeros(ctx, {c}), Tensor::zeros(ctx, {c}), Tensor::full(ctx, {c}, 1.0f)};
 
   std::vector<Row> rows;
-  rows.push_back({"conv2d forward", time_op(ctx, o.reps, [&] { ops::conv2d_forward(x, w, {}, o.dilation, {y}, fwd); }), conv_gflop});
+  rows.push_back({"conv2d forward", time_op(ctx, o.reps, [&] { ops::conv2d_forward(x, w, {}, o.dilation, {y}, fwd); }),
+                  conv_gflop});
   rows.push_back({"conv2d backward data",
                   time_op(ctx, o.reps, [&] { ops::conv2d_backward_data(dy, w, o.dilation, {y}, fwd); }), conv_gflop});
   rows.push_back({"conv2d backward weight",
-                  time_op(ctx, o.reps, [&] { ops::conv2d_backward_weight(x, dy, o.dilation, {dw}, wgt); }), conv_gflop});
+                  time_op(ctx, o.reps, [&] { ops::conv2d_backward_weight(x, dy, o.dilation, {dw}, wgt); }),
+                  conv_gflop});
   rows.push_back({"batch norm (train)", time_op(ctx, o.reps, [&] { ops::batch_norm_train(x, bn, y, false); }), 0});
   rows.push_back({"leaky relu", time_op(ctx, o.reps, [&] { ops::leaky_relu(x, 0.1f); }), 0});
   rows.push_back({"spatial softmax", time_op(ctx, o.reps, [&] { ops::spatial_softmax(x); }), 0});
@@ -87,9 +89,15 @@ void run_bench_ops(const BenchOpsOptions& o, const GlobalOptions& g) {
     j["timing"] = peak.device_timed ? "device timestamps" : "host wall clock";
     j["fma_peak_gflops"] = peak.gflops;
     j["layer"] = shape;
-    j["conv_config"] = {
-        {"forward", {{"cob", fwd.cob}, {"pb", fwd.pb}, {"lx", fwd.lx}, {"sg", fwd.sg}, {"px", fwd.px}, {"nx", fwd.nx}, {"wino", fwd.wino}}},
-        {"backward_weight", {{"cob", wgt.cob}, {"sg", wgt.sg}}}};
+    j["conv_config"] = {{"forward",
+                         {{"cob", fwd.cob},
+                          {"pb", fwd.pb},
+                          {"lx", fwd.lx},
+                          {"sg", fwd.sg},
+                          {"px", fwd.px},
+                          {"nx", fwd.nx},
+                          {"wino", fwd.wino}}},
+                        {"backward_weight", {{"cob", wgt.cob}, {"sg", wgt.sg}}}};
     for (auto& r : rows) {
       nlohmann::json e{{"op", r.name}, {"ms", r.ms}};
       if (r.gflop > 0) {
@@ -138,7 +146,8 @@ CLI::App* add_bench_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--sg", o->fwd.sg, "Forward kernel: subgroup size for shared weight loads (0: off)");
   cmd->add_option("--px", o->fwd.px, "Forward kernel: the tile kernel with this many columns per invocation (0: off)")
       ->check(CLI::Range(0, 8));
-  cmd->add_option("--nx", o->fwd.nx, "Forward kernel: adjacent columns per invocation (1 or 2)")->check(CLI::Range(1, 2));
+  cmd->add_option("--nx", o->fwd.nx, "Forward kernel: adjacent columns per invocation (1 or 2)")
+      ->check(CLI::Range(1, 2));
   cmd->add_option("--wino", o->fwd.wino, "Forward kernel: Winograd F(4x4, 3x3) with 4 (0: direct)")
       ->check(CLI::IsMember({0, 4}));
   cmd->add_option("--wcob", o->wgt.cob, "Weight-gradient kernel: output channels per invocation");

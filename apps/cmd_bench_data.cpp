@@ -46,11 +46,16 @@ void run_bench_data(const BenchDataOptions& o) {
   const double samples_per_s = o.batches * o.batch / warm_s;
   const double decode_ms = st.cache.misses ? st.cache.decode_ms / static_cast<double>(st.cache.misses) : 0;
   if (o.json) {
-    nlohmann::json j{{"frames", d.frame_count()},          {"threads", threads},
-                     {"batch_size", o.batch},              {"batches", o.batches},
-                     {"first_batch_s", cold_s},            {"samples_per_s", samples_per_s},
-                     {"decode_ms_per_frame", decode_ms},   {"frames_decoded", st.cache.misses},
-                     {"dropped_by_edge_rule", st.dropped}, {"cache_bytes", st.cache.bytes}};
+    nlohmann::json j{{"frames", d.frame_count()},
+                     {"threads", threads},
+                     {"batch_size", o.batch},
+                     {"batches", o.batches},
+                     {"first_batch_s", cold_s},
+                     {"samples_per_s", samples_per_s},
+                     {"decode_ms_per_frame", decode_ms},
+                     {"frames_decoded", st.cache.misses},
+                     {"dropped_by_edge_rule", st.dropped},
+                     {"cache_bytes", st.cache.bytes}};
     std::printf("%s\n", j.dump(2).c_str());
     return;
   }
@@ -70,7 +75,8 @@ void add_bench_data_command(CLI::App& bench) {
   auto o = std::make_shared<BenchDataOptions>();
   auto* cmd = bench.add_subcommand("data", "Training batches per second from the data loader");
   cmd->add_option("--data", o->data, "TOD folders (default: the bundled sample)")->check(CLI::ExistingDirectory);
-  cmd->add_option("--config", o->config, "Training config YAML (default: the reference defaults)")->check(CLI::ExistingFile);
+  cmd->add_option("--config", o->config, "Training config YAML (default: the reference defaults)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--batch", o->batch, "Batch size")->check(CLI::Range(1, 4096));
   cmd->add_option("--batches", o->batches, "Timed batches")->check(CLI::Range(1, 100000));
   cmd->add_option("--threads", o->threads, "Worker threads (default: one per core)")->check(CLI::Range(0, 256));

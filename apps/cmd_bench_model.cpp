@@ -108,7 +108,8 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
     if (r.trainable > 0)
       for (const auto& [name, t] : state)
         if (name == r.name + ".conv.weight")
-          layer_gflop[r.name] = ops::conv2d_flops({batch, t.dim(1), spec.crop_height, spec.crop_width}, t.shape()) * 1e-9;
+          layer_gflop[r.name] =
+              ops::conv2d_flops({batch, t.dim(1), spec.crop_height, spec.crop_width}, t.shape()) * 1e-9;
 
   double train_sps = 0, train_peak_mib = 0, train_ms = 0, train_host_ms = 0;
   std::vector<StepProfileRow> train_profile;
@@ -158,7 +159,8 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
                      {"inference_gflops", gflop / (infer_ms * 1e-3)},
                      {"inference_peak_mib", infer_peak_mib}};
     for (const auto& l : order)
-      j["layers"].push_back({{"layer", l}, {"ms", layer_ms[l]}, {"gflop", layer_gflop.count(l) ? layer_gflop[l] : 0.0}});
+      j["layers"].push_back(
+          {{"layer", l}, {"ms", layer_ms[l]}, {"gflop", layer_gflop.count(l) ? layer_gflop[l] : 0.0}});
     if (o.train) {
       j["train_samples_per_s"] = train_sps;
       j["train_ms_per_step"] = train_ms;
@@ -170,12 +172,15 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
     std::printf("%s\n", j.dump(2).c_str());
     return;
   }
-  std::printf("device: %s; FMA peak %.1f GFLOP/s; %d shape(s) newly tuned\n", ctx.info().name.c_str(), peak.gflops, tuned);
+  std::printf("device: %s; FMA peak %.1f GFLOP/s; %d shape(s) newly tuned\n", ctx.info().name.c_str(), peak.gflops,
+              tuned);
   std::printf("KeyPose %d channels, %s head, batch %d: %.2f GFLOP per sample\n\n", channels,
               integral ? "integral" : "regression", batch, gflop / batch);
-  std::printf("inference (fused): %.2f ms per sample (%.1f ms per batch), %.1f GFLOP/s = %.0f%% of peak, peak memory %.0f MiB\n",
-              infer_ms / batch, infer_ms, gflop / (infer_ms * 1e-3), 100 * gflop / (infer_ms * 1e-3) / peak.gflops,
-              infer_peak_mib);
+  std::printf(
+      "inference (fused): %.2f ms per sample (%.1f ms per batch), %.1f GFLOP/s = %.0f%% of peak, peak memory %.0f "
+      "MiB\n",
+      infer_ms / batch, infer_ms, gflop / (infer_ms * 1e-3), 100 * gflop / (infer_ms * 1e-3) / peak.gflops,
+      infer_peak_mib);
   if (o.train)
     std::printf("training: %.1f samples/s (%.1f ms per step of %d), peak memory %.0f MiB\n", train_sps, train_ms, batch,
                 train_peak_mib);
@@ -197,22 +202,24 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   std::printf("\n%-28s %10s %10s %8s\n", "training step, by op family", "commands", "ms", "share");
   for (const auto& r : train_profile)
     std::printf("%-28s %10d %10.2f %7.1f%%\n", r.family.c_str(), r.dispatches, r.ms, 100 * r.ms / sum);
-  std::printf("%-28s %10d %10.2f (serialised; the unprofiled step: %.1f ms device, %.1f ms host)\n", "total", count, sum,
-              train_ms - train_host_ms, train_host_ms);
+  std::printf("%-28s %10d %10.2f (serialised; the unprofiled step: %.1f ms device, %.1f ms host)\n", "total", count,
+              sum, train_ms - train_host_ms, train_host_ms);
 }
 
 }  // namespace
 
 void add_bench_model_command(CLI::App& bench, const GlobalOptions& global) {
   auto o = std::make_shared<BenchModelOptions>();
-  auto* cmd = bench.add_subcommand("model", "The full KeyPose network: inference ms/sample, training samples/s, memory");
+  auto* cmd =
+      bench.add_subcommand("model", "The full KeyPose network: inference ms/sample, training samples/s, memory");
   cmd->add_option("--channels", o->channels, "Trunk channels (48 instance, 64 category)")->check(CLI::Range(1, 512));
   cmd->add_option("--batch", o->batch, "Batch size")->check(CLI::Range(1, 1024));
   cmd->add_option("--reps", o->reps, "Timed repetitions (median reported)")->check(CLI::Range(1, 1000));
   cmd->add_flag("--train", o->train, "Also time training steps (forward, backward, Adam)");
   cmd->add_flag("--integral", o->integral, "The integral head instead of the regression head");
   cmd->add_flag("--no-tune", o->no_tune, "Use the default kernel variants (no autotuning)");
-  cmd->add_option("--config", o->config, "Take the model and batch from a training config (e.g. configs/small_cpu.yaml)")
+  cmd->add_option("--config", o->config,
+                  "Take the model and batch from a training config (e.g. configs/small_cpu.yaml)")
       ->check(CLI::ExistingFile);
   cmd->add_flag("--profile", o->profile, "With --train: device time of one training step per op family");
   cmd->add_flag("--json", o->json, "Print JSON");

@@ -8,9 +8,9 @@
 
 #include "apps/commands.h"
 #include "core/error.h"
-#include "tags/board.h"
 #include "keypose/data/tod_io.h"
 #include "synth/scene.h"
+#include "tags/board.h"
 
 namespace kp::app {
 
@@ -37,19 +37,25 @@ void run_board(const BoardOptions& o) {
   write_board(yaml, b);
   const double w_mm = 1000 * img.cols * mpp, h_mm = 1000 * img.rows * mpp;
   if (o.json) {
-    std::printf("%s\n", nlohmann::json{{"png", png.string()}, {"yaml", yaml.string()}, {"pixels", {img.cols, img.rows}},
-                                       {"dpi", o.dpi}, {"size_mm", {w_mm, h_mm}}, {"tag_mm", 1000 * b.tag_size},
-                                       {"tags", b.tags.size()}, {"family", b.family}}
+    std::printf("%s\n", nlohmann::json{{"png", png.string()},
+                                       {"yaml", yaml.string()},
+                                       {"pixels", {img.cols, img.rows}},
+                                       {"dpi", o.dpi},
+                                       {"size_mm", {w_mm, h_mm}},
+                                       {"tag_mm", 1000 * b.tag_size},
+                                       {"tags", b.tags.size()},
+                                       {"family", b.family}}
                             .dump(2)
                             .c_str());
     return;
   }
-  std::printf("%s: %dx%d px at %.0f dpi = %.1f x %.1f mm, %zu %s tags\n", png.string().c_str(), img.cols, img.rows, o.dpi,
-              w_mm, h_mm, b.tags.size(), b.family.c_str());
+  std::printf("%s: %dx%d px at %.0f dpi = %.1f x %.1f mm, %zu %s tags\n", png.string().c_str(), img.cols, img.rows,
+              o.dpi, w_mm, h_mm, b.tags.size(), b.family.c_str());
   std::printf("%s: the board file for `keypose label --board`\n", yaml.string().c_str());
-  std::printf("print at 100%% (no fit-to-page); each tag's black square must measure %.1f mm edge to edge,\n"
-              "else measure it and put that in tag_size of the YAML.\n",
-              1000 * b.tag_size);
+  std::printf(
+      "print at 100%% (no fit-to-page); each tag's black square must measure %.1f mm edge to edge,\n"
+      "else measure it and put that in tag_size of the YAML.\n",
+      1000 * b.tag_size);
 }
 
 }  // namespace
@@ -61,7 +67,8 @@ void add_board_command(CLI::App& app) {
   cmd->add_option("--board", o->board, "Board YAML to print (default: 8 tag36h11 tags along the borders)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--yaml", o->yaml, "Where to write the board YAML (default: beside the PNG)");
-  cmd->add_option("--texture", o->texture, "Texture in the middle: pebbles, wood, fabric, noise, checker, or an image file");
+  cmd->add_option("--texture", o->texture,
+                  "Texture in the middle: pebbles, wood, fabric, noise, checker, or an image file");
   cmd->add_option("--dpi", o->dpi, "Print resolution, dots per inch")->check(CLI::Range(50.0, 1200.0));
   cmd->add_option("--seed", o->seed, "Seed of the procedural texture");
   cmd->add_flag("--json", o->json, "Print a JSON summary");

@@ -21,7 +21,8 @@ struct InspectOptions {
 };
 
 nlohmann::json camera_json(const tod::CameraModel& c) {
-  return {{"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}, {"baseline", c.baseline}, {"resx", c.resx}, {"resy", c.resy}};
+  return {{"fx", c.fx},     {"fy", c.fy},    {"cx", c.cx}, {"cy", c.cy}, {"baseline", c.baseline},
+          {"resx", c.resx}, {"resy", c.resy}};
 }
 
 nlohmann::json frame_json(const tod::Frame& f) {
@@ -35,7 +36,8 @@ nlohmann::json frame_json(const tod::Frame& f) {
                    {"world_xyz", {w.x(), w.y(), w.z()}},
                    {"visible", k.visible}});
   }
-  return {{"id", f.id}, {"keypoints", kps}, {"proj_targets", f.left.proj_targets.size()}, {"mirrored", f.left.mirrored}};
+  return {
+      {"id", f.id}, {"keypoints", kps}, {"proj_targets", f.left.proj_targets.size()}, {"mirrored", f.left.mirrored}};
 }
 
 // Left | right model-camera images of a frame with keypoints and the two crops drawn on them.
@@ -58,7 +60,8 @@ cv::Mat draw_frame(const tod::Sequence& seq, const tod::Frame& f, const TrainCon
     const cv::Point2d pl(k.u, k.v), pr(w + k.u - v.camera.disparity(k.z), k.v);
     for (const auto& p : {pl, pr}) {
       cv::circle(canvas, p, 5, col, 2, cv::LINE_AA);
-      cv::putText(canvas, std::to_string(i), p + cv::Point2d(7, -7), cv::FONT_HERSHEY_SIMPLEX, 0.5, col, 1, cv::LINE_AA);
+      cv::putText(canvas, std::to_string(i), p + cv::Point2d(7, -7), cv::FONT_HERSHEY_SIMPLEX, 0.5, col, 1,
+                  cv::LINE_AA);
     }
   }
   const std::string label = m.source + (s.sample ? "" : "  (dropped: " + s.dropped + ")");
@@ -100,9 +103,10 @@ void run_inspect(const InspectOptions& o) {
         for (std::size_t i = 0; i < v.keypoints.size(); ++i) {
           const auto& k = v.keypoints[i];
           const Eigen::Vector3d cp = v.camera_point(i), wp = v.world_point(i);
-          std::printf("    kp %zu  uvd (%8.2f %8.2f %6.2f)  camera (%7.4f %7.4f %7.4f) m  world (%7.4f %7.4f %7.4f) m%s\n", i,
-                      k.u, k.v, v.camera.disparity(k.z), cp.x(), cp.y(), cp.z(), wp.x(), wp.y(), wp.z(),
-                      k.visible ? "" : "  (not visible)");
+          std::printf(
+              "    kp %zu  uvd (%8.2f %8.2f %6.2f)  camera (%7.4f %7.4f %7.4f) m  world (%7.4f %7.4f %7.4f) m%s\n", i,
+              k.u, k.v, v.camera.disparity(k.z), cp.x(), cp.y(), cp.z(), wp.x(), wp.y(), wp.z(),
+              k.visible ? "" : "  (not visible)");
         }
       }
     }
@@ -118,8 +122,9 @@ void run_inspect(const InspectOptions& o) {
     cv::Mat out;
     cv::vconcat(rows, out);
     tod::write_image(o.show, out);
-    if (!o.json) std::printf("\nwrote %s (%d frame(s): keypoints, left crop green, right crop orange)\n", o.show.c_str(),
-                             static_cast<int>(rows.size()));
+    if (!o.json)
+      std::printf("\nwrote %s (%d frame(s): keypoints, left crop green, right crop orange)\n", o.show.c_str(),
+                  static_cast<int>(rows.size()));
   }
 }
 
@@ -130,10 +135,14 @@ void add_data_command(CLI::App& app) {
   data->require_subcommand(1);
   auto o = std::make_shared<InspectOptions>();
   auto* inspect = data->add_subcommand("inspect", "Sequences, frames, cameras and keypoints of TOD folders");
-  inspect->add_option("paths", o->paths, "Sequence folders, object folders or whole trees")->required()->check(CLI::ExistingDirectory);
+  inspect->add_option("paths", o->paths, "Sequence folders, object folders or whole trees")
+      ->required()
+      ->check(CLI::ExistingDirectory);
   inspect->add_flag("--json", o->json, "Print JSON instead of text");
   inspect->add_option("--show", o->show, "Write a PNG of keypoints and crops on the model-camera images");
-  inspect->add_option("--config", o->config, "Training config whose model camera and crop --show draws (default: the reference's)")
+  inspect
+      ->add_option("--config", o->config,
+                   "Training config whose model camera and crop --show draws (default: the reference's)")
       ->check(CLI::ExistingFile);
   inspect->add_option("--max-frames", o->max_frames, "Frames in the --show picture")->check(CLI::Range(1, 64));
   inspect->callback([o] { run_inspect(*o); });

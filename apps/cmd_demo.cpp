@@ -14,8 +14,8 @@
 #include "apps/child_process.h"
 #include "apps/commands.h"
 #include "apps/json_file.h"
-#include "core/error.h"
 #include "core/atomic_file.h"
+#include "core/error.h"
 #include "keypose/data/split.h"
 
 namespace kp::app {
@@ -49,7 +49,12 @@ class Steps {
  public:
   // Step lines go to `say` (stderr under --json, so stdout holds only the JSON).
   Steps(fs::path out, std::string device, bool quiet, int total, std::FILE* say)
-      : out_(std::move(out)), device_(std::move(device)), quiet_(quiet), total_(total), say_(say), exe_(self_executable()) {
+      : out_(std::move(out)),
+        device_(std::move(device)),
+        quiet_(quiet),
+        total_(total),
+        say_(say),
+        exe_(self_executable()) {
     fs::create_directories(out_ / ".steps");
     fs::create_directories(out_ / "logs");
   }
@@ -75,8 +80,9 @@ class Steps {
     }
     fs::remove(marker);
     const fs::path started = out_ / ".steps" / (name + ".started");
-    const bool can_resume = !resume.empty() && !upstream_ran_ && !outputs.empty() && fs::exists(outputs[0] / "model.json") &&
-                            fs::exists(started) && read_text(started) == resume_key;
+    const bool can_resume = !resume.empty() && !upstream_ran_ && !outputs.empty() &&
+                            fs::exists(outputs[0] / "model.json") && fs::exists(started) &&
+                            read_text(started) == resume_key;
     const bool can_continue = continues && !upstream_ran_ && fs::exists(started) && read_text(started) == key;
     if (!can_resume && !can_continue)
       for (const auto& p : outputs) fs::remove_all(p);
@@ -88,11 +94,13 @@ class Steps {
     }
     std::fprintf(say_, "      $ keypose %s\n      log: %s\n", joined(full).c_str(), log.string().c_str());
     std::fflush(say_);
-    if (!resume.empty() || continues) write_atomically(started, [&](std::ostream& o) { o << (continues ? key : resume_key); });
+    if (!resume.empty() || continues)
+      write_atomically(started, [&](std::ostream& o) { o << (continues ? key : resume_key); });
     const int rc = run_logged(exe_, full, log, quiet_);
     if (rc != 0)
-      throw Error(detail::concat("demo step ", number_, " (", name, ": ", title, ") failed with exit status ", rc, last_error(log),
-                                 "; its log is ", log.string(), ". Fix the cause and run the demo again: finished steps are reused."));
+      throw Error(detail::concat("demo step ", number_, " (", name, ": ", title, ") failed with exit status ", rc,
+                                 last_error(log), "; its log is ", log.string(),
+                                 ". Fix the cause and run the demo again: finished steps are reused."));
     write_atomically(marker, [&](std::ostream& o) { o << key; });
     upstream_ran_ = true;
   }
@@ -132,10 +140,18 @@ std::vector<fs::path> pngs_in(const fs::path& dir) {
 nlohmann::json heldout_summary(const nlohmann::json& ev) {
   const auto& m = ev["overall"];
   const auto& b = ev["baseline"]["overall"];
-  nlohmann::json j{{"model", {{"mae_mm", m["mae_mm"]}, {"under_2cm", m["under_2cm"]}, {"auc_10cm", m["auc_10cm"]},
-                              {"uv_px", m["uv_mae_px"]}, {"disparity_px", m["disparity_mae_px"]}}},
-                   {"baseline", {{"mae_mm", b["mae_mm"]}, {"under_2cm", b["under_2cm"]}, {"auc_10cm", b["auc_10cm"]},
-                                 {"uv_px", b["uv_mae_px"]}, {"disparity_px", b["disparity_mae_px"]}}}};
+  nlohmann::json j{{"model",
+                    {{"mae_mm", m["mae_mm"]},
+                     {"under_2cm", m["under_2cm"]},
+                     {"auc_10cm", m["auc_10cm"]},
+                     {"uv_px", m["uv_mae_px"]},
+                     {"disparity_px", m["disparity_mae_px"]}}},
+                   {"baseline",
+                    {{"mae_mm", b["mae_mm"]},
+                     {"under_2cm", b["under_2cm"]},
+                     {"auc_10cm", b["auc_10cm"]},
+                     {"uv_px", b["uv_mae_px"]},
+                     {"disparity_px", b["disparity_mae_px"]}}}};
   bool all = true;
   for (const char* k : {"mae_mm", "uv_px", "disparity_px"}) {
     const bool wins = j["model"][k].get<double>() < j["baseline"][k].get<double>();
@@ -151,16 +167,16 @@ void print_heldout(const char* title, const nlohmann::json& h) {
   const auto& b = h["baseline"];
   std::printf("%s\n", title);
   std::printf("  trained model:     MAE %6.1f mm, <2cm %5.1f %%, AUC %.3f, UV %5.2f px, disparity %5.2f px\n",
-              m["mae_mm"].get<double>(), 100 * m["under_2cm"].get<double>(), m["auc_10cm"].get<double>(), m["uv_px"].get<double>(),
-              m["disparity_px"].get<double>());
+              m["mae_mm"].get<double>(), 100 * m["under_2cm"].get<double>(), m["auc_10cm"].get<double>(),
+              m["uv_px"].get<double>(), m["disparity_px"].get<double>());
   std::printf("  predict-the-mean:  MAE %6.1f mm, <2cm %5.1f %%, AUC %.3f, UV %5.2f px, disparity %5.2f px\n",
-              b["mae_mm"].get<double>(), 100 * b["under_2cm"].get<double>(), b["auc_10cm"].get<double>(), b["uv_px"].get<double>(),
-              b["disparity_px"].get<double>());
+              b["mae_mm"].get<double>(), 100 * b["under_2cm"].get<double>(), b["auc_10cm"].get<double>(),
+              b["uv_px"].get<double>(), b["disparity_px"].get<double>());
   std::string lost;
   for (const auto& [k, wins] : h["beats_baseline_on"].items())
     if (!wins.get<bool>()) lost += (lost.empty() ? "" : ", ") + k;
   std::printf("  %s\n", lost.empty() ? "beats the baseline on 3D, image and disparity error."
-                                       : ("does NOT beat the baseline on: " + lost + " (train longer: --steps)").c_str());
+                                     : ("does NOT beat the baseline on: " + lost + " (train longer: --steps)").c_str());
 }
 
 void run_demo(const DemoOptions& o, const GlobalOptions& g) {
@@ -174,8 +190,9 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   std::FILE* say = o.json ? stderr : stdout;
   Steps steps(out, g.device, o.quiet || o.json, 8, say);
 
-  steps.run("synth-scan", detail::concat("render a synthetic scan to label: a glass bottle on a wood-textured AprilTag board, ", o.frames,
-                                         " stereo frames"),
+  steps.run("synth-scan",
+            detail::concat("render a synthetic scan to label: a glass bottle on a wood-textured AprilTag board, ",
+                           o.frames, " stereo frames"),
             {"synth", "--out", p(scan), "--object", "bottle", "--texture", "wood", "--frames", std::to_string(o.frames),
              "--seed", "1", "--no-depth", "--overwrite"},
             {scan});
@@ -184,74 +201,108 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
              p(scan / "object.obj"), "--truth", p(scan / "truth.json"), "--overwrite"},
             {labels});
   const auto truth = read_json_file(labels / "truth_error.json", kStepUnfinished);
-  std::fprintf(say, "      label error against the synthetic truth: mean %.2f mm, max %.2f mm\n", truth["mean_mm"].get<double>(),
-              truth["max_mm"].get<double>());
+  std::fprintf(say, "      label error against the synthetic truth: mean %.2f mm, max %.2f mm\n",
+               truth["mean_mm"].get<double>(), truth["max_mm"].get<double>());
 
   steps.run("corpus",
-            detail::concat("render a training corpus: ", o.instances, " bottle instances x ", o.textures, " board textures x ", o.poses,
-                           " poses, ", o.corpus_frames, " frames each; ", o.heldout_textures, " texture(s) and one instance held out for testing, ",
+            detail::concat("render a training corpus: ", o.instances, " bottle instances x ", o.textures,
+                           " board textures x ", o.poses, " poses, ", o.corpus_frames, " frames each; ",
+                           o.heldout_textures, " texture(s) and one instance held out for testing, ",
                            o.heldout_textures, " texture(s) for validation"),
-            {"synth", "corpus", "--out", p(corpus), "--objects", "bottle", "--instances", std::to_string(o.instances),
-             "--heldout-instances", "1", "--textures", std::to_string(o.textures), "--test-textures",
-             std::to_string(o.heldout_textures), "--val-textures", std::to_string(o.heldout_textures),
-             "--poses", std::to_string(o.poses), "--frames", std::to_string(o.corpus_frames), "--width", std::to_string(o.width),
-             "--seed", "1"},
+            {"synth",
+             "corpus",
+             "--out",
+             p(corpus),
+             "--objects",
+             "bottle",
+             "--instances",
+             std::to_string(o.instances),
+             "--heldout-instances",
+             "1",
+             "--textures",
+             std::to_string(o.textures),
+             "--test-textures",
+             std::to_string(o.heldout_textures),
+             "--val-textures",
+             std::to_string(o.heldout_textures),
+             "--poses",
+             std::to_string(o.poses),
+             "--frames",
+             std::to_string(o.corpus_frames),
+             "--width",
+             std::to_string(o.width),
+             "--seed",
+             "1"},
             {corpus}, "", "", true);
-  std::vector<std::string> train{"train", "--config", o.config, "--split", p(split), "--data", p(labels / "sequence"), "--out", p(model)};
+  std::vector<std::string> train{"train", "--config", o.config, "--split", p(split), "--data", p(labels / "sequence"),
+                                 "--out", p(model)};
   const std::string same_training = joined(train);  // --steps may grow: the run goes on from its checkpoint
   if (o.steps >= 0) train.insert(train.end(), {"--steps", std::to_string(o.steps)});
-  steps.run("train", "train the CPU recipe on the corpus and the labels, keeping the checkpoint best on the validation texture",
+  steps.run("train",
+            "train the CPU recipe on the corpus and the labels, keeping the checkpoint best on the validation texture",
             train, {model}, "--resume", same_training);
   const tod::Split sets = tod::read_split(split);
   nlohmann::json heldout;
   for (const auto& [set, what] : {std::pair{"test_texture", "texture"}, std::pair{"test_instance", "instance"}}) {
-    const fs::path ev = out / ("eval_" + std::string(what) + ".json"), curve = out / ("error_curve_" + std::string(what) + ".png");
-    steps.run(std::string("eval-") + what,
-              detail::concat("evaluate the best checkpoint on the held-out ", what, " (", tod::split_set(sets, set, p(split)).size(),
-                             " scans), against the predict-the-mean baseline"),
-              {"eval", "--model", p(best), "--split", p(split), "--set", set, "--json", p(ev), "--plot", p(curve)}, {ev, curve});
+    const fs::path ev = out / ("eval_" + std::string(what) + ".json"),
+                   curve = out / ("error_curve_" + std::string(what) + ".png");
+    steps.run(
+        std::string("eval-") + what,
+        detail::concat("evaluate the best checkpoint on the held-out ", what, " (",
+                       tod::split_set(sets, set, p(split)).size(), " scans), against the predict-the-mean baseline"),
+        {"eval", "--model", p(best), "--split", p(split), "--set", set, "--json", p(ev), "--plot", p(curve)},
+        {ev, curve});
     heldout[what] = heldout_summary(read_json_file(ev, kStepUnfinished));
   }
   for (const auto& [set, what] : {std::pair{"test_texture", "texture"}, std::pair{"test_instance", "instance"}}) {
     const fs::path seq = tod::split_set(sets, set, p(split)).front();
     const fs::path shots = overlays / what, preds = out / ("predictions_" + std::string(what) + ".json");
     steps.run(std::string("predict-") + what,
-              detail::concat("predict ", o.predict_frames, " frame", o.predict_frames == 1 ? "" : "s", " of the held-out ", what,
-                             ": keypoints and the 6D pose from the CAD points"),
+              detail::concat("predict ", o.predict_frames, " frame", o.predict_frames == 1 ? "" : "s",
+                             " of the held-out ", what, ": keypoints and the 6D pose from the CAD points"),
               {"predict", "--model", p(best), "--data", p(seq), "--frames", std::to_string(o.predict_frames), "--cad",
                p(seq / "object.obj"), "--overlay", p(shots), "--out", p(preds)},
               {shots, preds});
   }
 
   const auto shots = pngs_in(overlays / "texture");
-  nlohmann::json summary{
-      {"label_error_mm", {{"mean", truth["mean_mm"]}, {"max", truth["max_mm"]}}},
-      {"heldout_texture", heldout["texture"]},
-      {"heldout_instance", heldout["instance"]},
-      {"beats_baseline", heldout["texture"]["beats_baseline"]},
-      {"artefacts",
-       {{"overlays", p(overlays)}, {"learning_curve", p(model / "learning_curve.png")},
-        {"error_curves", {p(out / "error_curve_texture.png"), p(out / "error_curve_instance.png")}},
-        {"eval", {p(out / "eval_texture.json"), p(out / "eval_instance.json")}}, {"model", p(best)},
-        {"labels", p(labels / "sequence")}, {"corpus", p(corpus)}, {"split", p(split)}, {"labelled_scan", p(scan)},
-        {"logs", p(out / "logs")}}}};
+  nlohmann::json summary{{"label_error_mm", {{"mean", truth["mean_mm"]}, {"max", truth["max_mm"]}}},
+                         {"heldout_texture", heldout["texture"]},
+                         {"heldout_instance", heldout["instance"]},
+                         {"beats_baseline", heldout["texture"]["beats_baseline"]},
+                         {"artefacts",
+                          {{"overlays", p(overlays)},
+                           {"learning_curve", p(model / "learning_curve.png")},
+                           {"error_curves", {p(out / "error_curve_texture.png"), p(out / "error_curve_instance.png")}},
+                           {"eval", {p(out / "eval_texture.json"), p(out / "eval_instance.json")}},
+                           {"model", p(best)},
+                           {"labels", p(labels / "sequence")},
+                           {"corpus", p(corpus)},
+                           {"split", p(split)},
+                           {"labelled_scan", p(scan)},
+                           {"logs", p(out / "logs")}}}};
   write_json_file(out / "summary.json", summary);
   if (o.json) {
     std::printf("%s\n", summary.dump(2).c_str());
     return;
   }
   std::printf("\n== results ==\n");
-  std::printf("label error (triangulated vs synthetic truth): mean %.2f mm, max %.2f mm\n", truth["mean_mm"].get<double>(),
-              truth["max_mm"].get<double>());
-  print_heldout("held-out texture (the training bottles on a board texture no training scan shows):", heldout["texture"]);
-  print_heldout("held-out instance (a bottle of another shape and glass, never seen in training):", heldout["instance"]);
-  std::printf("\nopen first: %s (predicted keypoints: numbered circles; labels: white crosses; CAD points placed by the predicted pose)\n",
-              shots.empty() ? p(overlays).c_str() : shots.front().string().c_str());
-  std::printf("then:       %s (training loss and validation errors against the step)\n", p(model / "learning_curve.png").c_str());
+  std::printf("label error (triangulated vs synthetic truth): mean %.2f mm, max %.2f mm\n",
+              truth["mean_mm"].get<double>(), truth["max_mm"].get<double>());
+  print_heldout("held-out texture (the training bottles on a board texture no training scan shows):",
+                heldout["texture"]);
+  print_heldout("held-out instance (a bottle of another shape and glass, never seen in training):",
+                heldout["instance"]);
+  std::printf(
+      "\nopen first: %s (predicted keypoints: numbered circles; labels: white crosses; CAD points placed by the "
+      "predicted pose)\n",
+      shots.empty() ? p(overlays).c_str() : shots.front().string().c_str());
+  std::printf("then:       %s (training loss and validation errors against the step)\n",
+              p(model / "learning_curve.png").c_str());
   std::printf("            %s, %s (cumulative 3D error curves)\n", p(out / "error_curve_texture.png").c_str(),
               p(out / "error_curve_instance.png").c_str());
-  std::printf("also:       %s; model %s, labels %s, corpus %s, logs %s\n", p(out / "summary.json").c_str(), p(best).c_str(),
-              p(labels / "sequence").c_str(), p(corpus).c_str(), p(out / "logs").c_str());
+  std::printf("also:       %s; model %s, labels %s, corpus %s, logs %s\n", p(out / "summary.json").c_str(),
+              p(best).c_str(), p(labels / "sequence").c_str(), p(corpus).c_str(), p(out / "logs").c_str());
 }
 
 }  // namespace
@@ -263,22 +314,27 @@ void add_demo_command(CLI::App& app, const GlobalOptions& global) {
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // scripts/demo.sh gives demo/ first
   cmd->add_option("--config", o->config, "Training config")->check(CLI::ExistingFile);
   cmd->add_option("--frames", o->frames, "Frames of the scan to label")->check(CLI::Range(8, 2000));
-  cmd->add_option("--instances", o->instances, "Bottle instances in the corpus (one is held out)")->check(CLI::Range(2, 100));
+  cmd->add_option("--instances", o->instances, "Bottle instances in the corpus (one is held out)")
+      ->check(CLI::Range(2, 100));
   cmd->add_option("--textures", o->textures, "Board textures in the corpus (some held out for testing and validation)")
       ->check(CLI::Range(3, 1000));
-  cmd->add_option("--heldout-textures", o->heldout_textures, "Textures held out for testing, and as many for validation")
+  cmd->add_option("--heldout-textures", o->heldout_textures,
+                  "Textures held out for testing, and as many for validation")
       ->check(CLI::Range(1, 100));
   cmd->add_option("--poses", o->poses, "Object placements per texture")->check(CLI::Range(1, 20));
   cmd->add_option("--corpus-frames", o->corpus_frames, "Stereo frames per corpus scan")->check(CLI::Range(2, 10000));
-  cmd->add_option("--width", o->width, "Corpus image width (the TOD camera's field of view)")->check(CLI::Range(160, 1280));
-  cmd->add_option("--predict-frames", o->predict_frames, "Frames of each held-out set to draw predictions on")->check(CLI::Range(1, 100));
-  cmd->add_option("--steps", o->steps, "Training steps (default: the config's)")->check(CLI::Range(std::int64_t{1}, std::int64_t{1000000}));
+  cmd->add_option("--width", o->width, "Corpus image width (the TOD camera's field of view)")
+      ->check(CLI::Range(160, 1280));
+  cmd->add_option("--predict-frames", o->predict_frames, "Frames of each held-out set to draw predictions on")
+      ->check(CLI::Range(1, 100));
+  cmd->add_option("--steps", o->steps, "Training steps (default: the config's)")
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{1000000}));
   cmd->add_flag("--fresh", o->fresh, "Redo every step (ignore what an earlier run finished)");
   cmd->add_flag("--quiet", o->quiet, "Only the step lines and the results (the steps' output stays in the logs)");
   cmd->add_flag("--json", o->json, "Print the results as JSON (also written to <out>/summary.json)");
   cmd->callback([o, &global] {
-    KP_REQUIRE(2 * o->heldout_textures < o->textures, "demo: --heldout-textures ", o->heldout_textures, " leaves no training texture of ",
-               o->textures, " (--textures must exceed twice it)");
+    KP_REQUIRE(2 * o->heldout_textures < o->textures, "demo: --heldout-textures ", o->heldout_textures,
+               " leaves no training texture of ", o->textures, " (--textures must exceed twice it)");
     run_demo(*o, global);
   });
 }

@@ -4,8 +4,8 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
-#include "engine/device_info.h"
 #include "core/error.h"
+#include "engine/device_info.h"
 
 namespace kp::app {
 
@@ -64,9 +64,7 @@ void add_devices_command(CLI::App& app, const GlobalOptions& global) {
     const DeviceInfo* chosen = nullptr;
     try {
       chosen = &choose_device(devices, global.device);
-    } catch (const Error& e) {
-      choice_error = e.what();
-    }
+    } catch (const Error& e) { choice_error = e.what(); }
     if (*json) {
       nlohmann::json j;
       j["devices"] = nlohmann::json::array();
@@ -76,8 +74,8 @@ void add_devices_command(CLI::App& app, const GlobalOptions& global) {
       std::printf("%s\n", j.dump(2).c_str());
     } else {
       for (auto& d : devices) {
-        std::printf("%s %u: %s (%s, Vulkan %s)%s\n", chosen == &d ? "*" : " ", d.index, d.name.c_str(),
-                    d.type.c_str(), d.api_version.c_str(), d.supported ? "" : ("  unsupported: " + d.unsupported_reason).c_str());
+        std::printf("%s %u: %s (%s, Vulkan %s)%s\n", chosen == &d ? "*" : " ", d.index, d.name.c_str(), d.type.c_str(),
+                    d.api_version.c_str(), d.supported ? "" : ("  unsupported: " + d.unsupported_reason).c_str());
         if (!d.driver.empty()) std::printf("      driver: %s\n", d.driver.c_str());
         std::printf("      memory %s, max allocation %s, maxStorageBufferRange %s\n", gib(d.device_local_bytes).c_str(),
                     mib(d.max_allocation_bytes).c_str(), mib(d.max_storage_buffer_range).c_str());

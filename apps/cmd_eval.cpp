@@ -25,8 +25,9 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   auto* cmd = app.add_subcommand("eval", "Evaluate a model: 3D MAE, <2 cm, AUC, UV and disparity errors");
   cmd->add_option("--model", o->model, "Model folder from keypose train")->required()->check(CLI::ExistingDirectory);
   cmd->add_option("--data", o->data, "TOD folders to evaluate on (or --split)")->check(CLI::ExistingDirectory);
-  cmd->add_option("--split", o->split,
-                  "A split file: evaluates on its --set and scores the baseline from its 'train' set unless --baseline is given")
+  cmd->add_option(
+         "--split", o->split,
+         "A split file: evaluates on its --set and scores the baseline from its 'train' set unless --baseline is given")
       ->check(CLI::ExistingFile);
   cmd->add_option("--set", o->set, "The split's set to evaluate: test_texture (default), test_instance, val or train");
   cmd->add_option("--json", o->json, "Write the metrics as JSON to this file");
@@ -37,7 +38,8 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, &global] {
     KP_REQUIRE(!o->data.empty() || !o->split.empty(), "eval: give the data with --data or --split");
-    std::vector<std::filesystem::path> folders(o->data.begin(), o->data.end()), baseline(o->baseline.begin(), o->baseline.end());
+    std::vector<std::filesystem::path> folders(o->data.begin(), o->data.end()),
+        baseline(o->baseline.begin(), o->baseline.end());
     if (!o->split.empty()) {
       const tod::Split split = tod::read_split(o->split);
       if (folders.empty()) folders = tod::split_set(split, o->set, o->split);
@@ -48,9 +50,10 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     const tod::Dataset data = tod::read_dataset(folders);
     for (const auto& p : data.problems) std::fprintf(stderr, "skipped: %s\n", p.c_str());
     Progress progress("eval", o->quiet);
-    const EvalReport r = evaluate(ctx, *m.model, data, m.info.config, o->batch, [&](std::size_t done, std::size_t total) {
-      progress.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(total), "frames");
-    });
+    const EvalReport r =
+        evaluate(ctx, *m.model, data, m.info.config, o->batch, [&](std::size_t done, std::size_t total) {
+          progress.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(total), "frames");
+        });
     progress.finish(detail::concat(r.ms_per_sample, " ms per sample"));
     print_report(r, detail::concat("model ", o->model, " (step ", m.info.step, ")").c_str());
     nlohmann::json j = report_json(r);
@@ -61,9 +64,7 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
       print_report(*b, "\npredict-the-mean baseline:");
       j["baseline"] = report_json(*b);
     }
-    if (!o->json.empty()) {
-      write_json_file(o->json, j);
-    }
+    if (!o->json.empty()) { write_json_file(o->json, j); }
     if (!o->plot.empty()) {
       plot_error_curves(r, o->plot, b ? &*b : nullptr);
       std::printf("error curve: %s\n", o->plot.c_str());

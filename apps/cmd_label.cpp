@@ -49,7 +49,9 @@ Board board_for(const LabelOptions& o) {
   return read_board(beside);
 }
 
-fs::path clicks_path(const LabelOptions& o) { return o.clicks.empty() ? fs::path(o.out) / "clicks.json" : fs::path(o.clicks); }
+fs::path clicks_path(const LabelOptions& o) {
+  return o.clicks.empty() ? fs::path(o.out) / "clicks.json" : fs::path(o.clicks);
+}
 fs::path tod_path(const LabelOptions& o) { return o.tod.empty() ? fs::path(o.out) / "sequence" : fs::path(o.tod); }
 
 DetectReport run_detect(const LabelOptions& o, const ScanInput& scan) {
@@ -64,8 +66,9 @@ DetectReport run_detect(const LabelOptions& o, const ScanInput& scan) {
   progress.finish(detail::concat(r.frames.size() / std::max(1e-9, r.seconds), " frames/s"));
   nlohmann::json j = report_json(r, scan);
   write_json(fs::path(o.out) / "detect.json", j);
-  std::printf("detect: %d of %zu frames posed; corner RMSE %.2f +- %.2f px (the paper: 1.21 +- 0.51 px); %.1f frames/s\n",
-              r.posed(), r.frames.size(), r.rmse_mean, r.rmse_std, r.frames.size() / std::max(1e-9, r.seconds));
+  std::printf(
+      "detect: %d of %zu frames posed; corner RMSE %.2f +- %.2f px (the paper: 1.21 +- 0.51 px); %.1f frames/s\n",
+      r.posed(), r.frames.size(), r.rmse_mean, r.rmse_std, r.frames.size() / std::max(1e-9, r.seconds));
   int shown = 0;
   for (const auto& f : r.frames)
     if (!f.ok && shown++ < 10) std::printf("  rejected %s: %s\n", f.id.c_str(), f.rejected.c_str());
@@ -81,7 +84,8 @@ DetectReport load_detect(const LabelOptions& o) {
 std::vector<std::string> run_select(const LabelOptions& o, const ScanInput& scan, const DetectReport& d) {
   const auto views = select_views(d, o.views);
   write_previews(scan, views, fs::path(o.out) / "previews");
-  write_json(fs::path(o.out) / "select.json", {{"step", "select"}, {"views", views}, {"previews", "previews/NNNNNN.png"}});
+  write_json(fs::path(o.out) / "select.json",
+             {{"step", "select"}, {"views", views}, {"previews", "previews/NNNNNN.png"}});
   std::string list;
   for (const auto& v : views) list += " " + v;
   std::printf("select: %zu views to click:%s (previews in %s)\n", views.size(), list.c_str(),
@@ -96,7 +100,8 @@ void compare_with_truth(const LabelOptions& o, const TriangulateReport& r) {
   KP_REQUIRE(truth.contains("keypoints_world") && truth["keypoints_world"].is_array(), o.truth,
              ": no keypoints_world array (is it a keypose synth truth.json?)");
   const auto& kw = truth["keypoints_world"];
-  KP_REQUIRE(kw.size() == r.keypoints.size(), o.truth, ": ", kw.size(), " keypoints, the clicks have ", r.keypoints.size());
+  KP_REQUIRE(kw.size() == r.keypoints.size(), o.truth, ": ", kw.size(), " keypoints, the clicks have ",
+             r.keypoints.size());
   nlohmann::json j{{"step", "truth"}, {"truth", o.truth}, {"keypoints_mm", nlohmann::json::array()}};
   double sum = 0, worst = 0;
   int n = 0;
@@ -117,18 +122,20 @@ void compare_with_truth(const LabelOptions& o, const TriangulateReport& r) {
   j["mean_mm"] = n ? sum / n : 0.0;
   j["max_mm"] = worst;
   write_json(fs::path(o.out) / "truth_error.json", j);
-  std::printf("label error against %s: mean %.2f mm, max %.2f mm over %d keypoints\n", o.truth.c_str(), n ? sum / n : 0.0,
-              worst, n);
+  std::printf("label error against %s: mean %.2f mm, max %.2f mm over %d keypoints\n", o.truth.c_str(),
+              n ? sum / n : 0.0, worst, n);
 }
 
-TriangulateReport run_triangulate(const LabelOptions& o, const ScanInput& scan, const DetectReport& d, const Clicks& clicks) {
+TriangulateReport run_triangulate(const LabelOptions& o, const ScanInput& scan, const DetectReport& d,
+                                  const Clicks& clicks) {
   const TriangulateReport r = triangulate(clicks, d, scan.camera, o.threshold);
   write_json(fs::path(o.out) / "triangulate.json", report_json(r));
   for (const auto& u : r.unposed) std::printf("  clicks on frame %s not used: it has no pose\n", u.c_str());
   for (const auto& k : r.keypoints) {
     if (k.ok)
-      std::printf("  keypoint %d: (%.4f %.4f %.4f) m, RMSE %.2f px over %zu views, uncertainty %.2f mm (1 sigma, worst axis)\n",
-                  k.index, k.world.x(), k.world.y(), k.world.z(), k.rmse_px, k.views.size(), k.sigma_max_mm);
+      std::printf(
+          "  keypoint %d: (%.4f %.4f %.4f) m, RMSE %.2f px over %zu views, uncertainty %.2f mm (1 sigma, worst axis)\n",
+          k.index, k.world.x(), k.world.y(), k.world.z(), k.rmse_px, k.views.size(), k.sigma_max_mm);
     else
       std::printf("  keypoint %d: %s\n", k.index, k.problem.c_str());
   }
@@ -149,41 +156,54 @@ void run_propagate(const LabelOptions& o, const ScanInput& scan, const DetectRep
   p.progress = [&](int done, int total) { progress.update(done, total, "frames"); };
   const PropagateResult r = propagate(scan, d, t, clicks, p);
   progress.finish("");
-  write_json(fs::path(o.out) / "propagate.json", {{"step", "propagate"}, {"sequence", p.out.string()}, {"frames", r.frames},
-                                                   {"keypoints_outside_image", r.keypoints_outside}, {"masks", cad.has_value()}});
+  write_json(fs::path(o.out) / "propagate.json", {{"step", "propagate"},
+                                                  {"sequence", p.out.string()},
+                                                  {"frames", r.frames},
+                                                  {"keypoints_outside_image", r.keypoints_outside},
+                                                  {"masks", cad.has_value()}});
   std::printf("propagate: %d frames labelled in %s%s\n", r.frames, p.out.string().c_str(),
               cad ? " (with masks and borders from the CAD points)" : "");
 }
 
 void add_common(CLI::App* c, LabelOptions& o, bool needs_board) {
-  c->add_option("--scan", o.scan, "Scan folder: NNNNNN_L.png, NNNNNN_R.png, data_params.pbtxt")->required()->check(CLI::ExistingDirectory);
-  c->add_option("--out", o.out, "Labeling folder: reports (detect.json, ...), previews, the labelled sequence")->required();
-  if (needs_board) c->add_option("--board", o.board, "Board YAML (default: <scan>/board.yaml)")->check(CLI::ExistingFile);
+  c->add_option("--scan", o.scan, "Scan folder: NNNNNN_L.png, NNNNNN_R.png, data_params.pbtxt")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  c->add_option("--out", o.out, "Labeling folder: reports (detect.json, ...), previews, the labelled sequence")
+      ->required();
+  if (needs_board)
+    c->add_option("--board", o.board, "Board YAML (default: <scan>/board.yaml)")->check(CLI::ExistingFile);
   c->add_flag("--quiet", o.quiet, "No progress output");
 }
 
 }  // namespace
 
 void add_label_command(CLI::App& app) {
-  auto* label = app.add_subcommand("label", "Label 3D keypoints from a stereo scan on an AprilTag board and a few clicks");
+  auto* label =
+      app.add_subcommand("label", "Label 3D keypoints from a stereo scan on an AprilTag board and a few clicks");
   label->require_subcommand(1);
   auto o = std::make_shared<LabelOptions>();
 
   auto* detect = label->add_subcommand("detect", "1. Tags and board poses in every frame (detect.json)");
   add_common(detect, *o, true);
   detect->add_flag("--no-stereo", o->no_stereo, "Pose from the left image only (no joint left+right refinement)");
-  detect->add_option("--min-tags", o->min_tags, "Reject frames with fewer tags in the left image")->check(CLI::Range(1, 100));
+  detect->add_option("--min-tags", o->min_tags, "Reject frames with fewer tags in the left image")
+      ->check(CLI::Range(1, 100));
   detect->add_option("--threads", o->threads, "Threads (default: one per core)");
   detect->callback([o] { run_detect(*o, read_scan(o->scan)); });
 
-  auto* select = label->add_subcommand("select", "2. Views to click, by farthest-point sampling (select.json, previews/)");
+  auto* select =
+      label->add_subcommand("select", "2. Views to click, by farthest-point sampling (select.json, previews/)");
   add_common(select, *o, false);
   select->add_option("--views", o->views, "How many views")->check(CLI::Range(2, 100));
   select->callback([o] { run_select(*o, read_scan(o->scan), load_detect(*o)); });
 
-  auto* annotate = label->add_subcommand("annotate", "3. Click the keypoints in the selected views (clicks.json; needs a display)");
+  auto* annotate =
+      label->add_subcommand("annotate", "3. Click the keypoints in the selected views (clicks.json; needs a display)");
   add_common(annotate, *o, false);
-  annotate->add_option("--keypoints", o->keypoints, "Keypoints to click per view")->required()->check(CLI::Range(1, 64));
+  annotate->add_option("--keypoints", o->keypoints, "Keypoints to click per view")
+      ->required()
+      ->check(CLI::Range(1, 64));
   annotate->add_option("--names", o->names, "Keypoint names, in click order")->delimiter(',');
   annotate->add_option("--clicks", o->clicks, "Where to write the clicks (default: <out>/clicks.json)");
   annotate->callback([o] {
@@ -198,7 +218,8 @@ void add_label_command(CLI::App& app) {
   auto* tri = label->add_subcommand("triangulate", "4. Keypoints in 3D from the clicks (triangulate.json)");
   add_common(tri, *o, false);
   tri->add_option("--clicks", o->clicks, "Clicks file (default: <out>/clicks.json)")->check(CLI::ExistingFile);
-  tri->add_option("--threshold", o->threshold, "Reject the scan above this keypoint RMSE (px)")->check(CLI::PositiveNumber);
+  tri->add_option("--threshold", o->threshold, "Reject the scan above this keypoint RMSE (px)")
+      ->check(CLI::PositiveNumber);
   tri->add_option("--truth", o->truth, "A synthetic scan's truth.json: print the label error (truth_error.json)")
       ->check(CLI::ExistingFile);
   tri->callback([o] {
@@ -254,17 +275,23 @@ void add_label_command(CLI::App& app) {
     const McResult r = monte_carlo(board, scan.camera, views, kps, m);
     progress.finish("");
     write_json(fs::path(o->out) / "mc.json", report_json(r, m, static_cast<int>(views.size())));
-    std::printf("mc: %d trials, %zu views, corners %.2f px, clicks %.2f px RMS per axis: 3D RMSE %.2f mm (paper: 3.4 mm), "
-                "mean %.2f, median %.2f, 95%% %.2f, 99%% %.2f, max %.2f mm%s\n%s",
-                o->trials, views.size(), o->corner_px, o->click_px, r.rmse_mm, r.mean_mm, r.p50, r.p95, r.p99, r.max_mm,
-                r.failed ? detail::concat(" (", r.failed, " trials failed)").c_str() : "", histogram(r).c_str());
+    std::printf(
+        "mc: %d trials, %zu views, corners %.2f px, clicks %.2f px RMS per axis: 3D RMSE %.2f mm (paper: 3.4 mm), "
+        "mean %.2f, median %.2f, 95%% %.2f, 99%% %.2f, max %.2f mm%s\n%s",
+        o->trials, views.size(), o->corner_px, o->click_px, r.rmse_mm, r.mean_mm, r.p50, r.p95, r.p99, r.max_mm,
+        r.failed ? detail::concat(" (", r.failed, " trials failed)").c_str() : "", histogram(r).c_str());
   });
 
-  auto* warp = label->add_subcommand("warp-depth", "7. A depth camera's image brought into the nearest stereo view's left image");
+  auto* warp = label->add_subcommand("warp-depth",
+                                     "7. A depth camera's image brought into the nearest stereo view's left image");
   add_common(warp, *o, false);
   warp->add_option("--depth", o->depth, "Depth image (16-bit PNG, mm)")->required()->check(CLI::ExistingFile);
-  warp->add_option("--depth-camera", o->depth_camera, "Depth camera intrinsics (camera.json)")->required()->check(CLI::ExistingFile);
-  warp->add_option("--depth-pose", o->depth_pose, "World-to-depth-camera transform, 16 numbers row-major")->delimiter(',')->expected(16);
+  warp->add_option("--depth-camera", o->depth_camera, "Depth camera intrinsics (camera.json)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  warp->add_option("--depth-pose", o->depth_pose, "World-to-depth-camera transform, 16 numbers row-major")
+      ->delimiter(',')
+      ->expected(16);
   warp->add_option("--frame", o->depth_pose_frame,
                    "Instead of --depth-pose: the depth camera sits on the rig at camera.json's depth_in_left offset "
                    "from this frame's left camera");
@@ -293,8 +320,11 @@ void add_label_command(CLI::App& app) {
     const Eigen::Matrix4d d2l = d.find(view)->world_to_left * tod::invert_transform(w2d);
     const cv::Mat warped = warp_depth(undistort_depth(raw, dc), dc.camera, d2l, scan.camera);
     tod::write_image(o->output, warped);
-    write_json(fs::path(o->out) / "warp_depth.json", {{"step", "warp-depth"}, {"depth", o->depth}, {"view", view},
-                                                      {"view_distance_m", dist}, {"output", o->output}});
+    write_json(fs::path(o->out) / "warp_depth.json", {{"step", "warp-depth"},
+                                                      {"depth", o->depth},
+                                                      {"view", view},
+                                                      {"view_distance_m", dist},
+                                                      {"output", o->output}});
     std::printf("warp-depth: into frame %s (two-point distance %.3f m), %d of %d pixels with depth, written to %s\n",
                 view.c_str(), dist, cv::countNonZero(warped), warped.cols * warped.rows, o->output.c_str());
   });
@@ -307,7 +337,8 @@ void add_label_command(CLI::App& app) {
   run->add_option("--truth", o->truth, "A synthetic scan's truth.json: print the label error (truth_error.json)")
       ->check(CLI::ExistingFile);
   run->add_option("--views", o->views, "Views to select for clicking")->check(CLI::Range(2, 100));
-  run->add_option("--threshold", o->threshold, "Reject the scan above this keypoint RMSE (px)")->check(CLI::PositiveNumber);
+  run->add_option("--threshold", o->threshold, "Reject the scan above this keypoint RMSE (px)")
+      ->check(CLI::PositiveNumber);
   run->add_flag("--overwrite", o->overwrite, "Replace an existing sequence folder");
   run->add_option("--threads", o->threads, "Threads (default: one per core)");
   run->callback([o] {

@@ -38,8 +38,10 @@ void add_model_command(CLI::App& app, const GlobalOptions& global) {
                        {"trainable", trainable},
                        {"non_trainable", frozen}};
       for (const auto& r : rows)
-        j["layers"].push_back({{"name", r.name}, {"output", std::vector<std::int64_t>(r.output.dims().begin(), r.output.dims().end())},
-                               {"trainable", r.trainable}, {"non_trainable", r.non_trainable}});
+        j["layers"].push_back({{"name", r.name},
+                               {"output", std::vector<std::int64_t>(r.output.dims().begin(), r.output.dims().end())},
+                               {"trainable", r.trainable},
+                               {"non_trainable", r.non_trainable}});
       std::printf("%s\n", j.dump(2).c_str());
       return;
     }
@@ -49,10 +51,11 @@ void add_model_command(CLI::App& app, const GlobalOptions& global) {
     for (int d : spec.dilations) std::printf(" %d", d);
     std::printf(")\n\n%-34s %-22s %12s %12s\n", "layer", "output", "trainable", "non-train.");
     for (const auto& r : rows)
-      std::printf("%-34s %-22s %12lld %12lld\n", r.name.c_str(), r.output.str().c_str(), static_cast<long long>(r.trainable),
-                  static_cast<long long>(r.non_trainable));
+      std::printf("%-34s %-22s %12lld %12lld\n", r.name.c_str(), r.output.str().c_str(),
+                  static_cast<long long>(r.trainable), static_cast<long long>(r.non_trainable));
     std::printf("\ntotal: %lld trainable, %lld non-trainable (batch-norm running statistics), %lld in all\n",
-                static_cast<long long>(trainable), static_cast<long long>(frozen), static_cast<long long>(trainable + frozen));
+                static_cast<long long>(trainable), static_cast<long long>(frozen),
+                static_cast<long long>(trainable + frozen));
   });
 }
 

@@ -42,8 +42,8 @@ cv::Mat read_image(const std::string& path) {
 void print_prediction(const Prediction& p) {
   for (std::size_t i = 0; i < p.keypoints.size(); ++i) {
     const auto& k = p.keypoints[i];
-    std::printf("  kp %zu  uvd (%8.2f %8.2f %7.2f) px   xyz (%7.4f %7.4f %7.4f) m\n", i, k.uvd_image.x(), k.uvd_image.y(),
-                k.uvd_image.z(), k.xyz.x(), k.xyz.y(), k.xyz.z());
+    std::printf("  kp %zu  uvd (%8.2f %8.2f %7.2f) px   xyz (%7.4f %7.4f %7.4f) m\n", i, k.uvd_image.x(),
+                k.uvd_image.y(), k.uvd_image.z(), k.xyz.x(), k.xyz.y(), k.xyz.z());
   }
   if (p.pose) {
     const auto& t = p.pose->object_to_camera;
@@ -70,8 +70,10 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--left", o->left, "Left image")->check(CLI::ExistingFile);
   cmd->add_option("--right", o->right, "Right image")->check(CLI::ExistingFile);
   cmd->add_option("--camera", o->camera, "data_params.pbtxt of the camera")->check(CLI::ExistingFile);
-  auto* center = cmd->add_option("--center", o->center, "Object centre U,V in the left image (px)")->delimiter(',')->expected(2);
-  auto* box = cmd->add_option("--box", o->box, "Object box X,Y,W,H in the left image (px)")->delimiter(',')->expected(4);
+  auto* center =
+      cmd->add_option("--center", o->center, "Object centre U,V in the left image (px)")->delimiter(',')->expected(2);
+  auto* box =
+      cmd->add_option("--box", o->box, "Object box X,Y,W,H in the left image (px)")->delimiter(',')->expected(4);
   center->excludes(box);
   cmd->add_option("--data", o->data, "Batch mode: every frame of these TOD folders")->check(CLI::ExistingDirectory);
   cmd->add_option("--cad", o->cad, "CAD keypoint file (.obj): adds the 6D pose")->check(CLI::ExistingFile);
@@ -98,7 +100,8 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
       KP_REQUIRE(!chosen.empty(), "predict: no frames in the --data folders");
       if (o->frames > 0 && static_cast<std::size_t>(o->frames) < chosen.size()) {
         std::vector<std::pair<const tod::Sequence*, const tod::Frame*>> picked;
-        for (int i = 0; i < o->frames; ++i) picked.push_back(chosen[i * chosen.size() / static_cast<std::size_t>(o->frames)]);
+        for (int i = 0; i < o->frames; ++i)
+          picked.push_back(chosen[i * chosen.size() / static_cast<std::size_t>(o->frames)]);
         chosen = std::move(picked);
       }
       Progress progress("predict", o->quiet);
@@ -116,7 +119,8 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
         nlohmann::json j = prediction_json(p);
         j["source"] = s.object + "/" + s.name + "/" + f.id;
         double err = 0;
-        for (std::size_t i = 0; i < p.keypoints.size(); ++i) err += (p.keypoints[i].xyz - f.left.kp_target.camera_point(i)).norm();
+        for (std::size_t i = 0; i < p.keypoints.size(); ++i)
+          err += (p.keypoints[i].xyz - f.left.kp_target.camera_point(i)).norm();
         j["mean_error_mm"] = 1000 * err / static_cast<double>(p.keypoints.size());
         all.push_back(j);
         ms += p.device_ms;
@@ -147,9 +151,7 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
         std::printf("overlay: %s\n", o->overlay.c_str());
       }
     }
-    if (!o->out.empty()) {
-      write_json_file(o->out, all);
-    }
+    if (!o->out.empty()) { write_json_file(o->out, all); }
   });
 }
 

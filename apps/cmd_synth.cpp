@@ -30,10 +30,12 @@ void add_scan_options(CLI::App* cmd, SynthOptions& o) {
   cmd->add_option("--radius", s.params.radius, "Object radius, m (default per object)");
   cmd->add_option("--height", s.params.height, "Object height, m (default per object)");
   cmd->add_option("--wall", s.params.wall, "Glass wall thickness, m (default per object)");
-  cmd->add_option("--texture", s.texture, "Board texture: pebbles, wood, fabric, noise, checker, stripes, blobs, or an image file");
+  cmd->add_option("--texture", s.texture,
+                  "Board texture: pebbles, wood, fabric, noise, checker, stripes, blobs, or an image file");
   cmd->add_option("--frames", s.trajectory.frames, "Frames in the scan")->check(CLI::Range(1, 100000));
   cmd->add_option("--seed", s.seed, "Seed: the same seed gives the same scan");
-  cmd->add_option("--board", o.board, "Board YAML (default: 8 tag36h11 tags along the borders)")->check(CLI::ExistingFile);
+  cmd->add_option("--board", o.board, "Board YAML (default: 8 tag36h11 tags along the borders)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--width", o.width, "Image width (default 1280, the TOD camera)");
   cmd->add_option("--image-height", o.height, "Image height (default 720)");
   cmd->add_option("--fx", o.fx, "Focal length in px (default 675.6; the principal point stays centred)");
@@ -77,18 +79,25 @@ void add_corpus_command(CLI::App* synth) {
   };
   auto o = std::make_shared<Options>();
   auto& c = o->corpus;
-  auto* cmd = synth->add_subcommand("corpus", "Render a training corpus: many instances, textures, poses and scenes, with a split file");
-  cmd->add_option("--out", c.out, "Corpus folder (<object>_<i>/texture_<j>_pose_<k>/, objects/, textures/, split.json)")->required();
+  auto* cmd = synth->add_subcommand(
+      "corpus", "Render a training corpus: many instances, textures, poses and scenes, with a split file");
+  cmd->add_option("--out", c.out, "Corpus folder (<object>_<i>/texture_<j>_pose_<k>/, objects/, textures/, split.json)")
+      ->required();
   cmd->add_option("--objects", o->objects, "Comma-separated object kinds (ball, bottle, cup, mug)");
-  cmd->add_option("--instances", c.instances, "Instances per object, each with its own shape and glass")->check(CLI::Range(1, 100));
-  cmd->add_option("--textures", c.textures, "Procedural board textures (families with parameters drawn per texture)")->check(CLI::Range(0, 1000));
-  cmd->add_option("--texture-images", c.texture_images, "More board textures from image files")->check(CLI::ExistingFile);
+  cmd->add_option("--instances", c.instances, "Instances per object, each with its own shape and glass")
+      ->check(CLI::Range(1, 100));
+  cmd->add_option("--textures", c.textures, "Procedural board textures (families with parameters drawn per texture)")
+      ->check(CLI::Range(0, 1000));
+  cmd->add_option("--texture-images", c.texture_images, "More board textures from image files")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--poses", c.poses, "Object placements per texture (the dataset has 2)")->check(CLI::Range(1, 20));
   cmd->add_option("--frames", c.frames, "Stereo frames per scan")->check(CLI::Range(2, 10000));
   cmd->add_option("--test-textures", c.test_textures, "Textures held out for testing (instance level)");
   cmd->add_option("--val-textures", c.val_textures, "Textures held out for choosing the checkpoint");
-  cmd->add_option("--heldout-instances", c.heldout_instances, "Instances per object held out for testing (category level)");
-  cmd->add_option("--max-distractors", c.max_distractors, "Most opaque clutter objects per scan")->check(CLI::Range(0, 8));
+  cmd->add_option("--heldout-instances", c.heldout_instances,
+                  "Instances per object held out for testing (category level)");
+  cmd->add_option("--max-distractors", c.max_distractors, "Most opaque clutter objects per scan")
+      ->check(CLI::Range(0, 8));
   cmd->add_option("--seed", c.seed, "Seed: the same seed and options give the same corpus");
   cmd->add_option("--width", o->width, "Image width (default 1280, the TOD camera; 640 renders 4x faster)");
   cmd->add_option("--image-height", o->height, "Image height (default: the TOD aspect)");
@@ -108,16 +117,21 @@ void add_corpus_command(CLI::App* synth) {
     Progress progress("corpus", o->quiet);
     c.progress = [&](int done, int total, const std::string& scan) { progress.update(done, total, scan); };
     const synth::CorpusResult r = synth::make_corpus(c);
-    progress.finish(detail::concat(r.scans, " scans (", r.rendered, " rendered, ", r.reused, " already there), ", r.frames,
-                                   " frames in ", r.seconds, " s"));
+    progress.finish(detail::concat(r.scans, " scans (", r.rendered, " rendered, ", r.reused, " already there), ",
+                                   r.frames, " frames in ", r.seconds, " s"));
     if (o->json) {
-      std::printf("%s\n", nlohmann::json{{"out", c.out.string()}, {"scans", r.scans}, {"rendered", r.rendered}, {"reused", r.reused},
-                                         {"frames", r.frames}, {"seconds", r.seconds}, {"split", r.split.string()}}
+      std::printf("%s\n", nlohmann::json{{"out", c.out.string()},
+                                         {"scans", r.scans},
+                                         {"rendered", r.rendered},
+                                         {"reused", r.reused},
+                                         {"frames", r.frames},
+                                         {"seconds", r.seconds},
+                                         {"split", r.split.string()}}
                               .dump(2)
                               .c_str());
     } else {
-      std::printf("%s: %d scans, %d frames (%d rendered now, %d from an earlier run); split: %s\n", c.out.string().c_str(),
-                  r.scans, r.frames, r.rendered, r.reused, r.split.string().c_str());
+      std::printf("%s: %d scans, %d frames (%d rendered now, %d from an earlier run); split: %s\n",
+                  c.out.string().c_str(), r.scans, r.frames, r.rendered, r.reused, r.split.string().c_str());
     }
   });
 }
@@ -126,7 +140,8 @@ void add_corpus_command(CLI::App* synth) {
 
 void add_synth_command(CLI::App& app) {
   auto o = std::make_shared<SynthOptions>();
-  auto* cmd = app.add_subcommand("synth", "Render a synthetic stereo scan of a glass object on an AprilTag board (TOD folder)");
+  auto* cmd =
+      app.add_subcommand("synth", "Render a synthetic stereo scan of a glass object on an AprilTag board (TOD folder)");
   cmd->add_option("--out", o->scan.out, "Output folder (a TOD sequence folder)");
   add_corpus_command(cmd);
   add_scan_options(cmd, *o);
@@ -149,8 +164,11 @@ void add_synth_command(CLI::App& app) {
     for (int t : r.tags_seen) usable += t >= 3;
     progress.finish(detail::concat(r.frames, " frames, ", r.frames / r.seconds, " frames/s"));
     if (o->json) {
-      std::printf("%s\n", nlohmann::json{{"out", o->scan.out.string()}, {"frames", r.frames}, {"frames_with_3_tags", usable},
-                                         {"seconds", r.seconds}, {"tags_seen", r.tags_seen}}
+      std::printf("%s\n", nlohmann::json{{"out", o->scan.out.string()},
+                                         {"frames", r.frames},
+                                         {"frames_with_3_tags", usable},
+                                         {"seconds", r.seconds},
+                                         {"tags_seen", r.tags_seen}}
                               .dump(2)
                               .c_str());
     } else {
@@ -171,7 +189,9 @@ void add_bench_synth_command(CLI::App& bench) {
     apply_camera(*o);
     const double s = synth::time_stereo_frame(o->scan, *n);
     if (o->json) {
-      std::printf("%s\n", nlohmann::json{{"seconds_per_stereo_frame", s}, {"frames_per_s", 1 / s}, {"frames", *n},
+      std::printf("%s\n", nlohmann::json{{"seconds_per_stereo_frame", s},
+                                         {"frames_per_s", 1 / s},
+                                         {"frames", *n},
                                          {"resolution", {o->scan.camera.resx, o->scan.camera.resy}}}
                               .dump(2)
                               .c_str());

@@ -28,14 +28,16 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
   auto* cmd = app.add_subcommand("train", "Train a KeyPose model");
   cmd->add_option("--config", o->config, "Training config YAML (reference keys)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--data", o->data, "Training TOD folders (or --split)")->check(CLI::ExistingDirectory);
-  cmd->add_option("--split", o->split,
-                  "A split file (keypose synth corpus writes split.json): trains on its 'train' set (plus any --data) and "
-                  "validates on its 'val' set unless --val is given")
+  cmd->add_option(
+         "--split", o->split,
+         "A split file (keypose synth corpus writes split.json): trains on its 'train' set (plus any --data) and "
+         "validates on its 'val' set unless --val is given")
       ->check(CLI::ExistingFile);
   cmd->add_option("--out", o->out, "Model folder (checkpoints, model.json, train_log.jsonl)")->required();
   cmd->add_option("--val", o->val, "Validation TOD folders (a held-out texture, say)")->check(CLI::ExistingDirectory);
   cmd->add_flag("--resume", o->resume, "Continue from the checkpoint in --out");
-  cmd->add_option("--steps", o->steps, "Steps (default: the config's)")->check(CLI::Range(std::int64_t{0}, std::int64_t{100000000}));
+  cmd->add_option("--steps", o->steps, "Steps (default: the config's)")
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{100000000}));
   cmd->add_option("--val-every", o->val_every, "Validate and checkpoint every N steps (default: a tenth of the run)");
   cmd->add_option("--val-crops", o->val_crops,
                   "Validate on N jittered crops (dither, rotation) instead of one centroid crop per frame: for "
@@ -43,7 +45,8 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
       ->check(CLI::Range(0, 1000000));
   cmd->add_option("--seed", o->seed, "Seed of the initial weights and of every batch");
   cmd->add_option("--threads", o->threads, "Data loader threads (default: one per core)");
-  cmd->add_flag("--no-tune", o->no_tune, "Skip timing kernel variants for this device (use the defaults and the cache)");
+  cmd->add_flag("--no-tune", o->no_tune,
+                "Skip timing kernel variants for this device (use the defaults and the cache)");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->add_flag("--json", o->json, "Print the final result as JSON");
   cmd->callback([o, &global] {
@@ -58,7 +61,8 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
       const tod::Split split = tod::read_split(o->split);
       const auto train = tod::split_set(split, "train", o->split);
       t.data.insert(t.data.begin(), train.begin(), train.end());  // --data adds to the split's train set
-      if (t.val.empty() && split.sets.count("val") && !split.sets.at("val").empty()) t.val = tod::split_set(split, "val", o->split);
+      if (t.val.empty() && split.sets.count("val") && !split.sets.at("val").empty())
+        t.val = tod::split_set(split, "val", o->split);
     }
     t.out = o->out;
     t.resume = o->resume;
@@ -74,13 +78,14 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     cb.message = [&](const std::string& s) { progress.note(s); };
     cb.step = [&](const TrainProgress& p) {
       char d[200];
-      std::snprintf(d, sizeof d, "loss %.4f (kp %.4f proj %.4f prob %.3f) lr %.2g, %.0f samples/s", p.loss, p.kp, p.proj,
-                    p.prob, p.lr, p.samples_per_s);
+      std::snprintf(d, sizeof d, "loss %.4f (kp %.4f proj %.4f prob %.3f) lr %.2g, %.0f samples/s", p.loss, p.kp,
+                    p.proj, p.prob, p.lr, p.samples_per_s);
       progress.update(p.step, p.total, d, p.eta_s);
     };
     cb.validation = [&](std::int64_t step, const EvalReport& r) {
       char d[200];
-      std::snprintf(d, sizeof d, "validation at step %lld: MAE %.2f mm, <2cm %.1f%%, AUC %.3f, UV %.2f px, disparity %.2f px",
+      std::snprintf(d, sizeof d,
+                    "validation at step %lld: MAE %.2f mm, <2cm %.1f%%, AUC %.3f, UV %.2f px, disparity %.2f px",
                     static_cast<long long>(step), r.overall.mae_mm, 100 * r.overall.under_2cm, r.overall.auc_10cm,
                     r.overall.uv_px, r.overall.disparity_px);
       progress.note(d);
@@ -93,15 +98,17 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     if (o->json) {
       nlohmann::json j{{"steps", res.steps}, {"final_loss", res.final_loss}, {"model", o->out}};
       if (res.validation) j["validation"] = report_json(*res.validation);
-      if (res.best_step >= 0) j["best"] = {{"step", res.best_step}, {"mae_mm", res.best_mae_mm}, {"model", (fs::path(o->out) / "best").string()}};
+      if (res.best_step >= 0)
+        j["best"] = {
+            {"step", res.best_step}, {"mae_mm", res.best_mae_mm}, {"model", (fs::path(o->out) / "best").string()}};
       if (plotted) j["learning_curve"] = curve.string();
       std::printf("%s\n", j.dump(2).c_str());
     } else {
       if (res.validation) print_report(*res.validation, "\nvalidation:");
       std::printf("model: %s (model.safetensors, model.json)\n", o->out.c_str());
       if (res.best_step >= 0)
-        std::printf("best validation MAE %.2f mm at step %lld: %s\n", res.best_mae_mm, static_cast<long long>(res.best_step),
-                    (fs::path(o->out) / "best").string().c_str());
+        std::printf("best validation MAE %.2f mm at step %lld: %s\n", res.best_mae_mm,
+                    static_cast<long long>(res.best_step), (fs::path(o->out) / "best").string().c_str());
       if (plotted) std::printf("learning curve: %s\n", curve.string().c_str());
     }
   });

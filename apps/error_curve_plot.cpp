@@ -57,7 +57,8 @@ void plot_error_curves(const EvalReport& r, const std::filesystem::path& png, co
     }
   }
   if (baseline)
-    curves.push_back({cumulative(baseline->keypoints, samples), {150, 150, 150}, legend("mean baseline", baseline->overall)});
+    curves.push_back(
+        {cumulative(baseline->keypoints, samples), {150, 150, 150}, legend("mean baseline", baseline->overall)});
   curves.push_back({cumulative(r.keypoints, samples), {0, 0, 0}, legend(baseline ? "model, all" : "all", r.overall)});
   draw_panel(img, p, curves);
   tod::write_image(png, img);

@@ -1,7 +1,7 @@
 #include "apps/json_file.h"
 
-#include "core/error.h"
 #include "core/atomic_file.h"
+#include "core/error.h"
 #include "core/json_yaml.h"
 
 namespace kp::app {

@@ -17,7 +17,8 @@ bool plot_learning_curve(const std::filesystem::path& log, const std::filesystem
   std::ifstream in(log);
   if (!in) return false;
   Series loss{{}, {200, 80, 0}, "training loss"};
-  Series mae{{}, {0, 0, 0}, "validation"}, uv{{}, {200, 80, 0}, "UV (validation)"}, disp{{}, {0, 120, 230}, "disparity (validation)"};
+  Series mae{{}, {0, 0, 0}, "validation"}, uv{{}, {200, 80, 0}, "UV (validation)"},
+      disp{{}, {0, 120, 230}, "disparity (validation)"};
   Series base_mae{{}, {160, 160, 160}, "predict-the-mean", 1}, base_uv{{}, {230, 180, 140}, "UV, mean", 1},
       base_disp{{}, {140, 190, 240}, "disparity, mean", 1};
   double max_step = 1, best_step = -1, best = 1e300;
@@ -32,7 +33,8 @@ bool plot_learning_curve(const std::filesystem::path& log, const std::filesystem
     const double step = j.value("step", 0.0);
     max_step = std::max(max_step, step);
     if (j.contains("loss")) loss.points.emplace_back(step, j["loss"].get<double>());
-    for (auto [key, m, u, d] : {std::tuple{"validation", &mae, &uv, &disp}, std::tuple{"baseline", &base_mae, &base_uv, &base_disp}}) {
+    for (auto [key, m, u, d] :
+         {std::tuple{"validation", &mae, &uv, &disp}, std::tuple{"baseline", &base_mae, &base_uv, &base_disp}}) {
       if (!j.contains(key)) continue;
       const auto& o = j[key]["overall"];
       const double v = o.value("mae_mm", NAN);
@@ -58,7 +60,8 @@ bool plot_learning_curve(const std::filesystem::path& log, const std::filesystem
   draw_panel(img, p, {loss});
   if (panels == 3) {
     p.log_y = false;
-    mae.label = best_step >= 0 ? "validation (best " + tick_label(best) + " mm at " + tick_label(best_step) + ")" : "validation";
+    mae.label = best_step >= 0 ? "validation (best " + tick_label(best) + " mm at " + tick_label(best_step) + ")"
+                               : "validation";
     p.frame += cv::Point(0, ph + gap);
     p.title = "validation 3D MAE (mm); dashes: the best checkpoint";
     draw_panel(img, p, {mae}, {base_mae});

@@ -44,7 +44,9 @@ int text_width(const std::string& s, double size) {
   return cv::getTextSize(s, cv::FONT_HERSHEY_SIMPLEX, size, 1, &base).width;
 }
 
-bool drawable(const cv::Point2d& p, bool log_y) { return std::isfinite(p.x) && std::isfinite(p.y) && (!log_y || p.y > 0); }
+bool drawable(const cv::Point2d& p, bool log_y) {
+  return std::isfinite(p.x) && std::isfinite(p.y) && (!log_y || p.y > 0);
+}
 
 }  // namespace
 
@@ -90,10 +92,12 @@ void draw_panel(cv::Mat& img, const Panel& p, const std::vector<Series>& series,
   }
   cv::rectangle(img, r, {0, 0, 0}, 1);
   text(img, p.title, {r.x, r.y - 10}, 0.52);
-  if (!p.x_label.empty()) text(img, p.x_label, {r.x + r.width / 2 - text_width(p.x_label, 0.5) / 2, r.y + r.height + 40}, 0.5);
+  if (!p.x_label.empty())
+    text(img, p.x_label, {r.x + r.width / 2 - text_width(p.x_label, 0.5) / 2, r.y + r.height + 40}, 0.5);
   if (std::isfinite(p.mark_x)) {
     const int x = px(p.mark_x, unfy(a)).x;
-    for (int y = r.y; y < r.y + r.height; y += 8) cv::line(img, {x, y}, {x, std::min(y + 4, r.y + r.height)}, {0, 150, 0}, 1);
+    for (int y = r.y; y < r.y + r.height; y += 8)
+      cv::line(img, {x, y}, {x, std::min(y + 4, r.y + r.height)}, {0, 150, 0}, 1);
   }
   cv::Mat roi = img(r & cv::Rect(0, 0, img.cols, img.rows));
   const cv::Point origin = r.tl();
@@ -124,7 +128,8 @@ void draw_panel(cv::Mat& img, const Panel& p, const std::vector<Series>& series,
     const int y = bottom ? r.y + r.height - 12 - 18 * (rows - 1 - i) : r.y + 18 + 18 * i;
     const cv::Point at(left ? r.x + 14 : r.x + r.width - widest - 34, y);
     cv::rectangle(img, at + cv::Point(-4, -13), at + cv::Point(widest + 30, 5), {255, 255, 255}, cv::FILLED);
-    cv::line(img, at + cv::Point(0, -4), at + cv::Point(18, -4), legend[static_cast<std::size_t>(i)]->colour, 2, cv::LINE_AA);
+    cv::line(img, at + cv::Point(0, -4), at + cv::Point(18, -4), legend[static_cast<std::size_t>(i)]->colour, 2,
+             cv::LINE_AA);
     text(img, legend[static_cast<std::size_t>(i)]->label, at + cv::Point(24, 0), 0.4);
   }
 }

@@ -18,20 +18,21 @@ struct Series {
 };
 
 struct Panel {
-  cv::Rect frame;           // the plot area in the image
-  std::string title;        // above the frame
-  std::string x_label;      // below the tick labels (optional)
+  cv::Rect frame;       // the plot area in the image
+  std::string title;    // above the frame
+  std::string x_label;  // below the tick labels (optional)
   double x_min = 0, x_max = 1;
-  bool log_y = false;       // for losses
-  bool fixed_y = false;     // y from y_min to y_max exactly; otherwise fitted to the data (from 0 unless log_y)
+  bool log_y = false;    // for losses
+  bool fixed_y = false;  // y from y_min to y_max exactly; otherwise fitted to the data (from 0 unless log_y)
   double y_min = 0, y_max = 1;
   int x_ticks = 5, y_ticks = 5;  // about this many: the steps are rounded to 1, 2 or 5 times a power of 10
-  double mark_x = NAN;      // a dashed vertical line there (e.g. the best checkpoint)
+  double mark_x = NAN;           // a dashed vertical line there (e.g. the best checkpoint)
   enum class Legend { top_right, top_left, bottom_right } legend = Legend::top_right;
 };
 
 // Draws the panel; series are polylines, levels horizontal lines at each of their points' y.
-void draw_panel(cv::Mat& img, const Panel& p, const std::vector<Series>& series, const std::vector<Series>& levels = {});
+void draw_panel(cv::Mat& img, const Panel& p, const std::vector<Series>& series,
+                const std::vector<Series>& levels = {});
 
 // A short tick label: integers plainly, others with 1-3 significant digits.
 std::string tick_label(double v);

@@ -24,8 +24,7 @@ void draw_marks(cv::Mat& img, double zoom, cv::Point2d shift, const PredictReque
       const Eigen::Vector3d c = t.topLeftCorner<3, 3>() * s + t.topRightCorner<3, 1>();
       if (c.z() <= 0) continue;
       const Eigen::Vector2d uv = project(cam, c);
-      cv::circle(dots, at(uv.x(), uv.y()), 1,
-                 cv::Scalar(255, 200, 0), cv::FILLED, cv::LINE_AA);
+      cv::circle(dots, at(uv.x(), uv.y()), 1, cv::Scalar(255, 200, 0), cv::FILLED, cv::LINE_AA);
     }
     cv::addWeighted(dots, 0.35, img, 0.65, 0, img);
   }
@@ -65,7 +64,8 @@ cv::Mat draw_prediction(const PredictRequest& req, const Prediction& p, const Ca
   const cv::Rect2d& r = p.crop_in_image;
   const double zoom = std::floor(std::min(0.45 * img.cols / (1.4 * r.width), 0.6 * img.rows / (1.4 * r.height)));
   const cv::Rect src = cv::Rect(cv::Point(int(r.x - 0.2 * r.width), int(r.y - 0.2 * r.height)),
-                                cv::Size(int(1.4 * r.width), int(1.4 * r.height))) & cv::Rect(0, 0, img.cols, img.rows);
+                                cv::Size(int(1.4 * r.width), int(1.4 * r.height))) &
+                       cv::Rect(0, 0, img.cols, img.rows);
   if (zoom < 2 || src.area() == 0) return img;
   cv::Mat inset;
   cv::resize(req.left(src), inset, cv::Size(), zoom, zoom, cv::INTER_CUBIC);
@@ -75,8 +75,10 @@ cv::Mat draw_prediction(const PredictRequest& req, const Prediction& p, const Ca
   inset.copyTo(img(cv::Rect(2, 2, inset.cols, inset.rows)));
   char text[64];
   std::snprintf(text, sizeof text, "crop area x%d", int(zoom));
-  cv::putText(img, text, cv::Point(8, inset.rows - 8), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
-  cv::putText(img, text, cv::Point(8, inset.rows - 8), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  cv::putText(img, text, cv::Point(8, inset.rows - 8), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0), 3,
+              cv::LINE_AA);
+  cv::putText(img, text, cv::Point(8, inset.rows - 8), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(255, 255, 255), 1,
+              cv::LINE_AA);
   return img;
 }
 

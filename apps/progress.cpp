@@ -8,9 +8,12 @@ namespace kp::app {
 
 std::string format_duration(double s) {
   char b[32];
-  if (s < 60) std::snprintf(b, sizeof b, "%.0fs", s);
-  else if (s < 3600) std::snprintf(b, sizeof b, "%dm%02ds", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
-  else std::snprintf(b, sizeof b, "%dh%02dm", static_cast<int>(s) / 3600, static_cast<int>(s) % 3600 / 60);
+  if (s < 60)
+    std::snprintf(b, sizeof b, "%.0fs", s);
+  else if (s < 3600)
+    std::snprintf(b, sizeof b, "%dm%02ds", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
+  else
+    std::snprintf(b, sizeof b, "%dh%02dm", static_cast<int>(s) / 3600, static_cast<int>(s) % 3600 / 60);
   return b;
 }
 
@@ -24,8 +27,11 @@ bool forced_tty() {
 }  // namespace
 
 Progress::Progress(std::string label, bool quiet)
-    : label_(std::move(label)), quiet_(quiet), tty_(isatty(fileno(stderr)) != 0 || forced_tty()),
-      start_(std::chrono::steady_clock::now()), last_print_(start_) {}
+    : label_(std::move(label)),
+      quiet_(quiet),
+      tty_(isatty(fileno(stderr)) != 0 || forced_tty()),
+      start_(std::chrono::steady_clock::now()),
+      last_print_(start_) {}
 
 Progress::~Progress() {
   if (drawn_ && tty_) std::fputc('\n', stderr);
@@ -38,8 +44,10 @@ void Progress::update(std::int64_t done, std::int64_t total, const std::string& 
   const double frac = total > 0 ? static_cast<double>(done) / static_cast<double>(total) : 0;
   if (eta_s < 0) eta_s = frac > 0 ? elapsed * (1 - frac) / frac : 0;
   char head[96];
-  std::snprintf(head, sizeof head, "%s %lld/%lld", label_.c_str(), static_cast<long long>(done), static_cast<long long>(total));
-  const std::string tail = detail + (done < total ? ", ETA " + format_duration(eta_s) : ", " + format_duration(elapsed));
+  std::snprintf(head, sizeof head, "%s %lld/%lld", label_.c_str(), static_cast<long long>(done),
+                static_cast<long long>(total));
+  const std::string tail =
+      detail + (done < total ? ", ETA " + format_duration(eta_s) : ", " + format_duration(elapsed));
   if (tty_) {
     if (std::chrono::duration<double>(now - last_print_).count() < 0.1 && done < total) return;
     constexpr int kWidth = 24;
@@ -64,8 +72,8 @@ void Progress::finish(const std::string& detail) {
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   if (tty_ && drawn_) std::fputc('\n', stderr);
   drawn_ = false;
-  std::fprintf(stderr, "%s done in %s%s%s\n", label_.c_str(), format_duration(elapsed).c_str(), detail.empty() ? "" : ": ",
-               detail.c_str());
+  std::fprintf(stderr, "%s done in %s%s%s\n", label_.c_str(), format_duration(elapsed).c_str(),
+               detail.empty() ? "" : ": ", detail.c_str());
 }
 
 void Progress::note(const std::string& text) {

@@ -18,9 +18,7 @@ CLI::App* add_engine_commands(CLI::App& app, GlobalOptions& global) {
 int run_app(CLI::App& app, int argc, char** argv) {
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  } catch (const kp::Error& e) {
+  } catch (const CLI::ParseError& e) { return app.exit(e); } catch (const kp::Error& e) {
     std::fprintf(stderr, "%s: error: %s\n", app.get_name().c_str(), e.what());
     return 1;
   } catch (const std::exception& e) {

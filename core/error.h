@@ -23,8 +23,8 @@ std::string concat(const Args&... args) {
 }  // namespace detail
 
 // KP_REQUIRE(cond, parts...): throws kp::Error with the streamed parts when cond is false.
-#define KP_REQUIRE(cond, ...)                                   \
-  do {                                                          \
+#define KP_REQUIRE(cond, ...)                                          \
+  do {                                                                 \
     if (!(cond)) throw ::kp::Error(::kp::detail::concat(__VA_ARGS__)); \
   } while (0)
 

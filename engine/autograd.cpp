@@ -37,8 +37,9 @@ void Tape::backward(const Var& loss) {
   KP_REQUIRE(loss->value.numel() == 1, "backward: the loss must have one element, got shape ",
              loss->value.shape().str(), "; reduce it with sum() or mean first");
   KP_REQUIRE(loss->requires_grad, "backward: the loss does not depend on any tensor that requires a gradient");
-  KP_REQUIRE(!nodes_.empty(), "backward: the tape has no recorded nodes; backward() consumes the tape, so run the "
-                              "forward again before a second backward");
+  KP_REQUIRE(!nodes_.empty(),
+             "backward: the tape has no recorded nodes; backward() consumes the tape, so run the "
+             "forward again before a second backward");
   // Gradients of this pass start empty.
   for (auto& n : nodes_) {
     n.output->has_grad = false;

@@ -90,7 +90,8 @@ Context::Context(const ContextOptions& options) {
     // Pipeline cache, persisted per device so a GPU driver's shader compiles happen once.
     std::vector<char> blob;
     if (auto dir = cache_dir(); !dir.empty()) {
-      pipeline_cache_path_ = detail::concat(dir, "/pipelines-", std::hex, info_.vendor_id, "-", info_.device_id, ".bin");
+      pipeline_cache_path_ =
+          detail::concat(dir, "/pipelines-", std::hex, info_.vendor_id, "-", info_.device_id, ".bin");
       std::ifstream in(pipeline_cache_path_, std::ios::binary);
       if (in) blob.assign(std::istreambuf_iterator<char>(in), {});
     }
@@ -120,8 +121,10 @@ Context::Context(const ContextOptions& options) {
     const auto host_flags = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
     const bool dev_host = (mem.memoryTypes[dev_type].propertyFlags & host_flags) == host_flags;
     const VkDeviceSize max_alloc = info_.max_allocation_bytes ? info_.max_allocation_bytes : (1ull << 30);
-    device_pool_ = std::make_shared<MemoryPool>("device", device_, dev_type, dev_host, kBlockBytes, max_alloc, kAlignment);
-    staging_pool_ = std::make_shared<MemoryPool>("staging", device_, stage_type, true, kBlockBytes, max_alloc, kAlignment);
+    device_pool_ =
+        std::make_shared<MemoryPool>("device", device_, dev_type, dev_host, kBlockBytes, max_alloc, kAlignment);
+    staging_pool_ =
+        std::make_shared<MemoryPool>("staging", device_, stage_type, true, kBlockBytes, max_alloc, kAlignment);
 
     kernels_ = std::make_unique<KernelCache>(device_, pipeline_cache_);
     const std::string dir = cache_dir();

@@ -47,8 +47,8 @@ VkInstance create_instance() {
   VkInstance instance = VK_NULL_HANDLE;
   VkResult r = vkCreateInstance(&ici, nullptr, &instance);
   if (r == VK_ERROR_INCOMPATIBLE_DRIVER)
-    throw Error(detail::concat("no Vulkan device: the Vulkan loader found no driver (", vk_result_name(r),
-                               "). ", kNoDriverFix));
+    throw Error(detail::concat("no Vulkan device: the Vulkan loader found no driver (", vk_result_name(r), "). ",
+                               kNoDriverFix));
   vk_check(r, "vkCreateInstance");
   return instance;
 }
@@ -57,7 +57,8 @@ std::vector<VkPhysicalDevice> physical_devices(VkInstance instance) {
   std::uint32_t n = 0;
   VkResult r = vkEnumeratePhysicalDevices(instance, &n, nullptr);
   if (r != VK_SUCCESS && r != VK_INCOMPLETE) vk_check(r, "vkEnumeratePhysicalDevices");
-  if (n == 0) throw Error(detail::concat("no Vulkan device: the Vulkan loader lists no physical device. ", kNoDriverFix));
+  if (n == 0)
+    throw Error(detail::concat("no Vulkan device: the Vulkan loader lists no physical device. ", kNoDriverFix));
   std::vector<VkPhysicalDevice> pds(n);
   vkEnumeratePhysicalDevices(instance, &n, pds.data());
   return pds;
@@ -79,11 +80,21 @@ DeviceInfo describe_device(VkPhysicalDevice pd, std::uint32_t index) {
 
   d.name = p.deviceName;
   switch (p.deviceType) {
-    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: d.type = "discrete GPU"; break;
-    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: d.type = "integrated GPU"; break;
-    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: d.type = "virtual GPU"; break;
-    case VK_PHYSICAL_DEVICE_TYPE_CPU: d.type = "CPU"; break;
-    default: d.type = "other"; break;
+    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU:
+      d.type = "discrete GPU";
+      break;
+    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU:
+      d.type = "integrated GPU";
+      break;
+    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU:
+      d.type = "virtual GPU";
+      break;
+    case VK_PHYSICAL_DEVICE_TYPE_CPU:
+      d.type = "CPU";
+      break;
+    default:
+      d.type = "other";
+      break;
   }
   d.discrete = p.deviceType == VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU;
   d.api_version = version_string(p.apiVersion);
@@ -129,7 +140,8 @@ DeviceInfo describe_device(VkPhysicalDevice pd, std::uint32_t index) {
   if (p.apiVersion >= VK_API_VERSION_1_2) vkGetPhysicalDeviceFeatures2(pd, &f2);
   d.float16 = f12.shaderFloat16 && s16.storageBuffer16BitAccess;
   d.int64 = f2.features.shaderInt64 == VK_TRUE;
-  d.cooperative_matrix = has_extension(pd, "VK_KHR_cooperative_matrix") || has_extension(pd, "VK_NV_cooperative_matrix");
+  d.cooperative_matrix =
+      has_extension(pd, "VK_KHR_cooperative_matrix") || has_extension(pd, "VK_NV_cooperative_matrix");
 
   if (p.apiVersion < VK_API_VERSION_1_2) {
     d.unsupported_reason = "needs Vulkan 1.2, device offers " + d.api_version;
@@ -170,7 +182,9 @@ const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const st
   }
   auto seen = [&] {
     std::string s;
-    for (auto& d : devices) s += detail::concat("\n  ", d.index, ": ", d.name, d.supported ? "" : " (unsupported: " + d.unsupported_reason + ")");
+    for (auto& d : devices)
+      s += detail::concat("\n  ", d.index, ": ", d.name,
+                          d.supported ? "" : " (unsupported: " + d.unsupported_reason + ")");
     return s;
   };
   if (!selector.empty()) {
@@ -187,8 +201,8 @@ const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const st
         }
     }
     KP_REQUIRE(match, source, "=", selector, " matches no Vulkan device; give an index or part of a name of:", seen());
-    KP_REQUIRE(match->supported, source, "=", selector, " picks '", match->name, "', which this engine cannot use: ",
-               match->unsupported_reason);
+    KP_REQUIRE(match->supported, source, "=", selector, " picks '", match->name,
+               "', which this engine cannot use: ", match->unsupported_reason);
     return *match;
   }
   for (auto& d : devices)

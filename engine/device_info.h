@@ -24,7 +24,7 @@ struct DeviceInfo {
   std::uint32_t max_workgroup_count[3] = {0, 0, 0};
   std::uint32_t max_shared_memory = 0;
   std::uint32_t subgroup_size = 0;
-  bool subgroup_shuffle = false;  // compute shaders may use subgroupShuffle
+  bool subgroup_shuffle = false;    // compute shaders may use subgroupShuffle
   bool timestamps = false;          // compute queue supports timestamp queries
   double timestamp_period_ns = 0;   // ns per timestamp tick
   bool float16 = false;             // shaderFloat16 + storageBuffer16BitAccess

@@ -47,15 +47,15 @@ Var conv2d(Tape& tape, const Var& x, const Var& w, const Var& bias, int dilation
 }
 
 ops::BatchNormArgs batch_norm_args(const Var& gamma, const Var& beta, const BatchNormState& state) {
-  return {gamma ? gamma->value : Tensor(), beta->value, state.running_mean, state.running_var, state.momentum,
-          state.eps};
+  return {
+      gamma ? gamma->value : Tensor(), beta->value, state.running_mean, state.running_var, state.momentum, state.eps};
 }
 
 Var batch_norm(Tape& tape, const Var& x, const Var& gamma, const Var& beta, BatchNormState& state, bool training) {
   const ops::BatchNormArgs args = batch_norm_args(gamma, beta, state);
   Var y = make_var(Tensor::empty(x->value.ctx(), x->value.shape()));
-  ops::BatchNormSaved saved = training ? ops::batch_norm_train(x->value, args, y->value)
-                                       : ops::batch_norm_eval(x->value, args, y->value);
+  ops::BatchNormSaved saved =
+      training ? ops::batch_norm_train(x->value, args, y->value) : ops::batch_norm_eval(x->value, args, y->value);
   if (needs_grad(tape, {&x, &gamma, &beta})) {
     std::vector<Var> inputs{x, beta};
     if (gamma) inputs.push_back(gamma);
@@ -85,9 +85,8 @@ Var batch_norm_leaky_relu_inplace(Tape& tape, const Var& x, const Var& gamma, co
 Var leaky_relu(Tape& tape, const Var& x, float slope) {
   Var y = make_var(ops::leaky_relu(x->value, slope));
   if (needs_grad(tape, {&x}))
-    tape.record("leaky_relu", {x}, y, [x, y, slope] {
-      ops::leaky_relu_backward(x->value, y->grad, slope, Tape::grad_of(x));
-    });
+    tape.record("leaky_relu", {x}, y,
+                [x, y, slope] { ops::leaky_relu_backward(x->value, y->grad, slope, Tape::grad_of(x)); });
   return y;
 }
 
@@ -114,9 +113,8 @@ Var concat_channels(Tape& tape, const std::vector<Var>& parts) {
 Var spatial_softmax(Tape& tape, const Var& x) {
   Var y = make_var(ops::spatial_softmax(x->value));
   if (needs_grad(tape, {&x}))
-    tape.record("spatial_softmax", {x}, y, [x, y] {
-      ops::spatial_softmax_backward(y->value, y->grad, Tape::grad_of(x));
-    });
+    tape.record("spatial_softmax", {x}, y,
+                [x, y] { ops::spatial_softmax_backward(y->value, y->grad, Tape::grad_of(x)); });
   return y;
 }
 
@@ -147,9 +145,8 @@ Var spatial_mean(Tape& tape, const Var& x) {
 Var project_points(Tape& tape, const Tensor& m, const Var& x) {
   Var y = make_var(ops::project_points(m, x->value));
   if (needs_grad(tape, {&x}))
-    tape.record("project_points", {x}, y, [m, x, y] {
-      ops::project_points_backward(m, x->value, y->grad, Tape::grad_of(x));
-    });
+    tape.record("project_points", {x}, y,
+                [m, x, y] { ops::project_points_backward(m, x->value, y->grad, Tape::grad_of(x)); });
   return y;
 }
 
@@ -162,7 +159,8 @@ Var row_min(Tape& tape, const Var& x) {
 }
 
 Var row_sum(Tape& tape, const Var& x, std::int64_t len) {
-  KP_REQUIRE(len > 0 && x->value.numel() % len == 0, "row_sum: ", x->value.numel(), " elements do not split into rows of ", len);
+  KP_REQUIRE(len > 0 && x->value.numel() % len == 0, "row_sum: ", x->value.numel(),
+             " elements do not split into rows of ", len);
   Var y = make_var(Tensor::empty(x->value.ctx(), {x->value.numel() / len}));
   ops::reduce_rows(ops::RowReduce::sum, x->value, {}, {}, len, 1, 1.0f, {y->value});
   if (needs_grad(tape, {&x}))

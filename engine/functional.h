@@ -33,7 +33,7 @@ Var batch_norm_leaky_relu_inplace(Tape& tape, const Var& x, const Var& gamma, co
 Var leaky_relu(Tape& tape, const Var& x, float slope);
 Var concat_channels(Tape& tape, const std::vector<Var>& parts);
 Var spatial_softmax(Tape& tape, const Var& x);
-Var expect_grid(Tape& tape, const Var& prob);              // [N, C, 2]
+Var expect_grid(Tape& tape, const Var& prob);               // [N, C, 2]
 Var expect_map(Tape& tape, const Var& prob, const Var& m);  // [N, C]
 Var spatial_mean(Tape& tape, const Var& x);                 // [N, C]
 

@@ -10,8 +10,10 @@ Conv2d::Conv2d(Context& ctx, std::string name, std::int64_t cin, std::int64_t co
                bool with_bias, std::mt19937& rng)
     : dilation(dilation_) {
   KP_REQUIRE(cin > 0 && cout > 0 && (kernel == 1 || kernel == 3) && dilation_ >= 1, "Conv2d '", name, "': cin ", cin,
-             ", cout ", cout, ", kernel ", kernel, ", dilation ", dilation_, " (need positive channels, kernel 1 or 3)");
-  const double fan_in = static_cast<double>(cin) * kernel * kernel, fan_out = static_cast<double>(cout) * kernel * kernel;
+             ", cout ", cout, ", kernel ", kernel, ", dilation ", dilation_,
+             " (need positive channels, kernel 1 or 3)");
+  const double fan_in = static_cast<double>(cin) * kernel * kernel,
+               fan_out = static_cast<double>(cout) * kernel * kernel;
   const float limit = static_cast<float>(std::sqrt(6.0 / (fan_in + fan_out)));
   std::uniform_real_distribution<float> u(-limit, limit);
   std::vector<float> w(static_cast<std::size_t>(cout * cin * kernel * kernel));

@@ -7,14 +7,11 @@ namespace kp {
 
 namespace {
 VkDeviceSize align_up(VkDeviceSize v, VkDeviceSize a) { return (v + a - 1) / a * a; }
-std::string mib(std::uint64_t bytes) {
-  return detail::concat(static_cast<double>(bytes) / (1024.0 * 1024.0), " MiB");
-}
+std::string mib(std::uint64_t bytes) { return detail::concat(static_cast<double>(bytes) / (1024.0 * 1024.0), " MiB"); }
 }  // namespace
 
-MemoryPool::MemoryPool(std::string name, VkDevice device, std::uint32_t memory_type,
-                       bool host_visible, VkDeviceSize block_size, VkDeviceSize max_allocation,
-                       VkDeviceSize alignment)
+MemoryPool::MemoryPool(std::string name, VkDevice device, std::uint32_t memory_type, bool host_visible,
+                       VkDeviceSize block_size, VkDeviceSize max_allocation, VkDeviceSize alignment)
     : name_(std::move(name)),
       device_(device),
       memory_type_(memory_type),
@@ -39,8 +36,8 @@ MemoryPool::Block* MemoryPool::new_block(VkDeviceSize size, bool dedicated) {
 
   VkBufferCreateInfo bci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   bci.size = size;
-  bci.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
-              VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT;
+  bci.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
+              VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT;
   bci.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   vk_check(vkCreateBuffer(device_, &bci, nullptr, &block->buffer), "vkCreateBuffer");
 
@@ -55,17 +52,15 @@ MemoryPool::Block* MemoryPool::new_block(VkDeviceSize size, bool dedicated) {
   VkResult r = vkAllocateMemory(device_, &mai, nullptr, &block->memory);
   if (r != VK_SUCCESS) {
     vkDestroyBuffer(device_, block->buffer, nullptr);
-    throw Error(detail::concat("out of ", name_, " memory: could not allocate a block of ",
-                               mib(req.size), " (", vk_result_name(r), "); in use ",
-                               mib(stats_.in_use), " of ", mib(stats_.reserved),
+    throw Error(detail::concat("out of ", name_, " memory: could not allocate a block of ", mib(req.size), " (",
+                               vk_result_name(r), "); in use ", mib(stats_.in_use), " of ", mib(stats_.reserved),
                                " reserved. Use a smaller batch or model, or a device with more memory"));
   }
   vk_check(vkBindBufferMemory(device_, block->buffer, block->memory, 0), "vkBindBufferMemory");
   VkBufferDeviceAddressInfo ai{VK_STRUCTURE_TYPE_BUFFER_DEVICE_ADDRESS_INFO};
   ai.buffer = block->buffer;
   block->address = vkGetBufferDeviceAddress(device_, &ai);
-  if (host_visible_)
-    vk_check(vkMapMemory(device_, block->memory, 0, VK_WHOLE_SIZE, 0, &block->mapped), "vkMapMemory");
+  if (host_visible_) vk_check(vkMapMemory(device_, block->memory, 0, VK_WHOLE_SIZE, 0, &block->mapped), "vkMapMemory");
   block->free[0] = size;
   stats_.reserved += size;
   stats_.blocks++;

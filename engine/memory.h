@@ -41,8 +41,8 @@ class MemoryPool {
 
   // name: for messages ("device", "staging"). A block is block_size bytes; larger requests get a
   // block of their own. max_allocation: the device's maxMemoryAllocationSize.
-  MemoryPool(std::string name, VkDevice device, std::uint32_t memory_type, bool host_visible,
-             VkDeviceSize block_size, VkDeviceSize max_allocation, VkDeviceSize alignment);
+  MemoryPool(std::string name, VkDevice device, std::uint32_t memory_type, bool host_visible, VkDeviceSize block_size,
+             VkDeviceSize max_allocation, VkDeviceSize alignment);
   ~MemoryPool();
   MemoryPool(const MemoryPool&) = delete;
   MemoryPool& operator=(const MemoryPool&) = delete;

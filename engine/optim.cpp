@@ -43,10 +43,10 @@ Tensor prepare_gradient(const Parameter& p, float clip) {
 
 Adam::Adam(std::vector<Parameter> params, AdamOptions options) : params_(std::move(params)), opt_(options) {
   check_params("Adam", params_);
-  KP_REQUIRE(opt_.beta1 >= 0 && opt_.beta1 < 1 && opt_.beta2 >= 0 && opt_.beta2 < 1 && opt_.eps >= 0 &&
-                 opt_.clip_norm >= 0,
-             "Adam: beta1 ", opt_.beta1, ", beta2 ", opt_.beta2, " must be in [0, 1), eps ", opt_.eps,
-             " and clip_norm ", opt_.clip_norm, " non-negative");
+  KP_REQUIRE(
+      opt_.beta1 >= 0 && opt_.beta1 < 1 && opt_.beta2 >= 0 && opt_.beta2 < 1 && opt_.eps >= 0 && opt_.clip_norm >= 0,
+      "Adam: beta1 ", opt_.beta1, ", beta2 ", opt_.beta2, " must be in [0, 1), eps ", opt_.eps, " and clip_norm ",
+      opt_.clip_norm, " non-negative");
   for (auto& p : params_) {
     m_.push_back(Tensor::zeros(p.var->value.ctx(), p.var->value.shape()));
     v_.push_back(Tensor::zeros(p.var->value.ctx(), p.var->value.shape()));
@@ -56,14 +56,24 @@ Adam::Adam(std::vector<Parameter> params, AdamOptions options) : params_(std::mo
 void Adam::step(float lr) {
   ++steps_;
   const double t = static_cast<double>(steps_);
-  const float lr_t = static_cast<float>(lr * std::sqrt(1.0 - std::pow(opt_.beta2, t)) / (1.0 - std::pow(opt_.beta1, t)));
+  const float lr_t =
+      static_cast<float>(lr * std::sqrt(1.0 - std::pow(opt_.beta2, t)) / (1.0 - std::pow(opt_.beta1, t)));
   for (std::size_t i = 0; i < params_.size(); ++i) {
     const auto& p = params_[i];
     if (!p.var->has_grad) continue;
     Tensor norm_sq = prepare_gradient(p, opt_.clip_norm);
     const Tensor& w = p.var->value;
-    AdamPush push{ops::addr(w), ops::addr(p.var->grad), ops::addr(m_[i]), ops::addr(v_[i]), ops::addr(norm_sq),
-                  ops::u32("Adam", w.numel()), lr_t, opt_.beta1, opt_.beta2, opt_.eps, opt_.clip_norm};
+    AdamPush push{ops::addr(w),
+                  ops::addr(p.var->grad),
+                  ops::addr(m_[i]),
+                  ops::addr(v_[i]),
+                  ops::addr(norm_sq),
+                  ops::u32("Adam", w.numel()),
+                  lr_t,
+                  opt_.beta1,
+                  opt_.beta2,
+                  opt_.eps,
+                  opt_.clip_norm};
     ops::Accesses acc;
     acc.read(p.var->grad).read(norm_sq).read(w).write(w).read(m_[i]).write(m_[i]).read(v_[i]).write(v_[i]);
     ops::launch_1d(w.ctx(), "adam", {}, push, w.numel(), acc, "adam");
@@ -84,8 +94,9 @@ void Sgd::step(float lr) {
     if (!p.var->has_grad) continue;
     Tensor norm_sq = prepare_gradient(p, opt_.clip_norm);
     const Tensor& w = p.var->value;
-    SgdPush push{ops::addr(w), ops::addr(p.var->grad), ops::addr(buf_[i]), ops::addr(norm_sq),
-                 ops::u32("Sgd", w.numel()), lr, opt_.momentum, opt_.clip_norm};
+    SgdPush push{
+        ops::addr(w), ops::addr(p.var->grad), ops::addr(buf_[i]), ops::addr(norm_sq), ops::u32("Sgd", w.numel()),
+        lr,           opt_.momentum,          opt_.clip_norm};
     ops::Accesses acc;
     acc.read(p.var->grad).read(norm_sq).read(w).write(w).read(buf_[i]).write(buf_[i]);
     ops::launch_1d(w.ctx(), "sgd", {}, push, w.numel(), acc, "sgd");

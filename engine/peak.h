@@ -7,8 +7,8 @@
 namespace kp {
 
 struct PeakResult {
-  double gflops = 0;  // best of the repetitions
-  double ms = 0;      // device time of the best repetition
+  double gflops = 0;          // best of the repetitions
+  double ms = 0;              // device time of the best repetition
   bool device_timed = false;  // timestamps (true) or host wall time (false)
 };
 

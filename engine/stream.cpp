@@ -96,8 +96,7 @@ void Stream::after_command(std::string_view label) {
 }
 
 void Stream::dispatch(const Kernel& kernel, const void* push, std::uint32_t push_bytes,
-                      std::array<std::uint32_t, 3> groups, std::span<const Access> accesses,
-                      std::string_view label) {
+                      std::array<std::uint32_t, 3> groups, std::span<const Access> accesses, std::string_view label) {
   KP_REQUIRE(push_bytes <= kPushConstantBytes && push_bytes % 4 == 0, label, ": push constants of ", push_bytes,
              " bytes (at most ", kPushConstantBytes, ", a multiple of 4)");
   for (int i = 0; i < 3; ++i)

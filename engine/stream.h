@@ -42,9 +42,8 @@ class Stream {
   Stream(const Stream&) = delete;
   Stream& operator=(const Stream&) = delete;
 
-  void dispatch(const Kernel& kernel, const void* push, std::uint32_t push_bytes,
-                std::array<std::uint32_t, 3> groups, std::span<const Access> accesses,
-                std::string_view label);
+  void dispatch(const Kernel& kernel, const void* push, std::uint32_t push_bytes, std::array<std::uint32_t, 3> groups,
+                std::span<const Access> accesses, std::string_view label);
   void copy(const std::shared_ptr<Storage>& src, VkDeviceSize src_offset, const std::shared_ptr<Storage>& dst,
             VkDeviceSize dst_offset, VkDeviceSize bytes);
   // Fills bytes (a multiple of 4) with the 32-bit pattern.

@@ -3,14 +3,15 @@
 #include <bit>
 #include <limits>
 
-#include "engine/context.h"
 #include "core/error.h"
+#include "engine/context.h"
 
 namespace kp {
 
 const char* dtype_name(DType t) { return t == DType::f32 ? "float32" : "int32"; }
 
-Shape::Shape(std::initializer_list<std::int64_t> dims) : Shape(std::span<const std::int64_t>(dims.begin(), dims.size())) {}
+Shape::Shape(std::initializer_list<std::int64_t> dims)
+    : Shape(std::span<const std::int64_t>(dims.begin(), dims.size())) {}
 
 Shape::Shape(std::span<const std::int64_t> dims) {
   KP_REQUIRE(dims.size() <= kMaxRank, "tensor rank ", dims.size(), " is above the engine's maximum of ", kMaxRank);

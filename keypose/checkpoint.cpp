@@ -3,9 +3,9 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_yaml.h"
-#include "core/atomic_file.h"
 #include "keypose/safetensors.h"
 
 namespace kp {
@@ -17,9 +17,15 @@ namespace {
 constexpr int kFormatVersion = 1;
 
 nlohmann::json spec_json(const ModelSpec& s) {
-  return {{"num_kp", s.num_kp},         {"channels", s.channels},       {"dilations", s.dilations},
-          {"regression", s.regression}, {"fusion", fusion_name(s.fusion)}, {"bn_momentum", s.bn_momentum},
-          {"bn_eps", s.bn_eps},         {"bn_scale", s.bn_scale},       {"crop", {s.crop_width, s.crop_height, s.crop_offset}},
+  return {{"num_kp", s.num_kp},
+          {"channels", s.channels},
+          {"dilations", s.dilations},
+          {"regression", s.regression},
+          {"fusion", fusion_name(s.fusion)},
+          {"bn_momentum", s.bn_momentum},
+          {"bn_eps", s.bn_eps},
+          {"bn_scale", s.bn_scale},
+          {"crop", {s.crop_width, s.crop_height, s.crop_offset}},
           {"head_channels", s.head_channels}};
 }
 
@@ -84,9 +90,10 @@ void save_checkpoint(const fs::path& dir, const KeyPoseModel& model, const Adam*
                    {"version", kFormatVersion},
                    {"step", info.step},
                    {"spec", spec_json(info.spec)},
-                   {"model_camera", {{"width", info.config.model_camera.width},
-                                     {"height", info.config.model_camera.height},
-                                     {"fx", info.config.model_camera.fx}}},
+                   {"model_camera",
+                    {{"width", info.config.model_camera.width},
+                     {"height", info.config.model_camera.height},
+                     {"fx", info.config.model_camera.fx}}},
                    {"config_yaml", to_yaml(info.config)},
                    {"weights", "model.safetensors"}};
   write_atomically(dir / "model.json", [&](std::ostream& out) { out << j.dump(2) << "\n"; });
@@ -94,7 +101,8 @@ void save_checkpoint(const fs::path& dir, const KeyPoseModel& model, const Adam*
 
 Checkpoint read_checkpoint_info(const fs::path& dir) {
   const fs::path file = dir / "model.json";
-  KP_REQUIRE(fs::exists(file), file.string(), ": missing; is ", dir.string(), " a model folder written by keypose train?");
+  KP_REQUIRE(fs::exists(file), file.string(), ": missing; is ", dir.string(),
+             " a model folder written by keypose train?");
   const nlohmann::json j = read_json_file(file, "the checkpoint's model.json");
   try {
     KP_REQUIRE(j.at("format") == "keypose-checkpoint", file.string(), ": not a keypose checkpoint");

@@ -58,8 +58,8 @@ MetricSummary summarize(const std::vector<KeypointResult>& r) {
 void score_batch(const tod::HostBatch& b, const std::vector<float>& pred, const ModelSpec& spec,
                  const std::vector<std::vector<int>>& perms, std::vector<KeypointResult>& out) {
   const int k = b.num_kp, w = spec.crop_width, h = spec.crop_height;
-  KP_REQUIRE(pred.size() == static_cast<std::size_t>(b.size * k * 3), "score: ", pred.size(), " predictions for ", b.size,
-             " samples of ", k, " keypoints");
+  KP_REQUIRE(pred.size() == static_cast<std::size_t>(b.size * k * 3), "score: ", pred.size(), " predictions for ",
+             b.size, " samples of ", k, " keypoints");
   for (int s = 0; s < b.size; ++s) {
     const auto us = static_cast<std::size_t>(s);
     const int sample = out.empty() ? 0 : out.back().sample + 1;
@@ -194,8 +194,12 @@ EvalReport evaluate_mean_baseline(const tod::Dataset& train, const tod::Dataset&
 
 nlohmann::json report_json(const EvalReport& r) {
   auto summary = [](const MetricSummary& m) {
-    return nlohmann::json{{"samples", m.samples},         {"keypoints", m.keypoints},     {"mae_mm", m.mae_mm},
-                          {"under_2cm", m.under_2cm},     {"auc_10cm", m.auc_10cm},     {"uv_mae_px", m.uv_px},
+    return nlohmann::json{{"samples", m.samples},
+                          {"keypoints", m.keypoints},
+                          {"mae_mm", m.mae_mm},
+                          {"under_2cm", m.under_2cm},
+                          {"auc_10cm", m.auc_10cm},
+                          {"uv_mae_px", m.uv_px},
                           {"disparity_mae_px", m.disparity_px}};
   };
   nlohmann::json j{{"overall", summary(r.overall)}, {"ms_per_sample", r.ms_per_sample}, {"dropped", r.dropped}};

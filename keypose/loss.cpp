@@ -151,7 +151,8 @@ Loss keypose_loss(Tape& tape, const KeyPoseModel::Output& out, const LossTargets
   if (out.prob) {
     std::vector<Var> per_perm;
     for (const auto& map : t.locality)
-      per_perm.push_back(fn::reshape(tape, fn::row_sum(tape, fn::expect_map(tape, out.prob, make_var(map)), k), {n, 1, 1, 1}));
+      per_perm.push_back(
+          fn::reshape(tape, fn::row_sum(tape, fn::expect_map(tape, out.prob, make_var(map)), k), {n, 1, 1, 1}));
     l.prob = fn::reshape(tape, p == 1 ? per_perm[0] : fn::concat_channels(tape, per_perm), {n * p});
     l.per_sample = fn::add(tape, l.per_sample, fn::scale(tape, l.prob, w.prob));
   }

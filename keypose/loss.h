@@ -28,18 +28,18 @@ inline constexpr double kLocalitySigma = 20.0;
 
 struct LossTargets {
   std::int64_t n = 0, perms = 1;
-  Tensor uvd, uvd_weight;       // [n*P, K*3] normalised targets per permutation, visibility weights
-  Tensor proj_maps;             // [n, 5, 4, 4]: normalised crop uvd -> scaled view (u, v) (homogeneous)
-  Tensor proj_uv, proj_weight;  // [n*P, 5*K*2]
-  std::vector<Tensor> locality; // per permutation [n, K, H, W] (integral head only)
+  Tensor uvd, uvd_weight;        // [n*P, K*3] normalised targets per permutation, visibility weights
+  Tensor proj_maps;              // [n, 5, 4, 4]: normalised crop uvd -> scaled view (u, v) (homogeneous)
+  Tensor proj_uv, proj_weight;   // [n*P, 5*K*2]
+  std::vector<Tensor> locality;  // per permutation [n, K, H, W] (integral head only)
 };
 LossTargets loss_targets(Context& ctx, const tod::HostBatch& batch, const ModelSpec& spec,
                          const std::vector<std::vector<int>>& perms, double disparity_weight = 1.0);
 
 struct Loss {
-  Var total;                    // [1]: mean over samples of the per-sample minimum
-  Var kp, proj, prob;           // [n*P] unweighted terms (prob null without an integral head)
-  Var per_sample;               // [n*P] weighted sums
+  Var total;           // [1]: mean over samples of the per-sample minimum
+  Var kp, proj, prob;  // [n*P] unweighted terms (prob null without an integral head)
+  Var per_sample;      // [n*P] weighted sums
 };
 Loss keypose_loss(Tape& tape, const KeyPoseModel::Output& out, const LossTargets& t, const LossWeights& w);
 

@@ -109,9 +109,10 @@ KeyPoseModel::HeadOut KeyPoseModel::head(Tape& tape, const Var& f, bool training
 
 KeyPoseModel::Output KeyPoseModel::forward(Tape& tape, const Var& images, bool training) {
   const Tensor& im = images->value;
-  KP_REQUIRE(im.shape().rank() == 4 && im.dim(1) == 6 && im.dim(2) == spec_.crop_height && im.dim(3) == spec_.crop_width,
-             "model: input of shape ", im.shape().str(), "; this model takes [n, 6, ", spec_.crop_height, ", ",
-             spec_.crop_width, "] (left and right crops)");
+  KP_REQUIRE(
+      im.shape().rank() == 4 && im.dim(1) == 6 && im.dim(2) == spec_.crop_height && im.dim(3) == spec_.crop_width,
+      "model: input of shape ", im.shape().str(), "; this model takes [n, 6, ", spec_.crop_height, ", ",
+      spec_.crop_width, "] (left and right crops)");
   const std::int64_t n = im.dim(0), k = spec_.num_kp;
   Output out;
   if (spec_.fusion == Fusion::late) {
@@ -182,7 +183,8 @@ int KeyPoseModel::tune(Context& ctx, std::int64_t n, bool training) const {
   for (const auto* group : {&trunk_, &head_})
     for (const auto& l : *group) {
       const Shape ws = l.conv.weight->value.shape();
-      tuned += static_cast<int>(ops::tune_conv2d(ctx, {n, ws[1], h, w}, ws, l.conv.dilation, l.bn.has_value(), training).size());
+      tuned += static_cast<int>(
+          ops::tune_conv2d(ctx, {n, ws[1], h, w}, ws, l.conv.dilation, l.bn.has_value(), training).size());
     }
   return tuned;
 }

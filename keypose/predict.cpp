@@ -20,8 +20,8 @@ Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc
   KP_REQUIRE(!req.left.empty() && !req.right.empty(), "predict: missing left or right image");
   KP_REQUIRE(req.left.size() == req.right.size(), "predict: the left image is ", req.left.cols, "x", req.left.rows,
              ", the right ", req.right.cols, "x", req.right.rows);
-  KP_REQUIRE(req.left.cols == cam.resx && req.left.rows == cam.resy, "predict: the camera file describes ", cam.resx, "x",
-             cam.resy, " images but the images are ", req.left.cols, "x", req.left.rows,
+  KP_REQUIRE(req.left.cols == cam.resx && req.left.rows == cam.resy, "predict: the camera file describes ", cam.resx,
+             "x", cam.resy, " images but the images are ", req.left.cols, "x", req.left.rows,
              "; give the data_params.pbtxt of the camera that took them");
   const ModelSpec& spec = model.spec();
   const tod::ResizePlan plan = tod::plan_resize(cam, mc);
@@ -43,7 +43,8 @@ Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc
   ctx.flush();
   const bool was = ctx.stream().profiling();
   ctx.stream().set_profiling(true);
-  const auto out = model.forward(tape, make_var(Tensor::from(ctx, {1, 6, spec.crop_height, spec.crop_width}, planes)), false);
+  const auto out =
+      model.forward(tape, make_var(Tensor::from(ctx, {1, 6, spec.crop_height, spec.crop_width}, planes)), false);
   const std::vector<float> uvd = out.uvd->value.download();
   p.device_ms = ctx.stream().last_device_ms();
   ctx.stream().set_profiling(was);

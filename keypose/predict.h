@@ -4,8 +4,8 @@
 // object's 6D pose from its CAD keypoints.
 #pragma once
 
-#include <optional>
 #include <opencv2/core.hpp>
+#include <optional>
 
 #include "keypose/data/cad.h"
 #include "keypose/data/crop.h"
@@ -14,8 +14,8 @@
 namespace kp {
 
 struct PredictRequest {
-  cv::Mat left, right;          // original images (BGR)
-  tod::CameraModel camera;      // their camera (data_params.pbtxt)
+  cv::Mat left, right;           // original images (BGR)
+  tod::CameraModel camera;       // their camera (data_params.pbtxt)
   Eigen::Vector2d center{0, 0};  // object centre in the left image, original pixels
 };
 
@@ -27,9 +27,9 @@ struct KeypointPrediction {
 
 struct Prediction {
   std::vector<KeypointPrediction> keypoints;
-  tod::CropWindow crop;       // in the model image
-  cv::Rect2d crop_in_image;   // the left crop in original pixels
-  double device_ms = 0;       // the forward pass on the device
+  tod::CropWindow crop;      // in the model image
+  cv::Rect2d crop_in_image;  // the left crop in original pixels
+  double device_ms = 0;      // the forward pass on the device
   std::optional<Pose> pose;
 };
 

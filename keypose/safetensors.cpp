@@ -6,8 +6,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "core/error.h"
 #include "core/atomic_file.h"
+#include "core/error.h"
 
 namespace kp {
 
@@ -82,8 +82,8 @@ SafetensorsFile read_safetensors(const std::filesystem::path& path) {
         KP_REQUIRE(d >= 0, where, ": tensor '", name, "' has a negative dimension");
         n *= static_cast<std::uint64_t>(d);
       }
-      KP_REQUIRE(off[1] - off[0] == n * 4, where, ": tensor '", name, "' holds ", off[1] - off[0], " bytes, its shape needs ",
-                 n * 4);
+      KP_REQUIRE(off[1] - off[0] == n * 4, where, ": tensor '", name, "' holds ", off[1] - off[0],
+                 " bytes, its shape needs ", n * 4);
       a.data.resize(n);
       in.seekg(static_cast<std::streamoff>(8 + len + off[0]));
       in.read(reinterpret_cast<char*>(a.data.data()), static_cast<std::streamsize>(n * 4));

@@ -4,10 +4,10 @@
 #include <cmath>
 #include <fstream>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "keypose/batch_tensors.h"
 #include "keypose/checkpoint.h"
-#include "core/atomic_file.h"
 #include "keypose/data/targets.h"
 #include "keypose/loss.h"
 
@@ -134,7 +134,8 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   std::int64_t window_steps = 0;
   double rate = 0;
   auto save = [&](std::int64_t step) { save_checkpoint(o.out, model, &adam, {step, config, spec}); };
-  if (const auto best = o.resume ? read_best(o.out) : std::nullopt) std::tie(result.best_step, result.best_mae_mm) = *best;
+  if (const auto best = o.resume ? read_best(o.out) : std::nullopt)
+    std::tie(result.best_step, result.best_mae_mm) = *best;
   if (!o.resume) {  // a fresh run's log and best checkpoint are its own, not an earlier run's
     fs::remove_all(o.out / "best");
     fs::remove(o.out / "train_log.jsonl");
@@ -153,9 +154,12 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
       result.best_mae_mm = r.overall.mae_mm;
       // Weights only (no optimizer state): the best model is for evaluating, not for resuming.
       save_checkpoint(o.out / "best", model, nullptr, {step, config, spec});
-      const std::string text =
-          nlohmann::json{{"step", step}, {"mae_mm", r.overall.mae_mm}, {"uv_px", r.overall.uv_px},
-                         {"disparity_px", r.overall.disparity_px}}.dump(2) + "\n";
+      const std::string text = nlohmann::json{{"step", step},
+                                              {"mae_mm", r.overall.mae_mm},
+                                              {"uv_px", r.overall.uv_px},
+                                              {"disparity_px", r.overall.disparity_px}}
+                                   .dump(2) +
+                               "\n";
       write_atomically(o.out / "best" / "best.json", [&](std::ostream& f) { f << text; });
     }
     result.validation = std::move(r);
@@ -180,8 +184,8 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     const double lr = learning_rate_at(config, step);
     adam.step(static_cast<float>(lr));
     const float value = loss.total->value.download()[0];  // the step's one submit
-    KP_REQUIRE(std::isfinite(value), "training diverged at step ", step, ": the loss is ", value, " (learning rate ", lr,
-               "); lower the learning rate or check the data");
+    KP_REQUIRE(std::isfinite(value), "training diverged at step ", step, ": the loss is ", value, " (learning rate ",
+               lr, "); lower the learning rate or check the data");
     result.final_loss = value;
     result.steps = step + 1;
 
@@ -204,7 +208,12 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     p.eta_s = rate > 0 ? static_cast<double>((total - step - 1) * config.batch_size) / rate : 0;
     if (cb.step) cb.step(p);
     if ((step + 1) % 50 == 0 || step + 1 == total)
-      log_line(o.out, {{"step", p.step}, {"loss", p.loss}, {"kp", p.kp}, {"proj", p.proj}, {"prob", p.prob}, {"lr", lr},
+      log_line(o.out, {{"step", p.step},
+                       {"loss", p.loss},
+                       {"kp", p.kp},
+                       {"proj", p.proj},
+                       {"prob", p.prob},
+                       {"lr", lr},
                        {"samples_per_s", rate}});
     const bool last = step + 1 == total;
     if ((step + 1) % val_every == 0 || last) validate(step + 1);

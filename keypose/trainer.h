@@ -25,13 +25,13 @@ struct TrainOptions {
   std::vector<std::filesystem::path> data, val;
   std::filesystem::path out;
   bool resume = false;
-  std::int64_t steps = -1;             // -1: the config's
-  std::int64_t val_every = 0;          // 0: a tenth of the steps
-  std::int64_t checkpoint_every = 0;   // 0: with every validation (and at the end)
+  std::int64_t steps = -1;            // -1: the config's
+  std::int64_t val_every = 0;         // 0: a tenth of the steps
+  std::int64_t checkpoint_every = 0;  // 0: with every validation (and at the end)
   std::uint64_t seed = 1;
-  int threads = 0;                     // loader threads; 0: one per core
-  EvalCrops val_crops;                 // default: the paper's centroid crops of every val frame
-  bool tune = true;                    // time kernel variants for this device first (cached)
+  int threads = 0;      // loader threads; 0: one per core
+  EvalCrops val_crops;  // default: the paper's centroid crops of every val frame
+  bool tune = true;     // time kernel variants for this device first (cached)
 };
 
 struct TrainProgress {

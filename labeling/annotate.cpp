@@ -24,7 +24,8 @@ void on_mouse(int event, int x, int y, int, void* data) {
   if (event != cv::EVENT_LBUTTONDOWN || s->current >= static_cast<int>(s->points.size())) return;
   // Window pixel -> image pixel through the zoom window.
   const double w = s->image.cols / s->zoom, h = s->image.rows / s->zoom;
-  const double x0 = std::clamp(s->centre.x - w / 2, 0.0, s->image.cols - w), y0 = std::clamp(s->centre.y - h / 2, 0.0, s->image.rows - h);
+  const double x0 = std::clamp(s->centre.x - w / 2, 0.0, s->image.cols - w),
+               y0 = std::clamp(s->centre.y - h / 2, 0.0, s->image.rows - h);
   const Eigen::Vector2d p(x0 + x / s->zoom, y0 + y / s->zoom);
   s->points[static_cast<std::size_t>(s->current++)] = p;
   s->centre = {p.x(), p.y()};
@@ -36,7 +37,8 @@ cv::Mat draw(const Session& s, const std::string& title) {
     if (s.points[i]) {
       const cv::Point2d p(s.points[i]->x(), s.points[i]->y());
       cv::circle(canvas, p, 6, cv::Scalar(0, 0, 255), 2, cv::LINE_AA);
-      cv::putText(canvas, std::to_string(i), p + cv::Point2d(8, -8), cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 0, 255), 2);
+      cv::putText(canvas, std::to_string(i), p + cv::Point2d(8, -8), cv::FONT_HERSHEY_SIMPLEX, 0.7,
+                  cv::Scalar(0, 0, 255), 2);
     }
   const double w = s.image.cols / s.zoom, h = s.image.rows / s.zoom;
   const cv::Rect roi(static_cast<int>(std::clamp(s.centre.x - w / 2, 0.0, s.image.cols - w)),
@@ -78,10 +80,10 @@ Clicks annotate(const ScanInput& scan, const std::vector<std::string>& views, in
     s.centre = {s.image.cols / 2.0, s.image.rows / 2.0};
     cv::setMouseCallback(window, on_mouse, &s);
     for (;;) {
-      const std::string name = s.current < keypoints
-                                   ? (s.current < static_cast<int>(names.size()) ? names[static_cast<std::size_t>(s.current)]
-                                                                                  : "keypoint " + std::to_string(s.current))
-                                   : "done: n for the next view";
+      const std::string name = s.current < keypoints ? (s.current < static_cast<int>(names.size())
+                                                            ? names[static_cast<std::size_t>(s.current)]
+                                                            : "keypoint " + std::to_string(s.current))
+                                                     : "done: n for the next view";
       cv::imshow(window, draw(s, detail::concat("view ", v + 1, "/", views.size(), " (", views[v], "): click ", name,
                                                 "  [s skip, u undo, +/- zoom, n next, q quit]")));
       const int key = cv::waitKey(30);

@@ -3,9 +3,9 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_yaml.h"
-#include "core/atomic_file.h"
 
 namespace kp::label {
 
@@ -20,14 +20,17 @@ Clicks read_clicks(const std::filesystem::path& path) {
       ClickView view;
       view.frame = v.at("frame");
       const std::string image = v.value("image", "left");
-      KP_REQUIRE(image == "left" || image == "right", path.string(), ": view ", view.frame, ": image must be left or right");
+      KP_REQUIRE(image == "left" || image == "right", path.string(), ": view ", view.frame,
+                 ": image must be left or right");
       view.right = image == "right";
       const auto& pts = v.at("points");
       KP_REQUIRE(static_cast<int>(pts.size()) == c.keypoints, path.string(), ": view ", view.frame, " has ", pts.size(),
                  " points for ", c.keypoints, " keypoints (use null for one not visible)");
       for (const auto& p : pts) {
-        if (p.is_null()) view.points.emplace_back();
-        else view.points.emplace_back(Eigen::Vector2d(p.at(0).get<double>(), p.at(1).get<double>()));
+        if (p.is_null())
+          view.points.emplace_back();
+        else
+          view.points.emplace_back(Eigen::Vector2d(p.at(0).get<double>(), p.at(1).get<double>()));
       }
       c.views.push_back(std::move(view));
     }
@@ -38,7 +41,8 @@ Clicks read_clicks(const std::filesystem::path& path) {
 }
 
 void write_clicks(const std::filesystem::path& path, const Clicks& c) {
-  nlohmann::json j{{"format", "keypose-clicks"}, {"version", 1}, {"keypoints", c.keypoints}, {"views", nlohmann::json::array()}};
+  nlohmann::json j{
+      {"format", "keypose-clicks"}, {"version", 1}, {"keypoints", c.keypoints}, {"views", nlohmann::json::array()}};
   for (const auto& v : c.views) {
     nlohmann::json pts = nlohmann::json::array();
     for (const auto& p : v.points) pts.push_back(p ? nlohmann::json{p->x(), p->y()} : nlohmann::json(nullptr));

@@ -23,7 +23,9 @@ namespace kp::label {
 
 namespace {
 
-cv::Mat camera_matrix(const tod::CameraModel& c) { return (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1); }
+cv::Mat camera_matrix(const tod::CameraModel& c) {
+  return (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+}
 
 Eigen::Matrix4d pose_from(const cv::Mat& rvec, const cv::Mat& tvec) {
   cv::Mat r;
@@ -104,7 +106,8 @@ std::vector<TagObservation> TagDetector::detect(const cv::Mat& gray) const {
   return out;
 }
 
-CameraPose board_pose(const Board& b, const std::vector<TagObservation>& tags, const tod::CameraModel& cam, double ransac_px) {
+CameraPose board_pose(const Board& b, const std::vector<TagObservation>& tags, const tod::CameraModel& cam,
+                      double ransac_px) {
   CameraPose p;
   std::vector<cv::Point3d> obj;
   std::vector<cv::Point2d> img;
@@ -129,8 +132,10 @@ CameraPose board_pose(const Board& b, const std::vector<TagObservation>& tags, c
     // corners give a pose by IPPE; the pose that the most corners agree with wins.
     std::size_t best = 0;
     for (std::size_t t = 0; t + 3 < obj.size(); t += 4) {
-      const std::vector<cv::Point3d> o4(obj.begin() + static_cast<std::ptrdiff_t>(t), obj.begin() + static_cast<std::ptrdiff_t>(t + 4));
-      const std::vector<cv::Point2d> i4(img.begin() + static_cast<std::ptrdiff_t>(t), img.begin() + static_cast<std::ptrdiff_t>(t + 4));
+      const std::vector<cv::Point3d> o4(obj.begin() + static_cast<std::ptrdiff_t>(t),
+                                        obj.begin() + static_cast<std::ptrdiff_t>(t + 4));
+      const std::vector<cv::Point2d> i4(img.begin() + static_cast<std::ptrdiff_t>(t),
+                                        img.begin() + static_cast<std::ptrdiff_t>(t + 4));
       cv::Mat r, tv;
       if (!cv::solvePnP(o4, i4, k, cv::noArray(), r, tv, false, cv::SOLVEPNP_IPPE)) continue;
       std::vector<int> in;
@@ -271,7 +276,8 @@ DetectReport detect_scan(const ScanInput& scan, const Board& board, const Detect
       f.ok = true;
       f.world_to_left = f.left.world_to_camera;
       f.rmse_px = f.left.rmse_px;
-      if (o.stereo && f.right_tags.size() >= 2) f.rmse_px = refine_stereo(board, f.left_tags, f.right_tags, scan.camera, f.world_to_left);
+      if (o.stereo && f.right_tags.size() >= 2)
+        f.rmse_px = refine_stereo(board, f.left_tags, f.right_tags, scan.camera, f.world_to_left);
     }
   };
   parallel_for(scan.frames.size(), o.threads, frame, [&](std::size_t done, std::size_t total) {
@@ -284,10 +290,11 @@ DetectReport detect_scan(const ScanInput& scan, const Board& board, const Detect
     for (int id : seen_ids) ids += (ids.empty() ? "" : " ") + std::to_string(id);
     std::string board_ids;
     for (const auto& t : board.tags) board_ids += (board_ids.empty() ? "" : " ") + std::to_string(t.id);
-    throw Error(detail::concat("none of the board's ", board.family, " tags (ids ", board_ids, ") was found in any of the ",
-                               scan.frames.size(), " frames", ids.empty() ? std::string("; no tag of that family was detected at all")
-                                                                          : "; the images show ids " + ids,
-                               " — wrong board file?"));
+    throw Error(detail::concat(
+        "none of the board's ", board.family, " tags (ids ", board_ids, ") was found in any of the ",
+        scan.frames.size(), " frames",
+        ids.empty() ? std::string("; no tag of that family was detected at all") : "; the images show ids " + ids,
+        " — wrong board file?"));
   }
   std::vector<double> rm;
   for (const auto& f : r.frames)
@@ -317,15 +324,26 @@ nlohmann::json report_json(const DetectReport& r, const ScanInput& scan) {
   };
   nlohmann::json j{{"step", "detect"},
                    {"scan", scan.dir.string()},
-                   {"camera", {{"fx", scan.camera.fx}, {"fy", scan.camera.fy}, {"cx", scan.camera.cx}, {"cy", scan.camera.cy},
-                               {"baseline", scan.camera.baseline}, {"resx", scan.camera.resx}, {"resy", scan.camera.resy}}},
-                   {"rmse_definition", "root mean square 2D distance (px) between detected tag corners and the board's "
-                                       "corners projected with the frame's pose"},
+                   {"camera",
+                    {{"fx", scan.camera.fx},
+                     {"fy", scan.camera.fy},
+                     {"cx", scan.camera.cx},
+                     {"cy", scan.camera.cy},
+                     {"baseline", scan.camera.baseline},
+                     {"resx", scan.camera.resx},
+                     {"resy", scan.camera.resy}}},
+                   {"rmse_definition",
+                    "root mean square 2D distance (px) between detected tag corners and the board's "
+                    "corners projected with the frame's pose"},
                    {"frames", nlohmann::json::array()}};
   std::vector<std::string> rejected;
   for (const auto& f : r.frames) {
-    nlohmann::json e{{"id", f.id}, {"posed", f.ok}, {"tags_left", tags(f.left_tags)}, {"tags_right", tags(f.right_tags)},
-                     {"rmse_left_px", f.left.rmse_px}, {"rmse_right_px", f.right.rmse_px}};
+    nlohmann::json e{{"id", f.id},
+                     {"posed", f.ok},
+                     {"tags_left", tags(f.left_tags)},
+                     {"tags_right", tags(f.right_tags)},
+                     {"rmse_left_px", f.left.rmse_px},
+                     {"rmse_right_px", f.right.rmse_px}};
     if (f.ok) {
       e["world_to_left"] = flat(f.world_to_left);
       e["rmse_px"] = f.rmse_px;
@@ -335,8 +353,12 @@ nlohmann::json report_json(const DetectReport& r, const ScanInput& scan) {
     }
     j["frames"].push_back(e);
   }
-  j["summary"] = {{"frames", r.frames.size()},  {"posed", r.posed()},           {"rejected", rejected},
-                  {"rmse_mean_px", r.rmse_mean}, {"rmse_std_px", r.rmse_std}, {"seconds", r.seconds},
+  j["summary"] = {{"frames", r.frames.size()},
+                  {"posed", r.posed()},
+                  {"rejected", rejected},
+                  {"rmse_mean_px", r.rmse_mean},
+                  {"rmse_std_px", r.rmse_std},
+                  {"seconds", r.seconds},
                   {"frames_per_s", r.seconds > 0 ? r.frames.size() / r.seconds : 0}};
   return j;
 }

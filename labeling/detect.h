@@ -12,9 +12,9 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "labeling/scan_input.h"
 #include "tags/board.h"
 #include "tags/tag_family.h"
-#include "labeling/scan_input.h"
 
 struct apriltag_detector;
 
@@ -54,11 +54,11 @@ CameraPose board_pose(const Board& board, const std::vector<TagObservation>& tag
 struct FramePoses {
   std::string id;
   std::vector<TagObservation> left_tags, right_tags;  // board tags only
-  CameraPose left, right;   // per-camera PnP
-  bool ok = false;          // posed (the left pose below is the frame's pose)
+  CameraPose left, right;                             // per-camera PnP
+  bool ok = false;                                    // posed (the left pose below is the frame's pose)
   Eigen::Matrix4d world_to_left = Eigen::Matrix4d::Identity();
-  double rmse_px = 0;       // of the frame's pose over the corners it used
-  std::string rejected;     // why not ok
+  double rmse_px = 0;    // of the frame's pose over the corners it used
+  std::string rejected;  // why not ok
 };
 
 struct DetectOptions {
@@ -83,8 +83,9 @@ DetectReport detect_scan(const ScanInput& scan, const Board& board, const Detect
 
 // Joint left+right refinement of a left pose (Ceres, Huber loss), right = left shifted by the
 // baseline; returns the RMSE over all corners used.
-double refine_stereo(const Board& board, const std::vector<TagObservation>& left, const std::vector<TagObservation>& right,
-                     const tod::CameraModel& camera, Eigen::Matrix4d& world_to_left);
+double refine_stereo(const Board& board, const std::vector<TagObservation>& left,
+                     const std::vector<TagObservation>& right, const tod::CameraModel& camera,
+                     Eigen::Matrix4d& world_to_left);
 
 nlohmann::json report_json(const DetectReport& r, const ScanInput& scan);
 DetectReport report_from_json(const nlohmann::json& j, const std::string& where);

@@ -39,7 +39,8 @@ McResult monte_carlo(const Board& board, const tod::CameraModel& cam, const std:
         ob.id = id;
         const auto corners = board.corners(static_cast<std::size_t>(bt - board.tags.data()));
         for (int c = 0; c < 4; ++c)
-          ob.corners[static_cast<std::size_t>(c)] = project(v.world_to_left, corners[static_cast<std::size_t>(c)]) + Eigen::Vector2d(nc(rng), nc(rng));
+          ob.corners[static_cast<std::size_t>(c)] =
+              project(v.world_to_left, corners[static_cast<std::size_t>(c)]) + Eigen::Vector2d(nc(rng), nc(rng));
         obs.push_back(ob);
       }
       const CameraPose p = board_pose(board, obs, cam, 0);  // simulated corners have no outliers
@@ -74,7 +75,9 @@ McResult monte_carlo(const Board& board, const tod::CameraModel& cam, const std:
   r.mean_mm = s / n;
   std::vector<double> sorted = r.errors_mm;
   std::sort(sorted.begin(), sorted.end());
-  auto pct = [&](double q) { return sorted[std::min(sorted.size() - 1, static_cast<std::size_t>(q * static_cast<double>(sorted.size())))]; };
+  auto pct = [&](double q) {
+    return sorted[std::min(sorted.size() - 1, static_cast<std::size_t>(q * static_cast<double>(sorted.size())))];
+  };
   r.p50 = pct(0.5);
   r.p90 = pct(0.9);
   r.p95 = pct(0.95);
@@ -102,8 +105,10 @@ std::string histogram(const McResult& r, int bins) {
   int over = 0;
   for (double e : r.errors_mm) {
     const int b = static_cast<int>(e / top * bins);
-    if (b >= bins) ++over;
-    else ++count[static_cast<std::size_t>(b)];
+    if (b >= bins)
+      ++over;
+    else
+      ++count[static_cast<std::size_t>(b)];
   }
   const int most = std::max(1, *std::max_element(count.begin(), count.end()));
   std::string s;

@@ -11,8 +11,8 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
-#include "tags/board.h"
 #include "keypose/data/geometry.h"
+#include "tags/board.h"
 
 namespace kp::label {
 

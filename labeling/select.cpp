@@ -14,8 +14,8 @@ std::vector<std::string> select_views(const DetectReport& r, int count) {
   std::vector<const FramePoses*> posed;
   for (const auto& f : r.frames)
     if (f.ok) posed.push_back(&f);
-  KP_REQUIRE(static_cast<int>(posed.size()) >= count, "select: ", posed.size(), " posed frame(s), fewer than the ", count,
-             " views asked for");
+  KP_REQUIRE(static_cast<int>(posed.size()) >= count, "select: ", posed.size(), " posed frame(s), fewer than the ",
+             count, " views asked for");
   std::vector<Eigen::Vector3d> c;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto* f : posed) {
@@ -31,7 +31,8 @@ std::vector<std::string> select_views(const DetectReport& r, int count) {
   return ids;
 }
 
-void write_previews(const ScanInput& scan, const std::vector<std::string>& views, const std::filesystem::path& dir, int width) {
+void write_previews(const ScanInput& scan, const std::vector<std::string>& views, const std::filesystem::path& dir,
+                    int width) {
   std::filesystem::create_directories(dir);
   for (const auto& id : views) {
     const ScanFrame* f = scan.find(id);

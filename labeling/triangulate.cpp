@@ -80,7 +80,8 @@ Eigen::Vector3d triangulate_point(const std::vector<Observation>& obs, const tod
   return point;
 }
 
-TriangulateReport triangulate(const Clicks& clicks, const DetectReport& poses, const tod::CameraModel& cam, double threshold) {
+TriangulateReport triangulate(const Clicks& clicks, const DetectReport& poses, const tod::CameraModel& cam,
+                              double threshold) {
   KP_REQUIRE(threshold > 0, "triangulate: the RMSE threshold must be positive, got ", threshold);
   TriangulateReport r;
   r.threshold_px = threshold;
@@ -116,7 +117,8 @@ TriangulateReport triangulate(const Clicks& clicks, const DetectReport& poses, c
     e.rmse_px = std::sqrt(sq / static_cast<double>(res.size()));
     if (cov.allFinite()) {
       e.sigma_mm = 1000 * cov.diagonal().cwiseMax(0).cwiseSqrt();
-      e.sigma_max_mm = 1000 * std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvalues().maxCoeff()));
+      e.sigma_max_mm =
+          1000 * std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvalues().maxCoeff()));
     }
     e.ok = true;
     r.keypoints.push_back(e);
@@ -133,8 +135,8 @@ TriangulateReport triangulate(const Clicks& clicks, const DetectReport& poses, c
                                           [](const auto& a, const auto& b) { return a.residual_px < b.residual_px; });
       r.accepted = false;
       r.rejection = detail::concat("keypoint ", e.index, " has a reprojection RMSE of ", e.rmse_px, " px (threshold ",
-                                   threshold, " px); its worst view is frame ", worst->frame, worst->right ? " (right)" : "",
-                                   " at ", worst->residual_px, " px: check that click");
+                                   threshold, " px); its worst view is frame ", worst->frame,
+                                   worst->right ? " (right)" : "", " at ", worst->residual_px, " px: check that click");
     }
   }
   return r;
@@ -144,14 +146,16 @@ nlohmann::json report_json(const TriangulateReport& r) {
   nlohmann::json j{{"step", "triangulate"},
                    {"threshold_px", r.threshold_px},
                    {"accepted", r.accepted},
-                   {"rmse_definition", "per keypoint: sqrt(mean over its clicked views of the squared 2D distance (px) "
-                                       "between the click and the triangulated point projected into that view)"},
+                   {"rmse_definition",
+                    "per keypoint: sqrt(mean over its clicked views of the squared 2D distance (px) "
+                    "between the click and the triangulated point projected into that view)"},
                    {"unposed_clicked_frames", r.unposed},
                    {"keypoints", nlohmann::json::array()}};
   if (!r.rejection.empty()) j["rejection"] = r.rejection;
   for (const auto& e : r.keypoints) {
     nlohmann::json v = nlohmann::json::array();
-    for (const auto& w : e.views) v.push_back({{"frame", w.frame}, {"image", w.right ? "right" : "left"}, {"residual_px", w.residual_px}});
+    for (const auto& w : e.views)
+      v.push_back({{"frame", w.frame}, {"image", w.right ? "right" : "left"}, {"residual_px", w.residual_px}});
     nlohmann::json k{{"index", e.index}, {"ok", e.ok}, {"views", v}};
     if (e.ok) {
       k["world"] = {e.world.x(), e.world.y(), e.world.z()};
@@ -178,7 +182,8 @@ TriangulateReport triangulate_from_json(const nlohmann::json& j, const std::stri
       e.index = k.at("index");
       e.ok = k.at("ok");
       if (e.ok) {
-        e.world = Eigen::Vector3d(k.at("world")[0].get<double>(), k.at("world")[1].get<double>(), k.at("world")[2].get<double>());
+        e.world = Eigen::Vector3d(k.at("world")[0].get<double>(), k.at("world")[1].get<double>(),
+                                  k.at("world")[2].get<double>());
         e.rmse_px = k.at("rmse_px");
       } else {
         e.problem = k.value("problem", "");

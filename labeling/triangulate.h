@@ -24,13 +24,13 @@ struct ViewResidual {
 
 struct KeypointEstimate {
   int index = 0;
-  bool ok = false;             // triangulated (2 or more views with poses)
+  bool ok = false;  // triangulated (2 or more views with poses)
   Eigen::Vector3d world = Eigen::Vector3d::Zero();
   double rmse_px = 0;
   Eigen::Vector3d sigma_mm = Eigen::Vector3d::Zero();  // 1-sigma along world x, y, z
-  double sigma_max_mm = 0;     // along the least certain direction
+  double sigma_max_mm = 0;                             // along the least certain direction
   std::vector<ViewResidual> views;
-  std::string problem;         // when not ok
+  std::string problem;  // when not ok
 };
 
 struct TriangulateReport {

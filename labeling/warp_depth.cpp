@@ -24,7 +24,8 @@ DepthCameraModel read_depth_camera(const std::filesystem::path& path) {
     m.camera.resy = j.at("resy");
     if (j.contains("distortion")) {
       const auto d = j.at("distortion").get<std::vector<double>>();
-      KP_REQUIRE(d.size() == 4 || d.size() == 5 || d.size() == 8, path.string(), ": distortion needs 4, 5 or 8 coefficients");
+      KP_REQUIRE(d.size() == 4 || d.size() == 5 || d.size() == 8, path.string(),
+                 ": distortion needs 4, 5 or 8 coefficients");
       m.distortion = cv::Mat(d, true).reshape(1, 1);
     }
   } catch (const nlohmann::json::exception& e) {
@@ -66,8 +67,8 @@ std::string nearest_view(const DetectReport& poses, const Eigen::Matrix4d& w2d, 
   return best;
 }
 
-cv::Mat warp_depth(const cv::Mat& depth, const tod::CameraModel& dc, const Eigen::Matrix4d& d2t, const tod::CameraModel& t,
-                   int fill) {
+cv::Mat warp_depth(const cv::Mat& depth, const tod::CameraModel& dc, const Eigen::Matrix4d& d2t,
+                   const tod::CameraModel& t, int fill) {
   KP_REQUIRE(depth.type() == CV_16UC1, "warp-depth: expected a 16-bit depth image in millimetres");
   cv::Mat z(t.resy, t.resx, CV_32F, cv::Scalar(0));
   const Eigen::Matrix3d r = d2t.topLeftCorner<3, 3>();

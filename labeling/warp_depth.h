@@ -26,11 +26,12 @@ DepthCameraModel read_depth_camera(const std::filesystem::path& json);
 cv::Mat undistort_depth(const cv::Mat& depth_mm, const DepthCameraModel& cam);
 
 // The posed frame whose left camera is nearest to a camera at world_to_depth (two-point test).
-std::string nearest_view(const DetectReport& poses, const Eigen::Matrix4d& world_to_depth, double* distance_m = nullptr);
+std::string nearest_view(const DetectReport& poses, const Eigen::Matrix4d& world_to_depth,
+                         double* distance_m = nullptr);
 
 // Forward warp of an (undistorted) depth image into a camera at depth_to_target (the chained
 // transform), at `target`'s size; fill: largest hole (px) to fill, 0 for none.
-cv::Mat warp_depth(const cv::Mat& depth_mm, const tod::CameraModel& depth_camera, const Eigen::Matrix4d& depth_to_target,
-                   const tod::CameraModel& target, int fill = 2);
+cv::Mat warp_depth(const cv::Mat& depth_mm, const tod::CameraModel& depth_camera,
+                   const Eigen::Matrix4d& depth_to_target, const tod::CameraModel& target, int fill = 2);
 
 }  // namespace kp::label

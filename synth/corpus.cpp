@@ -7,8 +7,8 @@
 #include <numeric>
 #include <random>
 
-#include "core/error.h"
 #include "core/atomic_file.h"
+#include "core/error.h"
 #include "keypose/data/seed_mix.h"
 #include "keypose/data/split.h"
 #include "keypose/data/tod_io.h"
@@ -35,7 +35,9 @@ std::uint64_t name_code(const std::string& s) {
   return h;
 }
 
-double uniform(std::mt19937_64& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
+double uniform(std::mt19937_64& rng, double lo, double hi) {
+  return std::uniform_real_distribution<double>(lo, hi)(rng);
+}
 
 // The families a corpus draws its board textures from ("noise" is kept for tables).
 const std::vector<std::string>& board_families() {
@@ -112,7 +114,8 @@ void validate(const CorpusOptions& o) {
   KP_REQUIRE(o.heldout_instances >= 0 && o.heldout_instances < o.instances, "synth corpus: held-out instances ",
              o.heldout_instances, " must leave at least one of the ", o.instances, " instances for training");
   const int textures = o.textures + static_cast<int>(o.texture_images.size());
-  KP_REQUIRE(o.textures >= 0 && textures >= 1 && textures <= 1000, "synth corpus: ", textures, " textures; need 1..1000");
+  KP_REQUIRE(o.textures >= 0 && textures >= 1 && textures <= 1000, "synth corpus: ", textures,
+             " textures; need 1..1000");
   KP_REQUIRE(o.test_textures >= 0 && o.val_textures >= 0 && o.test_textures + o.val_textures < textures,
              "synth corpus: ", o.test_textures, " test and ", o.val_textures, " validation textures leave none of the ",
              textures, " for training");
@@ -166,7 +169,10 @@ CorpusResult make_corpus(const CorpusOptions& o) {
   std::shuffle(order.begin(), order.end(), split_rng);
   tod::Split split;
   for (int n = 0; n < T; ++n)
-    split.textures[n < o.test_textures ? "test" : n < o.test_textures + o.val_textures ? "val" : "train"].push_back(order[static_cast<std::size_t>(n)]);
+    split.textures[n < o.test_textures                    ? "test"
+                   : n < o.test_textures + o.val_textures ? "val"
+                                                          : "train"]
+        .push_back(order[static_cast<std::size_t>(n)]);
   for (auto& [name, ids] : split.textures) std::sort(ids.begin(), ids.end());
   auto texture_set = [&](int j) {
     for (const auto& [name, ids] : split.textures)
@@ -178,10 +184,13 @@ CorpusResult make_corpus(const CorpusOptions& o) {
   fs::create_directories(o.out / "objects");
   const Board board = default_board();
   const auto& region = board.texture_region;
-  const int tw = static_cast<int>(std::lround((region[2] - region[0]) / 0.0005)), th = static_cast<int>(std::lround((region[3] - region[1]) / 0.0005));
+  const int tw = static_cast<int>(std::lround((region[2] - region[0]) / 0.0005)),
+            th = static_cast<int>(std::lround((region[3] - region[1]) / 0.0005));
   for (int j = 0; j < T; ++j) {
     const fs::path png = o.out / "textures" / ("texture_" + std::to_string(j) + ".png");
-    if (!fs::exists(png)) tod::write_image(png, make_texture(textures[static_cast<std::size_t>(j)].name, tw, th, textures[static_cast<std::size_t>(j)].seed));
+    if (!fs::exists(png))
+      tod::write_image(png, make_texture(textures[static_cast<std::size_t>(j)].name, tw, th,
+                                         textures[static_cast<std::size_t>(j)].seed));
   }
 
   struct Job {
@@ -196,7 +205,8 @@ CorpusResult make_corpus(const CorpusOptions& o) {
       split.instances[heldout ? "heldout" : "train"].push_back(instance);
       const ObjectParams params = instance_params(object, i, o.seed);
       const fs::path cad = o.out / "objects" / (instance + ".obj");
-      if (!fs::exists(cad)) write_cad(cad, Shape(object_kind(object), params), 1000, seed_of({o.seed, 0xcad, name_code(instance)}));
+      if (!fs::exists(cad))
+        write_cad(cad, Shape(object_kind(object), params), 1000, seed_of({o.seed, 0xcad, name_code(instance)}));
       for (int j = 0; j < T; ++j)
         for (int k = 0; k < o.poses; ++k) {
           Job job;
@@ -205,7 +215,8 @@ CorpusResult make_corpus(const CorpusOptions& o) {
           s.params = params;
           s.texture = textures[static_cast<std::size_t>(j)].name;
           s.texture_seed = textures[static_cast<std::size_t>(j)].seed;
-          s.seed = seed_of({o.seed, 0x5ca7, name_code(instance), static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(k)});
+          s.seed = seed_of(
+              {o.seed, 0x5ca7, name_code(instance), static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(k)});
           s.camera = o.camera;
           s.board = board;
           s.trajectory.frames = o.frames;
@@ -220,7 +231,10 @@ CorpusResult make_corpus(const CorpusOptions& o) {
           job.rel = instance + "/" + texture_dir(j, k);
           s.out = o.out / job.rel;
           const std::string tset = texture_set(j);
-          job.set = heldout ? (tset == "val" ? "" : "test_instance") : (tset == "train" ? "train" : tset == "val" ? "val" : "test_texture");
+          job.set = heldout ? (tset == "val" ? "" : "test_instance")
+                            : (tset == "train" ? "train"
+                               : tset == "val" ? "val"
+                                               : "test_texture");
           jobs.push_back(std::move(job));
         }
     }
@@ -245,11 +259,13 @@ CorpusResult make_corpus(const CorpusOptions& o) {
     done += o.frames;
     ++r.rendered;
   }
-  split.protocol = detail::concat("instance level: test_texture holds the training instances on ", split.textures["test"].size(),
-                                  " board texture(s) no training scan shows; category level: test_instance holds ",
-                                  split.instances["heldout"].size(), " instance(s) no training scan shows (on every texture but the "
-                                  "validation ones); val: the training instances on ", split.textures["val"].size(),
-                                  " other unseen texture(s), for choosing a checkpoint");
+  split.protocol =
+      detail::concat("instance level: test_texture holds the training instances on ", split.textures["test"].size(),
+                     " board texture(s) no training scan shows; category level: test_instance holds ",
+                     split.instances["heldout"].size(),
+                     " instance(s) no training scan shows (on every texture but the "
+                     "validation ones); val: the training instances on ",
+                     split.textures["val"].size(), " other unseen texture(s), for choosing a checkpoint");
   r.split = o.out / "split.json";
   tod::write_split(r.split, split);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

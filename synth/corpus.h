@@ -25,14 +25,14 @@ namespace kp::synth {
 struct CorpusOptions {
   std::filesystem::path out;
   std::vector<std::string> objects{"bottle", "cup", "mug", "ball"};
-  int instances = 3;          // per object
-  int textures = 10;          // procedural board textures
+  int instances = 3;                        // per object
+  int textures = 10;                        // procedural board textures
   std::vector<std::string> texture_images;  // more textures from image files (after the procedural ones)
-  int poses = 2;              // object placements per texture, as in the dataset
-  int frames = 20;            // stereo frames per scan
-  int test_textures = 2;      // held out for testing (instance level)
-  int val_textures = 1;       // held out for model selection
-  int heldout_instances = 1;  // per object, held out for testing (category level)
+  int poses = 2;                            // object placements per texture, as in the dataset
+  int frames = 20;                          // stereo frames per scan
+  int test_textures = 2;                    // held out for testing (instance level)
+  int val_textures = 1;                     // held out for model selection
+  int heldout_instances = 1;                // per object, held out for testing (category level)
   int max_distractors = 2;
   std::uint64_t seed = 1;
   tod::CameraModel camera = tod_camera();

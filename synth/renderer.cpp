@@ -256,14 +256,17 @@ struct Tracer {
     } else {
       V3 wall;
       const double t_wall = hit_wall(r, wall);
-      if (t_plane < t_wall && t_plane < 1e9) c = plane(r.o + t_plane * r.d);
-      else if (t_wall < 1e9) c = wall;
-      else c = environment(r.d);
+      if (t_plane < t_wall && t_plane < 1e9)
+        c = plane(r.o + t_plane * r.d);
+      else if (t_wall < 1e9)
+        c = wall;
+      else
+        c = environment(r.d);
     }
     if (inside) {  // Beer's law over the path through the glass
       const double len = std::min(t_obj, t_plane);
-      c = c.cwiseProduct(V3(std::exp(-s.absorption.x() * len), std::exp(-s.absorption.y() * len),
-                            std::exp(-s.absorption.z() * len)));
+      c = c.cwiseProduct(
+          V3(std::exp(-s.absorption.x() * len), std::exp(-s.absorption.y() * len), std::exp(-s.absorption.z() * len)));
     }
     return c;
   }
@@ -312,7 +315,8 @@ RenderResult render(const Scene& scene, const View& view, const RenderOptions& o
       }
       if (opt.image) {
         const V3 c = scene.exposure * tr.trace(ray, 0, false);
-        radiance.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()));
+        radiance.at<cv::Vec3f>(y, x) =
+            cv::Vec3f(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()));
       }
       if (opt.depth != DepthKind::none) {
         double cosv = 1;

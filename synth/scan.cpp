@@ -38,7 +38,8 @@ std::vector<double> flat(const Eigen::Matrix4d& m) {
   return v;
 }
 
-bool in_image(const tod::CameraModel& c, const Eigen::Matrix4d& w2c, const V3& p, double margin, Eigen::Vector2d* uv = nullptr) {
+bool in_image(const tod::CameraModel& c, const Eigen::Matrix4d& w2c, const V3& p, double margin,
+              Eigen::Vector2d* uv = nullptr) {
   const V3 q = tod::apply(w2c, p);
   if (q.z() <= 0.01) return false;
   const Eigen::Vector2d at = project(c, q);
@@ -78,10 +79,12 @@ void place_distractors(Scene& scene, int count, std::uint64_t seed) {
     d.centre = V3(object.x() + dist * std::cos(ang), object.y() + dist * std::sin(ang),
                   d.kind == Distractor::Kind::sphere ? size : height);
     const double reach = d.half.head<2>().norm();
-    if (d.centre.x() - reach < r[0] || d.centre.x() + reach > r[2] || d.centre.y() - reach < r[1] || d.centre.y() + reach > r[3])
+    if (d.centre.x() - reach < r[0] || d.centre.x() + reach > r[2] || d.centre.y() - reach < r[1] ||
+        d.centre.y() + reach > r[3])
       continue;
     bool clear = true;
-    for (const auto& e : scene.distractors) clear = clear && (e.centre - d.centre).head<2>().norm() > reach + e.half.head<2>().norm();
+    for (const auto& e : scene.distractors)
+      clear = clear && (e.centre - d.centre).head<2>().norm() > reach + e.half.head<2>().norm();
     if (!clear) continue;
     const double grey = 40 + 180 * u(rng);
     d.colour = V3(grey * (0.5 + u(rng)), grey * (0.5 + u(rng)), grey * (0.5 + u(rng))).cwiseMin(250);
@@ -95,7 +98,8 @@ Setup prepare(const ScanOptions& o) {
   Setup s;
   s.scene.board = o.board;
   s.scene.metres_per_pixel = 0.0005;
-  s.scene.board_image = Scene::print_board(o.board, o.texture, o.texture_seed ? o.texture_seed : o.seed, s.scene.metres_per_pixel);
+  s.scene.board_image =
+      Scene::print_board(o.board, o.texture, o.texture_seed ? o.texture_seed : o.seed, s.scene.metres_per_pixel);
   const SceneLook& look = o.look;
   s.scene.table = make_texture(look.table_texture, 512, 512, o.seed + 101);
   // A pale table: blend the texture towards a grey level.
@@ -116,7 +120,7 @@ Setup prepare(const ScanOptions& o) {
   Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
   t.topLeftCorner<3, 3>() = Eigen::AngleAxisd(yaw, V3::UnitZ()).toRotationMatrix();
   t.topRightCorner<3, 1>() = V3((r[0] + r[2]) / 2 + 0.02 * (u(rng) - 0.5), (r[1] + r[3]) / 2 + 0.02 * (u(rng) - 0.5),
-                               s.scene.shape.kind() == ObjectKind::ball ? s.scene.shape.params().radius : bottom);
+                                s.scene.shape.kind() == ObjectKind::ball ? s.scene.shape.params().radius : bottom);
   s.scene.object_to_world = t;
   place_distractors(s.scene, look.distractors, o.seed);
   for (const auto& k : s.scene.shape.keypoints()) s.keypoints.push_back(tod::apply(t, k));
@@ -128,8 +132,10 @@ Setup prepare(const ScanOptions& o) {
     best = std::max(best, s.tags_seen.back());
   }
   KP_REQUIRE(best >= 3 || !o.require_tags, "synth: the trajectory never sees 3 tags of the board at once (best ", best,
-             " of ", o.board.tags.size(), "); move the camera farther (--max-distance), lower the elevation range, "
-             "or use a board whose tags fit in the ", o.camera.resx, "x", o.camera.resy, " view");
+             " of ", o.board.tags.size(),
+             "); move the camera farther (--max-distance), lower the elevation range, "
+             "or use a board whose tags fit in the ",
+             o.camera.resx, "x", o.camera.resy, " view");
   return s;
 }
 
@@ -191,7 +197,8 @@ StereoRender render_stereo(const ScanOptions& o, const Setup& s, std::size_t i, 
     if (sub > 1) {  // spread the sub-frames over a fifth of the way to the next frame
       const std::size_t j = i + 1 < s.poses.size() ? i + 1 : i - (i > 0);
       const double f = 0.2 * (static_cast<double>(k) / (sub - 1) - 0.5) * (j > i ? 1 : -1);
-      const V3 a = tod::apply(tod::invert_transform(s.poses[i]), V3::Zero()), b = tod::apply(tod::invert_transform(s.poses[j]), V3::Zero());
+      const V3 a = tod::apply(tod::invert_transform(s.poses[i]), V3::Zero()),
+               b = tod::apply(tod::invert_transform(s.poses[j]), V3::Zero());
       const V3 shift = f * (b - a);
       pose.topRightCorner<3, 1>() -= pose.topLeftCorner<3, 3>() * shift;
     }
@@ -288,16 +295,18 @@ ScanResult make_scan(const ScanOptions& o) {
   for (std::size_t i = 0; i < n; ++i) proj[i] = farthest_frames(s.poses, i, std::min<std::size_t>(6, n - 1), all);
 
   try {
-    parallel_for(n, o.threads, [&](std::size_t i) { write_frame(o, s, i, dir, proj[i]); },
-                 [&](std::size_t done, std::size_t total) {
-                   if (o.progress) o.progress(static_cast<int>(done), static_cast<int>(total));
-                 });
+    parallel_for(
+        n, o.threads, [&](std::size_t i) { write_frame(o, s, i, dir, proj[i]); },
+        [&](std::size_t done, std::size_t total) {
+          if (o.progress) o.progress(static_cast<int>(done), static_cast<int>(total));
+        });
   } catch (const std::exception& e) {
     fs::remove_all(dir);
     throw Error(std::string("synth: ") + e.what());
   }
 
-  tod::write_data_params(dir / "data_params.pbtxt", {o.camera.resx, o.camera.resy, static_cast<int>(s.keypoints.size()), o.camera});
+  tod::write_data_params(dir / "data_params.pbtxt",
+                         {o.camera.resx, o.camera.resy, static_cast<int>(s.keypoints.size()), o.camera});
   write_board(dir / "board.yaml", o.board);
   write_cad(dir / "object.obj", s.scene.shape, 1000, o.seed);
 
@@ -310,10 +319,14 @@ ScanResult make_scan(const ScanOptions& o) {
   }
   std::size_t first = 0;
   while (first < n && !sees[first]) ++first;
-  nlohmann::json clicks{{"format", "keypose-clicks"}, {"version", 1}, {"keypoints", s.keypoints.size()}, {"views", nlohmann::json::array()}};
+  nlohmann::json clicks{{"format", "keypose-clicks"},
+                        {"version", 1},
+                        {"keypoints", s.keypoints.size()},
+                        {"views", nlohmann::json::array()}};
   if (first < n && o.click_views > 0) {
     std::vector<std::size_t> views{first};
-    for (std::size_t j : farthest_frames(s.poses, first, static_cast<std::size_t>(o.click_views - 1), sees)) views.push_back(j);
+    for (std::size_t j : farthest_frames(s.poses, first, static_cast<std::size_t>(o.click_views - 1), sees))
+      views.push_back(j);
     std::mt19937_64 rng(o.seed * 424243);
     std::normal_distribution<double> noise(0, o.click_noise);
     for (std::size_t i : views) {
@@ -333,21 +346,30 @@ ScanResult make_scan(const ScanOptions& o) {
                        {"texture", o.texture},
                        {"seed", o.seed},
                        {"texture_seed", o.texture_seed ? o.texture_seed : o.seed},
-                       {"object_params", {{"radius", s.scene.shape.params().radius}, {"height", s.scene.shape.params().height},
-                                          {"wall", s.scene.shape.params().wall}}},
+                       {"object_params",
+                        {{"radius", s.scene.shape.params().radius},
+                         {"height", s.scene.shape.params().height},
+                         {"wall", s.scene.shape.params().wall}}},
                        {"object_to_world", flat(s.scene.object_to_world)},
                        {"frames", nlohmann::json::array()}};
   for (const auto& k : s.keypoints) truth["keypoints_world"].push_back({k.x(), k.y(), k.z()});
   for (std::size_t i = 0; i < n; ++i)
-    truth["frames"].push_back({{"id", frame_id(i)}, {"world_to_left", flat(s.poses[i])}, {"tags_seen", s.tags_seen[i]}});
+    truth["frames"].push_back(
+        {{"id", frame_id(i)}, {"world_to_left", flat(s.poses[i])}, {"tags_seen", s.tags_seen[i]}});
   write_text(dir / "truth.json", truth.dump(2) + "\n");
   if (o.depth) {
     const auto& c = o.depth_camera.camera;
-    nlohmann::json d{{"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}, {"resx", c.resx}, {"resy", c.resy},
-                     {"depth_in_left", {o.depth_camera.offset.x(), o.depth_camera.offset.y(), o.depth_camera.offset.z()}},
-                     {"units", "millimetres, 16-bit PNG, 0 = invalid"},
-                     {"true", "NNNNNN_true.png: the object opaque"},
-                     {"tof", "NNNNNN_tof.png: time-of-flight-like on glass (invalid at grazing angles, else the background)"}};
+    nlohmann::json d{
+        {"fx", c.fx},
+        {"fy", c.fy},
+        {"cx", c.cx},
+        {"cy", c.cy},
+        {"resx", c.resx},
+        {"resy", c.resy},
+        {"depth_in_left", {o.depth_camera.offset.x(), o.depth_camera.offset.y(), o.depth_camera.offset.z()}},
+        {"units", "millimetres, 16-bit PNG, 0 = invalid"},
+        {"true", "NNNNNN_true.png: the object opaque"},
+        {"tof", "NNNNNN_tof.png: time-of-flight-like on glass (invalid at grazing angles, else the background)"}};
     write_text(dir / "depth" / "camera.json", d.dump(2) + "\n");
   }
   if (fs::exists(o.out)) fs::remove_all(o.out);

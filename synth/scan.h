@@ -18,10 +18,10 @@
 #include <functional>
 #include <string>
 
-#include "tags/board.h"
 #include "keypose/data/geometry.h"
 #include "synth/shapes.h"
 #include "synth/trajectory.h"
+#include "tags/board.h"
 
 namespace kp::synth {
 
@@ -43,10 +43,10 @@ struct SceneLook {
   double ior = 1.5;
   Eigen::Vector3d absorption{1.5, 0.6, 1.2};  // per metre, B G R: the glass tint
   Eigen::Vector3d wall_tint{1, 1, 1};
-  std::string table_texture = "noise";  // the table around the board (texture.h names)
+  std::string table_texture = "noise";              // the table around the board (texture.h names)
   double table_contrast = 0.08, table_level = 196;  // the table texture blended towards a grey level
-  double lens_blur = 0.6;  // px sigma
-  int distractors = 0;     // opaque clutter objects on the board, away from the object
+  double lens_blur = 0.6;                           // px sigma
+  int distractors = 0;                              // opaque clutter objects on the board, away from the object
 };
 
 struct ScanOptions {
@@ -60,8 +60,8 @@ struct ScanOptions {
   Board board = default_board();
   TrajectoryOptions trajectory;
   SceneLook look;
-  double noise = 2.0;       // sensor noise sd, 0..255
-  int motion_blur = 0;      // sub-frames averaged along the path (0: none)
+  double noise = 2.0;        // sensor noise sd, 0..255
+  int motion_blur = 0;       // sub-frames averaged along the path (0: none)
   bool require_tags = true;  // refuse a path that never sees 3 tags at once (labeling needs them; training does not)
   int click_views = 6;
   double click_noise = 2.0;  // px sd of the simulated clicks
@@ -69,7 +69,7 @@ struct ScanOptions {
   DepthCamera depth_camera;
   bool opaque_twin = false;
   bool overwrite = false;
-  int threads = 0;           // 0: one per core
+  int threads = 0;  // 0: one per core
   std::function<void(int done, int total)> progress;
 };
 

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
-#include "tags/tag_family.h"
 #include "synth/texture.h"
+#include "tags/tag_family.h"
 
 namespace kp::synth {
 
@@ -12,7 +12,8 @@ cv::Mat Scene::print_board(const Board& b, const std::string& texture, std::uint
   const int w = static_cast<int>(std::lround(b.size.x() / mpp)), h = static_cast<int>(std::lround(b.size.y() / mpp));
   cv::Mat img(h, w, CV_8UC3, cv::Scalar(236, 238, 240));  // white board
   auto to_px = [&](double x, double y) {
-    return cv::Point2f(static_cast<float>((x + b.size.x() / 2) / mpp - 0.5), static_cast<float>((b.size.y() / 2 - y) / mpp - 0.5));
+    return cv::Point2f(static_cast<float>((x + b.size.x() / 2) / mpp - 0.5),
+                       static_cast<float>((b.size.y() / 2 - y) / mpp - 0.5));
   };
   // The texture region.
   const auto& r = b.texture_region;

@@ -6,8 +6,8 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
-#include "tags/board.h"
 #include "synth/shapes.h"
+#include "tags/board.h"
 
 namespace kp::synth {
 
@@ -22,15 +22,15 @@ struct Distractor {
 
 struct Scene {
   Board board;
-  cv::Mat board_image;        // BGR, covering board.size, row 0 at +y
+  cv::Mat board_image;  // BGR, covering board.size, row 0 at +y
   double metres_per_pixel = 0.0005;
-  cv::Mat table;              // BGR, tiled on the plane around the board
+  cv::Mat table;  // BGR, tiled on the plane around the board
   Shape shape{ObjectKind::bottle, {}};
   Eigen::Matrix4d object_to_world = Eigen::Matrix4d::Identity();
-  bool glass = true;          // false: the opaque twin (diffuse)
+  bool glass = true;  // false: the opaque twin (diffuse)
   double ior = 1.5;
-  Eigen::Vector3d absorption{1.5, 0.6, 1.2};  // per metre inside the glass, B G R: a faint tint
-  Eigen::Vector3d light{0.35, -0.45, 0.82};   // towards the light (normalised on use)
+  Eigen::Vector3d absorption{1.5, 0.6, 1.2};     // per metre inside the glass, B G R: a faint tint
+  Eigen::Vector3d light{0.35, -0.45, 0.82};      // towards the light (normalised on use)
   double ambient = 0.62, light_strength = 0.38;  // plane shading: ambient + strength * cos * shadow
   double exposure = 1.0;                         // scales the traced radiance (camera exposure)
   Eigen::Vector3d wall_tint{1, 1, 1};            // per-channel factor on the room's walls

@@ -5,8 +5,8 @@
 #include <random>
 #include <sstream>
 
-#include "core/error.h"
 #include "core/atomic_file.h"
+#include "core/error.h"
 
 namespace kp::synth {
 
@@ -112,9 +112,11 @@ V3 Shape::normal(const V3& q) const {
 std::vector<V3> Shape::keypoints() const {
   const double h = p_.height;
   switch (kind_) {
-    case ObjectKind::ball: return {V3::Zero()};
+    case ObjectKind::ball:
+      return {V3::Zero()};
     case ObjectKind::bottle:
-    case ObjectKind::cup: return {V3(0, 0, h / 2), V3(0, 0, -h / 2)};
+    case ObjectKind::cup:
+      return {V3(0, 0, h / 2), V3(0, 0, -h / 2)};
     case ObjectKind::mug: {
       const Handle hd = mug_handle(p_.radius, h);
       return {V3(0, 0, h / 2), V3(0, 0, -h / 2), V3(0, hd.y + hd.major, hd.z)};

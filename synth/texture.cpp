@@ -17,7 +17,8 @@ cv::Mat fbm(int w, int h, double base_cells, int octaves, cv::RNG& rng) {
   cv::Mat acc = cv::Mat::zeros(h, w, CV_32F);
   double amp = 1, total = 0, cells = base_cells;
   for (int o = 0; o < octaves; ++o) {
-    const int gw = std::max(2, static_cast<int>(cells * w / std::max(w, h))), gh = std::max(2, static_cast<int>(cells * h / std::max(w, h)));
+    const int gw = std::max(2, static_cast<int>(cells * w / std::max(w, h))),
+              gh = std::max(2, static_cast<int>(cells * h / std::max(w, h)));
     cv::Mat g(gh, gw, CV_32F), up;
     rng.fill(g, cv::RNG::UNIFORM, 0.0, 1.0);
     cv::resize(g, up, cv::Size(w, h), 0, 0, cv::INTER_CUBIC);
@@ -38,7 +39,8 @@ cv::Mat ramp(const cv::Mat& f, cv::Vec3f a, cv::Vec3f b) {
     for (int x = 0; x < f.cols; ++x) {
       const float t = std::clamp(f.at<float>(y, x), 0.0f, 1.0f);
       const cv::Vec3f c = a * (1 - t) + b * t;
-      out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
+      out.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
     }
   return out;
 }
@@ -49,9 +51,11 @@ cv::Mat pebbles(int w, int h, cv::RNG& rng) {
   std::vector<cv::Point2f> seeds(static_cast<std::size_t>(n));
   std::vector<cv::Vec3f> colours(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) {
-    seeds[static_cast<std::size_t>(i)] = {rng.uniform(0.0f, static_cast<float>(w)), rng.uniform(0.0f, static_cast<float>(h))};
+    seeds[static_cast<std::size_t>(i)] = {rng.uniform(0.0f, static_cast<float>(w)),
+                                          rng.uniform(0.0f, static_cast<float>(h))};
     const float g = rng.uniform(60.0f, 200.0f);
-    colours[static_cast<std::size_t>(i)] = {g * rng.uniform(0.8f, 1.0f), g * rng.uniform(0.85f, 1.0f), g * rng.uniform(0.9f, 1.1f)};
+    colours[static_cast<std::size_t>(i)] = {g * rng.uniform(0.8f, 1.0f), g * rng.uniform(0.85f, 1.0f),
+                                            g * rng.uniform(0.9f, 1.1f)};
   }
   const int cell = 48;  // bucket the seeds for a fast nearest search
   const int cw = w / cell + 1, ch = h / cell + 1;
@@ -70,7 +74,8 @@ cv::Mat pebbles(int w, int h, cv::RNG& rng) {
       for (int yy = std::max(0, by - 2); yy <= std::min(ch - 1, by + 2); ++yy)
         for (int xx = std::max(0, bx - 2); xx <= std::min(cw - 1, bx + 2); ++xx)
           for (int i : buckets[static_cast<std::size_t>(yy * cw + xx)]) {
-            const cv::Point2f d = seeds[static_cast<std::size_t>(i)] - cv::Point2f(static_cast<float>(x), static_cast<float>(y));
+            const cv::Point2f d =
+                seeds[static_cast<std::size_t>(i)] - cv::Point2f(static_cast<float>(x), static_cast<float>(y));
             const float dd = d.dot(d);
             if (dd < d1) {
               d2 = d1;
@@ -81,8 +86,10 @@ cv::Mat pebbles(int w, int h, cv::RNG& rng) {
             }
           }
       const float edge = std::clamp((std::sqrt(d2) - std::sqrt(d1)) / 4.0f, 0.0f, 1.0f);
-      const cv::Vec3f c = colours[static_cast<std::size_t>(best)] * (0.35f + 0.65f * edge) * (0.85f + 0.3f * grain.at<float>(y, x));
-      out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
+      const cv::Vec3f c =
+          colours[static_cast<std::size_t>(best)] * (0.35f + 0.65f * edge) * (0.85f + 0.3f * grain.at<float>(y, x));
+      out.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
     }
   return out;
 }
@@ -111,7 +118,8 @@ cv::Mat stripes(int w, int h, cv::RNG& rng) {
   // Bands of 2-4 colours at a random angle and period, softly wavy.
   const int n = rng.uniform(2, 5);
   std::vector<cv::Vec3f> colours;
-  for (int i = 0; i < n; ++i) colours.emplace_back(rng.uniform(20.0f, 235.0f), rng.uniform(20.0f, 235.0f), rng.uniform(20.0f, 235.0f));
+  for (int i = 0; i < n; ++i)
+    colours.emplace_back(rng.uniform(20.0f, 235.0f), rng.uniform(20.0f, 235.0f), rng.uniform(20.0f, 235.0f));
   const double ang = rng.uniform(0.0, M_PI), period = rng.uniform(10.0, 40.0), wave = rng.uniform(0.0, 8.0);
   const cv::Mat turb = fbm(w, h, 4, 2, rng);
   cv::Mat out(h, w, CV_8UC3);
@@ -120,7 +128,8 @@ cv::Mat stripes(int w, int h, cv::RNG& rng) {
       const double t = (x * std::cos(ang) + y * std::sin(ang) + wave * 6 * turb.at<float>(y, x)) / period;
       const int band = static_cast<int>(std::floor(t)) % n;
       const cv::Vec3f c = colours[static_cast<std::size_t>(band < 0 ? band + n : band)];
-      out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
+      out.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
     }
   return out;
 }
@@ -152,7 +161,8 @@ cv::Mat fabric(int w, int h, cv::RNG& rng) {
       const cv::Vec3f base = over ? warp : weft;
       const float shade = static_cast<float>(0.7 + 0.2 * (over ? std::abs(b) : std::abs(a)) + 0.2 * n.at<float>(y, x));
       const cv::Vec3f c = base * shade;
-      out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
+      out.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]), cv::saturate_cast<uchar>(c[2]));
     }
   return out;
 }

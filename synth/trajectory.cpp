@@ -25,7 +25,8 @@ Eigen::Matrix4d look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& targe
   return t;
 }
 
-std::vector<Eigen::Matrix4d> robot_trajectory(const TrajectoryOptions& o, std::uint64_t seed, const Eigen::Vector3d& target) {
+std::vector<Eigen::Matrix4d> robot_trajectory(const TrajectoryOptions& o, std::uint64_t seed,
+                                              const Eigen::Vector3d& target) {
   KP_REQUIRE(o.frames >= 1 && o.frames <= 100000, "trajectory: frames ", o.frames, " must be 1..100000");
   KP_REQUIRE(o.min_distance > 0.05 && o.min_distance <= o.max_distance, "trajectory: distances ", o.min_distance, "..",
              o.max_distance, " m must satisfy 0.05 < min <= max");
@@ -42,10 +43,13 @@ std::vector<Eigen::Matrix4d> robot_trajectory(const TrajectoryOptions& o, std::u
     const double t = o.frames > 1 ? static_cast<double>(i) / (o.frames - 1) : 0.5;
     const double sweep = 0.5 - 0.5 * std::cos(M_PI * (reverse ? 1 - t : t));  // 0 -> 1, slow at the ends
     const double az = (o.min_azimuth + (o.max_azimuth - o.min_azimuth) * sweep) * M_PI / 180;
-    const double el = (o.min_elevation + (o.max_elevation - o.min_elevation) * (0.5 + 0.5 * std::sin(3 * M_PI * t + pe))) * M_PI / 180;
+    const double el =
+        (o.min_elevation + (o.max_elevation - o.min_elevation) * (0.5 + 0.5 * std::sin(3 * M_PI * t + pe))) * M_PI /
+        180;
     const double dist = o.min_distance + (o.max_distance - o.min_distance) * (0.5 + 0.5 * std::sin(2 * M_PI * t + pd));
     const Eigen::Vector3d look = target + o.jitter_m * Eigen::Vector3d(n(rng), n(rng), 0.3 * n(rng));
-    const Eigen::Vector3d eye = look + dist * Eigen::Vector3d(std::cos(el) * std::sin(az), -std::cos(el) * std::cos(az), std::sin(el));
+    const Eigen::Vector3d eye =
+        look + dist * Eigen::Vector3d(std::cos(el) * std::sin(az), -std::cos(el) * std::cos(az), std::sin(el));
     poses.push_back(look_at(eye, look, o.roll_deg * M_PI / 180 * n(rng)));
   }
   return poses;

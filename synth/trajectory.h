@@ -11,10 +11,10 @@ namespace kp::synth {
 
 struct TrajectoryOptions {
   int frames = 80;
-  double min_distance = 0.45, max_distance = 1.0;      // metres from the look-at point
-  double min_elevation = 30, max_elevation = 70;      // degrees above the board
-  double min_azimuth = -60, max_azimuth = 60;         // degrees; 0: from the board's -y side
-  double jitter_m = 0.01, roll_deg = 2;               // per-frame look-at jitter and roll
+  double min_distance = 0.45, max_distance = 1.0;  // metres from the look-at point
+  double min_elevation = 30, max_elevation = 70;   // degrees above the board
+  double min_azimuth = -60, max_azimuth = 60;      // degrees; 0: from the board's -y side
+  double jitter_m = 0.01, roll_deg = 2;            // per-frame look-at jitter and roll
 };
 
 std::vector<Eigen::Matrix4d> robot_trajectory(const TrajectoryOptions& o, std::uint64_t seed,

@@ -6,8 +6,8 @@
 #include <opencv2/imgproc.hpp>
 #include <set>
 
-#include "core/error.h"
 #include "core/atomic_file.h"
+#include "core/error.h"
 #include "core/json_yaml.h"
 
 namespace kp {
@@ -19,9 +19,9 @@ struct FamilyInfo {
   int width_at_border, total_width, codes;
 };
 // From the families' generated sources in libapriltag 3.3.
-constexpr FamilyInfo kFamilies[] = {{"tag36h11", 8, 10, 587},        {"tag36h10", 8, 10, 2320},
-                                    {"tag25h9", 7, 9, 35},           {"tag16h5", 6, 8, 30},
-                                    {"tagStandard41h12", 5, 9, 2115}, {"tagStandard52h13", 6, 10, 48714}};
+constexpr FamilyInfo kFamilies[] = {
+    {"tag36h11", 8, 10, 587}, {"tag36h10", 8, 10, 2320},        {"tag25h9", 7, 9, 35},
+    {"tag16h5", 6, 8, 30},    {"tagStandard41h12", 5, 9, 2115}, {"tagStandard52h13", 6, 10, 48714}};
 
 const FamilyInfo& family_info(const std::string& name) {
   for (const auto& f : kFamilies)
@@ -82,14 +82,17 @@ void validate_board(const Board& b, const std::string& name) {
   const auto& r = b.texture_region;
   KP_REQUIRE(r[0] < r[2] && r[1] < r[3] && std::abs(r[0]) <= b.size.x() / 2 && std::abs(r[2]) <= b.size.x() / 2 &&
                  std::abs(r[1]) <= b.size.y() / 2 && std::abs(r[3]) <= b.size.y() / 2,
-             name, ": texture_region [", r[0], ", ", r[1], ", ", r[2], ", ", r[3], "] must be x0 < x1, y0 < y1 on the board");
+             name, ": texture_region [", r[0], ", ", r[1], ", ", r[2], ", ", r[3],
+             "] must be x0 < x1, y0 < y1 on the board");
   KP_REQUIRE(b.tags.size() >= 3, name, ": ", b.tags.size(), " tag(s); a board needs at least 3 for a pose");
   std::set<int> ids;
-  const cv::RotatedRect texture(cv::Point2f(static_cast<float>((r[0] + r[2]) / 2), static_cast<float>((r[1] + r[3]) / 2)),
-                                cv::Size2f(static_cast<float>(r[2] - r[0]), static_cast<float>(r[3] - r[1])), 0);
+  const cv::RotatedRect texture(
+      cv::Point2f(static_cast<float>((r[0] + r[2]) / 2), static_cast<float>((r[1] + r[3]) / 2)),
+      cv::Size2f(static_cast<float>(r[2] - r[0]), static_cast<float>(r[3] - r[1])), 0);
   for (std::size_t i = 0; i < b.tags.size(); ++i) {
     const BoardTag& t = b.tags[i];
-    KP_REQUIRE(t.id >= 0 && t.id < fam.codes, name, ": tag id ", t.id, " is not in ", b.family, " (0..", fam.codes - 1, ")");
+    KP_REQUIRE(t.id >= 0 && t.id < fam.codes, name, ": tag id ", t.id, " is not in ", b.family, " (0..", fam.codes - 1,
+               ")");
     KP_REQUIRE(ids.insert(t.id).second, name, ": tag id ", t.id, " appears twice");
     const cv::RotatedRect sq = printed_square(b, t);
     cv::Point2f pts[4];
@@ -102,9 +105,10 @@ void validate_board(const Board& b, const std::string& name) {
                " overlaps the texture region");
     for (std::size_t j = 0; j < i; ++j) {
       overlap.clear();
-      KP_REQUIRE(cv::rotatedRectangleIntersection(sq, printed_square(b, b.tags[j]), overlap) == cv::INTERSECT_NONE, name,
-                 ": tags ", b.tags[j].id, " and ", t.id, " overlap (their printed squares, quiet border included, are ",
-                 b.tag_size * b.printed_scale(), " m wide)");
+      KP_REQUIRE(cv::rotatedRectangleIntersection(sq, printed_square(b, b.tags[j]), overlap) == cv::INTERSECT_NONE,
+                 name, ": tags ", b.tags[j].id, " and ", t.id,
+                 " overlap (their printed squares, quiet border included, are ", b.tag_size * b.printed_scale(),
+                 " m wide)");
     }
   }
 }
@@ -137,14 +141,14 @@ Board parse_board(const std::string& text, const std::string& name) {
       if (t["rotation"]) tag.rotation_deg = t["rotation"].as<double>();
       b.tags.push_back(tag);
     }
-  } catch (const YAML::Exception& e) {
-    throw Error(detail::concat(name, ": bad board value (", e.what(), ")"));
-  }
+  } catch (const YAML::Exception& e) { throw Error(detail::concat(name, ": bad board value (", e.what(), ")")); }
   validate_board(b, name);
   return b;
 }
 
-Board read_board(const std::filesystem::path& yaml) { return parse_board(read_text_file(yaml, "the board file"), yaml.string()); }
+Board read_board(const std::filesystem::path& yaml) {
+  return parse_board(read_text_file(yaml, "the board file"), yaml.string());
+}
 
 void write_board(const std::filesystem::path& yaml, const Board& b) {
   YAML::Emitter e;
@@ -152,14 +156,15 @@ void write_board(const std::filesystem::path& yaml, const Board& b) {
   e << YAML::BeginMap;
   e << YAML::Key << "family" << YAML::Value << b.family;
   e << YAML::Key << "tag_size" << YAML::Value << b.tag_size;
-  e << YAML::Key << "board_size" << YAML::Value << YAML::Flow << YAML::BeginSeq << b.size.x() << b.size.y() << YAML::EndSeq;
+  e << YAML::Key << "board_size" << YAML::Value << YAML::Flow << YAML::BeginSeq << b.size.x() << b.size.y()
+    << YAML::EndSeq;
   e << YAML::Key << "texture_region" << YAML::Value << YAML::Flow << YAML::BeginSeq << b.texture_region[0]
     << b.texture_region[1] << b.texture_region[2] << b.texture_region[3] << YAML::EndSeq;
   e << YAML::Key << "tags" << YAML::Value << YAML::BeginSeq;
   for (const auto& t : b.tags)
-    e << YAML::Flow << YAML::BeginMap << YAML::Key << "id" << YAML::Value << t.id << YAML::Key << "center" << YAML::Value
-      << YAML::Flow << YAML::BeginSeq << t.center.x() << t.center.y() << YAML::EndSeq << YAML::Key << "rotation"
-      << YAML::Value << t.rotation_deg << YAML::EndMap;
+    e << YAML::Flow << YAML::BeginMap << YAML::Key << "id" << YAML::Value << t.id << YAML::Key << "center"
+      << YAML::Value << YAML::Flow << YAML::BeginSeq << t.center.x() << t.center.y() << YAML::EndSeq << YAML::Key
+      << "rotation" << YAML::Value << t.rotation_deg << YAML::EndMap;
   e << YAML::EndSeq << YAML::EndMap;
   const std::string text = std::string(e.c_str()) + "\n";
   write_atomically(yaml, [&](std::ostream& out) { out << text; });

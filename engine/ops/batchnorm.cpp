@@ -46,8 +46,17 @@ void channel_sums(SumsMode mode, const Tensor& x, const Tensor& dy, const BatchN
   const bool two = mode >= kSumGrads;
   Tensor per_plane = Tensor::empty(ctx, {n, two ? 2 * c : c});
   const bool act = mode == kSumGradsActivated;
-  SumsPush p{addr(x), two ? addr(dy) : 0, addr(per_plane), act ? 0 : addr(s.mean), act ? addr(s.invstd) : 0,
-             act ? addr(a.gamma) : 0, act ? addr(a.beta) : 0, u32(op, n * c), u32(op, hw), u32(op, c), slope};
+  SumsPush p{addr(x),
+             two ? addr(dy) : 0,
+             addr(per_plane),
+             act ? 0 : addr(s.mean),
+             act ? addr(s.invstd) : 0,
+             act ? addr(a.gamma) : 0,
+             act ? addr(a.beta) : 0,
+             u32(op, n * c),
+             u32(op, hw),
+             u32(op, c),
+             slope};
   Accesses acc;
   acc.read(x).write(per_plane);
   if (two) acc.read(dy);
@@ -67,8 +76,12 @@ struct StatsPush {
 };
 
 void check(const char* op, const Tensor& x, const BatchNormArgs& a, const Tensor& y) {
-  common_context(op, {{"x", &x}, {"gamma", &a.gamma}, {"beta", &a.beta}, {"running_mean", &a.running_mean},
-                      {"running_var", &a.running_var}, {"y", &y}});
+  common_context(op, {{"x", &x},
+                      {"gamma", &a.gamma},
+                      {"beta", &a.beta},
+                      {"running_mean", &a.running_mean},
+                      {"running_var", &a.running_var},
+                      {"y", &y}});
   require_rank(op, "x", x, 4);
   const Shape c{x.dim(1)};
   if (a.gamma.defined()) require_shape(op, "gamma", a.gamma, c);
@@ -83,20 +96,40 @@ void check(const char* op, const Tensor& x, const BatchNormArgs& a, const Tensor
 void stats(Context& ctx, StatsMode mode, const Tensor& sums, const BatchNormSaved& s, const BatchNormArgs& a,
            float count, bool update_running, const Out& dgamma, const Out& dbeta) {
   const std::int64_t c = s.mean.numel();
-  StatsPush p{addr(sums), addr(s.mean), addr(s.invstd), addr(a.running_mean), addr(a.running_var),
-              addr(dgamma.t), addr(dbeta.t), static_cast<std::uint32_t>(c), count, a.eps, a.momentum,
-              update_running, dgamma.t.defined(), dbeta.accumulate, dgamma.accumulate};
+  StatsPush p{addr(sums),
+              addr(s.mean),
+              addr(s.invstd),
+              addr(a.running_mean),
+              addr(a.running_var),
+              addr(dgamma.t),
+              addr(dbeta.t),
+              static_cast<std::uint32_t>(c),
+              count,
+              a.eps,
+              a.momentum,
+              update_running,
+              dgamma.t.defined(),
+              dbeta.accumulate,
+              dgamma.accumulate};
   Accesses acc;
   acc.read(sums);
   switch (mode) {
-    case kMean: acc.write(s.mean); break;
+    case kMean:
+      acc.write(s.mean);
+      break;
     case kFinalize:
       acc.read(s.mean).write(s.invstd);
       if (update_running) acc.write(a.running_mean).write(a.running_var);
       break;
-    case kEval: acc.read(a.running_mean).read(a.running_var).write(s.mean).write(s.invstd); break;
-    case kGrads: acc.read(s.invstd).write(dgamma.t).write(dbeta.t); break;
-    case kFold: KP_REQUIRE(false, "batch_norm_stats: fold runs through batch_norm_fold"); break;
+    case kEval:
+      acc.read(a.running_mean).read(a.running_var).write(s.mean).write(s.invstd);
+      break;
+    case kGrads:
+      acc.read(s.invstd).write(dgamma.t).write(dbeta.t);
+      break;
+    case kFold:
+      KP_REQUIRE(false, "batch_norm_stats: fold runs through batch_norm_fold");
+      break;
   }
   if (mode == kGrads && dbeta.accumulate) acc.read(dbeta.t);
   if (mode == kGrads && dgamma.accumulate) acc.read(dgamma.t);
@@ -113,8 +146,19 @@ void plane_pass(NormMode mode, const Tensor& in, const Tensor& dy, const BatchNo
                 const Tensor& sums, const Out& out, std::optional<float> slope, const char* op) {
   Context& ctx = in.ctx();
   const std::int64_t n = in.dim(0), c = in.dim(1), hw = in.dim(2) * in.dim(3);
-  NormPush p{addr(in), addr(dy), addr(out.t), addr(s.mean), addr(s.invstd), addr(a.gamma), addr(a.beta), addr(sums),
-             u32(op, n * c), u32(op, hw), u32(op, c), static_cast<float>(n * hw), slope.value_or(1.0f)};
+  NormPush p{addr(in),
+             addr(dy),
+             addr(out.t),
+             addr(s.mean),
+             addr(s.invstd),
+             addr(a.gamma),
+             addr(a.beta),
+             addr(sums),
+             u32(op, n * c),
+             u32(op, hw),
+             u32(op, c),
+             static_cast<float>(n * hw),
+             slope.value_or(1.0f)};
   Accesses acc;
   acc.read(in).read(dy).read(s.mean).read(s.invstd).read(a.gamma).read(a.beta).read(sums).write(out.t);
   if (out.accumulate) acc.read(out.t);
@@ -189,14 +233,19 @@ namespace {
 void backward(const char* op, const Tensor& in, const Tensor& dy, const BatchNormArgs& a, const BatchNormSaved& s,
               bool training, std::optional<float> slope, const Out& dx, const Out& dgamma, const Out& dbeta) {
   check(op, in, a, Tensor());
-  common_context(op, {{"x", &in}, {"dy", &dy}, {"dx", &dx.t}, {"dgamma", &dgamma.t}, {"dbeta", &dbeta.t},
-                      {"mean", &s.mean}, {"invstd", &s.invstd}});
+  common_context(op, {{"x", &in},
+                      {"dy", &dy},
+                      {"dx", &dx.t},
+                      {"dgamma", &dgamma.t},
+                      {"dbeta", &dbeta.t},
+                      {"mean", &s.mean},
+                      {"invstd", &s.invstd}});
   require_shape(op, "dy", dy, in.shape());
   if (dx.t.defined()) require_shape(op, "dx", dx.t, in.shape());
   Context& ctx = in.ctx();
   const std::int64_t c = in.dim(1);
-  const bool need_sums = training ? dx.t.defined() || dgamma.t.defined() || dbeta.t.defined()
-                                  : dgamma.t.defined() || dbeta.t.defined();
+  const bool need_sums =
+      training ? dx.t.defined() || dgamma.t.defined() || dbeta.t.defined() : dgamma.t.defined() || dbeta.t.defined();
   Tensor sums;  // [2, C]: sum dy, sum dy*(x - mean)
   if (need_sums) {
     sums = Tensor::empty(ctx, {2, c});
@@ -229,8 +278,8 @@ void batch_norm_leaky_relu_backward(const Tensor& y, const Tensor& dy, const Bat
 
 FoldedBatchNorm batch_norm_fold(const BatchNormArgs& a) {
   const char* op = "batch_norm_fold";
-  Context& ctx = common_context(op, {{"beta", &a.beta}, {"gamma", &a.gamma}, {"running_mean", &a.running_mean},
-                                     {"running_var", &a.running_var}});
+  Context& ctx = common_context(
+      op, {{"beta", &a.beta}, {"gamma", &a.gamma}, {"running_mean", &a.running_mean}, {"running_var", &a.running_var}});
   require_rank(op, "beta", a.beta, 1);
   const Shape c{a.beta.dim(0)};
   if (a.gamma.defined()) require_shape(op, "gamma", a.gamma, c);
@@ -238,8 +287,21 @@ FoldedBatchNorm batch_norm_fold(const BatchNormArgs& a) {
   require_shape(op, "running_var", a.running_var, c);
   FoldedBatchNorm f{Tensor::empty(ctx, c), Tensor::empty(ctx, c)};
   // MODE 4 reads gamma and beta through the dgamma/dbeta slots and writes scale, shift into invstd, mean.
-  StatsPush p{0, addr(f.shift), addr(f.scale), addr(a.running_mean), addr(a.running_var), addr(a.gamma), addr(a.beta),
-              u32(op, c[0]), 1.0f, a.eps, a.momentum, 0, a.gamma.defined(), 0, 0};
+  StatsPush p{0,
+              addr(f.shift),
+              addr(f.scale),
+              addr(a.running_mean),
+              addr(a.running_var),
+              addr(a.gamma),
+              addr(a.beta),
+              u32(op, c[0]),
+              1.0f,
+              a.eps,
+              a.momentum,
+              0,
+              a.gamma.defined(),
+              0,
+              0};
   Accesses acc;
   acc.read(a.gamma).read(a.beta).read(a.running_mean).read(a.running_var).write(f.scale).write(f.shift);
   launch_1d(ctx, "batchnorm_stats", {kFold}, p, c[0], acc, op);

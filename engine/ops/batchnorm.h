@@ -16,8 +16,8 @@ struct BatchNormSaved {
 };
 
 struct BatchNormArgs {
-  Tensor gamma;  // [C] or undefined (no scale)
-  Tensor beta;   // [C]
+  Tensor gamma;                      // [C] or undefined (no scale)
+  Tensor beta;                       // [C]
   Tensor running_mean, running_var;  // [C]
   float momentum = 0.999f;
   float eps = 1e-8f;

@@ -54,7 +54,8 @@ void check_config(const char* op, const ConvForwardConfig& c) {
   KP_REQUIRE(c.cob >= 4 && c.cob % 4 == 0 && c.cob <= 128 && c.pb >= 1 && c.pb <= 16 && c.lx >= 1 && c.lx <= 1024 &&
                  c.sg >= 0 && (c.sg == 0 || (c.cob % c.sg == 0 && c.lx % c.sg == 0)) && c.px >= 0 && c.px <= 8 &&
                  (c.nx == 1 || (c.nx == 2 && c.px == 0)),
-             op, ": bad kernel config cob=", c.cob, " pb=", c.pb, " lx=", c.lx, " sg=", c.sg, " px=", c.px, " nx=", c.nx,
+             op, ": bad kernel config cob=", c.cob, " pb=", c.pb, " lx=", c.lx, " sg=", c.sg, " px=", c.px,
+             " nx=", c.nx,
              " (cob a multiple of 4 up to 128, pb 1-16, lx 1-1024, cob and lx multiples of sg, px 0-8, nx 1 or 2 and"
              " 2 only without px)");
   KP_REQUIRE(c.wino == 0 || (c.wino == 4 && c.px == 0 && c.cob <= 64), op, ": bad kernel config wino=", c.wino,
@@ -79,10 +80,23 @@ void run_winograd(const char* op, const Tensor& in, const Tensor& w, const Tenso
   pa.read(w).write(packed);
   launch_1d(ctx, "conv2d_winograd_pack", {transpose ? 1 : 0}, pp, cin * pad, pa, "conv2d_winograd_pack");
 
-  ForwardPush fp{addr(in),      addr(packed),  addr(packed),   addr(bias),     addr(out.t),
-                 epi ? addr(epi->scale) : 0, epi ? addr(epi->shift) : 0,
-                 u32(op, n),    u32(op, cin),  u32(op, cout),  u32(op, h),     u32(op, wd),
-                 dilation,      u32(op, pad),  bias.defined(), out.accumulate, epi ? epi->slope : 0.0f};
+  ForwardPush fp{addr(in),
+                 addr(packed),
+                 addr(packed),
+                 addr(bias),
+                 addr(out.t),
+                 epi ? addr(epi->scale) : 0,
+                 epi ? addr(epi->shift) : 0,
+                 u32(op, n),
+                 u32(op, cin),
+                 u32(op, cout),
+                 u32(op, h),
+                 u32(op, wd),
+                 dilation,
+                 u32(op, pad),
+                 bias.defined(),
+                 out.accumulate,
+                 epi ? epi->slope : 0.0f};
   Accesses fa;
   fa.read(in).read(packed).read(bias).write(out.t);
   if (epi) fa.read(epi->scale).read(epi->shift);
@@ -92,14 +106,14 @@ void run_winograd(const char* op, const Tensor& in, const Tensor& w, const Tenso
   const std::int64_t span = 4 * static_cast<std::int64_t>(dilation);
   const std::int64_t xslots = dilation * ((wd + span - 1) / span), yslots = dilation * ((h + span - 1) / span);
   const auto& kernel = ctx.kernel(wide ? "conv2d_winograd_wide" : "conv2d_winograd",
-                                  {static_cast<std::uint32_t>(cfg.lx), 1, 1},
-                                  {cfg.cob, cfg.sg, epi ? 1 : 0, wide_w});
+                                  {static_cast<std::uint32_t>(cfg.lx), 1, 1}, {cfg.cob, cfg.sg, epi ? 1 : 0, wide_w});
   launch(ctx, kernel, fp, {ceil_div(xslots, cfg.lx), u32(op, yslots), u32(op, n * (pad / cfg.cob))}, fa, op);
 }
 
 // Packs w for the forward kernel ("transpose" for backward data) and runs it: out (+)= conv(in).
 void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor& bias, int dilation, int k,
-                 bool transpose, const Out& out, const ConvForwardConfig& requested, const ConvEpilogue* epi = nullptr) {
+                 bool transpose, const Out& out, const ConvForwardConfig& requested,
+                 const ConvEpilogue* epi = nullptr) {
   Context& ctx = in.ctx();
   const std::int64_t n = in.dim(0), cin = in.dim(1), h = in.dim(2), wd = in.dim(3);
   const std::int64_t cout = out.t.dim(1);
@@ -109,7 +123,12 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
   if (automatic) {
     const auto t = ctx.tuning().get(conv2d_forward_key(n, cin, cout, h, wd, k, dilation, epi != nullptr));
     if (t && t->size() >= 4 && t->size() <= 7)
-      cfg = {(*t)[0], (*t)[1], (*t)[2], (*t)[3], t->size() >= 5 ? (*t)[4] : 0, t->size() >= 6 ? (*t)[5] : 1,
+      cfg = {(*t)[0],
+             (*t)[1],
+             (*t)[2],
+             (*t)[3],
+             t->size() >= 5 ? (*t)[4] : 0,
+             t->size() >= 6 ? (*t)[5] : 1,
              t->size() == 7 ? (*t)[6] : 0};
   }
   if (k != 3) cfg.wino = 0;  // Winograd is for 3x3 kernels; a 1x1 layer runs direct
@@ -131,10 +150,23 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
   pa.read(w).write(packed);
   launch_1d(ctx, "conv2d_pack", {transpose ? 1 : 0}, pp, packed.numel(), pa, "conv2d_pack");
 
-  ForwardPush fp{addr(in),      addr(packed),  addr(packed),   addr(bias),     addr(out.t),
-                 epi ? addr(epi->scale) : 0, epi ? addr(epi->shift) : 0,
-                 u32(op, n),    u32(op, cin),  u32(op, cout),  u32(op, h),     u32(op, wd),
-                 dilation,      u32(op, pad),  bias.defined(), out.accumulate, epi ? epi->slope : 0.0f};
+  ForwardPush fp{addr(in),
+                 addr(packed),
+                 addr(packed),
+                 addr(bias),
+                 addr(out.t),
+                 epi ? addr(epi->scale) : 0,
+                 epi ? addr(epi->shift) : 0,
+                 u32(op, n),
+                 u32(op, cin),
+                 u32(op, cout),
+                 u32(op, h),
+                 u32(op, wd),
+                 dilation,
+                 u32(op, pad),
+                 bias.defined(),
+                 out.accumulate,
+                 epi ? epi->slope : 0.0f};
   Accesses fa;
   fa.read(in).read(packed).read(bias).write(out.t);
   if (epi) fa.read(epi->scale).read(epi->shift);
@@ -224,7 +256,8 @@ Tensor conv2d(const Tensor& x, const Tensor& w, const Tensor& bias, int dilation
   return y;
 }
 
-void conv2d_backward_data(const Tensor& dy, const Tensor& w, int dilation, const Out& dx, const ConvForwardConfig& cfg) {
+void conv2d_backward_data(const Tensor& dy, const Tensor& w, int dilation, const Out& dx,
+                          const ConvForwardConfig& cfg) {
   const char* op = "conv2d_backward_data";
   common_context(op, {{"dy", &dy}, {"w", &w}, {"dx", &dx.t}});
   require_rank(op, "dy", dy, 4);
@@ -256,7 +289,8 @@ void conv2d_backward_weight(const Tensor& x, const Tensor& dy, int dilation, con
     return;
   }
   const std::int64_t lane_step = std::max(8, cfg.sg);
-  const std::uint32_t lx = static_cast<std::uint32_t>(std::clamp<std::int64_t>(round_up(cin, lane_step), lane_step, 64));
+  const std::uint32_t lx =
+      static_cast<std::uint32_t>(std::clamp<std::int64_t>(round_up(cin, lane_step), lane_step, 64));
   const std::uint32_t gx = ceil_div(cin, lx), gy = ceil_div(cout, cfg.cob);
   // Enough chunks to keep a GPU busy, few enough that each has real work; a chunk's pixel loop
   // stays under the loop-trip bound and at most kMaxChunks partial sums exist at once, so very
@@ -276,9 +310,8 @@ void conv2d_backward_weight(const Tensor& x, const Tensor& dy, int dilation, con
   for (std::int64_t begin = 0, slice = 0; begin < pixels; begin += slice_chunks * per_chunk, ++slice) {
     const std::int64_t end = std::min(pixels, begin + slice_chunks * per_chunk);
     const std::int64_t used = (end - begin + per_chunk - 1) / per_chunk;
-    WeightPush p{addr(x),      addr(dy),   addr(part),  u32(op, n),         u32(op, cin),
-                 u32(op, cout), u32(op, h), u32(op, wd), dilation,           u32(op, per_chunk),
-                 u32(op, begin), u32(op, end)};
+    WeightPush p{addr(x),    addr(dy),    addr(part), u32(op, n),         u32(op, cin),   u32(op, cout),
+                 u32(op, h), u32(op, wd), dilation,   u32(op, per_chunk), u32(op, begin), u32(op, end)};
     Accesses acc;
     acc.read(x).read(dy).write(part);
     launch(ctx, kernel, p, {gx, gy, u32(op, used)}, acc, op);

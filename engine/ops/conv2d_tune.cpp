@@ -7,12 +7,14 @@
 
 namespace kp::ops {
 
-std::string conv2d_forward_key(std::int64_t n, std::int64_t cin, std::int64_t cout, std::int64_t h, std::int64_t w, int k,
-                               int d, bool fused) {
-  return detail::concat("conv2d", fused ? "_fused" : "", " n", n, " ci", cin, " co", cout, " ", h, "x", w, " k", k, " d", d);
+std::string conv2d_forward_key(std::int64_t n, std::int64_t cin, std::int64_t cout, std::int64_t h, std::int64_t w,
+                               int k, int d, bool fused) {
+  return detail::concat("conv2d", fused ? "_fused" : "", " n", n, " ci", cin, " co", cout, " ", h, "x", w, " k", k,
+                        " d", d);
 }
 
-std::string conv2d_weight_key(std::int64_t n, std::int64_t cin, std::int64_t cout, std::int64_t h, std::int64_t w, int k, int d) {
+std::string conv2d_weight_key(std::int64_t n, std::int64_t cin, std::int64_t cout, std::int64_t h, std::int64_t w,
+                              int k, int d) {
   return detail::concat("conv2d_bwd_weight n", n, " ci", cin, " co", cout, " ", h, "x", w, " k", k, " d", d);
 }
 
@@ -99,8 +101,10 @@ std::vector<TuneResult> tune_conv2d(Context& ctx, const Shape& xs, const Shape& 
     TuneResult r{key, 1e30, 0, {}};
     auto run = [&](const ConvForwardConfig& cfg) {
       return time_op(ctx, [&] {
-        if (f) conv2d_fused(x, w, {}, d, epi, cfg);
-        else conv2d_forward(x, w, {}, d, {y}, cfg);
+        if (f)
+          conv2d_fused(x, w, {}, d, epi, cfg);
+        else
+          conv2d_forward(x, w, {}, d, {y}, cfg);
       });
     };
     const ConvForwardConfig def = conv2d_defaults(ctx.info(), ConvForwardConfig{});

@@ -8,10 +8,10 @@
 namespace kp::ops {
 
 // The cache key of a forward (or backward-data) launch and of a weight-gradient launch.
-std::string conv2d_forward_key(std::int64_t n, std::int64_t cin, std::int64_t cout, std::int64_t h, std::int64_t w, int k,
-                               int dilation, bool fused);
-std::string conv2d_weight_key(std::int64_t n, std::int64_t cin, std::int64_t cout, std::int64_t h, std::int64_t w, int k,
-                              int dilation);
+std::string conv2d_forward_key(std::int64_t n, std::int64_t cin, std::int64_t cout, std::int64_t h, std::int64_t w,
+                               int k, int dilation, bool fused);
+std::string conv2d_weight_key(std::int64_t n, std::int64_t cin, std::int64_t cout, std::int64_t h, std::int64_t w,
+                              int k, int dilation);
 
 struct TuneResult {
   std::string key;
@@ -22,6 +22,7 @@ struct TuneResult {
 // Tunes the forward (fused or not), backward data (the forward with Cin and Cout swapped) and,
 // with `backward`, the weight gradient of a layer x [n, cin, h, w], w [cout, cin, k, k].
 // Already tuned shapes are skipped. Flushes the context's stream.
-std::vector<TuneResult> tune_conv2d(Context& ctx, const Shape& x, const Shape& w, int dilation, bool fused, bool backward);
+std::vector<TuneResult> tune_conv2d(Context& ctx, const Shape& x, const Shape& w, int dilation, bool fused,
+                                    bool backward);
 
 }  // namespace kp::ops

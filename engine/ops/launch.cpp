@@ -8,8 +8,8 @@ void require_defined(std::string_view op, std::string_view name, const Tensor& t
 
 void require_f32(std::string_view op, std::string_view name, const Tensor& t) {
   require_defined(op, name, t);
-  KP_REQUIRE(t.dtype() == DType::f32, op, ": ", name, " must be float32, got ", dtype_name(t.dtype()),
-             " (shape ", t.shape().str(), ")");
+  KP_REQUIRE(t.dtype() == DType::f32, op, ": ", name, " must be float32, got ", dtype_name(t.dtype()), " (shape ",
+             t.shape().str(), ")");
 }
 
 void require_rank(std::string_view op, std::string_view name, const Tensor& t, int rank) {
@@ -23,7 +23,8 @@ void require_shape(std::string_view op, std::string_view name, const Tensor& t, 
   KP_REQUIRE(t.shape() == expected, op, ": ", name, " has shape ", t.shape().str(), ", expected ", expected.str());
 }
 
-Context& common_context(std::string_view op, std::initializer_list<std::pair<std::string_view, const Tensor*>> tensors) {
+Context& common_context(std::string_view op,
+                        std::initializer_list<std::pair<std::string_view, const Tensor*>> tensors) {
   Context* ctx = nullptr;
   std::string_view first;
   for (auto& [name, t] : tensors) {
@@ -32,8 +33,8 @@ Context& common_context(std::string_view op, std::initializer_list<std::pair<std
       ctx = &t->ctx();
       first = name;
     } else {
-      KP_REQUIRE(&t->ctx() == ctx, op, ": ", name, " belongs to another Context than ", first,
-                 " (device '", t->ctx().info().name, "' vs '", ctx->info().name,
+      KP_REQUIRE(&t->ctx() == ctx, op, ": ", name, " belongs to another Context than ", first, " (device '",
+                 t->ctx().info().name, "' vs '", ctx->info().name,
                  "'); create both on one Context or copy via download()/upload()");
     }
   }

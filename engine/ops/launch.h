@@ -8,8 +8,8 @@
 #include <string_view>
 #include <vector>
 
-#include "engine/context.h"
 #include "core/error.h"
+#include "engine/context.h"
 #include "engine/tensor.h"
 
 namespace kp::ops {

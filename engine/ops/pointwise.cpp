@@ -22,8 +22,8 @@ void run(std::string_view op_name, Op op, const Tensor& a, const Tensor& b, floa
   const bool uses_b = op != kLeaky && !(op == kAxpby && beta == 0.0f);
   if (uses_b) {
     require_f32(op_name, "b", b);
-    KP_REQUIRE(a.shape() == b.shape(), op_name, ": a has shape ", a.shape().str(), " but b has shape ",
-               b.shape().str(), "; elementwise ops need equal shapes");
+    KP_REQUIRE(a.shape() == b.shape(), op_name, ": a has shape ", a.shape().str(), " but b has shape ", b.shape().str(),
+               "; elementwise ops need equal shapes");
   }
   Push p{addr(a), uses_b ? addr(b) : addr(a), addr(out.t), u32(op_name, a.numel()), alpha, beta, out.accumulate};
   Accesses acc;

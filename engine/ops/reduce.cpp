@@ -54,11 +54,19 @@ void reduce_rows(RowReduce mode, const Tensor& a, const Tensor& b, const Tensor&
   }
   if (uses_m(mode)) {
     require_f32(op, "m", m);
-    KP_REQUIRE(channels > 0 && m.numel() == channels, op, ": m has ", m.numel(), " elements for ", channels, " channels");
+    KP_REQUIRE(channels > 0 && m.numel() == channels, op, ": m has ", m.numel(), " elements for ", channels,
+               " channels");
   }
-  RowsPush p{addr(a),           uses_b(mode) ? addr(b) : 0, uses_m(mode) ? addr(m) : 0, addr(out.t),
-             u32(op, rows),     u32(op, len),              u32(op, a.numel()),         u32(op, std::max<std::int64_t>(channels, 1)),
-             scale,             out.accumulate};
+  RowsPush p{addr(a),
+             uses_b(mode) ? addr(b) : 0,
+             uses_m(mode) ? addr(m) : 0,
+             addr(out.t),
+             u32(op, rows),
+             u32(op, len),
+             u32(op, a.numel()),
+             u32(op, std::max<std::int64_t>(channels, 1)),
+             scale,
+             out.accumulate};
   Accesses acc;
   acc.read(a).write(out.t);
   if (uses_b(mode)) acc.read(b);
@@ -149,7 +157,8 @@ void spatial_mean_backward(const Tensor& dy, const Out& dx) {
 RowMin row_min(const Tensor& x) {
   const char* op = "row_min";
   require_rank(op, "x", x, 2);
-  KP_REQUIRE(x.dim(1) >= 1 && x.dim(1) <= kMaxLoopTrips, op, ": rows of ", x.dim(1), " values (1 to ", kMaxLoopTrips, ")");
+  KP_REQUIRE(x.dim(1) >= 1 && x.dim(1) <= kMaxLoopTrips, op, ": rows of ", x.dim(1), " values (1 to ", kMaxLoopTrips,
+             ")");
   Context& ctx = x.ctx();
   RowMin m{Tensor::empty(ctx, {x.dim(0)}), Tensor::empty(ctx, {x.dim(0)}, DType::i32)};
   RowMinPush p{addr(x), 0, addr(m.value), addr(m.arg), u32(op, x.dim(0)), u32(op, x.dim(1)), 0};
@@ -178,8 +187,8 @@ void broadcast_rows(const Tensor& s, const Tensor& a, std::int64_t len, float al
   Context& ctx = common_context(op, {{"s", &s}, {"a", &a}, {"out", &out.t}});
   require_f32(op, "s", s);
   require_f32(op, "out", out.t);
-  KP_REQUIRE(len > 0 && s.numel() * len == out.t.numel(), op, ": ", s.numel(), " rows of ", len,
-             " do not cover out's ", out.t.numel(), " elements");
+  KP_REQUIRE(len > 0 && s.numel() * len == out.t.numel(), op, ": ", s.numel(), " rows of ", len, " do not cover out's ",
+             out.t.numel(), " elements");
   if (a.defined()) {
     require_f32(op, "a", a);
     KP_REQUIRE(a.numel() == out.t.numel(), op, ": a has ", a.numel(), " elements, out has ", out.t.numel());

@@ -57,8 +57,7 @@ Tensor expect_grid(const Tensor& prob) {
   IntegralPush p{addr(prob), 0, addr(uv), u32(op, rows), u32(op, prob.dim(3)), u32(op, plane(prob)), 0};
   Accesses acc;
   acc.read(prob).write(uv);
-  launch(ctx, ctx.kernel("integral", {row_local_size(op, ctx, plane(prob), 1), 1, 1}, {0}), p, ctx.grid(rows), acc,
-         op);
+  launch(ctx, ctx.kernel("integral", {row_local_size(op, ctx, plane(prob), 1), 1, 1}, {0}), p, ctx.grid(rows), acc, op);
   return uv;
 }
 
@@ -68,8 +67,8 @@ void expect_grid_backward(const Tensor& duv, const Out& dprob) {
   require_rank(op, "dprob", dprob.t, 4);
   require_shape(op, "duv", duv, {dprob.t.dim(0), dprob.t.dim(1), 2});
   const std::int64_t rows = dprob.t.dim(0) * dprob.t.dim(1);
-  IntegralPush p{0, addr(duv), addr(dprob.t), u32(op, rows), u32(op, dprob.t.dim(3)), u32(op, plane(dprob.t)),
-                 dprob.accumulate};
+  IntegralPush p{
+      0, addr(duv), addr(dprob.t), u32(op, rows), u32(op, dprob.t.dim(3)), u32(op, plane(dprob.t)), dprob.accumulate};
   Accesses acc;
   acc.read(duv).write(dprob.t);
   if (dprob.accumulate) acc.read(dprob.t);

@@ -56,7 +56,8 @@ void batch_norm_update_running(Array& rm, Array& rv, const BatchNormForward& f, 
   }
 }
 
-BatchNormGrads batch_norm_backward_train(const Array& x, const Array* gamma, const BatchNormForward& f, const Array& dy) {
+BatchNormGrads batch_norm_backward_train(const Array& x, const Array* gamma, const BatchNormForward& f,
+                                         const Array& dy) {
   const std::int64_t n = x.dim(0), ch = x.dim(1), h = x.dim(2), w = x.dim(3);
   const double m = static_cast<double>(n * h * w);
   BatchNormGrads g{Array(x.shape), Array({ch}), Array({ch})};

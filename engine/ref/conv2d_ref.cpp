@@ -30,7 +30,8 @@ Array conv2d(const Array& x, const Array& w, const Array* bias, int d) {
   for (std::int64_t b = 0; b < y.dim(0); ++b)
     for (std::int64_t co = 0; co < y.dim(1); ++co)
       for (std::int64_t i = 0; i < y.dim(2); ++i)
-        for (std::int64_t j = 0; j < y.dim(3); ++j) y.at(b, co, i, j) = bias ? bias->v[static_cast<std::size_t>(co)] : 0.0;
+        for (std::int64_t j = 0; j < y.dim(3); ++j)
+          y.at(b, co, i, j) = bias ? bias->v[static_cast<std::size_t>(co)] : 0.0;
   for_each_product(x, w, d, [&](auto b, auto co, auto i, auto j, auto ci, auto ky, auto kx, auto yy, auto xx) {
     y.at(b, co, i, j) += w.at(co, ci, ky, kx) * x.at(b, ci, yy, xx);
   });

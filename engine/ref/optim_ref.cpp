@@ -19,7 +19,8 @@ void prepare(const Array& w, Array& g, double clip, double wd) {
 void adam_step(Array& w, Array g, Array& m, Array& v, std::int64_t t, double lr, double b1, double b2, double eps,
                double clip, double wd) {
   prepare(w, g, clip, wd);
-  const double lr_t = lr * std::sqrt(1 - std::pow(b2, static_cast<double>(t))) / (1 - std::pow(b1, static_cast<double>(t)));
+  const double lr_t =
+      lr * std::sqrt(1 - std::pow(b2, static_cast<double>(t))) / (1 - std::pow(b1, static_cast<double>(t)));
   for (std::size_t i = 0; i < w.v.size(); ++i) {
     m.v[i] = b1 * m.v[i] + (1 - b1) * g.v[i];
     v.v[i] = b2 * v.v[i] + (1 - b2) * g.v[i] * g.v[i];

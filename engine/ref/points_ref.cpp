@@ -74,7 +74,8 @@ Array channel_affine(const Array& x, const Array& scale, const Array& shift) {
     for (std::int64_t c = 0; c < x.dim(1); ++c)
       for (std::int64_t i = 0; i < x.dim(2); ++i)
         for (std::int64_t j = 0; j < x.dim(3); ++j)
-          y.at(n, c, i, j) = x.at(n, c, i, j) * scale.v[static_cast<std::size_t>(c)] + shift.v[static_cast<std::size_t>(c)];
+          y.at(n, c, i, j) =
+              x.at(n, c, i, j) * scale.v[static_cast<std::size_t>(c)] + shift.v[static_cast<std::size_t>(c)];
   return y;
 }
 

@@ -7,8 +7,8 @@ namespace kp::ref {
 Array::Array(const Shape& s, double fill) : shape(s), v(static_cast<std::size_t>(s.numel()), fill) {}
 
 Array Array::from(const Shape& s, std::span<const float> values) {
-  KP_REQUIRE(static_cast<std::int64_t>(values.size()) == s.numel(), "ref::Array: ", values.size(),
-             " values for shape ", s.str());
+  KP_REQUIRE(static_cast<std::int64_t>(values.size()) == s.numel(), "ref::Array: ", values.size(), " values for shape ",
+             s.str());
   Array a(s);
   for (std::size_t i = 0; i < values.size(); ++i) a.v[i] = values[i];
   return a;

@@ -47,7 +47,8 @@ void batch_norm_update_running(Array& running_mean, Array& running_var, const Ba
 struct BatchNormGrads {
   Array dx, dgamma, dbeta;
 };
-BatchNormGrads batch_norm_backward_train(const Array& x, const Array* gamma, const BatchNormForward& f, const Array& dy);
+BatchNormGrads batch_norm_backward_train(const Array& x, const Array* gamma, const BatchNormForward& f,
+                                         const Array& dy);
 BatchNormGrads batch_norm_backward_eval(const Array& x, const Array* gamma, const Array& running_mean,
                                         const Array& running_var, double eps, const Array& dy);
 
@@ -59,11 +60,11 @@ std::vector<Array> concat_channels_backward(const Array& dy, const std::vector<s
 
 Array spatial_softmax(const Array& x);
 Array spatial_softmax_backward(const Array& y, const Array& dy);
-Array expect_grid(const Array& prob);                        // [N, C, 2]
+Array expect_grid(const Array& prob);  // [N, C, 2]
 Array expect_grid_backward(const Array& duv, const Shape& prob_shape);
-Array expect_map(const Array& prob, const Array& m);         // [N, C]
+Array expect_map(const Array& prob, const Array& m);  // [N, C]
 std::pair<Array, Array> expect_map_backward(const Array& prob, const Array& m, const Array& de);
-Array spatial_mean(const Array& x);                          // [N, C]
+Array spatial_mean(const Array& x);  // [N, C]
 Array spatial_mean_backward(const Array& dy, const Shape& x_shape);
 
 // m [B, V, 4, 4], x [B, K, 3] -> [B, V, K, 2] (h0/h3, h1/h3); backward to x.

@@ -9,7 +9,8 @@ namespace {
 template <class F>
 void for_rows(const Shape& s, F f) {
   const std::int64_t len = s[2] * s[3];
-  for (std::int64_t r = 0; r < s[0] * s[1]; ++r) f(static_cast<std::size_t>(r), static_cast<std::size_t>(r * len), static_cast<std::size_t>(len));
+  for (std::int64_t r = 0; r < s[0] * s[1]; ++r)
+    f(static_cast<std::size_t>(r), static_cast<std::size_t>(r * len), static_cast<std::size_t>(len));
 }
 }  // namespace
 

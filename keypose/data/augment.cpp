@@ -73,8 +73,9 @@ Augmentation draw_augmentation(const AugmentConfig& c, const CropSpec& crop, std
   a.dither_v = dv;
   if (c.occ_fraction > 0) {
     a.occlude = true;
-    a.ellipse = cv::RotatedRect(cv::Point2f(static_cast<float>(ex), static_cast<float>(ey)),
-                                cv::Size2f(static_cast<float>(2 * ax), static_cast<float>(2 * ay)), static_cast<float>(angle));
+    a.ellipse =
+        cv::RotatedRect(cv::Point2f(static_cast<float>(ex), static_cast<float>(ey)),
+                        cv::Size2f(static_cast<float>(2 * ax), static_cast<float>(2 * ay)), static_cast<float>(angle));
   }
   return a;
 }
@@ -117,7 +118,7 @@ GeometricWarp augment_geometry(View& left, bool mirror, double rot_x, int width)
     left = mirror_view(left, width);
     Eigen::Matrix3d f;
     f << -1, 0, width - 1, 0, 1, 0, 0, 0, 1;
-    g.left_from = f;  // applied to the right source image
+    g.left_from = f;   // applied to the right source image
     g.right_from = f;  // applied to the left source image
     g.swapped = true;
   }
@@ -136,11 +137,11 @@ cv::Mat warp_crop(const cv::Mat& source, const Eigen::Matrix3d& from, int x0, in
   shift(1, 2) = y0;
   const Eigen::Matrix3d map = from * shift;  // crop pixel -> source pixel
   cv::Mat out;
-  const bool translation = (map - Eigen::Matrix3d::Identity()).topLeftCorner<3, 2>().norm() < 1e-12 &&
-                           map.row(2).norm() == 1.0;
+  const bool translation =
+      (map - Eigen::Matrix3d::Identity()).topLeftCorner<3, 2>().norm() < 1e-12 && map.row(2).norm() == 1.0;
   const double tx = map(0, 2), ty = map(1, 2);
-  if (translation && tx == std::round(tx) && ty == std::round(ty) && tx >= 0 && ty >= 0 &&
-      tx + width <= source.cols && ty + height <= source.rows) {
+  if (translation && tx == std::round(tx) && ty == std::round(ty) && tx >= 0 && ty >= 0 && tx + width <= source.cols &&
+      ty + height <= source.rows) {
     source(cv::Rect(static_cast<int>(tx), static_cast<int>(ty), width, height)).copyTo(out);
     return out;
   }

@@ -26,7 +26,8 @@ CadModel read_cad(const std::filesystem::path& obj) {
       ss >> group;
     } else if (tag == "v") {
       Eigen::Vector3d v;
-      KP_REQUIRE(static_cast<bool>(ss >> v.x() >> v.y() >> v.z()), obj.string(), ":", line_no, ": a vertex needs x y z");
+      KP_REQUIRE(static_cast<bool>(ss >> v.x() >> v.y() >> v.z()), obj.string(), ":", line_no,
+                 ": a vertex needs x y z");
       groups[group].push_back(v);
     }
   }
@@ -60,7 +61,8 @@ Pose fit_pose(const CadModel& cad, const std::vector<Eigen::Vector3d>& pts) {
   }
   double sq = 0;
   for (Eigen::Index i = 0; i < n; ++i)
-    sq += ((p.object_to_camera.topLeftCorner<3, 3>() * src.col(i) + p.object_to_camera.topRightCorner<3, 1>()) - dst.col(i))
+    sq += ((p.object_to_camera.topLeftCorner<3, 3>() * src.col(i) + p.object_to_camera.topRightCorner<3, 1>()) -
+           dst.col(i))
               .squaredNorm();
   p.rms_m = std::sqrt(sq / static_cast<double>(n));
   if (n >= 3) {

@@ -28,8 +28,8 @@ class Reader {
     try {
       out = node_[key].as<T>();
     } catch (const YAML::Exception&) {
-      throw Error(detail::concat(file_, ": ", prefix_, key, ": expected ", type_name<T>(), ", got '",
-                                 dump(node_[key]), "'"));
+      throw Error(
+          detail::concat(file_, ": ", prefix_, key, ": expected ", type_name<T>(), ", got '", dump(node_[key]), "'"));
     }
   }
 
@@ -47,11 +47,16 @@ class Reader {
  private:
   template <class T>
   static const char* type_name() {
-    if constexpr (std::is_same_v<T, bool>) return "true or false";
-    else if constexpr (std::is_integral_v<T>) return "an integer";
-    else if constexpr (std::is_floating_point_v<T>) return "a number";
-    else if constexpr (std::is_same_v<T, std::string>) return "a string";
-    else return "a list of numbers";
+    if constexpr (std::is_same_v<T, bool>)
+      return "true or false";
+    else if constexpr (std::is_integral_v<T>)
+      return "an integer";
+    else if constexpr (std::is_floating_point_v<T>)
+      return "a number";
+    else if constexpr (std::is_same_v<T, std::string>)
+      return "a string";
+    else
+      return "a list of numbers";
   }
   static std::string dump(const YAML::Node& n) {
     YAML::Emitter e;
@@ -92,14 +97,16 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
     } catch (const YAML::Exception&) {
       throw r.bad("batchnorm", "expected [decay (number), epsilon (number), scale (true/false)]");
     }
-    if (m.bn_momentum < 0 || m.bn_momentum >= 1 || m.bn_eps < 0) throw r.bad("batchnorm", "need 0 <= decay < 1, epsilon >= 0");
+    if (m.bn_momentum < 0 || m.bn_momentum >= 1 || m.bn_eps < 0)
+      throw r.bad("batchnorm", "need 0 <= decay < 1, epsilon >= 0");
   }
   r.get("filter_size", m.filter_size);
   if (m.filter_size != 3) throw r.bad("filter_size", "only 3x3 trunk filters are implemented");
   r.get("num_filters", m.num_filters);
   if (m.num_filters < 1) throw r.bad("num_filters", "must be positive");
   r.get("max_dilation", m.max_dilation);
-  if (m.max_dilation < 1 || (m.max_dilation & (m.max_dilation - 1))) throw r.bad("max_dilation", "must be a power of two");
+  if (m.max_dilation < 1 || (m.max_dilation & (m.max_dilation - 1)))
+    throw r.bad("max_dilation", "must be a power of two");
   r.get("dilation_rep", m.dilation_rep);
   if (m.dilation_rep < 0) throw r.bad("dilation_rep", "must be >= 0");
   r.get("dilations", m.dilations);
@@ -129,7 +136,8 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   if (r.has("crop")) {
     std::vector<int> crop;
     r.get("crop", crop);
-    if (crop.size() != 3 || crop[0] < 8 || crop[1] < 8 || crop[2] < 0) throw r.bad("crop", "expected [width, height, right offset]");
+    if (crop.size() != 3 || crop[0] < 8 || crop[1] < 8 || crop[2] < 0)
+      throw r.bad("crop", "expected [width, height, right offset]");
     m.crop_width = crop[0];
     m.crop_height = crop[1];
     m.crop_offset = crop[2];
@@ -165,11 +173,12 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   read_range(r, "contrast", a.contrast_min, a.contrast_max, 1.0);
   r.get("brightness", a.brightness);
 
-  r.report_unknown({"batchnorm", "filter_size", "loss_prob", "loss_onscreen", "loss_kp", "loss_kp_step", "loss_proj",
-                    "loss_proj_step", "loss_reg", "loss_disparity", "num_filters", "noise", "gamma", "motion", "blur", "occ_fraction", "rot",
-                    "shear", "scale", "max_dilation", "sym", "use_regress", "use_stereo", "dilation_rep", "crop",
-                    "dilations", "mirror", "dither", "hue", "saturation", "contrast", "brightness", "late_fusion",
-                    "head_init"},
+  r.report_unknown({"batchnorm", "filter_size",    "loss_prob",   "loss_onscreen",  "loss_kp",     "loss_kp_step",
+                    "loss_proj", "loss_proj_step", "loss_reg",    "loss_disparity", "num_filters", "noise",
+                    "gamma",     "motion",         "blur",        "occ_fraction",   "rot",         "shear",
+                    "scale",     "max_dilation",   "sym",         "use_regress",    "use_stereo",  "dilation_rep",
+                    "crop",      "dilations",      "mirror",      "dither",         "hue",         "saturation",
+                    "contrast",  "brightness",     "late_fusion", "head_init"},
                    warnings);
 }
 
@@ -186,7 +195,8 @@ void apply(const YAML::Node& root, const std::string& file, TrainConfig& c, std:
   if (r.has("model_camera")) {
     std::vector<double> mc;
     r.get("model_camera", mc);
-    if (mc.size() != 3 || mc[0] < 16 || mc[1] < 16 || mc[2] <= 0) throw r.bad("model_camera", "expected [width, height, fx]");
+    if (mc.size() != 3 || mc[0] < 16 || mc[1] < 16 || mc[2] <= 0)
+      throw r.bad("model_camera", "expected [width, height, fx]");
     c.model_camera = {static_cast<int>(mc[0]), static_cast<int>(mc[1]), mc[2]};
   }
   if (r.has("model_params")) {
@@ -199,11 +209,11 @@ void apply(const YAML::Node& root, const std::string& file, TrainConfig& c, std:
 
 fs::path resolve_default(const std::string& name, const fs::path& base_dir, const std::string& file) {
   const fs::path given(name);
-  for (const fs::path& p : {base_dir / given.filename(), base_dir / (given.filename().string() + ".yaml"), base_dir / given,
-                            base_dir / (name + ".yaml"), given, fs::path(name + ".yaml")})
+  for (const fs::path& p : {base_dir / given.filename(), base_dir / (given.filename().string() + ".yaml"),
+                            base_dir / given, base_dir / (name + ".yaml"), given, fs::path(name + ".yaml")})
     if (fs::is_regular_file(p)) return p;
-  throw Error(detail::concat(file, ": default_file '", name, "' not found beside it (", (base_dir / given.filename()).string(),
-                             "[.yaml]) or as given"));
+  throw Error(detail::concat(file, ": default_file '", name, "' not found beside it (",
+                             (base_dir / given.filename()).string(), "[.yaml]) or as given"));
 }
 
 LoadedConfig parse_impl(const std::string& text, const std::string& name, const fs::path& base_dir, int depth) {
@@ -242,8 +252,10 @@ std::string to_yaml(const TrainConfig& c) {
     e << YAML::EndSeq;
   };
   auto range = [&](double lo, double hi, double off) {
-    if (lo == off && hi == off) flow(std::vector<double>{});
-    else flow(std::vector<double>{lo, hi});
+    if (lo == off && hi == off)
+      flow(std::vector<double>{});
+    else
+      flow(std::vector<double>{lo, hi});
   };
   e << YAML::BeginMap;
   e << YAML::Key << "batch_size" << YAML::Value << c.batch_size;
@@ -252,10 +264,11 @@ std::string to_yaml(const TrainConfig& c) {
   e << YAML::Key << "steps" << YAML::Value << c.steps;
   if (!c.dset_dir.empty()) e << YAML::Key << "dset_dir" << YAML::Value << c.dset_dir;
   e << YAML::Key << "model_camera" << YAML::Value;
-  flow(std::vector<double>{static_cast<double>(c.model_camera.width), static_cast<double>(c.model_camera.height), c.model_camera.fx});
+  flow(std::vector<double>{static_cast<double>(c.model_camera.width), static_cast<double>(c.model_camera.height),
+                           c.model_camera.fx});
   e << YAML::Key << "model_params" << YAML::Value << YAML::BeginMap;
-  e << YAML::Key << "batchnorm" << YAML::Value << YAML::Flow << YAML::BeginSeq << m.bn_momentum << m.bn_eps << m.bn_scale
-    << YAML::EndSeq;
+  e << YAML::Key << "batchnorm" << YAML::Value << YAML::Flow << YAML::BeginSeq << m.bn_momentum << m.bn_eps
+    << m.bn_scale << YAML::EndSeq;
   e << YAML::Key << "filter_size" << YAML::Value << m.filter_size;
   e << YAML::Key << "num_filters" << YAML::Value << m.num_filters;
   e << YAML::Key << "max_dilation" << YAML::Value << m.max_dilation;

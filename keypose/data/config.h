@@ -18,7 +18,7 @@ struct AugmentConfig {
   double noise = 4.0;                       // noise: sd ~ U(0, noise) / 2 in 0..255 units, twice; 0: off
   double blur_min = 1.0, blur_max = 4.0;    // blur: [min, max] Gaussian sigma in px; []: off
   // Colour jitter (this project's keys; the reference trainer hard-codes them).
-  double hue = 0.1;                          // hue: max shift as a fraction of the colour circle
+  double hue = 0.1;  // hue: max shift as a fraction of the colour circle
   double saturation_min = 0.6, saturation_max = 1.2;
   double contrast_min = 0.7, contrast_max = 1.2;
   double brightness = 32.0;  // in 0..255 units
@@ -62,7 +62,7 @@ struct TrainConfig {
 
 struct LoadedConfig {
   TrainConfig config;
-  std::vector<std::string> warnings;  // unknown keys, with the file they are in
+  std::vector<std::string> warnings;         // unknown keys, with the file they are in
   std::vector<std::filesystem::path> files;  // the file and the defaults it pulled in
 };
 

@@ -23,12 +23,15 @@ CropWindow crop_window_for_box(double x, double y, double w, double h, const Cro
 }
 
 std::string crop_problem(const CropWindow& c, int image_width, int image_height, int margin) {
-  if (c.right_x < margin) return detail::concat("right crop starts at x ", c.right_x, ", within ", margin, " px of the left edge");
+  if (c.right_x < margin)
+    return detail::concat("right crop starts at x ", c.right_x, ", within ", margin, " px of the left edge");
   if (c.left_x + c.width > image_width - margin)
-    return detail::concat("left crop ends at x ", c.left_x + c.width, ", within ", margin, " px of the right edge (", image_width, ")");
+    return detail::concat("left crop ends at x ", c.left_x + c.width, ", within ", margin, " px of the right edge (",
+                          image_width, ")");
   if (c.top < margin) return detail::concat("crops start at y ", c.top, ", within ", margin, " px of the top");
   if (c.top + c.height > image_height - margin)
-    return detail::concat("crops end at y ", c.top + c.height, ", within ", margin, " px of the bottom (", image_height, ")");
+    return detail::concat("crops end at y ", c.top + c.height, ", within ", margin, " px of the bottom (", image_height,
+                          ")");
   return {};
 }
 

@@ -14,8 +14,8 @@ namespace kp::tod {
 
 struct CropSpec {
   int width = 180, height = 120;
-  int offset = 30;   // right crop shift to the left, px
-  int margin = 10;   // minimum distance from the image edges, px
+  int offset = 30;  // right crop shift to the left, px
+  int margin = 10;  // minimum distance from the image edges, px
 };
 
 struct CropWindow {

@@ -21,9 +21,9 @@ Eigen::Matrix4d CameraModel::Q() const {
 
 Eigen::Matrix4d CameraModel::P() const {
   Eigen::Matrix4d p;
-  p << fx, 0, cx, 0,  //
-      0, fy, cy, 0,   //
-      0, 0, 0, fx * baseline, //
+  p << fx, 0, cx, 0,           //
+      0, fy, cy, 0,            //
+      0, 0, 0, fx * baseline,  //
       0, 0, 1, 0;
   return p;
 }

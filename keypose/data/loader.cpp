@@ -10,7 +10,9 @@
 namespace kp::tod {
 
 namespace {
-std::uint64_t seed_of(std::uint64_t seed, std::uint64_t a, std::uint64_t b) { return mix64(mix64(mix64(seed) ^ a) ^ b); }
+std::uint64_t seed_of(std::uint64_t seed, std::uint64_t a, std::uint64_t b) {
+  return mix64(mix64(mix64(seed) ^ a) ^ b);
+}
 
 constexpr int kMaxAttempts = 64;
 }  // namespace
@@ -84,7 +86,8 @@ HostBatch Loader::build(std::uint64_t b) {
                    " frames in a row give no crop inside the images (edge rule); are the labels in the image?");
         const std::uint64_t pos = base + std::uniform_int_distribution<std::uint64_t>(0, window_ - 1)(pick);
         auto f = cache_.get(frame(pos));
-        SampleResult r = make_training_sample(*f, config_.augment, crop_, seed_of(opt_.seed, b, j * kMaxAttempts + attempt));
+        SampleResult r =
+            make_training_sample(*f, config_.augment, crop_, seed_of(opt_.seed, b, j * kMaxAttempts + attempt));
         if (r.sample) {
           samples.push_back(std::move(*r.sample));
           break;

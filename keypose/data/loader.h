@@ -28,16 +28,16 @@ struct LoaderOptions {
   int batch_size = 32;
   bool training = true;
   std::uint64_t seed = 1;
-  int threads = 0;     // 0: one per core
-  int prefetch = 4;    // batches built ahead of the consumer
+  int threads = 0;   // 0: one per core
+  int prefetch = 4;  // batches built ahead of the consumer
   std::size_t cache_bytes = std::size_t{4} << 30;
-  int reuse = 8;       // samples per decoded frame when the cache cannot hold the dataset
+  int reuse = 8;                  // samples per decoded frame when the cache cannot hold the dataset
   std::uint64_t first_batch = 0;  // training: start at this batch (resuming at a step)
 };
 
 struct LoaderStats {
   std::uint64_t batches = 0, samples = 0;
-  std::uint64_t dropped = 0;  // crops rejected by the edge rule (training retries another frame)
+  std::uint64_t dropped = 0;                 // crops rejected by the edge rule (training retries another frame)
   std::vector<std::string> dropped_sources;  // evaluation: the frames left out
   FrameCache::Stats cache;
 };

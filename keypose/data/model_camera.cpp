@@ -19,10 +19,9 @@ ResizePlan plan_resize(const CameraModel& camera, const ModelCamera& model) {
   p.width = model.width;
   p.height = model.height;
   const double extra_x = camera.resx * p.scale - model.width, extra_y = camera.resy * p.scale - model.height;
-  KP_REQUIRE(extra_x > -1.5 && extra_y > -1.5, "model camera: a ", camera.resx, "x", camera.resy,
-             " image at fx ", camera.fx, " is ", camera.resx * p.scale, "x", camera.resy * p.scale, " at fx ", model.fx,
-             ", smaller than the model image ", model.width, "x", model.height,
-             "; choose a smaller model image or fx");
+  KP_REQUIRE(extra_x > -1.5 && extra_y > -1.5, "model camera: a ", camera.resx, "x", camera.resy, " image at fx ",
+             camera.fx, " is ", camera.resx * p.scale, "x", camera.resy * p.scale, " at fx ", model.fx,
+             ", smaller than the model image ", model.width, "x", model.height, "; choose a smaller model image or fx");
   if (extra_x > 1.5) p.crop_x = (p.scaled_width - model.width) / 2;
   if (extra_y > 1.5) p.crop_y = (p.scaled_height - model.height) / 2;
   return p;
@@ -40,7 +39,8 @@ cv::Mat resize_image(const cv::Mat& image, const ResizePlan& plan) {
   const int w = std::min(plan.width, scaled.cols - plan.crop_x), h = std::min(plan.height, scaled.rows - plan.crop_y);
   scaled(cv::Rect(plan.crop_x, plan.crop_y, w, h)).copyTo(out(cv::Rect(0, 0, w, h)));
   if (w < plan.width || h < plan.height)
-    cv::copyMakeBorder(out(cv::Rect(0, 0, w, h)).clone(), out, 0, plan.height - h, 0, plan.width - w, cv::BORDER_REPLICATE);
+    cv::copyMakeBorder(out(cv::Rect(0, 0, w, h)).clone(), out, 0, plan.height - h, 0, plan.width - w,
+                       cv::BORDER_REPLICATE);
   return out;
 }
 

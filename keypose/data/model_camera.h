@@ -20,10 +20,10 @@ struct ModelCamera {
 };
 
 struct ResizePlan {
-  double scale = 1;                 // s
+  double scale = 1;                         // s
   int scaled_width = 0, scaled_height = 0;  // the image after resizing, before cropping
-  int crop_x = 0, crop_y = 0;       // whole pixels cut on the left and top
-  int width = 0, height = 0;        // the model image
+  int crop_x = 0, crop_y = 0;               // whole pixels cut on the left and top
+  int width = 0, height = 0;                // the model image
 
   double u(double u_orig) const { return (u_orig + 0.5) * scale - 0.5 - crop_x; }
   double v(double v_orig) const { return (v_orig + 0.5) * scale - 0.5 - crop_y; }

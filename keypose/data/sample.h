@@ -18,7 +18,7 @@ namespace kp::tod {
 // A frame in the model camera: its images and its left labels (the kp_target view and the other
 // views of its proj_targets).
 struct ModelFrame {
-  std::string source;  // "<object>/<sequence>/<frame id>"
+  std::string source;   // "<object>/<sequence>/<frame id>"
   cv::Mat left, right;  // BGR, model camera size
   View left_view;
   std::vector<View> proj;
@@ -32,7 +32,7 @@ struct Sample {
   std::string source;
   cv::Mat left, right;  // crops, BGR
   CropWindow crop;
-  View left_view;         // after augmentation
+  View left_view;  // after augmentation
   std::vector<View> proj;
   bool mirrored = false;
   SampleTargets targets;

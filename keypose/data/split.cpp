@@ -2,8 +2,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/error.h"
 #include "core/atomic_file.h"
+#include "core/error.h"
 #include "core/json_yaml.h"
 
 namespace kp::tod {
@@ -29,13 +29,11 @@ Split read_split(const fs::path& file) {
       for (const auto& [name, list] : j["textures"].items()) s.textures[name] = list.get<std::vector<int>>();
     if (j.contains("instances"))
       for (const auto& [name, list] : j["instances"].items()) s.instances[name] = list.get<std::vector<std::string>>();
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(detail::concat(file.string(), ": ", e.what()));
-  }
+  } catch (const nlohmann::json::exception& e) { throw Error(detail::concat(file.string(), ": ", e.what())); }
   for (const auto& [name, list] : s.sets)
     for (const auto& p : list)
-      KP_REQUIRE(!p.empty() && fs::path(p).is_relative() && p.find("..") == std::string::npos, file.string(), ": set '", name,
-                 "' holds '", p, "'; paths must stay inside the split file's folder");
+      KP_REQUIRE(!p.empty() && fs::path(p).is_relative() && p.find("..") == std::string::npos, file.string(), ": set '",
+                 name, "' holds '", p, "'; paths must stay inside the split file's folder");
   return s;
 }
 
@@ -53,7 +51,8 @@ void write_split(const fs::path& file, const Split& s) {
 std::vector<fs::path> split_set(const Split& s, const std::string& name, const std::string& file) {
   auto it = s.sets.find(name);
   std::string have;
-  for (const auto& [n, list] : s.sets) have += (have.empty() ? "" : ", ") + n + " (" + std::to_string(list.size()) + ")";
+  for (const auto& [n, list] : s.sets)
+    have += (have.empty() ? "" : ", ") + n + " (" + std::to_string(list.size()) + ")";
   KP_REQUIRE(it != s.sets.end() && !it->second.empty(), file, ": no sequences in set '", name, "'; it has ", have);
   std::vector<fs::path> out;
   for (const auto& p : it->second) out.push_back(s.root / p);

@@ -14,11 +14,11 @@
 namespace kp::tod {
 
 struct Split {
-  std::filesystem::path root;                               // the folder the paths are relative to
-  std::map<std::string, std::vector<std::string>> sets;     // "train", "val", "test_texture", "test_instance"
-  std::map<std::string, std::vector<int>> textures;         // "train", "val", "test": texture ids
+  std::filesystem::path root;                                 // the folder the paths are relative to
+  std::map<std::string, std::vector<std::string>> sets;       // "train", "val", "test_texture", "test_instance"
+  std::map<std::string, std::vector<int>> textures;           // "train", "val", "test": texture ids
   std::map<std::string, std::vector<std::string>> instances;  // "train", "heldout": "<object>_<i>"
-  std::string protocol;                                     // one line saying what is held out
+  std::string protocol;                                       // one line saying what is held out
 };
 
 // The set names a split file may hold, in the order they are listed.

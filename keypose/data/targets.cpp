@@ -22,7 +22,8 @@ SampleTargets make_targets(const View& left, const std::vector<View>& proj, cons
     t.proj_visible[i].assign(n, 0.0f);
     if (i >= static_cast<int>(proj.size())) continue;
     const View& v = proj[static_cast<std::size_t>(i)];
-    KP_REQUIRE(v.keypoints.size() == n, "projection target ", i, " has ", v.keypoints.size(), " keypoints, the frame has ", n);
+    KP_REQUIRE(v.keypoints.size() == n, "projection target ", i, " has ", v.keypoints.size(),
+               " keypoints, the frame has ", n);
     t.proj_valid[i] = true;
     t.proj[i] = v.camera.P() * v.world_to_camera;
     for (std::size_t k = 0; k < n; ++k) {
@@ -34,8 +35,7 @@ SampleTargets make_targets(const View& left, const std::vector<View>& proj, cons
 }
 
 std::vector<std::vector<int>> symmetric_permutations(int num_kp, const std::vector<int>& sym) {
-  for (int s : sym)
-    KP_REQUIRE(s >= 0 && s < num_kp, "sym: keypoint index ", s, " is outside [0, ", num_kp, ")");
+  for (int s : sym) KP_REQUIRE(s >= 0 && s < num_kp, "sym: keypoint index ", s, " is outside [0, ", num_kp, ")");
   std::vector<int> identity(static_cast<std::size_t>(num_kp));
   for (int i = 0; i < num_kp; ++i) identity[static_cast<std::size_t>(i)] = i;
   std::vector<std::vector<int>> perms{identity};

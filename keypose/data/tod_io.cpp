@@ -8,8 +8,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
-#include "core/error.h"
 #include "core/atomic_file.h"
+#include "core/error.h"
 #include "keypose/proto/tod.pb.h"
 
 namespace kp::tod {
@@ -47,7 +47,8 @@ Message parse(const fs::path& p) {
   google::protobuf::TextFormat::Parser parser;
   parser.RecordErrorsTo(&errors);
   if (!parser.ParseFromString(text, &m))
-    throw Error(errors.first().empty() ? p.string() + ": malformed text protobuf" : errors.first() + " (malformed or truncated text protobuf)");
+    throw Error(errors.first().empty() ? p.string() + ": malformed text protobuf"
+                                       : errors.first() + " (malformed or truncated text protobuf)");
   return m;
 }
 
@@ -124,7 +125,9 @@ Eigen::Vector3d View::camera_point(std::size_t i) const {
   return camera.uvd_to_xyz({k.u, k.v, camera.disparity(k.z)});
 }
 
-Eigen::Vector3d View::world_point(std::size_t i) const { return apply(invert_transform(world_to_camera), camera_point(i)); }
+Eigen::Vector3d View::world_point(std::size_t i) const {
+  return apply(invert_transform(world_to_camera), camera_point(i));
+}
 
 FrameLabels read_labels(const fs::path& p) {
   const auto m = parse<pb::KeyTargets>(p);
@@ -188,7 +191,8 @@ Sequence read_sequence(const fs::path& dir) {
   }
   std::sort(ids.begin(), ids.end());
   ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
-  KP_REQUIRE(!ids.empty(), dir.string(), ": no frames (expected NNNNNN_L.png with NNNNNN_R.png and their .pbtxt labels)");
+  KP_REQUIRE(!ids.empty(), dir.string(),
+             ": no frames (expected NNNNNN_L.png with NNNNNN_R.png and their .pbtxt labels)");
   for (const auto& id : ids) {
     Frame f;
     f.id = id;
@@ -206,7 +210,8 @@ Sequence read_sequence(const fs::path& dir) {
     check_keypoint_count(f.left.kp_target, n, f.left_labels_file.string() + " kp_target");
     check_keypoint_count(f.right.kp_target, n, f.right_labels_file.string() + " kp_target");
     for (std::size_t i = 0; i < f.left.proj_targets.size(); ++i)
-      check_keypoint_count(f.left.proj_targets[i], n, detail::concat(f.left_labels_file.string(), " proj_targets[", i, "]"));
+      check_keypoint_count(f.left.proj_targets[i], n,
+                           detail::concat(f.left_labels_file.string(), " proj_targets[", i, "]"));
     s.frames.push_back(std::move(f));
   }
   return s;
@@ -238,9 +243,7 @@ Dataset read_dataset(const std::vector<fs::path>& roots) {
     for (const auto& dir : dirs) {
       try {
         d.sequences.push_back(read_sequence(dir));
-      } catch (const Error& e) {
-        d.problems.push_back(e.what());
-      }
+      } catch (const Error& e) { d.problems.push_back(e.what()); }
     }
   }
   if (d.sequences.empty()) {
@@ -256,11 +259,13 @@ StereoImages load_images(const Sequence& seq, const Frame& frame) {
   im.left = cv::imread(frame.left_image.string(), cv::IMREAD_COLOR);
   KP_REQUIRE(!im.left.empty(), frame.left_image.string(), ": cannot read the image (missing, truncated or not a PNG)");
   im.right = cv::imread(frame.right_image.string(), cv::IMREAD_COLOR);
-  KP_REQUIRE(!im.right.empty(), frame.right_image.string(), ": cannot read the image (missing, truncated or not a PNG)");
+  KP_REQUIRE(!im.right.empty(), frame.right_image.string(),
+             ": cannot read the image (missing, truncated or not a PNG)");
   KP_REQUIRE(im.left.size() == im.right.size(), frame.right_image.string(), ": ", im.right.cols, "x", im.right.rows,
              " differs from the left image's ", im.left.cols, "x", im.left.rows);
   KP_REQUIRE(im.left.cols == seq.params.resx && im.left.rows == seq.params.resy, frame.left_image.string(), ": ",
-             im.left.cols, "x", im.left.rows, " differs from data_params.pbtxt's ", seq.params.resx, "x", seq.params.resy);
+             im.left.cols, "x", im.left.rows, " differs from data_params.pbtxt's ", seq.params.resx, "x",
+             seq.params.resy);
   return im;
 }
 

@@ -36,7 +36,7 @@ struct View {
 
 // The contents of one NNNNNN_{L,R}.pbtxt.
 struct FrameLabels {
-  View kp_target;                 // this camera
+  View kp_target;                  // this camera
   std::vector<View> proj_targets;  // other frames' cameras (for the projection loss)
   bool mirrored = false;
 };
@@ -53,7 +53,7 @@ void write_labels(const fs::path& pbtxt, const FrameLabels& labels);
 void write_data_params(const fs::path& pbtxt, const DataParams& params);
 
 struct Frame {
-  std::string id;  // "000001"
+  std::string id;                                                                       // "000001"
   fs::path left_image, right_image, left_labels_file, right_labels_file, mask, border;  // mask, border may be empty
   FrameLabels left, right;
 };

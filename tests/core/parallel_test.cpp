@@ -20,11 +20,13 @@ TEST(ParallelFor, RunsEveryItemOnceAndReportsProgress) {
     std::vector<std::size_t> seen;
     const auto caller = std::this_thread::get_id();
     bool on_caller = true;
-    parallel_for(hits.size(), threads, [&](std::size_t i) { ++hits[i]; }, [&](std::size_t done, std::size_t total) {
-      on_caller = on_caller && std::this_thread::get_id() == caller;
-      EXPECT_EQ(total, hits.size());
-      seen.push_back(done);
-    });
+    parallel_for(
+        hits.size(), threads, [&](std::size_t i) { ++hits[i]; },
+        [&](std::size_t done, std::size_t total) {
+          on_caller = on_caller && std::this_thread::get_id() == caller;
+          EXPECT_EQ(total, hits.size());
+          seen.push_back(done);
+        });
     for (const auto& h : hits) EXPECT_EQ(h.load(), 1) << threads << " threads";
     EXPECT_TRUE(on_caller);
     ASSERT_FALSE(seen.empty());
@@ -46,18 +48,17 @@ TEST(ParallelFor, TheFirstFailureStopsTheRunAndReachesTheCaller) {
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     });
     FAIL() << "no exception";
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "item 5 is broken");
-  }
+  } catch (const Error& e) { EXPECT_STREQ(e.what(), "item 5 is broken"); }
   // 10000 items of 1 ms on 2 threads take 5 s; stopping at the failure takes milliseconds.
   EXPECT_LT(ran.load(), 100);
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 2.0);
 }
 
 TEST(ParallelFor, NonKeyposeExceptionsKeepTheirType) {
-  EXPECT_THROW(parallel_for(10, 3, [](std::size_t i) {
-                 if (i == 9) throw std::out_of_range("nine");
-               }),
+  EXPECT_THROW(parallel_for(10, 3,
+                            [](std::size_t i) {
+                              if (i == 9) throw std::out_of_range("nine");
+                            }),
                std::out_of_range);
 }
 

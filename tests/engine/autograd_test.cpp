@@ -51,13 +51,15 @@ TEST(Tape, GradientsOfAGraphMatchFiniteDifferences) {
   Var x = var(p.x, true), w1 = var(p.w1, true), b3 = var(p.b3, true), gamma = var(p.gamma, true),
       beta = var(p.beta, true), w2 = var(p.w2, true), w3 = var(p.w3, true), target = var(p.target, false);
   fn::BatchNormState state{Tensor::zeros(ctx(), {4}), Tensor::full(ctx(), {4}, 1.0f), 0.9f, 1e-3f};
-  Var h = fn::leaky_relu(tape, fn::batch_norm(tape, fn::conv2d(tape, x, w1, nullptr, 2), gamma, beta, state, true), 0.1f);
+  Var h =
+      fn::leaky_relu(tape, fn::batch_norm(tape, fn::conv2d(tape, x, w1, nullptr, 2), gamma, beta, state, true), 0.1f);
   Var c = fn::concat_channels(tape, {h, x});
   Var prob = fn::spatial_softmax(tape, fn::conv2d(tape, c, w2, nullptr, 1));
   Var uv = fn::expect_grid(tape, prob);
   Var e = fn::expect_map(tape, prob, fn::conv2d(tape, c, w3, b3, 1));
-  Var loss = fn::add(tape, fn::add(tape, fn::sum_squares(tape, fn::sub(tape, uv, target)), fn::sum(tape, fn::mul(tape, e, e))),
-                     fn::scale(tape, fn::sum(tape, fn::spatial_mean(tape, h)), 0.5f));
+  Var loss =
+      fn::add(tape, fn::add(tape, fn::sum_squares(tape, fn::sub(tape, uv, target)), fn::sum(tape, fn::mul(tape, e, e))),
+              fn::scale(tape, fn::sum(tape, fn::spatial_mean(tape, h)), 0.5f));
   const std::uint64_t submits_before = ctx().stream().submits();
   tape.backward(loss);
   const float gpu_loss = loss->value.download()[0];
@@ -124,7 +126,8 @@ TEST_P(InPlaceBatchNorm, MatchesBatchNormThenLeakyRelu) {
     ASSERT_EQ(u.size(), v.size()) << what;
     float largest = 0;
     for (float x : u) largest = std::max(largest, std::abs(x));
-    for (std::size_t i = 0; i < u.size(); ++i) ASSERT_NEAR(u[i], v[i], 5e-5f * (1 + largest)) << what << " [" << i << "]";
+    for (std::size_t i = 0; i < u.size(); ++i)
+      ASSERT_NEAR(u[i], v[i], 5e-5f * (1 + largest)) << what << " [" << i << "]";
   };
   same(a.h, b.h, "output");
   same(a.dx, b.dx, "dx");

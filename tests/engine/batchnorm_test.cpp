@@ -28,8 +28,8 @@ TEST_P(BatchNorm, TrainingForwardBackwardAndRunningStats) {
   for (auto& v : rv.v) v = std::abs(v) + 0.5;
 
   Tensor tg = scale ? to_device(gamma) : Tensor();
-  ops::BatchNormArgs args{tg, to_device(beta), to_device(rm), to_device(rv), static_cast<float>(momentum),
-                          static_cast<float>(eps)};
+  ops::BatchNormArgs args{
+      tg, to_device(beta), to_device(rm), to_device(rv), static_cast<float>(momentum), static_cast<float>(eps)};
   Tensor y = poisoned(shape);
   const auto saved = ops::batch_norm_train(to_device(x), args, y);
   Tensor dx = poisoned(shape), dg = poisoned({c}), db = poisoned({c});
@@ -82,8 +82,8 @@ TEST_P(BatchNorm, LeakyReluInPlaceAndInputFromOutput) {
   for (auto& v : x.v) v += 0.5;
   const auto gamma = random_scales(c), beta = random_array({c});
   Tensor tg = scale ? to_device(gamma) : Tensor();
-  ops::BatchNormArgs args{tg, to_device(beta), Tensor::zeros(ctx(), {c}), Tensor::full(ctx(), {c}, 1.0f), 0.9f,
-                          static_cast<float>(eps)};
+  ops::BatchNormArgs args{tg,   to_device(beta),        Tensor::zeros(ctx(), {c}), Tensor::full(ctx(), {c}, 1.0f),
+                          0.9f, static_cast<float>(eps)};
   Tensor io = to_device(x);
   const auto saved = ops::batch_norm_train(io, args, io, true, static_cast<float>(slope));
   EXPECT_CLOSE(io, ref::leaky_relu(ref::batch_norm_train(x, scale ? &gamma : nullptr, beta, eps).y, slope));

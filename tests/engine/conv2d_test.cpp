@@ -52,13 +52,22 @@ TEST_P(Conv2d, ForwardAndBackwardMatchReference) {
 }
 
 const ConvCase kCases[] = {
-    {1, 3, 5, 5, 7, 3, 1, true},      {3, 3, 5, 5, 7, 3, 2, false},    {1, 4, 6, 5, 7, 3, 8, true},  // d > image
-    {3, 4, 6, 33, 17, 3, 1, false},   {1, 4, 6, 33, 17, 3, 3, true},   {3, 5, 9, 33, 17, 3, 16, false},
-    {1, 6, 8, 33, 17, 3, 32, true},   {1, 6, 8, 120, 180, 3, 1, true}, {3, 6, 8, 120, 180, 3, 4, false},
-    {1, 8, 4, 120, 180, 3, 32, false}, {3, 7, 10, 33, 17, 1, 1, true}, {1, 16, 3, 120, 180, 1, 1, true},
+    {1, 3, 5, 5, 7, 3, 1, true},
+    {3, 3, 5, 5, 7, 3, 2, false},
+    {1, 4, 6, 5, 7, 3, 8, true},  // d > image
+    {3, 4, 6, 33, 17, 3, 1, false},
+    {1, 4, 6, 33, 17, 3, 3, true},
+    {3, 5, 9, 33, 17, 3, 16, false},
+    {1, 6, 8, 33, 17, 3, 32, true},
+    {1, 6, 8, 120, 180, 3, 1, true},
+    {3, 6, 8, 120, 180, 3, 4, false},
+    {1, 8, 4, 120, 180, 3, 32, false},
+    {3, 7, 10, 33, 17, 1, 1, true},
+    {1, 16, 3, 120, 180, 1, 1, true},
     {1, 40, 36, 17, 23, 3, 2, false},
     // Even widths with even dilations: the 64-bit paired loads (shaders/pairs.glsl).
-    {3, 5, 7, 10, 12, 3, 2, true},    {2, 6, 20, 8, 16, 3, 4, false},
+    {3, 5, 7, 10, 12, 3, 2, true},
+    {2, 6, 20, 8, 16, 3, 4, false},
 };
 
 INSTANTIATE_TEST_SUITE_P(Cases, Conv2d, ::testing::Combine(::testing::ValuesIn(kCases), ::testing::Values(0, 8)),
@@ -98,8 +107,7 @@ TEST_P(Conv2dVariants, ForwardBackwardDataAndEpilogueMatchReference) {
   ops::conv2d_forward(tx, tw, tb, c.dilation, {y}, cfg);
   Tensor dx = to_device(dx0);  // accumulates
   ops::conv2d_backward_data(to_device(dy), tw, c.dilation, {dx, true}, cfg);
-  const Tensor fused =
-      ops::conv2d_fused(tx, tw, tb, c.dilation, {to_device(scale), to_device(shift), 0.1f}, cfg);
+  const Tensor fused = ops::conv2d_fused(tx, tw, tb, c.dilation, {to_device(scale), to_device(shift), 0.1f}, cfg);
 
   const auto ref_y = ref::conv2d(x, w, c.bias ? &b : nullptr, c.dilation);
   auto ref_dx = ref::conv2d_backward(x, w, dy, c.dilation).dx;
@@ -109,16 +117,14 @@ TEST_P(Conv2dVariants, ForwardBackwardDataAndEpilogueMatchReference) {
   EXPECT_CLOSE(fused, ref::leaky_relu(ref::channel_affine(ref_y, scale, shift), 0.1));
 }
 
-INSTANTIATE_TEST_SUITE_P(Cases, Conv2dVariants,
-                         ::testing::Combine(::testing::ValuesIn(kCases),
-                                            ::testing::Values(Variant{8, 4, 2, 1, 8}, Variant{16, 3, 3, 1, 8},
-                                                              Variant{4, 2, 4, 1, 0}, Variant{16, 2, 0, 2, 8},
-                                                              Variant{24, 3, 0, 2, 8}, Variant{8, 3, 0, 2, 0},
-                                                              Variant{16, 1, 0, 1, 8, 4}, Variant{8, 1, 0, 1, 8, 4},
-                                                              Variant{8, 1, 0, 1, 0, 4})),
-                         [](const auto& info) {
-                           return name(std::get<0>(info.param)) + "_" + name(std::get<1>(info.param));
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    Cases, Conv2dVariants,
+    ::testing::Combine(::testing::ValuesIn(kCases),
+                       ::testing::Values(Variant{8, 4, 2, 1, 8}, Variant{16, 3, 3, 1, 8}, Variant{4, 2, 4, 1, 0},
+                                         Variant{16, 2, 0, 2, 8}, Variant{24, 3, 0, 2, 8}, Variant{8, 3, 0, 2, 0},
+                                         Variant{16, 1, 0, 1, 8, 4}, Variant{8, 1, 0, 1, 8, 4},
+                                         Variant{8, 1, 0, 1, 0, 4})),
+    [](const auto& info) { return name(std::get<0>(info.param)) + "_" + name(std::get<1>(info.param)); });
 
 // Views that start at an odd float offset cannot take 64-bit pairs: the kernels fall back to
 // single loads and stay exact.
@@ -191,8 +197,8 @@ TEST(Conv2dOp, FusedEpilogueMatchesReference) {
     const auto x = random_array({2, 5, 33, 17}), w = random_array({12, 5, 3, 3}), b = random_array({12});
     const auto scale = random_array({12}), shift = random_array({12});
     auto expect = ref::leaky_relu(ref::channel_affine(ref::conv2d(x, w, &b, 3), scale, shift), 0.1);
-    const Tensor y = ops::conv2d_fused(to_device(x), to_device(w), to_device(b), 3, {to_device(scale), to_device(shift), 0.1f},
-                                       {0, 0, 0, sg});
+    const Tensor y = ops::conv2d_fused(to_device(x), to_device(w), to_device(b), 3,
+                                       {to_device(scale), to_device(shift), 0.1f}, {0, 0, 0, sg});
     EXPECT_CLOSE(y, expect);
   }
 }
@@ -201,7 +207,8 @@ TEST(BatchNormFold, MatchesTheInferenceMap) {
   const auto gamma = random_array({6}), beta = random_array({6}), rm = random_array({6});
   auto rv = random_array({6});
   for (auto& v : rv.v) v = std::abs(v) + 0.2;
-  const ops::FoldedBatchNorm f = ops::batch_norm_fold({to_device(gamma), to_device(beta), to_device(rm), to_device(rv), 0.9f, 1e-3f});
+  const ops::FoldedBatchNorm f =
+      ops::batch_norm_fold({to_device(gamma), to_device(beta), to_device(rm), to_device(rv), 0.9f, 1e-3f});
   ref::Array scale({6}), shift({6});
   for (std::size_t c = 0; c < 6; ++c) {
     scale.v[c] = gamma.v[c] / std::sqrt(rv.v[c] + 1e-3);

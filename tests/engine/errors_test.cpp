@@ -11,7 +11,6 @@
 namespace kp::test {
 namespace {
 
-
 TEST(Errors, ConvMismatchedChannelsNamesShapesAndFix) {
   Tensor x = Tensor::zeros(ctx(), {2, 6, 12, 18});
   Tensor w = Tensor::zeros(ctx(), {8, 5, 3, 3});
@@ -22,8 +21,11 @@ TEST(Errors, ConvBadKernelDilationAndBias) {
   Tensor x = Tensor::zeros(ctx(), {1, 2, 5, 5});
   expect_error([&] { ops::conv2d(x, Tensor::zeros(ctx(), {3, 2, 5, 5}), {}, 1); }, {"conv2d", "[3, 2, 5, 5]"});
   expect_error([&] { ops::conv2d(x, Tensor::zeros(ctx(), {3, 2, 3, 3}), {}, 0); }, {"conv2d", "dilation"});
-  expect_error([&] { ops::conv2d(x, Tensor::zeros(ctx(), {3, 2, 3, 3}), Tensor::zeros(ctx(), {4}), 1); },
-               {"conv2d", "bias", "[4]", "[3]"});
+  expect_error(
+      [&] {
+        ops::conv2d(x, Tensor::zeros(ctx(), {3, 2, 3, 3}), Tensor::zeros(ctx(), {4}), 1);
+      },
+      {"conv2d", "bias", "[4]", "[3]"});
 }
 
 TEST(Errors, WrongRank) {
@@ -42,15 +44,23 @@ TEST(Errors, WrongDtype) {
 }
 
 TEST(Errors, MismatchedElementwiseAndConcatShapes) {
-  expect_error([&] { ops::add(Tensor::zeros(ctx(), {2, 3}), Tensor::zeros(ctx(), {3, 2})); }, {"add", "[2, 3]", "[3, 2]"});
-  expect_error([&] { ops::concat_channels({Tensor::zeros(ctx(), {1, 2, 4, 4}), Tensor::zeros(ctx(), {1, 2, 4, 5})}); },
-               {"concat_channels", "[1, 2, 4, 5]", "N, H and W"});
+  expect_error(
+      [&] {
+        ops::add(Tensor::zeros(ctx(), {2, 3}), Tensor::zeros(ctx(), {3, 2}));
+      },
+      {"add", "[2, 3]", "[3, 2]"});
+  expect_error(
+      [&] {
+        ops::concat_channels({Tensor::zeros(ctx(), {1, 2, 4, 4}), Tensor::zeros(ctx(), {1, 2, 4, 5})});
+      },
+      {"concat_channels", "[1, 2, 4, 5]", "N, H and W"});
 }
 
 TEST(Errors, BatchNormParameterShapes) {
   ops::BatchNormArgs a{Tensor(), Tensor::zeros(ctx(), {3}), Tensor::zeros(ctx(), {4}), Tensor::zeros(ctx(), {4})};
   Tensor x = Tensor::zeros(ctx(), {2, 4, 3, 3});
-  expect_error([&] { ops::batch_norm_train(x, a, Tensor::empty(ctx(), x.shape())); }, {"batch_norm_train", "beta", "[3]", "[4]"});
+  expect_error([&] { ops::batch_norm_train(x, a, Tensor::empty(ctx(), x.shape())); },
+               {"batch_norm_train", "beta", "[3]", "[4]"});
 }
 
 TEST(Errors, TensorFromAnotherContext) {

@@ -64,12 +64,12 @@ TEST(ShapeFunctions, GradientsThroughTheTape) {
   const auto x = random_array({2, 6, 3, 2});
   Tape tape;
   Var vx = make_var(to_device(x), true);
-  Var s = fn::slice_channels(tape, vx, 1, 3);                        // [2, 3, 3, 2]
-  Var r = fn::reshape(tape, s, {2, 18});                             // [2, 18]
-  Var t = fn::tile(tape, r, 3);                                      // [2, 3, 18]
+  Var s = fn::slice_channels(tape, vx, 1, 3);  // [2, 3, 3, 2]
+  Var r = fn::reshape(tape, s, {2, 18});       // [2, 18]
+  Var t = fn::tile(tape, r, 3);                // [2, 3, 18]
   Var a = fn::channel_affine(tape, fn::reshape(tape, t, {6, 18, 1, 1}), std::vector<float>(18, 2.0f),
-                             std::vector<float>(18, 0.5f));          // 2x + 0.5
-  Var rs = fn::row_sum(tape, fn::mul(tape, a, a), 18);               // [6]
+                             std::vector<float>(18, 0.5f));  // 2x + 0.5
+  Var rs = fn::row_sum(tape, fn::mul(tape, a, a), 18);       // [6]
   Var loss = fn::sum(tape, fn::row_min(tape, fn::reshape(tape, rs, {2, 3})));
   tape.backward(loss);
   auto host = [&](const ref::Array& in) {

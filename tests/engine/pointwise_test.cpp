@@ -1,8 +1,8 @@
 // Elementwise ops, leaky ReLU, channel concat, reductions and the spatial (integral head) ops:
 // GPU against the reference on fresh random inputs at odd and model sizes, and the references'
 // gradients against finite differences.
-#include "engine/ops/concat.h"
 #include "engine/ops/pointwise.h"
+#include "engine/ops/concat.h"
 #include "engine/ops/reduce.h"
 #include "engine/ops/spatial.h"
 #include "tests/engine/test_util.h"
@@ -93,11 +93,10 @@ TEST_P(Pointwise, ConcatAndItsBackwardMatchReference) {
   EXPECT_CLOSE(db, parts[1]);
 }
 
-INSTANTIATE_TEST_SUITE_P(Shapes, Pointwise, ::testing::ValuesIn(kShapes),
-                         [](const auto& info) {
-                           const Shape& s = info.param;
-                           return detail::concat(s[0], "x", s[1], "x", s[2], "x", s[3]);
-                         });
+INSTANTIATE_TEST_SUITE_P(Shapes, Pointwise, ::testing::ValuesIn(kShapes), [](const auto& info) {
+  const Shape& s = info.param;
+  return detail::concat(s[0], "x", s[1], "x", s[2], "x", s[3]);
+});
 
 TEST(PointwiseReference, GradientsMatchFiniteDifferences) {
   const Shape s{2, 3, 4, 5};
@@ -129,16 +128,20 @@ TEST(PointwiseReference, GradientsMatchFiniteDifferences) {
             1e-6);
   const auto dyc = random_array({2, 5, 4, 5});
   const auto other = random_array({2, 2, 4, 5});
-  EXPECT_LT(gradient_error([&](const ref::Array& v) { return ref::concat_channels({v, other}); }, x, dyc,
-                           ref::concat_channels_backward(dyc, {3, 2})[0]),
+  EXPECT_LT(gradient_error(
+                [&](const ref::Array& v) {
+                  return ref::concat_channels({v, other});
+                },
+                x, dyc, ref::concat_channels_backward(dyc, {3, 2})[0]),
             1e-6);
   // sum and sum of squares: d/dx = 1 and 2x.
   const ref::Array one({1}, 1.0);
   ref::Array twice_x = ref::axpby(x, 2, x, 0);
   EXPECT_LT(gradient_error([](const ref::Array& v) { return ref::Array({1}, ref::sum_squares(v)); }, x, one, twice_x),
             1e-6);
-  EXPECT_LT(gradient_error([](const ref::Array& v) { return ref::Array({1}, ref::sum(v)); }, x, one, ref::Array(s, 1.0)),
-            1e-6);
+  EXPECT_LT(
+      gradient_error([](const ref::Array& v) { return ref::Array({1}, ref::sum(v)); }, x, one, ref::Array(s, 1.0)),
+      1e-6);
 }
 
 }  // namespace

@@ -26,7 +26,7 @@ TEST(Tensor, BatchSliceIsAView) {
 
 TEST(Tensor, UploadIsOrderedAfterRecordedWork) {
   Tensor a = Tensor::from(ctx(), {4}, std::vector<float>{1, 2, 3, 4});
-  Tensor b = ops::scale(a, 2.0f);              // recorded, not yet run
+  Tensor b = ops::scale(a, 2.0f);                // recorded, not yet run
   a.upload(std::vector<float>{10, 20, 30, 40});  // must not overtake the recorded scale
   Tensor c = ops::scale(a, 2.0f);
   EXPECT_EQ(b.download(), (std::vector<float>{2, 4, 6, 8}));
@@ -93,7 +93,9 @@ TEST(LargeTensors, EveryOpFamilyHandles200MiB) {
   std::uniform_real_distribution<float> u(-1.0f, 1.0f);
   for (auto& v : host) v = u(rng);
   Tensor x = Tensor::from(ctx(), s, host);
-  ASSERT_GT(x.bytes(), ctx().info().max_storage_buffer_range > 0 ? std::min<std::uint64_t>(ctx().info().max_storage_buffer_range, 150u << 20) : 0);
+  ASSERT_GT(x.bytes(), ctx().info().max_storage_buffer_range > 0
+                           ? std::min<std::uint64_t>(ctx().info().max_storage_buffer_range, 150u << 20)
+                           : 0);
   std::uniform_int_distribution<std::int64_t> pick(0, s.numel() - 1);
   auto at = [&](std::int64_t i) { return host[static_cast<std::size_t>(i)]; };
 
@@ -117,7 +119,8 @@ TEST(LargeTensors, EveryOpFamilyHandles200MiB) {
   Tensor dw = Tensor::empty(ctx(), {1, c, 3, 3});
   ops::conv2d_backward_weight(x, gy, 2, {dw});
 
-  const auto yv = y.download(), cv = conv.download(), nv = normed.download(), pv = prob.download(), catv = cat.download();
+  const auto yv = y.download(), cv = conv.download(), nv = normed.download(), pv = prob.download(),
+             catv = cat.download();
   for (int k = 0; k < 200; ++k) {
     const std::int64_t i = pick(rng);
     EXPECT_FLOAT_EQ(yv[static_cast<std::size_t>(i)], at(i) > 0 ? at(i) : 0.1f * at(i));
@@ -171,7 +174,8 @@ TEST(LargeTensors, EveryOpFamilyHandles200MiB) {
           if (sy < 0 || sy >= h || sx < 0 || sx >= w) continue;
           ref += static_cast<double>(at((1 * h + yy) * w + xx)) * at((ci * h + sy) * w + sx);
         }
-      EXPECT_NEAR(dwv[static_cast<std::size_t>(ci * 9 + t)], ref, 1e-4 * std::abs(ref) + 1.0) << "dw ci " << ci << " tap " << t;
+      EXPECT_NEAR(dwv[static_cast<std::size_t>(ci * 9 + t)], ref, 1e-4 * std::abs(ref) + 1.0)
+          << "dw ci " << ci << " tap " << t;
     }
   }
 }

@@ -66,8 +66,8 @@ double rel_l2(const std::vector<float>& gpu, const ref::Array& ref) {
 
 double rel_l2(const Tensor& gpu, const ref::Array& ref) { return rel_l2(gpu.download(), ref); }
 
-double gradient_error(const std::function<ref::Array(const ref::Array&)>& f, const ref::Array& x,
-                      const ref::Array& dy, const ref::Array& analytic, int samples) {
+double gradient_error(const std::function<ref::Array(const ref::Array&)>& f, const ref::Array& x, const ref::Array& dy,
+                      const ref::Array& analytic, int samples) {
   auto loss = [&](const ref::Array& in) {
     const ref::Array y = f(in);
     double s = 0;

@@ -40,16 +40,16 @@ double rel_l2(const Tensor& gpu, const ref::Array& ref);
 
 constexpr double kTol = 1e-4;  // GPU fp32 against the double reference
 
-#define EXPECT_CLOSE(gpu, ref)                               \
-  do {                                                       \
-    const double err_ = ::kp::test::rel_l2((gpu), (ref));    \
+#define EXPECT_CLOSE(gpu, ref)                                         \
+  do {                                                                 \
+    const double err_ = ::kp::test::rel_l2((gpu), (ref));              \
     EXPECT_LT(err_, ::kp::test::kTol) << "relative L2 error " << err_; \
   } while (0)
 
 // Checks analytic gradients of L(x) = sum(dy * f(x)) against central differences in double
 // precision at up to `samples` entries of x (all when x is small). Returns the worst relative
 // error (|numeric - analytic| / max(1, |numeric|)).
-double gradient_error(const std::function<ref::Array(const ref::Array&)>& f, const ref::Array& x,
-                      const ref::Array& dy, const ref::Array& analytic, int samples = 60);
+double gradient_error(const std::function<ref::Array(const ref::Array&)>& f, const ref::Array& x, const ref::Array& dy,
+                      const ref::Array& analytic, int samples = 60);
 
 }  // namespace kp::test

@@ -48,7 +48,8 @@ cv::Point2d find_dot(const cv::Mat& crop, cv::Point2d near) {
   cv::cvtColor(crop, gray, cv::COLOR_BGR2GRAY);
   double sx = 0, sy = 0, sw = 0;
   for (int y = std::max(0, static_cast<int>(near.y) - 12); y < std::min(gray.rows, static_cast<int>(near.y) + 13); ++y)
-    for (int x = std::max(0, static_cast<int>(near.x) - 12); x < std::min(gray.cols, static_cast<int>(near.x) + 13); ++x) {
+    for (int x = std::max(0, static_cast<int>(near.x) - 12); x < std::min(gray.cols, static_cast<int>(near.x) + 13);
+         ++x) {
       const double w = std::max(0, gray.at<uchar>(y, x) - 90);
       sx += w * x;
       sy += w * y;
@@ -166,7 +167,8 @@ TEST(Augment, PhotometricChangesPixelsNotLabels) {
   const auto r = make_training_sample(f, a, {}, 7);
   ASSERT_TRUE(r.sample);
   EXPECT_EQ(r.sample->crop.left_x, plain.sample->crop.left_x);
-  for (std::size_t i = 0; i < 2; ++i) EXPECT_LT((r.sample->targets.uvd[i] - plain.sample->targets.uvd[i]).norm(), 1e-12);
+  for (std::size_t i = 0; i < 2; ++i)
+    EXPECT_LT((r.sample->targets.uvd[i] - plain.sample->targets.uvd[i]).norm(), 1e-12);
   EXPECT_GT(cv::norm(r.sample->left, plain.sample->left, cv::NORM_L1), 0.0);
   // The dots stay where they were (blur and noise blur the centroid only a little).
   for (std::size_t i = 0; i < 2; ++i) {

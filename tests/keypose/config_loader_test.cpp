@@ -46,7 +46,8 @@ TEST(Config, ShippedConfigsLoadCleanly) {
     const LoadedConfig c = load_config(dir / name);
     EXPECT_TRUE(c.warnings.empty()) << name << ": " << c.warnings[0];
   }
-  const TrainConfig inst = load_config(dir / "instance_48.yaml").config, cat = load_config(dir / "category_64.yaml").config;
+  const TrainConfig inst = load_config(dir / "instance_48.yaml").config,
+                    cat = load_config(dir / "category_64.yaml").config;
   const TrainConfig ref = load_config(kData / "reference_configs/bottle_0_t5.yaml").config;
   EXPECT_EQ(inst.model.num_filters, 48);
   EXPECT_EQ(cat.model.num_filters, 64);
@@ -86,7 +87,8 @@ TEST(Config, BadValuesNameFileAndKey) {
 }
 
 TEST(Config, ExplicitDilationsAndSwitches) {
-  const auto c = parse_config("model_params:\n  dilations: [1, 2, 1]\n  gamma: []\n  mirror: true\n  rot: []\n", "x", ".");
+  const auto c =
+      parse_config("model_params:\n  dilations: [1, 2, 1]\n  gamma: []\n  mirror: true\n  rot: []\n", "x", ".");
   EXPECT_EQ(trunk_dilations(c.config.model), (std::vector<int>{1, 2, 1}));
   EXPECT_DOUBLE_EQ(c.config.augment.gamma_min, 1.0);
   EXPECT_DOUBLE_EQ(c.config.augment.gamma_max, 1.0);
@@ -158,9 +160,7 @@ TEST(Loader, ABadFrameSurfacesAsAnErrorNamingIt) {
   try {
     l.next();
     ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("000002_L.png"), std::string::npos) << e.what();
-  }
+  } catch (const Error& e) { EXPECT_NE(std::string(e.what()).find("000002_L.png"), std::string::npos) << e.what(); }
   std::filesystem::remove_all(dir);
 }
 

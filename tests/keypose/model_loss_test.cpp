@@ -35,7 +35,9 @@ struct FullModel {
   bool regression;
 };
 
-void PrintTo(const FullModel& m, std::ostream* os) { *os << m.channels << (m.regression ? " regression" : " integral"); }
+void PrintTo(const FullModel& m, std::ostream* os) {
+  *os << m.channels << (m.regression ? " regression" : " integral");
+}
 
 class FullSize : public ::testing::TestWithParam<FullModel> {};
 
@@ -147,9 +149,7 @@ TEST(Model, RejectsInputOfTheWrongSize) {
   try {
     m.forward(tape, make_var(Tensor::zeros(ctx(), {1, 6, 64, 96})), false);
     ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("[1, 6, 64, 96]"), std::string::npos) << e.what();
-  }
+  } catch (const Error& e) { EXPECT_NE(std::string(e.what()).find("[1, 6, 64, 96]"), std::string::npos) << e.what(); }
 }
 
 // ---- Losses ----
@@ -230,7 +230,8 @@ double reference_loss(const tod::HostBatch& b, const std::vector<double>& pred, 
         const Eigen::Vector3d px = pixel_uvd(pn, W, H);
         const Eigen::Vector3d t(b.uvd[lj * 3], b.uvd[lj * 3 + 1], b.uvd[lj * 3 + 2]);
         const Eigen::Vector3d d = px - t;
-        kp_term += b.visible[lj] * (std::pow(d.x() * 2 / W, 2) + std::pow(d.y() * 2 / H, 2) + dw * std::pow(d.z() / W, 2));
+        kp_term +=
+            b.visible[lj] * (std::pow(d.x() * 2 / W, 2) + std::pow(d.y() * 2 / H, 2) + dw * std::pow(d.z() / W, 2));
         const Eigen::Vector4d cam = mat(b.crop_to_camera, us * 16) * px.homogeneous();
         const Eigen::Vector4d world = mat(b.to_world, us * 16) * (cam / cam.w());
         for (int v = 0; v < 5; ++v) {
@@ -238,7 +239,8 @@ double reference_loss(const tod::HostBatch& b, const std::vector<double>& pred, 
           if (b.proj_valid[vi] == 0) continue;
           const Eigen::Vector4d q = mat(b.proj, vi * 16) * world;
           const std::size_t lv = vi * k + static_cast<std::size_t>(perm[j]);
-          const double du = (q.x() / q.w() - b.proj_uv[lv * 2]) * 2 / W, dv = (q.y() / q.w() - b.proj_uv[lv * 2 + 1]) * 2 / H;
+          const double du = (q.x() / q.w() - b.proj_uv[lv * 2]) * 2 / W,
+                       dv = (q.y() / q.w() - b.proj_uv[lv * 2 + 1]) * 2 / H;
           proj_term += b.proj_visible[lv] * (du * du + dv * dv) / valid;
         }
         if (!prob.empty())
@@ -291,7 +293,8 @@ double device_loss(const LossSetup& s, const std::vector<double>& pred, const Lo
   const std::vector<float> pf(pred.begin(), pred.end());
   KeyPoseModel::Output out;
   out.uvd = make_var(Tensor::from(ctx(), {4, 3, 3}, pf), true);
-  if (!s.prob.empty()) out.prob = make_var(Tensor::from(ctx(), {4, 3, 16, 24}, std::vector<float>(s.prob.begin(), s.prob.end())));
+  if (!s.prob.empty())
+    out.prob = make_var(Tensor::from(ctx(), {4, 3, 16, 24}, std::vector<float>(s.prob.begin(), s.prob.end())));
   const LossTargets t = loss_targets(ctx(), s.batch, s.spec, s.perms, dw);
   const Loss l = keypose_loss(tape, out, t, w);
   if (grad) {
@@ -304,11 +307,13 @@ double device_loss(const LossSetup& s, const std::vector<double>& pred, const Lo
 TEST(Loss, MatchesTheReferenceForEveryTerm) {
   for (bool with_prob : {false, true}) {
     const LossSetup s = loss_setup(with_prob, {0});
-    for (const LossWeights w : {LossWeights{1, 0, 0}, LossWeights{0, 1, 0}, LossWeights{0, 0, 1}, LossWeights{1, 2.5f, 0.001f}}) {
+    for (const LossWeights w :
+         {LossWeights{1, 0, 0}, LossWeights{0, 1, 0}, LossWeights{0, 0, 1}, LossWeights{1, 2.5f, 0.001f}}) {
       if (!with_prob && w.prob > 0 && w.kp == 0) continue;
       const double ref = reference_loss(s.batch, s.pred, s.prob, s.perms, w);
       const double gpu = device_loss(s, s.pred, w, nullptr);
-      EXPECT_NEAR(gpu, ref, 1e-4 * std::max(1.0, std::abs(ref))) << "weights " << w.kp << " " << w.proj << " " << w.prob;
+      EXPECT_NEAR(gpu, ref, 1e-4 * std::max(1.0, std::abs(ref)))
+          << "weights " << w.kp << " " << w.proj << " " << w.prob;
     }
   }
 }
@@ -321,7 +326,8 @@ TEST(Loss, DisparityWeightScalesOnlyTheDisparityTerm) {
       const double ref = reference_loss(s.batch, s.pred, s.prob, s.perms, w, dw);
       EXPECT_NEAR(device_loss(s, s.pred, w, nullptr, dw), ref, 1e-4 * std::max(1.0, std::abs(ref))) << "weight " << dw;
       // The weight must matter: the reference at weight 1 is another number.
-      EXPECT_GT(std::abs(ref - reference_loss(s.batch, s.pred, s.prob, s.perms, w)), 1e-3 * std::abs(ref)) << "weight " << dw;
+      EXPECT_GT(std::abs(ref - reference_loss(s.batch, s.pred, s.prob, s.perms, w)), 1e-3 * std::abs(ref))
+          << "weight " << dw;
     }
     std::vector<float> grad;
     device_loss(s, s.pred, w, &grad, 4.0);
@@ -330,7 +336,8 @@ TEST(Loss, DisparityWeightScalesOnlyTheDisparityTerm) {
       p[i] += 1e-6;
       m[i] -= 1e-6;
       const double numeric =
-          (reference_loss(s.batch, p, s.prob, s.perms, w, 4.0) - reference_loss(s.batch, m, s.prob, s.perms, w, 4.0)) / 2e-6;
+          (reference_loss(s.batch, p, s.prob, s.perms, w, 4.0) - reference_loss(s.batch, m, s.prob, s.perms, w, 4.0)) /
+          2e-6;
       EXPECT_NEAR(grad[i], numeric, 2e-3 * std::max(1.0, std::abs(numeric))) << "element " << i;
     }
   }
@@ -348,7 +355,8 @@ TEST(Loss, GradientsMatchFiniteDifferencesOfTheReference) {
       auto p = s.pred, m = s.pred;
       p[i] += 1e-6;
       m[i] -= 1e-6;
-      const double numeric = (reference_loss(s.batch, p, s.prob, s.perms, w) - reference_loss(s.batch, m, s.prob, s.perms, w)) / 2e-6;
+      const double numeric =
+          (reference_loss(s.batch, p, s.prob, s.perms, w) - reference_loss(s.batch, m, s.prob, s.perms, w)) / 2e-6;
       EXPECT_NEAR(grad[i], numeric, 2e-3 * std::max(1.0, std::abs(numeric))) << "element " << i;
     }
   }
@@ -362,7 +370,8 @@ TEST(Loss, PermutationPicksTheRightOrderOnASymmetricCase) {
     for (int j = 0; j < 3; ++j) {
       const int src = j == 2 ? 2 : 1 - j;
       const std::size_t lj = static_cast<std::size_t>(smp * 3 + src);
-      const Eigen::Vector3d nu = normalise_uvd({s.batch.uvd[lj * 3], s.batch.uvd[lj * 3 + 1], s.batch.uvd[lj * 3 + 2]}, w, h);
+      const Eigen::Vector3d nu =
+          normalise_uvd({s.batch.uvd[lj * 3], s.batch.uvd[lj * 3 + 1], s.batch.uvd[lj * 3 + 2]}, w, h);
       for (int c = 0; c < 3; ++c) s.pred[static_cast<std::size_t>((smp * 3 + j) * 3 + c)] = nu[c];
       s.batch.visible[static_cast<std::size_t>(smp * 3 + j)] = 1;
     }

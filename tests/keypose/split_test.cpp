@@ -38,7 +38,8 @@ TEST(Split, RoundTripsAndResolvesBesideTheFile) {
   const auto train = split_set(r, "train", file.string());
   ASSERT_EQ(train.size(), 2u);
   EXPECT_EQ(train[1], file.parent_path() / "mug_0/texture_1_pose_0");
-  test::expect_error([&] { split_set(r, "val", file.string()); }, {"round.json", "no sequences in set 'val'", "train (2)"});
+  test::expect_error([&] { split_set(r, "val", file.string()); },
+                     {"round.json", "no sequences in set 'val'", "train (2)"});
 }
 
 TEST(Split, BadFilesGiveClearErrors) {

@@ -82,7 +82,7 @@ TEST(TodSample, UvdAndXyzRoundTripThroughQAndP) {
 TEST(ModelCamera, FirstFrameKeypointsLandWhereTheFormulasSay) {
   const Sequence s = read_sequence(kSample);
   const Frame& f = s.frames[0];
-  const double fx = 675.61713, s_inv = fx / 400.0;  // DESIGN's scale: original px per model px
+  const double fx = 675.61713, s_inv = fx / 400.0;               // DESIGN's scale: original px per model px
   const double scaled_w = 1280 / s_inv, scaled_h = 720 / s_inv;  // 757.8 x 426.3
   const int rw = static_cast<int>(std::lround(scaled_w)), rh = static_cast<int>(std::lround(scaled_h));
   const int crop_x = scaled_w - 756 > 1.5 ? (rw - 756) / 2 : 0, crop_y = scaled_h - 424 > 1.5 ? (rh - 424) / 2 : 0;
@@ -134,7 +134,7 @@ TEST(Crop, WindowRuleAndEdgeMargin) {
   const CropWindow c = crop_window(400.4, 250.6, spec);
   EXPECT_EQ(c.left_x, 280);  // 400.4 - 120
   EXPECT_EQ(c.right_x, 250);
-  EXPECT_EQ(c.top, 191);     // 250.6 - 60
+  EXPECT_EQ(c.top, 191);  // 250.6 - 60
   EXPECT_EQ(c.width, 180);
   EXPECT_EQ(c.height, 120);
   EXPECT_TRUE(crop_problem(c, 756, 424, 10).empty());
@@ -217,13 +217,15 @@ TEST(TodIo, WrittenLabelsReadBackAndMatchTheOriginal) {
 class BadInput : public ::testing::Test {
  protected:
   void SetUp() override {
-    root_ = fs::temp_directory_path() / ("keypose_bad_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    root_ = fs::temp_directory_path() /
+            ("keypose_bad_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+             ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(root_);
     seq_ = root_ / "bottle_0" / "texture_5_pose_0";
     fs::create_directories(seq_);
     for (const auto& e : fs::directory_iterator(kSample)) fs::copy(e.path(), seq_ / e.path().filename());
-    for (const auto& e : fs::directory_iterator(seq_)) fs::permissions(e.path(), fs::perms::owner_write, fs::perm_options::add);
+    for (const auto& e : fs::directory_iterator(seq_))
+      fs::permissions(e.path(), fs::perms::owner_write, fs::perm_options::add);
   }
   void TearDown() override { fs::remove_all(root_); }
 

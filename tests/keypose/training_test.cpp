@@ -61,10 +61,11 @@ TEST_F(Learning, FitsJitteredCropsOfItsTrainingFramesFarBetterThanTheMean) {
   const tod::Dataset d = tod::read_dataset({kData});
   const EvalReport base = evaluate_mean_baseline(d, d, *config_, 2, kValCrops);
   const auto& m = result_->validation->overall;
-  std::printf("validation on %d jittered crops after %lld steps: model 3D MAE %.1f mm (UV %.2f px, disparity %.2f px), "
-              "predict-the-mean baseline %.1f mm (UV %.2f px, disparity %.2f px)\n",
-              m.samples, static_cast<long long>(result_->steps), m.mae_mm, m.uv_px, m.disparity_px, base.overall.mae_mm,
-              base.overall.uv_px, base.overall.disparity_px);
+  std::printf(
+      "validation on %d jittered crops after %lld steps: model 3D MAE %.1f mm (UV %.2f px, disparity %.2f px), "
+      "predict-the-mean baseline %.1f mm (UV %.2f px, disparity %.2f px)\n",
+      m.samples, static_cast<long long>(result_->steps), m.mae_mm, m.uv_px, m.disparity_px, base.overall.mae_mm,
+      base.overall.uv_px, base.overall.disparity_px);
   EXPECT_EQ(m.samples, 48);
   EXPECT_LT(m.mae_mm, 0.6 * base.overall.mae_mm) << "well under the baseline";
   EXPECT_LT(m.uv_px, 0.5 * base.overall.uv_px);
@@ -106,7 +107,8 @@ TEST_F(Learning, CheckpointOfAnotherConfigIsRefused) {
   TrainConfig other = *config_;
   other.model.num_filters = 8;
   KeyPoseModel m(ctx(), model_spec(other, 2), 1);
-  expect_error([&] { load_weights(out_, m); }, {"model.safetensors", "trunk.0.conv.weight", "another model configuration"});
+  expect_error([&] { load_weights(out_, m); },
+               {"model.safetensors", "trunk.0.conv.weight", "another model configuration"});
 }
 
 TEST_F(Learning, CorruptSafetensorsIsRefused) {
@@ -134,7 +136,8 @@ TEST_F(Learning, CropOutsideTheImageAndAMismatchedCameraAreRefused) {
   req.center = {640, 400};
   req.camera.resx = 640;
   req.camera.resy = 360;
-  expect_error([&] { predict(ctx(), *m.model, m.info.config.model_camera, req); }, {"640x360", "1280x720", "data_params"});
+  expect_error([&] { predict(ctx(), *m.model, m.info.config.model_camera, req); },
+               {"640x360", "1280x720", "data_params"});
 }
 
 TEST(Training, ResumingContinuesExactly) {
@@ -161,7 +164,8 @@ TEST(Training, ResumingContinuesExactly) {
   load_weights(a, ma);
   load_weights(b, mb);
   const auto sa = ma.state(), sb = mb.state();
-  for (std::size_t i = 0; i < sa.size(); ++i) EXPECT_EQ(sa[i].second.download(), sb[i].second.download()) << sa[i].first;
+  for (std::size_t i = 0; i < sa.size(); ++i)
+    EXPECT_EQ(sa[i].second.download(), sb[i].second.download()) << sa[i].first;
   fs::remove_all(a);
   fs::remove_all(b);
 }

@@ -67,7 +67,8 @@ class Synthetic : public ::testing::Test {
   }
   static std::vector<Eigen::Vector3d> true_keypoints() {
     std::vector<Eigen::Vector3d> k;
-    for (const auto& p : (*truth_)["keypoints_world"]) k.emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+    for (const auto& p : (*truth_)["keypoints_world"])
+      k.emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
     return k;
   }
   static fs::path dir_;
@@ -92,7 +93,8 @@ TEST_F(Synthetic, PosesAreWithin2mmAnd0_2Degrees) {
     ASSERT_TRUE(f.ok) << f.id << ": " << f.rejected;
     const Eigen::Matrix4d truth = matrix(t["world_to_left"]);
     const double mm = 1000 * (camera_centre(f.world_to_left) - camera_centre(truth)).norm();
-    const Eigen::AngleAxisd d(Eigen::Matrix3d(f.world_to_left.topLeftCorner<3, 3>() * truth.topLeftCorner<3, 3>().transpose()));
+    const Eigen::AngleAxisd d(
+        Eigen::Matrix3d(f.world_to_left.topLeftCorner<3, 3>() * truth.topLeftCorner<3, 3>().transpose()));
     EXPECT_LT(mm, 2.0) << f.id;
     EXPECT_LT(d.angle() * 180 / M_PI, 0.2) << f.id;
     ++checked;
@@ -103,8 +105,8 @@ TEST_F(Synthetic, PosesAreWithin2mmAnd0_2Degrees) {
 
 // Propagates `clicks` and returns the worst 2D distance (left and right) of the written labels
 // from the synthetic scan's own, over every frame and keypoint.
-double propagated_uv_error(const ScanInput& scan, const DetectReport& poses, const Clicks& clicks, const fs::path& truth_dir,
-                           const TriangulateReport& t) {
+double propagated_uv_error(const ScanInput& scan, const DetectReport& poses, const Clicks& clicks,
+                           const fs::path& truth_dir, const TriangulateReport& t) {
   const fs::path out = fs::temp_directory_path() / "keypose_label_sequence";
   fs::remove_all(out);
   const CadModel cad = read_cad(truth_dir / "object.obj");
@@ -116,10 +118,12 @@ double propagated_uv_error(const ScanInput& scan, const DetectReport& poses, con
   const tod::Sequence labelled = tod::read_sequence(out), reference = tod::read_sequence(truth_dir);
   double worst = 0;
   for (const auto& f : labelled.frames) {
-    const auto ref = std::find_if(reference.frames.begin(), reference.frames.end(), [&](const auto& x) { return x.id == f.id; });
+    const auto ref =
+        std::find_if(reference.frames.begin(), reference.frames.end(), [&](const auto& x) { return x.id == f.id; });
     EXPECT_NE(ref, reference.frames.end());
     if (ref == reference.frames.end()) continue;
-    const bool clicked = std::any_of(clicks.views.begin(), clicks.views.end(), [&](const auto& v) { return v.frame == f.id; });
+    const bool clicked =
+        std::any_of(clicks.views.begin(), clicks.views.end(), [&](const auto& v) { return v.frame == f.id; });
     EXPECT_EQ(f.left.proj_targets.size(), clicked ? 5u : 6u) << "the clicked views are the projection targets";
     EXPECT_FALSE(f.mask.empty());
     for (std::size_t k = 0; k < f.left.kp_target.keypoints.size(); ++k) {
@@ -194,7 +198,8 @@ TEST_F(Synthetic, SelectionSpreadsTheViews) {
   for (std::size_t i = 0; i < views.size(); ++i)
     for (std::size_t j = 0; j < i; ++j)
       closest = std::min(closest, (camera_centre(poses_->find(views[i])->world_to_left) -
-                                   camera_centre(poses_->find(views[j])->world_to_left)).norm());
+                                   camera_centre(poses_->find(views[j])->world_to_left))
+                                      .norm());
   EXPECT_GT(closest, 0.05) << "farthest-point views should be spread out";
 }
 
@@ -209,8 +214,10 @@ TEST_F(Synthetic, MonteCarloWithThePapersNoiseLandsNearItsLabelError) {
   McOptions o;
   o.trials = 2000;
   const McResult r = monte_carlo(*board_, scan_->camera, views, true_keypoints(), o);
-  std::printf("Monte Carlo, 2000 trials, corners 1.21 px, clicks 2.28 px: RMSE %.2f mm (paper 3.4 mm), median %.2f, "
-              "95%% %.2f mm\n%s", r.rmse_mm, r.p50, r.p95, histogram(r).c_str());
+  std::printf(
+      "Monte Carlo, 2000 trials, corners 1.21 px, clicks 2.28 px: RMSE %.2f mm (paper 3.4 mm), median %.2f, "
+      "95%% %.2f mm\n%s",
+      r.rmse_mm, r.p50, r.p95, histogram(r).c_str());
   EXPECT_EQ(r.failed, 0);
   EXPECT_GT(r.rmse_mm, 3.4 / 2) << "the paper's study gives 3.4 mm for a geometry like this";
   EXPECT_LT(r.rmse_mm, 3.4 * 1.6);
@@ -287,8 +294,10 @@ TEST_F(Synthetic, WarpedDepthMatchesRegisterDepthAndTheRenderedDepth) {
         agree_render += std::abs(a - r) < 0.01 * r + 0.002;
       }
     }
-  std::printf("warp-depth: %d px compared with registerDepth, %.1f%% within 1%%; %d with the rendered depth, %.1f%% within 1%%\n",
-              both, 100.0 * agree_cv / std::max(1, both), compared_render, 100.0 * agree_render / std::max(1, compared_render));
+  std::printf(
+      "warp-depth: %d px compared with registerDepth, %.1f%% within 1%%; %d with the rendered depth, %.1f%% within "
+      "1%%\n",
+      both, 100.0 * agree_cv / std::max(1, both), compared_render, 100.0 * agree_render / std::max(1, compared_render));
   EXPECT_GT(both, 200000);
   EXPECT_GT(agree_cv, 0.97 * both);  // the rest: occlusion edges
   EXPECT_GT(agree_render, 0.95 * compared_render);
@@ -373,7 +382,8 @@ TEST(RealSample, TagsInAllSixImagesAndTheMotionAgreesWithTheDataset) {
           std::array<Eigen::Vector3d, 4> p;
           for (int c = 0; c < 4; ++c) {
             const double d = l.corners[static_cast<std::size_t>(c)].x() - r.corners[static_cast<std::size_t>(c)].x();
-            p[static_cast<std::size_t>(c)] = cam.uvd_to_xyz({l.corners[static_cast<std::size_t>(c)].x(), l.corners[static_cast<std::size_t>(c)].y(), d});
+            p[static_cast<std::size_t>(c)] = cam.uvd_to_xyz(
+                {l.corners[static_cast<std::size_t>(c)].x(), l.corners[static_cast<std::size_t>(c)].y(), d});
           }
           corners[i][l.id] = p;
         }
@@ -395,16 +405,17 @@ TEST(RealSample, TagsInAllSixImagesAndTheMotionAgreesWithTheDataset) {
       mb.col(static_cast<Eigen::Index>(k)) = b[k];
     }
     const Eigen::Matrix4d tags = Eigen::umeyama(ma, mb, false);  // camera 0 -> camera i
-    const Eigen::Matrix4d dataset = s.frames[i].left.kp_target.world_to_camera *
-                                    tod::invert_transform(s.frames[0].left.kp_target.world_to_camera);
+    const Eigen::Matrix4d dataset =
+        s.frames[i].left.kp_target.world_to_camera * tod::invert_transform(s.frames[0].left.kp_target.world_to_camera);
     const Eigen::Vector3d tt = tags.topRightCorner<3, 1>(), td = dataset.topRightCorner<3, 1>();
     const Eigen::AngleAxisd d(Eigen::Matrix3d(tags.topLeftCorner<3, 3>() * dataset.topLeftCorner<3, 3>().transpose()));
     const double rot = d.angle() * 180 / M_PI;
     const double dir = std::acos(std::clamp(tt.normalized().dot(td.normalized()), -1.0, 1.0)) * 180 / M_PI;
     const double ratio = tt.norm() / td.norm();
-    std::printf("frame %s vs %s: rotation differs by %.2f deg, translation direction by %.1f deg, its length %.1f mm "
-                "from the tags' stereo vs %.1f mm in the dataset (ratio %.3f)\n",
-                s.frames[i].id.c_str(), s.frames[0].id.c_str(), rot, dir, 1000 * tt.norm(), 1000 * td.norm(), ratio);
+    std::printf(
+        "frame %s vs %s: rotation differs by %.2f deg, translation direction by %.1f deg, its length %.1f mm "
+        "from the tags' stereo vs %.1f mm in the dataset (ratio %.3f)\n",
+        s.frames[i].id.c_str(), s.frames[0].id.c_str(), rot, dir, 1000 * tt.norm(), 1000 * td.norm(), ratio);
     EXPECT_LT(rot, 0.5);
     EXPECT_LT(dir, 5.0);
     // The sample's own transforms move about 10% farther than the stereo pair measures on the

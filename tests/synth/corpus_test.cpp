@@ -84,7 +84,8 @@ TEST_F(Corpus, FollowsTheDatasetLayout) {
           EXPECT_EQ(s.params.num_kp, object == std::string("mug") ? 3 : 2);
         }
     }
-  for (int j = 0; j < 4; ++j) EXPECT_TRUE(fs::is_regular_file(dir_ / "textures" / ("texture_" + std::to_string(j) + ".png")));
+  for (int j = 0; j < 4; ++j)
+    EXPECT_TRUE(fs::is_regular_file(dir_ / "textures" / ("texture_" + std::to_string(j) + ".png")));
 }
 
 TEST_F(Corpus, InstancesPosesAndTexturesDiffer) {
@@ -123,7 +124,8 @@ TEST_F(Corpus, HeldOutDataNeverAppearsInTraining) {
             << rel << ": instance-level tests use the training instances";
       }
       if (name == "test_instance") {
-        EXPECT_EQ(train_shapes.count(t["object"].get<std::string>() + t["object_params"].dump()), 0u) << rel << ": its object trains";
+        EXPECT_EQ(train_shapes.count(t["object"].get<std::string>() + t["object_params"].dump()), 0u)
+            << rel << ": its object trains";
         EXPECT_EQ(train_instances.count(fs::path(rel).parent_path().string()), 0u) << rel;
       }
     }

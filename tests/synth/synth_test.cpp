@@ -6,17 +6,17 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
-#include <unistd.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <unistd.h>
 
 #include "core/error.h"
-#include "tags/tag_family.h"
 #include "keypose/data/tod_io.h"
 #include "synth/renderer.h"
 #include "synth/scan.h"
 #include "synth/texture.h"
+#include "tags/tag_family.h"
 #include "tests/expect_error.h"
 
 namespace kp::synth {
@@ -63,7 +63,8 @@ TEST_F(Scan, TheTodReaderLoadsIt) {
     EXPECT_FALSE(f.border.empty());
     // The seven views agree on the world points, as in the real data.
     for (std::size_t k = 0; k < 3; ++k)
-      for (const auto& v : f.left.proj_targets) EXPECT_LT((v.world_point(k) - f.left.kp_target.world_point(k)).norm(), 2e-5);
+      for (const auto& v : f.left.proj_targets)
+        EXPECT_LT((v.world_point(k) - f.left.kp_target.world_point(k)).norm(), 2e-5);
     const tod::StereoImages im = tod::load_images(s, f);
     EXPECT_EQ(im.left.cols, 1280);
   }
@@ -98,7 +99,8 @@ TEST_F(Scan, AprilTagFindsTheBoardWhereverThreeTagsAreInView) {
       ASSERT_NE(tag, nullptr) << "a detection with an id not on the board: " << t->id;
       const auto corners = board.corners(static_cast<std::size_t>(tag - board.tags.data()));
       for (int c = 0; c < 4; ++c) {
-        const Eigen::Vector3d uvd = v.camera.xyz_to_uvd(tod::apply(v.world_to_camera, corners[static_cast<std::size_t>(c)]));
+        const Eigen::Vector3d uvd =
+            v.camera.xyz_to_uvd(tod::apply(v.world_to_camera, corners[static_cast<std::size_t>(c)]));
         // libapriltag's corners sit 0.5 px from OpenCV's pixel-centre convention.
         const Eigen::Vector2d e(t->p[c][0] - 0.5 - uvd.x(), t->p[c][1] - 0.5 - uvd.y());
         errors.push_back(e.norm());
@@ -201,7 +203,8 @@ TEST(Synth, BadOptionsGiveClearErrors) {
   expect_error([&] { make_scan(o); }, {"never sees 3 tags"});
   EXPECT_FALSE(fs::exists(o.out));
   EXPECT_FALSE(fs::exists(o.out.string() + ".partial"));
-  expect_error([&] { parse_board("family: tag36h11\ntags:\n  - {id: 0, center: [0, 0]}\n", "b.yaml"); }, {"b.yaml", "at least 3"});
+  expect_error([&] { parse_board("family: tag36h11\ntags:\n  - {id: 0, center: [0, 0]}\n", "b.yaml"); },
+               {"b.yaml", "at least 3"});
   expect_error([&] { parse_board("family: tag99h1\ntags: []\n", "b.yaml"); }, {"unknown AprilTag family 'tag99h1'"});
 }
 
@@ -216,7 +219,8 @@ TEST(Synth, PictureBesideTheRealSample) {
   o.depth = false;
   make_scan(o);
   cv::Mat synthetic = cv::imread((o.out / "000002_L.png").string());
-  cv::Mat real = cv::imread((fs::path(KEYPOSE_TEST_DATA) / "tod_sample/bottle_0/texture_5_pose_0/000001_L.png").string());
+  cv::Mat real =
+      cv::imread((fs::path(KEYPOSE_TEST_DATA) / "tod_sample/bottle_0/texture_5_pose_0/000001_L.png").string());
   cv::Mat side;
   cv::hconcat(synthetic, real, side);
   cv::putText(side, "synthetic (keypose synth)", {20, 40}, cv::FONT_HERSHEY_SIMPLEX, 1.2, {0, 0, 0}, 3);
