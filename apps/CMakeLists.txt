@@ -1,3 +1,5 @@
+# The `keypose` command-line tool (one cmd_*.cpp per subcommand) and the pictures it draws (plot,
+# learning and error curves, prediction overlays); the top of the arrows: it may use every module.
 add_executable(keypose
   main.cpp
   cmd_bench.cpp

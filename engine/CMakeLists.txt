@@ -1,3 +1,6 @@
+# The Vulkan compute engine: context, memory, kernels, tensors, GPU ops, autograd, optimizers,
+# layers. It knows nothing of keypoints and depends on core only (ref/ is the test-only library of
+# CPU references).
 add_library(keypose_engine STATIC
   autograd.cpp
   context.cpp

@@ -1,3 +1,6 @@
+# KeyPose itself: keypose_data (TOD messages, dataset, geometry, crops, augmentation, loader,
+# configs; on core and tags, never the engine, so labeling and synth can use it) and keypose_model
+# (the network, losses, training, evaluation, prediction on the engine).
 find_package(Protobuf REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

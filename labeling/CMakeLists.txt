@@ -1,3 +1,5 @@
+# Multi-view labeling: tag detection, board poses, view selection, clicks, triangulation,
+# propagation, the Monte Carlo study, depth warping. On core, tags and keypose_data; never the engine.
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d highgui rgbd)
 add_library(keypose_labeling STATIC

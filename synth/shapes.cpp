@@ -146,7 +146,7 @@ void write_cad(const std::filesystem::path& obj, const Shape& shape, int points,
   for (const auto& p : shape.surface_points(points, seed)) s << "v " << p.x() << " " << p.y() << " " << p.z() << "\n";
   const auto kps = shape.keypoints();
   for (std::size_t k = 0; k < kps.size(); ++k) {
-    char name[16];
+    char name[32];  // room for any size_t
     std::snprintf(name, sizeof name, "kp.%03zu", k);
     s << "o " << name << "\n";
     for (int c = 0; c < 8; ++c) {

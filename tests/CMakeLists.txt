@@ -1,3 +1,5 @@
+# The test suites, one folder per module, run by CTest on lavapipe (or $KEYPOSE_DEVICE); the CLI,
+# demo and structure checks are here.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 # Tests may include every module and the shared test helpers (tests/...).

@@ -6,6 +6,7 @@ add_executable(engine_tests
   conv2d_test.cpp
   errors_test.cpp
   geometry_ops_test.cpp
+  op_table_test.cpp
   optim_test.cpp
   peak_test.cpp
   pointwise_test.cpp

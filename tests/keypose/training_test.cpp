@@ -22,7 +22,7 @@ const fs::path kConfig = fs::path(KEYPOSE_SOURCE_DIR) / "configs/small_cpu.yaml"
 const EvalCrops kValCrops{true, 48, 4242};
 
 Context& ctx() {
-  static Context c;
+  static Context c(ContextOptions{.poison_new_tensors = true});  // an element no op writes reads NaN
   return c;
 }
 
