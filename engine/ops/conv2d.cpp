@@ -68,18 +68,10 @@ bool pairs_fit(const DeviceInfo& d, std::int64_t width, int k, int dilation) {
   return d.int64 && width % 2 == 0 && (k == 1 || dilation % 2 == 0);
 }
 
-// The Winograd F(4x4, 3x3) path of run_forward: weights transformed (and, for backward data,
-// transposed and flipped) into [cin, 36, pad], then conv2d_winograd over tiles of 4x4 outputs.
-void run_winograd(const char* op, const Tensor& in, const Tensor& w, const Tensor& bias, int dilation, bool transpose,
-                  const Out& out, const ConvForwardConfig& cfg, std::int64_t pad, const ConvEpilogue* epi) {
-  Context& ctx = in.ctx();
-  const std::int64_t n = in.dim(0), cin = in.dim(1), h = in.dim(2), wd = in.dim(3), cout = out.t.dim(1);
-  Tensor packed = Tensor::empty(ctx, {cin * 36 * pad});
-  WinogradPackPush pp{addr(w), addr(packed), u32(op, w.dim(0)), u32(op, w.dim(1)), u32(op, pad)};
-  Accesses pa;
-  pa.read(w).write(packed);
-  launch_1d(ctx, "conv2d_winograd_pack", {transpose ? 1 : 0}, pp, cin * pad, pa, "conv2d_winograd_pack");
-
+// The forward kernels' (direct and Winograd) push constants and memory accesses.
+std::pair<ForwardPush, Accesses> forward_launch(const char* op, const Tensor& in, const Tensor& packed,
+                                                const Tensor& bias, int dilation, std::int64_t pad, const Out& out,
+                                                const ConvEpilogue* epi) {
   ForwardPush fp{addr(in),
                  addr(packed),
                  addr(packed),
@@ -87,11 +79,11 @@ void run_winograd(const char* op, const Tensor& in, const Tensor& w, const Tenso
                  addr(out.t),
                  epi ? addr(epi->scale) : 0,
                  epi ? addr(epi->shift) : 0,
-                 u32(op, n),
-                 u32(op, cin),
-                 u32(op, cout),
-                 u32(op, h),
-                 u32(op, wd),
+                 u32(op, in.dim(0)),
+                 u32(op, in.dim(1)),
+                 u32(op, out.t.dim(1)),
+                 u32(op, in.dim(2)),
+                 u32(op, in.dim(3)),
                  dilation,
                  u32(op, pad),
                  bias.defined(),
@@ -101,6 +93,22 @@ void run_winograd(const char* op, const Tensor& in, const Tensor& w, const Tenso
   fa.read(in).read(packed).read(bias).write(out.t);
   if (epi) fa.read(epi->scale).read(epi->shift);
   if (out.accumulate) fa.read(out.t);
+  return {fp, fa};
+}
+
+// The Winograd F(4x4, 3x3) path of run_forward: weights transformed (and, for backward data,
+// transposed and flipped) into [cin, 36, pad], then conv2d_winograd over tiles of 4x4 outputs.
+void run_winograd(const char* op, const Tensor& in, const Tensor& w, const Tensor& bias, int dilation, bool transpose,
+                  const Out& out, const ConvForwardConfig& cfg, std::int64_t pad, const ConvEpilogue* epi) {
+  Context& ctx = in.ctx();
+  const std::int64_t n = in.dim(0), cin = in.dim(1), h = in.dim(2), wd = in.dim(3);
+  Tensor packed = Tensor::empty(ctx, {cin * 36 * pad});
+  WinogradPackPush pp{addr(w), addr(packed), u32(op, w.dim(0)), u32(op, w.dim(1)), u32(op, pad)};
+  Accesses pa;
+  pa.read(w).write(packed);
+  launch_1d(ctx, "conv2d_winograd_pack", {transpose ? 1 : 0}, pp, cin * pad, pa, "conv2d_winograd_pack");
+
+  const auto [fp, fa] = forward_launch(op, in, packed, bias, dilation, pad, out, epi);
   const bool wide = ctx.info().int64;
   const bool wide_w = wide && cfg.sg > 0 && (cfg.cob / cfg.sg) % 2 == 0 && aligned8(packed);
   const std::int64_t span = 4 * static_cast<std::int64_t>(dilation);
@@ -150,27 +158,7 @@ void run_forward(const char* op, const Tensor& in, const Tensor& w, const Tensor
   pa.read(w).write(packed);
   launch_1d(ctx, "conv2d_pack", {transpose ? 1 : 0}, pp, packed.numel(), pa, "conv2d_pack");
 
-  ForwardPush fp{addr(in),
-                 addr(packed),
-                 addr(packed),
-                 addr(bias),
-                 addr(out.t),
-                 epi ? addr(epi->scale) : 0,
-                 epi ? addr(epi->shift) : 0,
-                 u32(op, n),
-                 u32(op, cin),
-                 u32(op, cout),
-                 u32(op, h),
-                 u32(op, wd),
-                 dilation,
-                 u32(op, pad),
-                 bias.defined(),
-                 out.accumulate,
-                 epi ? epi->slope : 0.0f};
-  Accesses fa;
-  fa.read(in).read(packed).read(bias).write(out.t);
-  if (epi) fa.read(epi->scale).read(epi->shift);
-  if (out.accumulate) fa.read(out.t);
+  const auto [fp, fa] = forward_launch(op, in, packed, bias, dilation, pad, out, epi);
   const auto lx = static_cast<std::uint32_t>(cfg.lx);
   const std::uint32_t co_groups = u32(op, n * (pad / cfg.cob));
   if (cfg.px == 0) {
