@@ -1,5 +1,6 @@
 // keypose train: trains a model from a config on TOD folders, validating and checkpointing as it
 // goes; --resume continues a run exactly where its last checkpoint left it.
+#include <csignal>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -13,6 +14,24 @@
 namespace kp::app {
 
 namespace fs = std::filesystem;
+
+namespace {
+// Set by SIGINT or SIGTERM: the trainer finishes its step and checkpoints (a lock-free atomic
+// store is all a handler may do).
+std::atomic<bool> stop_requested{false};
+extern "C" void request_stop(int) { stop_requested.store(true); }
+
+// Ctrl-C or a polite kill ends the run at the next step boundary; SA_RESETHAND: a second one
+// ends the process at once.
+void stop_on_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = request_stop;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESETHAND;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+}  // namespace
 
 void add_train_command(CLI::App& app, const GlobalOptions& global) {
   struct Options {
@@ -91,7 +110,18 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
       progress.note(d);
       plot_learning_curve(fs::path(o->out) / "train_log.jsonl", fs::path(o->out) / "learning_curve.png");
     };
+    stop_on_signals();
+    t.stop = &stop_requested;
     const TrainResult res = train(ctx, cfg.config, t, cb);
+    if (res.interrupted) {
+      progress.finish(detail::concat("stopped at step ", res.steps));
+      plot_learning_curve(fs::path(o->out) / "train_log.jsonl", fs::path(o->out) / "learning_curve.png");
+      std::fprintf(stderr,
+                   "train: stopped by a signal after step %lld; the checkpoint in %s holds it. Continue with the "
+                   "same command and --resume\n",
+                   static_cast<long long>(res.steps), o->out.c_str());
+      throw CLI::RuntimeError(130);  // 128 + SIGINT, as a shell reports an interrupted command
+    }
     progress.finish(detail::concat("step ", res.steps, ", loss ", res.final_loss));
     const fs::path curve = fs::path(o->out) / "learning_curve.png";
     const bool plotted = plot_learning_curve(fs::path(o->out) / "train_log.jsonl", curve);

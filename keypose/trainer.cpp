@@ -216,8 +216,13 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
                        {"lr", lr},
                        {"samples_per_s", rate}});
     const bool last = step + 1 == total;
+    const bool stopping = !last && o.stop && o.stop->load();
     if ((step + 1) % val_every == 0 || last) validate(step + 1);
-    if ((step + 1) % ckpt_every == 0 || last) save(step + 1);
+    if ((step + 1) % ckpt_every == 0 || last || stopping) save(step + 1);
+    if (stopping) {
+      result.interrupted = true;
+      break;
+    }
   }
   if (start >= total) {  // nothing left to train: still report and keep a checkpoint
     validate(start);

@@ -9,6 +9,8 @@
 // validation data once, so the learning curve can show the line a model must get under.
 #pragma once
 
+#include <atomic>
+
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -32,6 +34,9 @@ struct TrainOptions {
   int threads = 0;      // loader threads; 0: one per core
   EvalCrops val_crops;  // default: the paper's centroid crops of every val frame
   bool tune = true;     // time kernel variants for this device first (cached)
+  // When it becomes true (a signal handler's flag): the running step finishes, its checkpoint is
+  // written, and train returns with `interrupted` set. --resume continues from it exactly.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 struct TrainProgress {
@@ -52,6 +57,7 @@ struct TrainResult {
   std::optional<EvalReport> validation;
   std::int64_t best_step = -1;  // the step of <out>/best/, -1 without validation
   double best_mae_mm = 0;
+  bool interrupted = false;  // stopped early by TrainOptions::stop, checkpointed at `steps`
 };
 
 TrainResult train(Context& ctx, const TrainConfig& config, const TrainOptions& options, const TrainCallbacks& cb = {});

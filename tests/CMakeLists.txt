@@ -63,6 +63,11 @@ set(KP_FRAME ${KP_SAMPLE}/bottle_0/texture_5_pose_0)
 kp_cli_test(cli.train train --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --data ${KP_SAMPLE}
          --val ${KP_SAMPLE} --out ${KP_CLI_MODEL} --json)
 set_tests_properties(cli.train PROPERTIES FIXTURES_SETUP cli_model PASS_REGULAR_EXPRESSION "\"steps\": 4")
+# Ctrl-C: the run stops after its step with a checkpoint and says how to resume (exit 130).
+add_test(NAME cli.train_interrupted
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_interrupt.sh $<TARGET_FILE:keypose>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${KP_SAMPLE} ${CMAKE_CURRENT_BINARY_DIR}/interrupted)
+set_tests_properties(cli.train_interrupted PROPERTIES TIMEOUT 300)
 kp_cli_test(cli.model_table model --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml)
 set_tests_properties(cli.model_table PROPERTIES PASS_REGULAR_EXPRESSION "trainable, [0-9]+ non-trainable")
 kp_cli_test(cli.eval eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --json ${CMAKE_CURRENT_BINARY_DIR}/eval.json

@@ -170,5 +170,47 @@ TEST(Training, ResumingContinuesExactly) {
   fs::remove_all(b);
 }
 
+// A stop request (what SIGINT and SIGTERM raise in `keypose train`) ends the run after the running
+// step with its checkpoint written, and --resume from there ends with the weights of an unbroken
+// run, bit for bit.
+TEST(Training, AStopRequestCheckpointsItsStepAndResumesExactly) {
+  TrainConfig c = load_config(kConfig).config;
+  c.batch_size = 2;
+  c.model.num_filters = 4;
+  c.model.dilations = {1, 2};
+  const fs::path a = fs::temp_directory_path() / "keypose_stop_a", b = fs::temp_directory_path() / "keypose_stop_b";
+  fs::remove_all(a);
+  fs::remove_all(b);
+  TrainOptions o;
+  o.data = {kData};
+  o.out = a;
+  o.steps = 6;
+  train(ctx(), c, o);
+  std::atomic<bool> stop{false};
+  o.out = b;
+  o.stop = &stop;
+  TrainCallbacks cb;
+  cb.step = [&](const TrainProgress& p) {
+    if (p.step == 2) stop.store(true);
+  };
+  const TrainResult stopped = train(ctx(), c, o, cb);
+  EXPECT_TRUE(stopped.interrupted);
+  EXPECT_EQ(stopped.steps, 2);
+  EXPECT_EQ(read_checkpoint_info(b).step, 2);
+  stop.store(false);
+  o.resume = true;
+  const TrainResult r = train(ctx(), c, o);
+  EXPECT_FALSE(r.interrupted);
+  EXPECT_EQ(r.steps, 6);
+  KeyPoseModel ma(ctx(), model_spec(c, 2), 1), mb(ctx(), model_spec(c, 2), 1);
+  load_weights(a, ma);
+  load_weights(b, mb);
+  const auto sa = ma.state(), sb = mb.state();
+  for (std::size_t i = 0; i < sa.size(); ++i)
+    EXPECT_EQ(sa[i].second.download(), sb[i].second.download()) << sa[i].first;
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
 }  // namespace
 }  // namespace kp
