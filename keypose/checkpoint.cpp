@@ -1,5 +1,7 @@
 #include "keypose/checkpoint.h"
 
+#include <cmath>
+
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -73,7 +75,13 @@ void save_checkpoint(const fs::path& dir, const KeyPoseModel& model, const Adam*
   fs::create_directories(dir, ec);
   KP_REQUIRE(fs::is_directory(dir), dir.string(), ": cannot create the model folder (", ec.message(), ")");
   SafetensorsFile weights;
-  for (const auto& [name, t] : model.state()) weights.tensors[name] = host(t);
+  for (const auto& [name, t] : model.state()) {
+    weights.tensors[name] = host(t);
+    // A diverged model is not a checkpoint: refuse it and keep the one on disk.
+    for (float v : weights.tensors[name].data)
+      KP_REQUIRE(std::isfinite(v), dir.string(), ": not writing a checkpoint at step ", info.step, ": tensor '", name,
+                 "' holds ", v, " (the training diverged; the checkpoint on disk is the last good one)");
+  }
   weights.metadata = {{"format", "keypose"}, {"step", std::to_string(info.step)}};
   write_safetensors(dir / "model.safetensors", weights);
   if (adam) {

@@ -133,7 +133,11 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   double window_start_s = 0;
   std::int64_t window_steps = 0;
   double rate = 0;
-  auto save = [&](std::int64_t step) { save_checkpoint(o.out, model, &adam, {step, config, spec}); };
+  std::int64_t last_saved = resumed ? start : -1;  // the last checkpoint written, for a divergence message
+  auto save = [&](std::int64_t step) {
+    save_checkpoint(o.out, model, &adam, {step, config, spec});
+    last_saved = step;
+  };
   if (const auto best = o.resume ? read_best(o.out) : std::nullopt)
     std::tie(result.best_step, result.best_mae_mm) = *best;
   if (!o.resume) {  // a fresh run's log and best checkpoint are its own, not an earlier run's
@@ -184,8 +188,15 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     const double lr = learning_rate_at(config, step);
     adam.step(static_cast<float>(lr));
     const float value = loss.total->value.download()[0];  // the step's one submit
-    KP_REQUIRE(std::isfinite(value), "training diverged at step ", step, ": the loss is ", value, " (learning rate ",
-               lr, "); lower the learning rate or check the data");
+    if (!std::isfinite(value))
+      throw Error(detail::concat(
+          "training diverged at step ", step + 1, ": the loss is ", value, " (keypoints ",
+          mean(loss.kp->value.download()), ", projection ", mean(loss.proj->value.download()), ", locality ",
+          loss.prob ? mean(loss.prob->value.download()) : 0.0, "; learning rate ", lr, "). ",
+          last_saved >= 0 ? detail::concat("The last checkpoint written is step ", last_saved, " in ", o.out.string(),
+                                           " (--resume continues from it)")
+                          : std::string("No checkpoint was written yet"),
+          "; lower the learning rate or check the data"));
     result.final_loss = value;
     result.steps = step + 1;
 

@@ -5,7 +5,9 @@
 // resuming is exact; and bad checkpoints, crops and cameras give clear errors.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
+#include <limits>
 
 #include "core/error.h"
 #include "keypose/checkpoint.h"
@@ -111,6 +113,25 @@ TEST_F(Learning, CheckpointOfAnotherConfigIsRefused) {
                {"model.safetensors", "trunk.0.conv.weight", "another model configuration"});
 }
 
+// Weights holding a NaN are not written over a checkpoint: the error names the tensor, and the
+// checkpoint on disk stays whole and loadable.
+TEST_F(Learning, ACheckpointOfNonFiniteWeightsIsRefused) {
+  const fs::path dir = fs::temp_directory_path() / "keypose_nan_model";
+  fs::remove_all(dir);
+  fs::copy(out_, dir);
+  LoadedModel m = load_model(ctx(), dir);
+  const auto before = fs::file_size(dir / "model.safetensors");
+  auto state = m.model->state();
+  std::vector<float> w = state[0].second.download();
+  w[w.size() / 2] = std::numeric_limits<float>::quiet_NaN();
+  state[0].second.upload(w);
+  expect_error([&] { save_checkpoint(dir, *m.model, nullptr, m.info); }, {state[0].first, "nan", "diverged"});
+  EXPECT_EQ(fs::file_size(dir / "model.safetensors"), before);
+  LoadedModel again = load_model(ctx(), dir);
+  for (float v : again.model->state()[0].second.download()) ASSERT_TRUE(std::isfinite(v));
+  fs::remove_all(dir);
+}
+
 TEST_F(Learning, CorruptSafetensorsIsRefused) {
   const fs::path bad = fs::temp_directory_path() / "keypose_corrupt_model";
   fs::remove_all(bad);
@@ -168,6 +189,30 @@ TEST(Training, ResumingContinuesExactly) {
     EXPECT_EQ(sa[i].second.download(), sb[i].second.download()) << sa[i].first;
   fs::remove_all(a);
   fs::remove_all(b);
+}
+
+// A learning rate of 1e30 blows the weights up at the first update: the run stops at the next
+// step with the loss terms in the message and the last checkpoint written (or that there is none).
+TEST(Training, DivergenceStopsWithTheStepTheLossTermsAndTheLastCheckpoint) {
+  TrainConfig c = load_config(kConfig).config;
+  c.batch_size = 2;
+  c.model.num_filters = 4;
+  c.model.dilations = {1, 2};
+  c.learning_rate = {100, 200, 1e30};
+  const fs::path out = fs::temp_directory_path() / "keypose_diverge";
+  fs::remove_all(out);
+  TrainOptions o;
+  o.data = {kData};
+  o.out = out;
+  o.steps = 4;
+  o.checkpoint_every = 100;
+  expect_error([&] { train(ctx(), c, o); },
+               {"training diverged at step 2", "keypoints", "locality", "No checkpoint was written yet"});
+  EXPECT_FALSE(fs::exists(out / "model.safetensors"));
+  // With a checkpoint after every step, the message names the last one written.
+  o.checkpoint_every = 1;
+  expect_error([&] { train(ctx(), c, o); }, {"training diverged at step 2", "checkpoint written is step 1"});
+  fs::remove_all(out);
 }
 
 // A stop request (what SIGINT and SIGTERM raise in `keypose train`) ends the run after the running
