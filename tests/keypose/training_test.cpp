@@ -161,12 +161,27 @@ TEST_F(Learning, CropOutsideTheImageAndAMismatchedCameraAreRefused) {
                {"640x360", "1280x720", "data_params"});
 }
 
-TEST(Training, ResumingContinuesExactly) {
+// The CPU recipe shrunk to seconds: for tests of the training loop's mechanics.
+TrainConfig tiny_config() {
   TrainConfig c = load_config(kConfig).config;
   c.batch_size = 2;
   c.model.num_filters = 4;
   c.model.dilations = {1, 2};
-  const fs::path a = fs::temp_directory_path() / "keypose_resume_a", b = fs::temp_directory_path() / "keypose_resume_b";
+  return c;
+}
+
+// The checkpoints in a and b hold the same weights, bit for bit.
+void expect_same_weights(const TrainConfig& c, const fs::path& a, const fs::path& b) {
+  KeyPoseModel ma(ctx(), model_spec(c, 2), 1), mb(ctx(), model_spec(c, 2), 1);
+  load_weights(a, ma);
+  load_weights(b, mb);
+  const auto sa = ma.state(), sb = mb.state();
+  for (std::size_t i = 0; i < sa.size(); ++i)
+    EXPECT_EQ(sa[i].second.download(), sb[i].second.download()) << sa[i].first;
+}
+
+// Empties a and b, trains c for 6 steps into a; returns the options of that run.
+TrainOptions unbroken_run(const TrainConfig& c, const fs::path& a, const fs::path& b) {
   fs::remove_all(a);
   fs::remove_all(b);
   TrainOptions o;
@@ -174,6 +189,13 @@ TEST(Training, ResumingContinuesExactly) {
   o.out = a;
   o.steps = 6;
   train(ctx(), c, o);
+  return o;
+}
+
+TEST(Training, ResumingContinuesExactly) {
+  TrainConfig c = tiny_config();
+  const fs::path a = fs::temp_directory_path() / "keypose_resume_a", b = fs::temp_directory_path() / "keypose_resume_b";
+  TrainOptions o = unbroken_run(c, a, b);
   o.out = b;
   o.steps = 3;
   train(ctx(), c, o);
@@ -181,12 +203,7 @@ TEST(Training, ResumingContinuesExactly) {
   o.resume = true;
   const TrainResult r = train(ctx(), c, o);
   EXPECT_EQ(r.steps, 6);
-  KeyPoseModel ma(ctx(), model_spec(c, 2), 1), mb(ctx(), model_spec(c, 2), 1);
-  load_weights(a, ma);
-  load_weights(b, mb);
-  const auto sa = ma.state(), sb = mb.state();
-  for (std::size_t i = 0; i < sa.size(); ++i)
-    EXPECT_EQ(sa[i].second.download(), sb[i].second.download()) << sa[i].first;
+  expect_same_weights(c, a, b);
   fs::remove_all(a);
   fs::remove_all(b);
 }
@@ -194,10 +211,7 @@ TEST(Training, ResumingContinuesExactly) {
 // A learning rate of 1e30 blows the weights up at the first update: the run stops at the next
 // step with the loss terms in the message and the last checkpoint written (or that there is none).
 TEST(Training, DivergenceStopsWithTheStepTheLossTermsAndTheLastCheckpoint) {
-  TrainConfig c = load_config(kConfig).config;
-  c.batch_size = 2;
-  c.model.num_filters = 4;
-  c.model.dilations = {1, 2};
+  TrainConfig c = tiny_config();
   c.learning_rate = {100, 200, 1e30};
   const fs::path out = fs::temp_directory_path() / "keypose_diverge";
   fs::remove_all(out);
@@ -219,18 +233,9 @@ TEST(Training, DivergenceStopsWithTheStepTheLossTermsAndTheLastCheckpoint) {
 // step with its checkpoint written, and --resume from there ends with the weights of an unbroken
 // run, bit for bit.
 TEST(Training, AStopRequestCheckpointsItsStepAndResumesExactly) {
-  TrainConfig c = load_config(kConfig).config;
-  c.batch_size = 2;
-  c.model.num_filters = 4;
-  c.model.dilations = {1, 2};
+  TrainConfig c = tiny_config();
   const fs::path a = fs::temp_directory_path() / "keypose_stop_a", b = fs::temp_directory_path() / "keypose_stop_b";
-  fs::remove_all(a);
-  fs::remove_all(b);
-  TrainOptions o;
-  o.data = {kData};
-  o.out = a;
-  o.steps = 6;
-  train(ctx(), c, o);
+  TrainOptions o = unbroken_run(c, a, b);
   std::atomic<bool> stop{false};
   o.out = b;
   o.stop = &stop;
@@ -247,12 +252,7 @@ TEST(Training, AStopRequestCheckpointsItsStepAndResumesExactly) {
   const TrainResult r = train(ctx(), c, o);
   EXPECT_FALSE(r.interrupted);
   EXPECT_EQ(r.steps, 6);
-  KeyPoseModel ma(ctx(), model_spec(c, 2), 1), mb(ctx(), model_spec(c, 2), 1);
-  load_weights(a, ma);
-  load_weights(b, mb);
-  const auto sa = ma.state(), sb = mb.state();
-  for (std::size_t i = 0; i < sa.size(); ++i)
-    EXPECT_EQ(sa[i].second.download(), sb[i].second.download()) << sa[i].first;
+  expect_same_weights(c, a, b);
   fs::remove_all(a);
   fs::remove_all(b);
 }
