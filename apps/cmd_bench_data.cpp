@@ -4,10 +4,10 @@
 #include <chrono>
 #include <cstdio>
 #include <nlohmann/json.hpp>
-#include <thread>
 
 #include "apps/commands.h"
 #include "core/error.h"
+#include "core/parallel.h"
 #include "keypose/data/loader.h"
 
 namespace kp::app {
@@ -32,7 +32,7 @@ void run_bench_data(const BenchDataOptions& o) {
   tod::LoaderOptions lo;
   lo.batch_size = o.batch;
   lo.threads = o.threads;
-  const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = worker_count(o.threads);
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
   tod::Loader loader(d, cfg, lo);

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "core/error.h"
+#include "core/parallel.h"
 #include "keypose/data/seed_mix.h"
 
 namespace kp::tod {
@@ -42,7 +43,7 @@ Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions opt
   }
   eval_batches_ = (index_.size() + opt_.batch_size - 1) / opt_.batch_size;
   if (opt_.training) next_job_ = consumed_ = opt_.first_batch;
-  const int threads = opt_.threads > 0 ? opt_.threads : std::max(1u, std::thread::hardware_concurrency());
+  const int threads = worker_count(opt_.threads);
   for (int t = 0; t < threads; ++t) workers_.emplace_back([this] { work(); });
 }
 
