@@ -21,8 +21,9 @@
 # Loss: the disparity term weighs 8 times the reference's (loss_disparity: 8; the reference's
 # (d/W)^2 counts a pixel of disparity a quarter of a pixel of u, yet at these depths one pixel of
 # disparity is about 20 mm of depth and one of u about 3.5 mm). On the demo's corpus it took the
-# held-out texture from 52 to 43 mm and the held-out instance from 45 to 35 mm; weights 4 and 16
-# did the same within noise (BENCHMARKS.md, "Accuracy", runs O-Q).
+# held-out texture from 52 to 43 mm and the held-out instance from 45 to 35 mm (seed 2: 56 -> 48
+# and 46 -> 37 mm); weights 4 and 16 did the same within noise (BENCHMARKS.md, "Accuracy", runs
+# O-Q and the seeds).
 #
 # Augmentation: the reference's operations and order (keypose/data/augment.h). Deviations, for
 # this budget: blur sigma 0.5-1.0 px instead of 1-4 (half the resolution, and the corpus already
