@@ -9,6 +9,23 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
 
+# Checked builds (scripts/test.sh --sanitize, scripts/fuzz.sh; in build-asan/, never the release
+# build): AddressSanitizer and UndefinedBehaviorSanitizer on every target, undefined behaviour
+# fatal. KEYPOSE_FUZZ (clang) adds libFuzzer's coverage and the fuzz targets of tests/fuzz.
+option(KEYPOSE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(KEYPOSE_FUZZ "Build the libFuzzer targets (clang; turns KEYPOSE_SANITIZE on)" OFF)
+if(KEYPOSE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "KEYPOSE_FUZZ needs clang (CXX=clang++), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  set(KEYPOSE_SANITIZE ON)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+if(KEYPOSE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 include(Shaders)
 include(IncludeRoots)

@@ -16,6 +16,7 @@
 #include "apps/json_file.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "keypose/checkpoint.h"
 #include "keypose/data/split.h"
 
 namespace kp::app {
@@ -81,7 +82,7 @@ class Steps {
     fs::remove(marker);
     const fs::path started = out_ / ".steps" / (name + ".started");
     const bool can_resume = !resume.empty() && !upstream_ran_ && !outputs.empty() &&
-                            fs::exists(outputs[0] / "model.json") && fs::exists(started) &&
+                            fs::exists(checkpoint_file(outputs[0], "model.json")) && fs::exists(started) &&
                             read_text(started) == resume_key;
     const bool can_continue = continues && !upstream_ran_ && fs::exists(started) && read_text(started) == key;
     if (!can_resume && !can_continue)

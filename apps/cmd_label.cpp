@@ -9,6 +9,7 @@
 #include "apps/json_file.h"
 #include "apps/progress.h"
 #include "core/error.h"
+#include "keypose/data/image_io.h"
 #include "keypose/data/tod_io.h"
 #include "labeling/annotate.h"
 #include "labeling/monte_carlo.h"
@@ -51,6 +52,12 @@ Board board_for(const LabelOptions& o) {
 
 fs::path clicks_path(const LabelOptions& o) {
   return o.clicks.empty() ? fs::path(o.out) / "clicks.json" : fs::path(o.clicks);
+}
+Clicks load_clicks(const LabelOptions& o, const ScanInput& scan) {
+  const fs::path p = clicks_path(o);
+  Clicks c = read_clicks(p);
+  label::check_clicks_fit_scan(c, scan, p);
+  return c;
 }
 fs::path tod_path(const LabelOptions& o) { return o.tod.empty() ? fs::path(o.out) / "sequence" : fs::path(o.tod); }
 
@@ -223,7 +230,8 @@ void add_label_command(CLI::App& app) {
   tri->add_option("--truth", o->truth, "A synthetic scan's truth.json: print the label error (truth_error.json)")
       ->check(CLI::ExistingFile);
   tri->callback([o] {
-    const TriangulateReport r = run_triangulate(*o, read_scan(o->scan), load_detect(*o), read_clicks(clicks_path(*o)));
+    const ScanInput scan = read_scan(o->scan);
+    const TriangulateReport r = run_triangulate(*o, scan, load_detect(*o), load_clicks(*o, scan));
     if (!r.accepted) throw Error("the scan is rejected: " + r.rejection);
   });
 
@@ -235,8 +243,8 @@ void add_label_command(CLI::App& app) {
   prop->add_flag("--overwrite", o->overwrite, "Replace an existing sequence folder");
   prop->callback([o] {
     const auto tj = read_json(fs::path(o->out) / "triangulate.json", "triangulate");
-    run_propagate(*o, read_scan(o->scan), load_detect(*o), triangulate_from_json(tj, "triangulate.json"),
-                  read_clicks(clicks_path(*o)));
+    const ScanInput scan = read_scan(o->scan);
+    run_propagate(*o, scan, load_detect(*o), triangulate_from_json(tj, "triangulate.json"), load_clicks(*o, scan));
   });
 
   auto* mc = label->add_subcommand("mc", "6. Monte Carlo study of the label error (mc.json)");
@@ -313,8 +321,7 @@ void add_label_command(CLI::App& app) {
       for (int i = 0; i < 3; ++i) left_to_depth(i, 3) = -cj["depth_in_left"][i].get<double>();
       w2d = left_to_depth * f->world_to_left;
     }
-    const cv::Mat raw = cv::imread(o->depth, cv::IMREAD_UNCHANGED);
-    KP_REQUIRE(!raw.empty(), o->depth, ": cannot read the depth image");
+    const cv::Mat raw = read_image(o->depth, ImageMode::unchanged, "the depth image");
     double dist = 0;
     const std::string view = nearest_view(d, w2d, &dist);
     const Eigen::Matrix4d d2l = d.find(view)->world_to_left * tod::invert_transform(w2d);
@@ -343,9 +350,9 @@ void add_label_command(CLI::App& app) {
   run->add_option("--threads", o->threads, "Threads (default: one per core)");
   run->callback([o] {
     const ScanInput scan = read_scan(o->scan);
+    const Clicks clicks = load_clicks(*o, scan);  // before the long steps: clicks of another scan fail now
     const DetectReport d = run_detect(*o, scan);
     run_select(*o, scan, d);
-    const Clicks clicks = read_clicks(clicks_path(*o));
     const TriangulateReport t = run_triangulate(*o, scan, d, clicks);
     if (!t.accepted) throw Error("the scan is rejected: " + t.rejection + " (reports kept in " + o->out + ")");
     run_propagate(*o, scan, d, t, clicks);

@@ -10,6 +10,7 @@
 #include "apps/prediction_overlay.h"
 #include "apps/progress.h"
 #include "keypose/checkpoint.h"
+#include "keypose/data/image_io.h"
 #include "keypose/predict.h"
 
 namespace kp::app {
@@ -31,12 +32,6 @@ nlohmann::json prediction_json(const Prediction& p) {
     j["pose"] = {{"object_to_camera", m}, {"rms_m", p.pose->rms_m}, {"determined", p.pose->determined}};
   }
   return j;
-}
-
-cv::Mat read_image(const std::string& path) {
-  cv::Mat m = cv::imread(path, cv::IMREAD_COLOR);
-  KP_REQUIRE(!m.empty(), path, ": cannot read the image (missing, truncated or not an image)");
-  return m;
 }
 
 void print_prediction(const Prediction& p) {
@@ -139,7 +134,9 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
       KP_REQUIRE(!o->left.empty() && !o->right.empty() && !o->camera.empty(),
                  "predict: give --left, --right and --camera (or --data for a TOD folder)");
       KP_REQUIRE(!o->center.empty() || !o->box.empty(), "predict: give the object's --center U,V or --box X,Y,W,H");
-      PredictRequest req{read_image(o->left), read_image(o->right), tod::read_data_params(o->camera).camera,
+      PredictRequest req{read_image(o->left, ImageMode::color, "the left image"),
+                         read_image(o->right, ImageMode::color, "the right image"),
+                         tod::read_data_params(o->camera).camera,
                          o->center.empty() ? box_center(o->box[0], o->box[1], o->box[2], o->box[3])
                                            : Eigen::Vector2d(o->center[0], o->center[1])};
       const Prediction p = predict(ctx, *m.model, m.info.config.model_camera, req, cad ? &*cad : nullptr);

@@ -3,6 +3,6 @@
 # library, Eigen, nlohmann-json and yaml-cpp only, so every module may use it.
 find_package(yaml-cpp REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
-add_library(keypose_core STATIC atomic_file.cpp geometry.cpp json_yaml.cpp parallel.cpp)
+add_library(keypose_core STATIC atomic_file.cpp file_set.cpp folder_lock.cpp geometry.cpp json_yaml.cpp parallel.cpp)
 kp_include_root(keypose_core core)
 target_link_libraries(keypose_core PUBLIC Threads::Threads nlohmann_json::nlohmann_json yaml-cpp Eigen3::Eigen)

@@ -25,7 +25,9 @@ add_library(keypose_data STATIC
   data/config.cpp
   data/crop.cpp
   data/frame_cache.cpp
+  data/frame_ids.cpp
   data/geometry.cpp
+  data/image_io.cpp
   data/loader.cpp
   data/model_camera.cpp
   data/sample.cpp
@@ -39,6 +41,7 @@ target_link_libraries(keypose_data PUBLIC keypose_core protobuf::libprotobuf ${O
 target_compile_options(keypose_data PRIVATE -Wno-deprecated-declarations)
 
 # The model side: data on the engine (the KeyPose network and training build on this).
-add_library(keypose_model STATIC batch_tensors.cpp checkpoint.cpp evaluate.cpp loss.cpp model.cpp predict.cpp safetensors.cpp trainer.cpp)
+add_library(keypose_model STATIC batch_tensors.cpp checkpoint.cpp evaluate.cpp loss.cpp model.cpp predict.cpp safetensors.cpp
+            step_memory.cpp trainer.cpp)
 kp_include_root(keypose_model keypose)
 target_link_libraries(keypose_model PUBLIC keypose_data keypose_engine nlohmann_json::nlohmann_json)

@@ -1,5 +1,6 @@
 #include "keypose/checkpoint.h"
 
+#include <charconv>
 #include <cmath>
 
 #include <fstream>
@@ -7,6 +8,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/file_set.h"
 #include "core/json_yaml.h"
 #include "keypose/safetensors.h"
 
@@ -31,22 +33,23 @@ nlohmann::json spec_json(const ModelSpec& s) {
           {"head_channels", s.head_channels}};
 }
 
-ModelSpec spec_from(const nlohmann::json& j) {
+ModelSpec spec_from(const nlohmann::json& j, const std::string& where) {
   ModelSpec s;
-  s.num_kp = j.at("num_kp");
-  s.channels = j.at("channels");
-  s.dilations = j.at("dilations").get<std::vector<int>>();
+  s.num_kp = static_cast<int>(json_int(j, "num_kp", where, 1, 1024));
+  s.channels = static_cast<int>(json_int(j, "channels", where, 1, 4096));
+  s.dilations = json_ints(j, "dilations", where, 1, 1024);
   s.regression = j.at("regression");
   const std::string f = j.at("fusion");
   s.fusion = f == "late" ? Fusion::late : f == "mono" ? Fusion::mono : Fusion::early;
   s.bn_momentum = j.at("bn_momentum");
   s.bn_eps = j.at("bn_eps");
   s.bn_scale = j.at("bn_scale");
-  const auto crop = j.at("crop").get<std::vector<int>>();
+  const auto crop = json_ints(j, "crop", where, 0, 1 << 16);
+  KP_REQUIRE(crop.size() == 3, where, ": 'crop' needs width, height and offset");
   s.crop_width = crop.at(0);
   s.crop_height = crop.at(1);
   s.crop_offset = crop.at(2);
-  s.head_channels = j.at("head_channels");
+  s.head_channels = static_cast<int>(json_int(j, "head_channels", where, 1, 4096));
   return s;
 }
 
@@ -70,10 +73,8 @@ void restore(const SafetensorsFile& f, const std::string& name, const Tensor& t,
 
 }  // namespace
 
-void save_checkpoint(const fs::path& dir, const KeyPoseModel& model, const Adam* adam, const Checkpoint& info) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  KP_REQUIRE(fs::is_directory(dir), dir.string(), ": cannot create the model folder (", ec.message(), ")");
+void save_checkpoint(const fs::path& dir, const KeyPoseModel& model, const Adam* adam, const Checkpoint& info,
+                     const std::map<std::string, std::string>& extra_files) {
   SafetensorsFile weights;
   for (const auto& [name, t] : model.state()) {
     weights.tensors[name] = host(t);
@@ -83,7 +84,10 @@ void save_checkpoint(const fs::path& dir, const KeyPoseModel& model, const Adam*
                  "' holds ", v, " (the training diverged; the checkpoint on disk is the last good one)");
   }
   weights.metadata = {{"format", "keypose"}, {"step", std::to_string(info.step)}};
-  write_safetensors(dir / "model.safetensors", weights);
+  // One unit: a kill at any moment leaves the previous checkpoint or this one, never a mix.
+  FileSetWriter set(dir);
+  set.add("model.safetensors",
+          [&](std::ostream& out) { write_safetensors(out, weights, (dir / "model.safetensors").string()); });
   if (adam) {
     SafetensorsFile opt;
     const auto& params = adam->params();
@@ -92,7 +96,8 @@ void save_checkpoint(const fs::path& dir, const KeyPoseModel& model, const Adam*
       opt.tensors["v." + params[i].var->name] = host(adam->second_moments()[i]);
     }
     opt.metadata = {{"adam_steps", std::to_string(adam->steps())}};
-    write_safetensors(dir / "optimizer.safetensors", opt);
+    set.add("optimizer.safetensors",
+            [&](std::ostream& out) { write_safetensors(out, opt, (dir / "optimizer.safetensors").string()); });
   }
   nlohmann::json j{{"format", "keypose-checkpoint"},
                    {"version", kFormatVersion},
@@ -104,21 +109,26 @@ void save_checkpoint(const fs::path& dir, const KeyPoseModel& model, const Adam*
                      {"fx", info.config.model_camera.fx}}},
                    {"config_yaml", to_yaml(info.config)},
                    {"weights", "model.safetensors"}};
-  write_atomically(dir / "model.json", [&](std::ostream& out) { out << j.dump(2) << "\n"; });
+  set.add("model.json", [&](std::ostream& out) { out << j.dump(2) << "\n"; });
+  for (const auto& file : extra_files) set.add(file.first, [&](std::ostream& out) { out << file.second; });
+  set.commit();
 }
 
+fs::path checkpoint_file(const fs::path& dir, const std::string& name) { return file_set::current(dir, name); }
+
 Checkpoint read_checkpoint_info(const fs::path& dir) {
-  const fs::path file = dir / "model.json";
+  const fs::path file = checkpoint_file(dir, "model.json");
   KP_REQUIRE(fs::exists(file), file.string(), ": missing; is ", dir.string(),
              " a model folder written by keypose train?");
   const nlohmann::json j = read_json_file(file, "the checkpoint's model.json");
   try {
     KP_REQUIRE(j.at("format") == "keypose-checkpoint", file.string(), ": not a keypose checkpoint");
-    KP_REQUIRE(j.at("version").get<int>() <= kFormatVersion, file.string(), ": checkpoint format version ",
-               j.at("version").get<int>(), " is newer than this build understands (", kFormatVersion, ")");
+    const std::int64_t version = json_int(j, "version", file.string(), 1, INT32_MAX);
+    KP_REQUIRE(version <= kFormatVersion, file.string(), ": checkpoint format version ", version,
+               " is newer than this build understands (", kFormatVersion, ")");
     Checkpoint c;
-    c.step = j.at("step");
-    c.spec = spec_from(j.at("spec"));
+    c.step = json_int(j, "step", file.string(), 0, INT64_MAX);
+    c.spec = spec_from(j.at("spec"), file.string() + " spec");
     c.config = parse_config(j.at("config_yaml").get<std::string>(), file.string(), dir).config;
     return c;
   } catch (const nlohmann::json::exception& e) {
@@ -127,7 +137,7 @@ Checkpoint read_checkpoint_info(const fs::path& dir) {
 }
 
 void load_weights(const fs::path& dir, KeyPoseModel& model) {
-  const fs::path file = dir / "model.safetensors";
+  const fs::path file = checkpoint_file(dir, "model.safetensors");
   const SafetensorsFile f = read_safetensors(file);
   const auto state = model.state();
   for (const auto& [name, t] : state) restore(f, name, t, file);
@@ -136,7 +146,7 @@ void load_weights(const fs::path& dir, KeyPoseModel& model) {
 }
 
 void load_optimizer(const fs::path& dir, const KeyPoseModel&, Adam& adam) {
-  const fs::path file = dir / "optimizer.safetensors";
+  const fs::path file = checkpoint_file(dir, "optimizer.safetensors");
   const SafetensorsFile f = read_safetensors(file);
   const auto& params = adam.params();
   for (std::size_t i = 0; i < params.size(); ++i) {
@@ -145,7 +155,11 @@ void load_optimizer(const fs::path& dir, const KeyPoseModel&, Adam& adam) {
   }
   auto it = f.metadata.find("adam_steps");
   KP_REQUIRE(it != f.metadata.end(), file.string(), ": no adam_steps in the metadata");
-  adam.set_steps(std::stoll(it->second));
+  std::int64_t steps = -1;
+  const auto [end, err] = std::from_chars(it->second.data(), it->second.data() + it->second.size(), steps);
+  KP_REQUIRE(err == std::errc() && end == it->second.data() + it->second.size() && steps >= 0, file.string(),
+             ": adam_steps '", it->second, "' is not a step count");
+  adam.set_steps(steps);
 }
 
 LoadedModel load_model(Context& ctx, const fs::path& dir) {

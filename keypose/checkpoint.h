@@ -4,11 +4,12 @@
 //   model.json             format version, training step, the model spec, the model camera,
 //                          the number of keypoints and the full training config (YAML)
 // The weights load in PyTorch or NumPy with the safetensors package; model.json says how to
-// build the network around them. Files are written to temporaries and renamed, model.json
-// last, so an interrupted save leaves the previous checkpoint readable.
+// build the network around them. The files are saved as one unit (core/file_set.h): a save
+// killed at any moment, or failing on a full disk, leaves the previous checkpoint whole.
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <memory>
 
 #include "keypose/model.h"
@@ -21,8 +22,11 @@ struct Checkpoint {
   ModelSpec spec;
 };
 
+// `extra_files` (name -> contents) join the same unit: a summary that must match the weights.
 void save_checkpoint(const std::filesystem::path& dir, const KeyPoseModel& model, const Adam* adam,
-                     const Checkpoint& info);
+                     const Checkpoint& info, const std::map<std::string, std::string>& extra_files = {});
+// Where to read a checkpoint's file from (its staged copy after a save killed mid-commit).
+std::filesystem::path checkpoint_file(const std::filesystem::path& dir, const std::string& name);
 
 // Reads model.json (and checks the folder holds a checkpoint).
 Checkpoint read_checkpoint_info(const std::filesystem::path& dir);

@@ -13,13 +13,13 @@ namespace kp {
 
 static_assert(std::endian::native == std::endian::little, "safetensors I/O assumes a little-endian host");
 
-void write_safetensors(const std::filesystem::path& path, const SafetensorsFile& f) {
+void write_safetensors(std::ostream& out, const SafetensorsFile& f, const std::string& where) {
   nlohmann::json header = nlohmann::json::object();
   std::uint64_t offset = 0;
   for (const auto& [name, t] : f.tensors) {
     std::int64_t n = 1;
     for (auto d : t.shape) n *= d;
-    KP_REQUIRE(static_cast<std::size_t>(n) == t.data.size(), path.string(), ": tensor '", name, "' has ", t.data.size(),
+    KP_REQUIRE(static_cast<std::size_t>(n) == t.data.size(), where, ": tensor '", name, "' has ", t.data.size(),
                " values for its shape");
     const std::uint64_t bytes = t.data.size() * 4;
     header[name] = {{"dtype", "F32"}, {"shape", t.shape}, {"data_offsets", {offset, offset + bytes}}};
@@ -29,20 +29,26 @@ void write_safetensors(const std::filesystem::path& path, const SafetensorsFile&
   std::string text = header.dump();
   while (text.size() % 8) text.push_back(' ');  // data starts 8-byte aligned
   const std::uint64_t len = text.size();
+  out.write(reinterpret_cast<const char*>(&len), 8);
+  out.write(text.data(), static_cast<std::streamsize>(text.size()));
+  for (const auto& [name, t] : f.tensors)
+    out.write(reinterpret_cast<const char*>(t.data.data()), static_cast<std::streamsize>(t.data.size() * 4));
+}
 
-  write_atomically(path, [&](std::ostream& out) {
-    out.write(reinterpret_cast<const char*>(&len), 8);
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    for (const auto& [name, t] : f.tensors)
-      out.write(reinterpret_cast<const char*>(t.data.data()), static_cast<std::streamsize>(t.data.size() * 4));
-  });
+void write_safetensors(const std::filesystem::path& path, const SafetensorsFile& f) {
+  write_atomically(path, [&](std::ostream& out) { write_safetensors(out, f, path.string()); });
 }
 
 SafetensorsFile read_safetensors(const std::filesystem::path& path) {
-  const std::string where = path.string();
   std::ifstream in(path, std::ios::binary);
-  KP_REQUIRE(in, where, ": cannot open (missing or unreadable)");
-  const std::uint64_t size = std::filesystem::file_size(path);
+  KP_REQUIRE(in, path.string(), ": cannot open (missing or unreadable)");
+  std::error_code ec;
+  const std::uint64_t size = std::filesystem::file_size(path, ec);
+  KP_REQUIRE(!ec, path.string(), ": cannot read its size (", ec.message(), ")");
+  return read_safetensors(in, size, path.string());
+}
+
+SafetensorsFile read_safetensors(std::istream& in, const std::uint64_t size, const std::string& where) {
   KP_REQUIRE(size >= 8, where, ": not a safetensors file (", size, " bytes)");
   std::uint64_t len = 0;
   in.read(reinterpret_cast<char*>(&len), 8);
@@ -50,6 +56,7 @@ SafetensorsFile read_safetensors(const std::filesystem::path& path) {
              " (file of ", size, " bytes)");
   std::string text(len, '\0');
   in.read(text.data(), static_cast<std::streamsize>(len));
+  KP_REQUIRE(in, where, ": truncated safetensors header");
   nlohmann::json header;
   try {
     header = nlohmann::json::parse(text);
@@ -80,6 +87,9 @@ SafetensorsFile read_safetensors(const std::filesystem::path& path) {
       std::uint64_t n = 1;
       for (auto d : a.shape) {
         KP_REQUIRE(d >= 0, where, ": tensor '", name, "' has a negative dimension");
+        // Bounded by the data section at every factor, so the product cannot wrap around.
+        KP_REQUIRE(d == 0 || n <= data_size / 4 / static_cast<std::uint64_t>(d), where, ": tensor '", name,
+                   "' has a shape larger than the file's data");
         n *= static_cast<std::uint64_t>(d);
       }
       KP_REQUIRE(off[1] - off[0] == n * 4, where, ": tensor '", name, "' holds ", off[1] - off[0],

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <iosfwd>
 #include <map>
 #include <string>
 #include <vector>
@@ -23,8 +24,12 @@ struct SafetensorsFile {
 
 // Written to a temporary file and renamed into place.
 void write_safetensors(const std::filesystem::path& path, const SafetensorsFile& file);
+// The same bytes into a stream (`where` names the file in errors).
+void write_safetensors(std::ostream& out, const SafetensorsFile& file, const std::string& where);
 // Throws kp::Error naming the file and what is wrong (truncated, bad header, overlapping or
 // out-of-range data, a dtype other than F32).
 SafetensorsFile read_safetensors(const std::filesystem::path& path);
+// Parses `size` bytes of a stream; what it allocates is bounded by `size`.
+SafetensorsFile read_safetensors(std::istream& in, std::uint64_t size, const std::string& where);
 
 }  // namespace kp

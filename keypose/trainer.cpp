@@ -6,10 +6,12 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/folder_lock.h"
 #include "keypose/batch_tensors.h"
 #include "keypose/checkpoint.h"
 #include "keypose/data/targets.h"
 #include "keypose/loss.h"
+#include "keypose/step_memory.h"
 
 namespace kp {
 
@@ -49,7 +51,7 @@ double mean(const std::vector<float>& v) {
 
 // The best checkpoint so far (<out>/best/best.json), if any.
 std::optional<std::pair<std::int64_t, double>> read_best(const fs::path& out) {
-  std::ifstream in(out / "best" / "best.json");
+  std::ifstream in(checkpoint_file(out / "best", "best.json"));
   if (!in) return std::nullopt;
   try {
     const auto j = nlohmann::json::parse(in);
@@ -57,6 +59,21 @@ std::optional<std::pair<std::int64_t, double>> read_best(const fs::path& out) {
   } catch (const nlohmann::json::exception&) {
     return std::nullopt;  // a damaged record: the next validation writes a new one
   }
+}
+
+// On resume, the log keeps what led to the checkpoint: lines of later steps (a run killed after
+// its last checkpoint logs steps that the resumed run does again) and a line cut by the kill go.
+void trim_log(const fs::path& out, std::int64_t step) {
+  std::ifstream in(out / "train_log.jsonl");
+  if (!in) return;
+  std::string kept;
+  for (std::string line; std::getline(in, line);) {
+    const auto j = nlohmann::json::parse(line, nullptr, false);
+    if (j.is_object() && j.contains("step") && j["step"].is_number_integer() && j["step"].get<std::int64_t>() <= step)
+      kept += line + "\n";
+  }
+  in.close();
+  write_atomically(out / "train_log.jsonl", [&](std::ostream& f) { f << kept; });
 }
 
 void log_line(const fs::path& out, const nlohmann::json& j) {
@@ -72,11 +89,12 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   auto say = [&](const std::string& s) {
     if (cb.message) cb.message(s);
   };
+  const FolderLock lock(o.out, "keypose train");
   TrainConfig config = given;
   std::int64_t start = 0;
   std::optional<Checkpoint> resumed;
   if (o.resume) {
-    KP_REQUIRE(fs::exists(o.out / "model.json"), "train --resume: ", (o.out / "model.json").string(),
+    KP_REQUIRE(fs::exists(checkpoint_file(o.out, "model.json")), "train --resume: ", (o.out / "model.json").string(),
                " is missing; there is no checkpoint to resume");
     resumed = read_checkpoint_info(o.out);
     if (to_yaml(resumed->config) != to_yaml(given))
@@ -107,6 +125,10 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     load_optimizer(o.out, model, adam);
     say(detail::concat("resumed at step ", start, " of ", total));
   }
+  const auto perms = tod::symmetric_permutations(num_kp, config.model.sym);
+  // A batch that does not fit the device fails now, with the sizes, not at some later step.
+  check_batch_fits(measure_step_memory(ctx, model, spec, config, perms), config.batch_size,
+                   ctx.info().device_local_bytes, ctx.info().name);
   fs::create_directories(o.out);
   if (o.tune) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -116,7 +138,6 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), " s (cached)"));
   }
 
-  const auto perms = tod::symmetric_permutations(num_kp, config.model.sym);
   tod::LoaderOptions lo;
   lo.batch_size = config.batch_size;
   lo.seed = o.seed;
@@ -143,6 +164,8 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   if (!o.resume) {  // a fresh run's log and best checkpoint are its own, not an earlier run's
     fs::remove_all(o.out / "best");
     fs::remove(o.out / "train_log.jsonl");
+  } else {
+    trim_log(o.out, start);
   }
   if (val && !resumed) {
     const EvalReport base = evaluate_mean_baseline(data, *val, config, num_kp, o.val_crops);
@@ -157,14 +180,14 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
       result.best_step = step;
       result.best_mae_mm = r.overall.mae_mm;
       // Weights only (no optimizer state): the best model is for evaluating, not for resuming.
-      save_checkpoint(o.out / "best", model, nullptr, {step, config, spec});
+      // Its numbers (best.json) are saved in the same unit as its weights.
       const std::string text = nlohmann::json{{"step", step},
                                               {"mae_mm", r.overall.mae_mm},
                                               {"uv_px", r.overall.uv_px},
                                               {"disparity_px", r.overall.disparity_px}}
                                    .dump(2) +
                                "\n";
-      write_atomically(o.out / "best" / "best.json", [&](std::ostream& f) { f << text; });
+      save_checkpoint(o.out / "best", model, nullptr, {step, config, spec}, {{"best.json", text}});
     }
     result.validation = std::move(r);
   };

@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "keypose/data/image_io.h"
 
 namespace kp::label {
 
@@ -74,8 +75,7 @@ Clicks annotate(const ScanInput& scan, const std::vector<std::string>& views, in
     const ScanFrame* f = scan.find(views[v]);
     KP_REQUIRE(f, "annotate: no frame ", views[v], " in ", scan.dir.string());
     Session s;
-    s.image = cv::imread(f->left.string(), cv::IMREAD_COLOR);
-    KP_REQUIRE(!s.image.empty(), f->left.string(), ": cannot read the image");
+    s.image = read_image(f->left, ImageMode::color, "the left image");
     s.points.assign(static_cast<std::size_t>(keypoints), std::nullopt);
     s.centre = {s.image.cols / 2.0, s.image.rows / 2.0};
     cv::setMouseCallback(window, on_mouse, &s);

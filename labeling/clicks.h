@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "labeling/scan_input.h"
+
 namespace kp::label {
 
 struct ClickView {
@@ -27,5 +29,8 @@ struct Clicks {
 
 Clicks read_clicks(const std::filesystem::path& json);
 void write_clicks(const std::filesystem::path& json, const Clicks& c);
+// The clicks belong to this scan: some of their frames are in it and every point lies inside its
+// images; otherwise kp::Error naming `json` and the scan (the clicks of another scan or camera).
+void check_clicks_fit_scan(const Clicks& c, const ScanInput& scan, const std::filesystem::path& json);
 
 }  // namespace kp::label

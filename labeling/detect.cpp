@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <mutex>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -17,7 +18,10 @@
 #include <thread>
 
 #include "core/error.h"
+#include "core/geometry.h"
+#include "core/json_yaml.h"
 #include "core/parallel.h"
+#include "keypose/data/image_io.h"
 
 namespace kp::label {
 
@@ -231,6 +235,21 @@ const FramePoses* DetectReport::find(const std::string& id) const {
   return nullptr;
 }
 
+// A board printed at another scale than its file says poses every camera at a scaled distance,
+// which no single view can see; a stereo pair can: its two cameras, posed independently from the
+// tags, lie the calibrated baseline apart only at the right scale. The median ratio over the
+// frames where both images see enough tags, if 3 or more do.
+std::optional<double> stereo_scale(const DetectReport& r, const tod::CameraModel& camera, int min_tags) {
+  std::vector<double> ratios;
+  for (const auto& f : r.frames)
+    if (f.ok && f.right.ok && static_cast<int>(f.right_tags.size()) >= min_tags)
+      ratios.push_back((camera_centre(f.left.world_to_camera) - camera_centre(f.right.world_to_camera)).norm() /
+                       camera.baseline);
+  if (ratios.size() < 3) return std::nullopt;
+  std::nth_element(ratios.begin(), ratios.begin() + static_cast<std::ptrdiff_t>(ratios.size() / 2), ratios.end());
+  return ratios[ratios.size() / 2];
+}
+
 DetectReport detect_scan(const ScanInput& scan, const Board& board, const DetectOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   DetectReport r;
@@ -246,24 +265,33 @@ DetectReport detect_scan(const ScanInput& scan, const Board& board, const Detect
     }
     return kept;
   };
-  // One detector per thread: libapriltag's detector is not safe to share.
-  thread_local std::unique_ptr<TagDetector> det;
-  thread_local std::string det_family;
+  // libapriltag's detector is not safe to share: a frame borrows one no other frame is using
+  // (at most one per worker), and all are freed with the scan (a detector holds tens of MB).
+  std::mutex detectors_mutex;
+  std::vector<std::unique_ptr<TagDetector>> idle_detectors;
+  auto borrow_detector = [&] {
+    std::lock_guard lock(detectors_mutex);
+    if (idle_detectors.empty()) return std::make_unique<TagDetector>(board.family);
+    auto d = std::move(idle_detectors.back());
+    idle_detectors.pop_back();
+    return d;
+  };
   auto frame = [&](std::size_t i) {
-    if (!det || det_family != board.family) {
-      det = std::make_unique<TagDetector>(board.family);
-      det_family = board.family;
-    }
+    std::unique_ptr<TagDetector> det = borrow_detector();
     const ScanFrame& sf = scan.frames[i];
     FramePoses& f = r.frames[i];
     f.id = sf.id;
     for (int side = 0; side < 2; ++side) {
       const fs::path& path = side ? sf.right : sf.left;
-      const cv::Mat gray = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
-      KP_REQUIRE(!gray.empty(), path.string(), ": cannot read the image (missing, truncated or not an image)");
+      const cv::Mat gray = read_image(path, ImageMode::gray, side ? "the right image" : "the left image");
       KP_REQUIRE(gray.cols == scan.camera.resx && gray.rows == scan.camera.resy, path.string(), ": ", gray.cols, "x",
-                 gray.rows, " differs from data_params.pbtxt's ", scan.camera.resx, "x", scan.camera.resy);
+                 gray.rows, " differs from data_params.pbtxt's ", scan.camera.resx, "x", scan.camera.resy,
+                 "; both images of every frame must have the camera's size (a crop or a resize of one of them?)");
       (side ? f.right_tags : f.left_tags) = keep_board_tags(det->detect(gray));
+    }
+    {
+      std::lock_guard lock(detectors_mutex);
+      idle_detectors.push_back(std::move(det));
     }
     f.left = board_pose(board, f.left_tags, scan.camera, o.ransac_px);
     tod::CameraModel right_cam = scan.camera;
@@ -286,15 +314,42 @@ DetectReport detect_scan(const ScanInput& scan, const Board& board, const Detect
   bool any = false;
   for (const auto& f : r.frames) any = any || !f.left_tags.empty() || !f.right_tags.empty();
   if (!any) {
-    std::string ids;
-    for (int id : seen_ids) ids += (ids.empty() ? "" : " ") + std::to_string(id);
-    std::string board_ids;
-    for (const auto& t : board.tags) board_ids += (board_ids.empty() ? "" : " ") + std::to_string(t.id);
+    auto append = [](std::string& list, int id) {
+      if (!list.empty()) list += ' ';
+      list += std::to_string(id);
+    };
+    std::string ids, board_ids;
+    for (int id : seen_ids) append(ids, id);
+    for (const auto& t : board.tags) append(board_ids, t.id);
     throw Error(detail::concat(
         "none of the board's ", board.family, " tags (ids ", board_ids, ") was found in any of the ",
         scan.frames.size(), " frames",
         ids.empty() ? std::string("; no tag of that family was detected at all") : "; the images show ids " + ids,
         " — wrong board file?"));
+  }
+  if (r.posed() == 0) {
+    std::size_t most = 0;
+    std::string where;
+    for (const auto& f : r.frames)
+      if (f.left_tags.size() > most || where.empty()) {
+        most = std::max(most, f.left_tags.size());
+        where = f.id;
+      }
+    throw Error(detail::concat(scan.dir.string(), ": no frame could be posed: every one of the ", scan.frames.size(),
+                               " frames shows fewer than ", o.min_tags,
+                               " board tags in its left image (the most: ", most, ", frame ", where,
+                               "); film the scan with ", o.min_tags, " or more of the board's tags in view"));
+  }
+  r.stereo_scale = stereo_scale(r, scan.camera, o.min_tags);
+  if (r.stereo_scale && std::abs(*r.stereo_scale - 1.0) > kMaxStereoScaleError) {
+    char numbers[160];
+    std::snprintf(numbers, sizeof numbers,
+                  "%.2f times those of the printed board: posed from the tags, the two "
+                  "cameras are %.3f m apart, data_params.pbtxt's baseline is %.3f m",
+                  *r.stereo_scale, *r.stereo_scale * scan.camera.baseline, scan.camera.baseline);
+    throw Error(detail::concat(scan.dir.string(), ": the board file's sizes look ", numbers,
+                               ". Measure a printed tag's outer black square and correct tag_size and the positions in "
+                               "the board file (a printer that scaled the page to fit?), or the baseline"));
   }
   std::vector<double> rm;
   for (const auto& f : r.frames)
@@ -358,6 +413,7 @@ nlohmann::json report_json(const DetectReport& r, const ScanInput& scan) {
                   {"rejected", rejected},
                   {"rmse_mean_px", r.rmse_mean},
                   {"rmse_std_px", r.rmse_std},
+                  {"stereo_scale", r.stereo_scale ? nlohmann::json(*r.stereo_scale) : nlohmann::json()},
                   {"seconds", r.seconds},
                   {"frames_per_s", r.seconds > 0 ? r.frames.size() / r.seconds : 0}};
   return j;
@@ -367,14 +423,14 @@ DetectReport report_from_json(const nlohmann::json& j, const std::string& where)
   DetectReport r;
   try {
     KP_REQUIRE(j.at("step") == "detect", where, ": not a detect report");
-    auto tags = [](const nlohmann::json& a) {
+    auto tags = [&where](const nlohmann::json& a) {
       std::vector<TagObservation> ts;
       for (const auto& t : a) {
         TagObservation o;
-        o.id = t.at("id");
+        o.id = static_cast<int>(json_int(t, "id", where, 0, 1 << 20));
         for (int c = 0; c < 4; ++c)
           o.corners[static_cast<std::size_t>(c)] =
-              Eigen::Vector2d(t.at("corners")[c][0].get<double>(), t.at("corners")[c][1].get<double>());
+              Eigen::Vector2d(t.at("corners").at(c).at(0).get<double>(), t.at("corners").at(c).at(1).get<double>());
         ts.push_back(o);
       }
       return ts;
@@ -396,6 +452,8 @@ DetectReport report_from_json(const nlohmann::json& j, const std::string& where)
     }
     r.rmse_mean = j.at("summary").at("rmse_mean_px");
     r.rmse_std = j.at("summary").at("rmse_std_px");
+    if (const auto& sc = j.at("summary").value("stereo_scale", nlohmann::json()); sc.is_number())
+      r.stereo_scale = sc.get<double>();
   } catch (const nlohmann::json::exception& e) {
     throw Error(detail::concat(where, ": malformed detect report (", e.what(), ")"));
   }

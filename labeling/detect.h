@@ -11,6 +11,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <optional>
 
 #include "labeling/scan_input.h"
 #include "tags/board.h"
@@ -69,8 +70,15 @@ struct DetectOptions {
   std::function<void(int done, int total)> progress;
 };
 
+// How far the stereo scale measured from the tags may be from 1 before a scan is refused.
+inline constexpr double kMaxStereoScaleError = 0.25;
+
 struct DetectReport {
   std::vector<FramePoses> frames;
+  // The distance between the two cameras posed independently from the tags over the calibrated
+  // baseline (median over frames; none if fewer than 3 frames have both poses). Not 1: the
+  // board is printed at another scale than its file says.
+  std::optional<double> stereo_scale;
   double rmse_mean = 0, rmse_std = 0;  // over posed frames
   double seconds = 0;
   int posed() const;

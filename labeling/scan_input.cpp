@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "core/error.h"
+#include "keypose/data/frame_ids.h"
 #include "keypose/data/tod_io.h"
 
 namespace kp::label {
@@ -31,6 +32,9 @@ ScanInput read_scan(const fs::path& dir) {
   }
   std::sort(s.frames.begin(), s.frames.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
   KP_REQUIRE(!s.frames.empty(), dir.string(), ": no stereo pairs (NNNNNN_L.png and NNNNNN_R.png)");
+  std::vector<std::string> ids;
+  for (const auto& f : s.frames) ids.push_back(f.id);
+  tod::check_frame_ids(dir, ids);
   return s;
 }
 

@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "core/geometry.h"
+#include "keypose/data/image_io.h"
 #include "keypose/data/tod_io.h"
 
 namespace kp::label {
@@ -37,8 +38,7 @@ void write_previews(const ScanInput& scan, const std::vector<std::string>& views
   for (const auto& id : views) {
     const ScanFrame* f = scan.find(id);
     KP_REQUIRE(f, "select: no frame ", id, " in ", scan.dir.string());
-    cv::Mat img = cv::imread(f->left.string(), cv::IMREAD_COLOR), small;
-    KP_REQUIRE(!img.empty(), f->left.string(), ": cannot read the image");
+    cv::Mat img = read_image(f->left, ImageMode::color, "the left image"), small;
     cv::resize(img, small, cv::Size(width, img.rows * width / img.cols), 0, 0, cv::INTER_AREA);
     cv::putText(small, id, {10, 30}, cv::FONT_HERSHEY_SIMPLEX, 0.9, {0, 0, 0}, 4, cv::LINE_AA);
     cv::putText(small, id, {10, 30}, cv::FONT_HERSHEY_SIMPLEX, 0.9, {255, 255, 255}, 2, cv::LINE_AA);

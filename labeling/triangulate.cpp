@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/geometry.h"
+#include "core/json_yaml.h"
 
 namespace kp::label {
 
@@ -179,7 +180,7 @@ TriangulateReport triangulate_from_json(const nlohmann::json& j, const std::stri
     r.rejection = j.value("rejection", "");
     for (const auto& k : j.at("keypoints")) {
       KeypointEstimate e;
-      e.index = k.at("index");
+      e.index = static_cast<int>(json_int(k, "index", where, 0, 1023));
       e.ok = k.at("ok");
       if (e.ok) {
         e.world = Eigen::Vector3d(k.at("world")[0].get<double>(), k.at("world")[1].get<double>(),

@@ -20,8 +20,8 @@ DepthCameraModel read_depth_camera(const std::filesystem::path& path) {
     m.camera.fy = j.at("fy");
     m.camera.cx = j.at("cx");
     m.camera.cy = j.at("cy");
-    m.camera.resx = j.at("resx");
-    m.camera.resy = j.at("resy");
+    m.camera.resx = static_cast<int>(json_int(j, "resx", path.string(), 1, 1 << 16));
+    m.camera.resy = static_cast<int>(json_int(j, "resy", path.string(), 1, 1 << 16));
     if (j.contains("distortion")) {
       const auto d = j.at("distortion").get<std::vector<double>>();
       KP_REQUIRE(d.size() == 4 || d.size() == 5 || d.size() == 8, path.string(),

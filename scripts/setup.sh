@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages the project needs (only what is missing), then configures and
 # builds a Release tree in build/. Idempotent: a second run installs nothing and rebuilds
-# incrementally. Usage: scripts/setup.sh [--no-build]
+# incrementally. Usage: scripts/setup.sh [--no-build | --sanitize | --sanitize-subset]
+#   --sanitize: the checked build instead, in build-asan/ (clang, ASan + UBSan, the fuzz targets)
+#   --sanitize-subset: the part of it that CI runs (the tool, the readers', synth's and labeling's
+#                      suites, the fuzz targets; the ray tracer uninstrumented, see synth/CMakeLists.txt)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -12,6 +15,9 @@ PACKAGES=(
   libprotobuf-dev protobuf-compiler libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev clang-format
 )
+MODE="${1:-}"
+# The checked build's compiler and its sanitizer and libFuzzer runtimes.
+[[ "$MODE" == --sanitize* ]] && PACKAGES+=(clang libclang-rt-14-dev)
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -26,8 +32,22 @@ if ((${#missing[@]})); then
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-[ "${1:-}" = "--no-build" ] && exit 0
+[ "$MODE" = "--no-build" ] && exit 0
 
 JOBS=$(nproc)
+# sanitize_build ON|OFF [TARGET...]: configures build-asan/ (the ray tracer instrumented or not)
+# and builds the targets (all without any).
+sanitize_build() {
+  CXX=clang++ CC=clang cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKEYPOSE_FUZZ=ON \
+    -DKEYPOSE_SANITIZE_RENDERER="$1" >/dev/null
+  shift
+  if (($#)); then cmake --build build-asan -j"$JOBS" --target "$@"; else cmake --build build-asan -j"$JOBS"; fi
+}
+case "$MODE" in
+  --sanitize) sanitize_build ON && exit 0 ;;
+  --sanitize-subset)
+    sanitize_build OFF keypose core_tests keypose_data_tests keypose_model_tests synth_tests labeling_tests \
+      fuzz_targets && exit 0 ;;
+esac
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$JOBS"

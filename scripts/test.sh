@@ -1,8 +1,26 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds (Release), runs the whole suite on the
 # Vulkan device the engine picks (lavapipe on a machine without a GPU). Extra arguments go to ctest.
+#   scripts/test.sh [--sanitize | --sanitize-subset] [CTEST ARGS...]
+# --sanitize: the same suite in the checked build (build-asan/: clang, ASan + UBSan, undefined
+# behaviour and leaks fatal), plus the fuzz targets' regression inputs (about an hour here).
+# --sanitize-subset: what CI runs of it: the tests labelled `sanitize` (the command line, the
+# readers', synth's and labeling's suites, the fuzz regressions) with the ray tracer uninstrumented.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+if [ "${1:-}" = "--sanitize" ] || [ "${1:-}" = "--sanitize-subset" ]; then
+  mode="$1"
+  shift
+  scripts/setup.sh "$mode"
+  [ "$mode" = "--sanitize-subset" ] && set -- -L sanitize "$@"
+  cd build-asan
+  # Leaks inside the Vulkan driver (Mesa's lavapipe and its LLVM) would not be ours: they go in
+  # tests/sanitize/lsan.supp, by library and with the reason (none has been needed so far).
+  export ASAN_OPTIONS="detect_leaks=1:check_initialization_order=1:strict_init_order=1"
+  export LSAN_OPTIONS="suppressions=$PWD/../tests/sanitize/lsan.supp:print_suppressions=0"
+  export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+  exec ctest --output-on-failure -j"$(nproc)" "$@"
+fi
 scripts/setup.sh
 cd build
 ctest --output-on-failure -j"$(nproc)" "$@"

@@ -253,7 +253,7 @@ CorpusResult make_corpus(const CorpusOptions& o) {
       continue;
     }
     ScanOptions s = job.scan;
-    s.overwrite = true;  // a scan folder without data_params.pbtxt is a leftover
+    s.overwrite = fs::exists(s.out);  // a scan folder without data_params.pbtxt is a leftover; a .partial continues
     if (o.progress) s.progress = [&](int d, int) { o.progress(done + d, total, job.rel); };
     make_scan(s);
     done += o.frames;

@@ -23,6 +23,11 @@ tod::CameraModel tod_camera() { return {675.61713, 675.61713, 632.1181, 338.2853
 
 namespace {
 
+// In the partial folder of a scan being written: one empty file per finished frame, and the key
+// of the options it is rendered with. Both go before the folder is renamed into place.
+constexpr const char* kDoneFolder = ".frames_done";
+constexpr const char* kKeyFile = ".scan_key.json";
+
 using V3 = Eigen::Vector3d;
 
 struct Setup {
@@ -268,10 +273,61 @@ void write_frame(const ScanOptions& o, const Setup& s, std::size_t i, const fs::
     tod::write_image(dir / "depth" / (id + "_true.png"), depth_mm(truth.depth));
     tod::write_image(dir / "depth" / (id + "_tof.png"), depth_mm(noisy));
   }
+  // Written last: the frame's files are all in place (each one written atomically).
+  write_atomically(dir / kDoneFolder / id, [](std::ostream&) {});
 }
 
 void write_text(const fs::path& p, const std::string& text) {
   write_atomically(p, [&](std::ostream& out) { out << text; });
+}
+
+// Everything a scan's files depend on: an interrupted scan continues only under the same options.
+nlohmann::json scan_key(const ScanOptions& o) {
+  auto v3 = [](const Eigen::Vector3d& v) { return std::vector<double>{v.x(), v.y(), v.z()}; };
+  auto cam = [](const tod::CameraModel& c) {
+    return std::vector<double>{c.fx, c.fy, c.cx, c.cy, c.baseline, double(c.resx), double(c.resy)};
+  };
+  nlohmann::json tags = nlohmann::json::array();
+  for (const auto& t : o.board.tags) tags.push_back({t.id, t.center.x(), t.center.y(), t.rotation_deg});
+  const auto& tr = o.trajectory;
+  const auto& l = o.look;
+  return {{"object", o.object},
+          {"params", {o.params.radius, o.params.height, o.params.wall}},
+          {"texture", o.texture},
+          {"seed", o.seed},
+          {"texture_seed", o.texture_seed},
+          {"camera", cam(o.camera)},
+          {"board",
+           {o.board.family, o.board.tag_size, o.board.size.x(), o.board.size.y(), o.board.texture_region[0],
+            o.board.texture_region[1], o.board.texture_region[2], o.board.texture_region[3], tags}},
+          {"trajectory",
+           {tr.frames, tr.min_distance, tr.max_distance, tr.min_elevation, tr.max_elevation, tr.min_azimuth,
+            tr.max_azimuth, tr.jitter_m, tr.roll_deg}},
+          {"look",
+           {v3(l.light), l.ambient, l.light_strength, l.exposure, l.ior, v3(l.absorption), v3(l.wall_tint),
+            l.table_texture, l.table_contrast, l.table_level, l.lens_blur, l.distractors}},
+          {"noise", o.noise},
+          {"motion_blur", o.motion_blur},
+          {"require_tags", o.require_tags},
+          {"clicks", {o.click_views, o.click_noise}},
+          {"depth", {o.depth, cam(o.depth_camera.camera), v3(o.depth_camera.offset)}},
+          {"opaque_twin", o.opaque_twin}};
+}
+
+// The partial folder of an interrupted run with the same options is kept (its finished frames
+// are not rendered again, and the temporaries a kill left behind go); anything else starts over.
+bool reuse_partial(const fs::path& dir, const nlohmann::json& key) {
+  const fs::path key_file = dir / kKeyFile;
+  if (!fs::exists(key_file)) return false;
+  std::ifstream in(key_file);
+  const auto have = nlohmann::json::parse(in, nullptr, false);
+  if (have != key) return false;
+  std::vector<fs::path> leftovers;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file() && e.path().filename().string().find(".tmp") != std::string::npos)
+      leftovers.push_back(e.path());
+  for (const auto& p : leftovers) fs::remove(p);
+  return true;
 }
 
 }  // namespace
@@ -283,26 +339,37 @@ ScanResult make_scan(const ScanOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   const Setup s = prepare(o);
   const fs::path dir = o.out.string() + ".partial";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const nlohmann::json key = scan_key(o);
+  if (o.overwrite || !reuse_partial(dir, key)) {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    write_text(dir / kKeyFile, key.dump() + "\n");
+  }
+  fs::create_directories(dir / kDoneFolder);
   if (o.depth) fs::create_directories(dir / "depth");
   if (o.opaque_twin) fs::create_directories(dir / "opaque");
   const std::size_t n = s.poses.size();
+  std::vector<std::size_t> todo;  // the frames an interrupted run did not finish
+  for (std::size_t i = 0; i < n; ++i)
+    if (!fs::exists(dir / kDoneFolder / frame_id(i))) todo.push_back(i);
+  const std::size_t finished = n - todo.size();
 
   // Projection targets: each frame's 6 farthest other frames.
   std::vector<bool> all(n, true);
   std::vector<std::vector<std::size_t>> proj(n);
   for (std::size_t i = 0; i < n; ++i) proj[i] = farthest_frames(s.poses, i, std::min<std::size_t>(6, n - 1), all);
 
+  if (o.progress && finished > 0) o.progress(static_cast<int>(finished), static_cast<int>(n));
   try {
     parallel_for(
-        n, o.threads, [&](std::size_t i) { write_frame(o, s, i, dir, proj[i]); },
-        [&](std::size_t done, std::size_t total) {
-          if (o.progress) o.progress(static_cast<int>(done), static_cast<int>(total));
+        todo.size(), o.threads, [&](std::size_t k) { write_frame(o, s, todo[k], dir, proj[todo[k]]); },
+        [&](std::size_t done, std::size_t) {
+          if (o.progress) o.progress(static_cast<int>(finished + done), static_cast<int>(n));
         });
   } catch (const std::exception& e) {
-    fs::remove_all(dir);
-    throw Error(std::string("synth: ") + e.what());
+    // The finished frames stay: the same command continues from them.
+    throw Error(detail::concat("synth: ", e.what(), " (the frames finished so far are kept in ", dir.string(),
+                               "; the same command continues from them)"));
   }
 
   tod::write_data_params(dir / "data_params.pbtxt",
@@ -372,6 +439,8 @@ ScanResult make_scan(const ScanOptions& o) {
         {"tof", "NNNNNN_tof.png: time-of-flight-like on glass (invalid at grazing angles, else the background)"}};
     write_text(dir / "depth" / "camera.json", d.dump(2) + "\n");
   }
+  fs::remove_all(dir / kDoneFolder);
+  fs::remove(dir / kKeyFile);
   if (fs::exists(o.out)) fs::remove_all(o.out);
   fs::create_directories(fs::absolute(o.out).parent_path());
   fs::rename(dir, o.out);

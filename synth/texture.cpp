@@ -7,6 +7,7 @@
 #include <random>
 
 #include "core/error.h"
+#include "keypose/data/image_io.h"
 
 namespace kp::synth {
 
@@ -199,8 +200,7 @@ cv::Mat make_texture(const std::string& name, int w, int h, std::uint64_t seed) 
                 {rng.uniform(150.0f, 250.0f), rng.uniform(150.0f, 250.0f), rng.uniform(150.0f, 250.0f)});
   }
   if (std::filesystem::is_regular_file(name)) {
-    cv::Mat img = cv::imread(name, cv::IMREAD_COLOR);
-    KP_REQUIRE(!img.empty(), name, ": cannot read the texture image");
+    cv::Mat img = read_image(name, ImageMode::color, "the texture image");
     cv::Mat out;
     cv::resize(img, out, cv::Size(w, h), 0, 0, cv::INTER_AREA);
     return out;

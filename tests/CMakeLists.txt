@@ -28,6 +28,9 @@ add_subdirectory(engine)
 add_subdirectory(keypose)
 add_subdirectory(synth)
 add_subdirectory(labeling)
+if(KEYPOSE_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 # The command-line tool with no Vulkan driver at all: a clear message and exit code 1.
 add_test(NAME cli.devices_without_vulkan_driver
@@ -68,6 +71,11 @@ add_test(NAME cli.train_interrupted
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_interrupt.sh $<TARGET_FILE:keypose>
                  ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${KP_SAMPLE} ${CMAKE_CURRENT_BINARY_DIR}/interrupted)
 set_tests_properties(cli.train_interrupted PROPERTIES TIMEOUT 300)
+# kill -9 at random moments, resumed each time: the run ends with an unbroken run's weights.
+add_test(NAME cli.train_killed
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_kill.sh $<TARGET_FILE:keypose>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${KP_SAMPLE} ${CMAKE_CURRENT_BINARY_DIR}/killed)
+set_tests_properties(cli.train_killed PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "equal the unbroken run's")
 kp_cli_test(cli.model_table model --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml)
 set_tests_properties(cli.model_table PROPERTIES PASS_REGULAR_EXPRESSION "trainable, [0-9]+ non-trainable")
 kp_cli_test(cli.eval eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --json ${CMAKE_CURRENT_BINARY_DIR}/eval.json
@@ -205,5 +213,14 @@ add_test(NAME cli.board_not_png
 add_test(NAME structure.arrows COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-arrows.sh ${PROJECT_SOURCE_DIR})
 # The C++ style: every tracked file as scripts/format.sh (clang-format, .clang-format) leaves it.
 add_test(NAME structure.format COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check ${PROJECT_SOURCE_DIR})
+
+# The checked build's CI subset (scripts/test.sh --sanitize -L sanitize): every test of this
+# folder but the full demo, with the readers', synth's and labeling's suites (labelled there).
+get_property(kp_cli_tests DIRECTORY PROPERTY TESTS)
+foreach(t ${kp_cli_tests})
+  if(NOT t STREQUAL "demo.beats_the_baseline")
+    set_property(TEST ${t} APPEND PROPERTY LABELS sanitize)
+  endif()
+endforeach()
 
 kp_test_environment()

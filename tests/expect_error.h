@@ -22,4 +22,13 @@ void expect_error(F&& f, std::initializer_list<std::string> parts) {
   }
 }
 
+// f must throw a kp::Error with exactly this message.
+template <class F>
+void expect_error_exactly(F&& f, const std::string& message) {
+  try {
+    f();
+    ADD_FAILURE() << "no error thrown; expected: " << message;
+  } catch (const Error& e) { EXPECT_EQ(std::string(e.what()), message); }
+}
+
 }  // namespace kp::test

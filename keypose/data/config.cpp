@@ -222,11 +222,19 @@ LoadedConfig parse_impl(const std::string& text, const std::string& name, const 
   LoadedConfig out;
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   KP_REQUIRE(root.IsMap(), name, ": expected a YAML mapping of keys at the top level");
-  if (root["default_file"].IsDefined()) {
-    const fs::path base = resolve_default(root["default_file"].as<std::string>(), base_dir, name);
-    out = parse_impl(read_text_file(base, "the config file"), base.string(), base.parent_path(), depth + 1);
+  // A value of another kind than its key takes (a list where a name goes) that the key's own
+  // check does not catch still names the file and the line.
+  try {
+    if (root["default_file"].IsDefined()) {
+      const YAML::Node d = root["default_file"];
+      KP_REQUIRE(d.IsScalar(), name, ":", d.Mark().line + 1, ": default_file must be a file name");
+      const fs::path base = resolve_default(d.as<std::string>(), base_dir, name);
+      out = parse_impl(read_text_file(base, "the config file"), base.string(), base.parent_path(), depth + 1);
+    }
+    apply(root, name, out.config, out.warnings);
+  } catch (const YAML::Exception& e) {
+    throw Error(detail::concat(name, ":", e.mark.line + 1, ":", e.mark.column + 1, ": ", e.msg));
   }
-  apply(root, name, out.config, out.warnings);
   out.files.insert(out.files.begin(), name);
   return out;
 }

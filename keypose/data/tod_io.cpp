@@ -4,12 +4,15 @@
 #include <google/protobuf/text_format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "keypose/data/frame_ids.h"
+#include "keypose/data/image_io.h"
 #include "keypose/proto/tod.pb.h"
 
 namespace kp::tod {
@@ -57,8 +60,13 @@ void write_text_atomically(const fs::path& p, const std::string& text) {
 }
 
 CameraModel camera_from(const pb::Camera& c, const std::string& where) {
+  for (const float v : {c.fx(), c.fy(), c.cx(), c.cy(), c.baseline(), c.resx(), c.resy()})
+    KP_REQUIRE(std::isfinite(v), where, ": camera holds ", v, "; every camera value must be a finite number");
+  KP_REQUIRE(c.resx() >= 0 && c.resx() <= 65536 && c.resy() >= 0 && c.resy() <= 65536, where, ": camera resx ",
+             c.resx(), " and resy ", c.resy(), " must be image sizes (0-65536 px)");
   KP_REQUIRE(c.fx() > 0 && c.fy() > 0, where, ": camera fx ", c.fx(), ", fy ", c.fy(), " must be positive");
-  KP_REQUIRE(c.baseline() > 0, where, ": camera baseline ", c.baseline(), " must be positive (metres)");
+  KP_REQUIRE(c.baseline() > 0, where, ": camera baseline ", c.baseline(),
+             " must be positive: the distance between the stereo cameras in metres, from their calibration");
   return {c.fx(), c.fy(), c.cx(), c.cy(), c.baseline(), static_cast<int>(c.resx()), static_cast<int>(c.resy())};
 }
 
@@ -193,6 +201,7 @@ Sequence read_sequence(const fs::path& dir) {
   ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
   KP_REQUIRE(!ids.empty(), dir.string(),
              ": no frames (expected NNNNNN_L.png with NNNNNN_R.png and their .pbtxt labels)");
+  check_frame_ids(dir, ids);
   for (const auto& id : ids) {
     Frame f;
     f.id = id;
@@ -256,11 +265,8 @@ Dataset read_dataset(const std::vector<fs::path>& roots) {
 
 StereoImages load_images(const Sequence& seq, const Frame& frame) {
   StereoImages im;
-  im.left = cv::imread(frame.left_image.string(), cv::IMREAD_COLOR);
-  KP_REQUIRE(!im.left.empty(), frame.left_image.string(), ": cannot read the image (missing, truncated or not a PNG)");
-  im.right = cv::imread(frame.right_image.string(), cv::IMREAD_COLOR);
-  KP_REQUIRE(!im.right.empty(), frame.right_image.string(),
-             ": cannot read the image (missing, truncated or not a PNG)");
+  im.left = read_image(frame.left_image, ImageMode::color, "the left image");
+  im.right = read_image(frame.right_image, ImageMode::color, "the right image");
   KP_REQUIRE(im.left.size() == im.right.size(), frame.right_image.string(), ": ", im.right.cols, "x", im.right.rows,
              " differs from the left image's ", im.left.cols, "x", im.left.rows);
   KP_REQUIRE(im.left.cols == seq.params.resx && im.left.rows == seq.params.resy, frame.left_image.string(), ": ",

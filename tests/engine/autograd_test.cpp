@@ -99,7 +99,7 @@ TEST(Tape, GradientsOfAGraphMatchFiniteDifferences) {
 class InPlaceBatchNorm : public ::testing::TestWithParam<std::tuple<bool, bool>> {};
 
 TEST_P(InPlaceBatchNorm, MatchesBatchNormThenLeakyRelu) {
-  const auto [with_gamma, training] = GetParam();
+  const bool with_gamma = std::get<0>(GetParam()), training = std::get<1>(GetParam());
   const auto px = random_array({2, 3, 6, 7}), pw = random_array({4, 3, 3, 3}, 0.5f), pb = random_array({4});
   const auto pg = random_scales(4);  // the in-place path recovers x from y
   struct Result {

@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "keypose/checkpoint.h"
 #include "keypose/predict.h"
+#include "keypose/step_memory.h"
 #include "keypose/trainer.h"
 #include "tests/expect_error.h"
 
@@ -180,14 +181,20 @@ void expect_same_weights(const TrainConfig& c, const fs::path& a, const fs::path
     EXPECT_EQ(sa[i].second.download(), sb[i].second.download()) << sa[i].first;
 }
 
-// Empties a and b, trains c for 6 steps into a; returns the options of that run.
-TrainOptions unbroken_run(const TrainConfig& c, const fs::path& a, const fs::path& b) {
-  fs::remove_all(a);
-  fs::remove_all(b);
+// Options of a run of `steps` steps on the sample into `out`, emptied first.
+TrainOptions fresh_run(const fs::path& out, std::int64_t steps) {
+  fs::remove_all(out);
   TrainOptions o;
   o.data = {kData};
-  o.out = a;
-  o.steps = 6;
+  o.out = out;
+  o.steps = steps;
+  return o;
+}
+
+// Empties a and b, trains c for 6 steps into a; returns the options of that run.
+TrainOptions unbroken_run(const TrainConfig& c, const fs::path& a, const fs::path& b) {
+  fs::remove_all(b);
+  TrainOptions o = fresh_run(a, 6);
   train(ctx(), c, o);
   return o;
 }
@@ -214,11 +221,7 @@ TEST(Training, DivergenceStopsWithTheStepTheLossTermsAndTheLastCheckpoint) {
   TrainConfig c = tiny_config();
   c.learning_rate = {100, 200, 1e30};
   const fs::path out = fs::temp_directory_path() / "keypose_diverge";
-  fs::remove_all(out);
-  TrainOptions o;
-  o.data = {kData};
-  o.out = out;
-  o.steps = 4;
+  TrainOptions o = fresh_run(out, 4);
   o.checkpoint_every = 100;
   expect_error([&] { train(ctx(), c, o); },
                {"training diverged at step 2", "keypoints", "locality", "No checkpoint was written yet"});
@@ -227,6 +230,55 @@ TEST(Training, DivergenceStopsWithTheStepTheLossTermsAndTheLastCheckpoint) {
   o.checkpoint_every = 1;
   expect_error([&] { train(ctx(), c, o); }, {"training diverged at step 2", "checkpoint written is step 1"});
   fs::remove_all(out);
+}
+
+// The memory a step needs, measured at batch 1 and 2 and extrapolated, predicts the peak of a
+// real step at batch 6 (within the pool's alignment); a batch over the device's memory fails
+// before the first step with the sizes and the largest batch that fits.
+TEST(Training, StepMemoryPredictsARealStepAndAnOversizedBatchFailsFirst) {
+  TrainConfig c = tiny_config();
+  const ModelSpec spec = model_spec(c, 2);
+  KeyPoseModel model(ctx(), spec, 1);
+  const auto perms = tod::symmetric_permutations(2, c.model.sym);
+  std::vector<std::vector<float>> before;
+  for (const auto& [name, t] : model.state()) before.push_back(t.download());
+  const StepMemory m = measure_step_memory(ctx(), model, spec, c, perms);
+  for (std::size_t i = 0; i < before.size(); ++i)
+    EXPECT_EQ(model.state()[i].second.download(), before[i]) << model.state()[i].first << " changed by the measurement";
+  EXPECT_GT(m.per_sample_bytes, 0u);
+  EXPECT_GT(m.fixed_bytes, 0u);
+  // A real step at batch 6 on the sample's data peaks where the estimate says.
+  c.batch_size = 6;
+  const fs::path out = fs::temp_directory_path() / "keypose_step_memory";
+  TrainOptions o = fresh_run(out, 1);
+  ctx().reset_peak_memory();
+  train(ctx(), c, o);
+  const double peak = static_cast<double>(ctx().memory_stats().peak);
+  EXPECT_NEAR(static_cast<double>(m.at(6)), peak, 0.15 * peak) << "estimate " << m.at(6) << ", measured " << peak;
+  // An oversized batch: refused before any step runs or any checkpoint is written.
+  c.batch_size = 1000000;
+  int steps = 0;
+  TrainCallbacks cb;
+  cb.step = [&](const TrainProgress&) { ++steps; };
+  fs::remove_all(out);
+  expect_error([&] { train(ctx(), c, o, cb); },
+               {"batch 1000000 needs about", "MiB per sample and", ctx().info().name, "use a batch of at most"});
+  EXPECT_EQ(steps, 0);
+  EXPECT_FALSE(fs::exists(out / "model.safetensors"));
+  fs::remove_all(out);
+}
+
+TEST(Training, ABatchOverTheDeviceMemoryNamesTheSizesAndTheBatchThatFits) {
+  const StepMemory m{10u << 20, 3u << 20};
+  EXPECT_NO_THROW(check_batch_fits(m, 18, 64u << 20, "gpu"));
+  test::expect_error_exactly([&] { check_batch_fits(m, 100, 64u << 20, "gpu"); },
+                             "batch 100 needs about 310.0 MiB of device memory (3.0 MiB per sample and 10.0 MiB for "
+                             "the model), gpu has 64.0 MiB; use a batch of at most 18 (batch_size), or a device with "
+                             "more memory");
+  test::expect_error_exactly([&] { check_batch_fits(m, 1, 8u << 20, "gpu"); },
+                             "batch 1 needs about 13.0 MiB of device memory (3.0 MiB per sample and 10.0 MiB for the "
+                             "model), gpu has 8.0 MiB; not even one sample fits: use a smaller model or crop, or a "
+                             "device with more memory");
 }
 
 // A stop request (what SIGINT and SIGTERM raise in `keypose train`) ends the run after the running

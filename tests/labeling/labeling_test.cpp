@@ -5,6 +5,7 @@
 // against the dataset's; and bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 
 #include <fstream>
@@ -12,10 +13,12 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/rgbd/depth.hpp>
+#include <sstream>
 
 #include "core/error.h"
 #include "core/geometry.h"
 #include "keypose/data/tod_io.h"
+#include "labeling/clicks.h"
 #include "labeling/monte_carlo.h"
 #include "labeling/propagate.h"
 #include "labeling/select.h"
@@ -328,6 +331,127 @@ TEST_F(Synthetic, BadInputIsReportedClearly) {
   expect_error([&] { detect_scan(read_scan(bad), *board_, {}); }, {"000001_R.png", "cannot read"});
   fs::remove(bad / "000001_R.png");
   expect_error([&] { read_scan(bad); }, {"000001_R.png", "missing"});
+  fs::remove_all(bad);
+}
+
+// A copy of the test scan to break: its data_params, board, clicks and the first `frames` frames.
+fs::path copy_scan(const fs::path& from, const std::string& name, int frames) {
+  const fs::path to = fs::temp_directory_path() / name;
+  fs::remove_all(to);
+  fs::create_directories(to);
+  for (const char* f : {"data_params.pbtxt", "board.yaml", "clicks.json"}) fs::copy_file(from / f, to / f);
+  std::vector<fs::path> lefts;
+  for (const auto& e : fs::directory_iterator(from))
+    if (e.path().string().ends_with("_L.png")) lefts.push_back(e.path());
+  std::sort(lefts.begin(), lefts.end());
+  for (int i = 0; i < frames && i < static_cast<int>(lefts.size()); ++i) {
+    const std::string id = lefts[i].filename().string().substr(0, 6);
+    fs::copy_file(from / (id + "_L.png"), to / (id + "_L.png"));
+    fs::copy_file(from / (id + "_R.png"), to / (id + "_R.png"));
+  }
+  return to;
+}
+
+// The bad scans of issue 16, each with the message a user sees, word for word.
+TEST_F(Synthetic, AScanWithoutPosableFramesNamesTheBestFrameAndTheFix) {
+  DetectOptions o;
+  o.min_tags = 100;
+  std::size_t most = 0;
+  std::string best;
+  for (const auto& f : poses_->frames)
+    if (f.left_tags.size() > most) most = f.left_tags.size(), best = f.id;
+  test::expect_error_exactly(
+      [&] { detect_scan(*scan_, *board_, o); },
+      detail::concat(dir_.string(), ": no frame could be posed: every one of the ", scan_->frames.size(),
+                     " frames shows fewer than 100 board tags in its ", "left image (the most: ", most, ", frame ",
+                     best, "); film the scan with 100 or more of the board's tags in view"));
+}
+
+TEST_F(Synthetic, ABoardFileAtAnotherScaleThanThePrintIsRefused) {
+  ASSERT_TRUE(poses_->stereo_scale);
+  EXPECT_NEAR(*poses_->stereo_scale, 1.0, 0.05) << "the right board measures the calibrated baseline";
+  Board scaled = *board_;
+  scaled.tag_size *= 1.5;
+  scaled.size *= 1.5;
+  scaled.texture_region *= 1.5;
+  for (auto& t : scaled.tags) t.center *= 1.5;
+  test::expect_error_exactly([&] { detect_scan(*scan_, scaled, {}); },
+                             dir_.string() +
+                                 ": the board file's sizes look 1.50 times those of the printed board: "
+                                 "posed from the tags, the two cameras are 0.180 m apart, "
+                                 "data_params.pbtxt's baseline is 0.120 m. Measure a printed tag's outer "
+                                 "black square and correct tag_size and the positions in the board file (a "
+                                 "printer that scaled the page to fit?), or the baseline");
+}
+
+TEST_F(Synthetic, ClicksOfAnotherScanAreRefused) {
+  const fs::path json = fs::temp_directory_path() / "keypose_other_clicks.json";
+  Clicks c = read_clicks(dir_ / "clicks.json");
+  Clicks renamed = c;
+  for (auto& v : renamed.views) v.frame = "9" + v.frame.substr(1);
+  std::string frames;
+  for (const auto& v : renamed.views) frames += (frames.empty() ? "" : ", ") + v.frame;
+  test::expect_error_exactly([&] { check_clicks_fit_scan(renamed, *scan_, json); },
+                             json.string() + ": none of its frames (" + frames + ") is in the scan " + dir_.string() +
+                                 "; is it the clicks file of another scan?");
+  c.views[0].points[1] = Eigen::Vector2d(1500.25, 80);
+  test::expect_error_exactly([&] { check_clicks_fit_scan(c, *scan_, json); },
+                             json.string() + ": view " + c.views[0].frame +
+                                 " keypoint 1 at (1500.25, 80) lies outside the scan's 1280x720 images (" +
+                                 dir_.string() + "); the clicks of another scan or camera?");
+  EXPECT_NO_THROW(check_clicks_fit_scan(read_clicks(dir_ / "clicks.json"), *scan_, json));
+}
+
+TEST_F(Synthetic, DuplicatedAndUnorderedFrameIdsAreRefused) {
+  const fs::path bad = copy_scan(dir_, "keypose_label_bad_ids", 2);
+  const std::string first = scan_->frames[0].id;  // 000001-style
+  fs::copy_file(bad / (first + "_L.png"), bad / "1_L.png");
+  fs::copy_file(bad / (first + "_R.png"), bad / "1_R.png");
+  ASSERT_EQ(first, "000001");
+  test::expect_error_exactly([&] { read_scan(bad); },
+                             bad.string() +
+                                 ": frames 000001 and 1 are the same frame number; keep one of them "
+                                 "(every frame needs one name, NNNNNN_L.png)");
+  fs::remove_all(bad);
+  fs::create_directories(bad);
+  fs::copy_file(dir_ / "data_params.pbtxt", bad / "data_params.pbtxt");
+  for (const char* id : {"9", "10"})
+    for (const char* side : {"_L.png", "_R.png"}) fs::copy_file(dir_ / (first + side), bad / (std::string(id) + side));
+  test::expect_error_exactly([&] { read_scan(bad); },
+                             bad.string() +
+                                 ": frame ids 10 and 9 have different widths, so they sort out of capture "
+                                 "order; zero-pad every id to one width (09)");
+  fs::remove_all(bad);
+}
+
+TEST_F(Synthetic, LeftAndRightImagesOfDifferentSizesAreRefused) {
+  const fs::path bad = copy_scan(dir_, "keypose_label_bad_sizes", 2);
+  const fs::path right = bad / (scan_->frames[1].id + "_R.png");
+  cv::Mat im = cv::imread(right.string()), half;
+  cv::resize(im, half, {im.cols / 2, im.rows / 2});
+  cv::imwrite(right.string(), half);
+  test::expect_error_exactly([&] { detect_scan(read_scan(bad), *board_, {}); },
+                             right.string() +
+                                 ": 640x360 differs from data_params.pbtxt's 1280x720; both images of "
+                                 "every frame must have the camera's size (a crop or a resize of one of "
+                                 "them?)");
+  fs::remove_all(bad);
+}
+
+TEST_F(Synthetic, ACameraWithZeroBaselineIsRefused) {
+  const fs::path bad = copy_scan(dir_, "keypose_label_zero_baseline", 1);
+  std::ifstream in(dir_ / "data_params.pbtxt");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string params = text.str();
+  const auto at = params.find("baseline: ");
+  ASSERT_NE(at, std::string::npos);
+  params.replace(at, params.find('\n', at) - at, "baseline: 0");
+  std::ofstream(bad / "data_params.pbtxt") << params;
+  test::expect_error_exactly([&] { read_scan(bad); },
+                             (bad / "data_params.pbtxt").string() +
+                                 ": camera baseline 0 must be positive: the distance between the stereo cameras in "
+                                 "metres, from their calibration");
   fs::remove_all(bad);
 }
 

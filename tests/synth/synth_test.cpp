@@ -6,9 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 #include <unistd.h>
 
 #include "core/error.h"
@@ -17,6 +19,7 @@
 #include "synth/scan.h"
 #include "synth/texture.h"
 #include "tags/tag_family.h"
+#include "tests/child_process.h"
 #include "tests/expect_error.h"
 
 namespace kp::synth {
@@ -165,12 +168,18 @@ TEST_F(Scan, ClicksTruthAndDepthAreConsistent) {
   EXPECT_GT(cv::norm(truth, tof, cv::NORM_L1), 0.0) << "the glass must change the time-of-flight depth";
 }
 
-TEST(Synth, ASeedAlwaysGivesTheSameScan) {
+// A quick scan: `frames` frames at 640x360, no depth, 2 clicked views.
+ScanOptions small_scan(int frames) {
   ScanOptions o;
-  o.trajectory.frames = 2;
+  o.trajectory.frames = frames;
   o.camera = tod::CameraModel{337.8, 337.8, 319.5, 179.5, 0.12, 640, 360};
   o.depth = false;
   o.click_views = 2;
+  return o;
+}
+
+TEST(Synth, ASeedAlwaysGivesTheSameScan) {
+  ScanOptions o = small_scan(2);
   std::vector<cv::Mat> images;
   for (int run = 0; run < 2; ++run) {
     o.out = fs::temp_directory_path() / ("keypose_synth_seed" + std::to_string(run));
@@ -180,6 +189,57 @@ TEST(Synth, ASeedAlwaysGivesTheSameScan) {
     fs::remove_all(o.out);
   }
   EXPECT_EQ(cv::norm(images[0], images[1], cv::NORM_INF), 0.0);
+}
+
+// The bytes of every file under dir, by relative path.
+std::map<std::string, std::string> folder_bytes(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) {
+      std::ifstream in(e.path(), std::ios::binary);
+      std::stringstream text;
+      text << in.rdbuf();
+      files[fs::relative(e.path(), dir).string()] = text.str();
+    }
+  return files;
+}
+
+// A scan killed mid-way (a child process that _exits from the progress callback, nothing cleaned
+// up) continues where it stopped: the second run renders only the frames the first did not
+// finish, and the result is the unbroken scan, byte for byte.
+TEST(Synth, AKilledScanContinuesWhereItStopped) {
+  ScanOptions o = small_scan(6);
+  o.threads = 2;
+  o.out = fs::temp_directory_path() / "keypose_synth_unbroken";
+  fs::remove_all(o.out);
+  make_scan(o);
+  const auto unbroken = folder_bytes(o.out);
+  fs::remove_all(o.out);
+
+  o.out = fs::temp_directory_path() / "keypose_synth_killed";
+  fs::remove_all(o.out);
+  fs::remove_all(o.out.string() + ".partial");
+  const int status = test::exit_status_of_child([&] {
+    ScanOptions killed = o;
+    killed.threads = 1;
+    killed.progress = [](int done, int) {
+      if (done >= 3) ::_exit(3);
+    };
+    make_scan(killed);
+    return 4;
+  });
+  ASSERT_EQ(status, 3);
+  ASSERT_FALSE(fs::exists(o.out));
+  ASSERT_TRUE(fs::exists(o.out.string() + ".partial"));
+  int first_report = -1;
+  o.progress = [&](int done, int) {
+    if (first_report < 0) first_report = done;
+  };
+  make_scan(o);
+  EXPECT_EQ(first_report, 3) << "the continued scan starts at the 3 frames the killed one finished";
+  EXPECT_FALSE(fs::exists(o.out.string() + ".partial"));
+  EXPECT_TRUE(folder_bytes(o.out) == unbroken) << "the continued scan differs from the unbroken one";
+  fs::remove_all(o.out);
 }
 
 TEST(Synth, BadOptionsGiveClearErrors) {

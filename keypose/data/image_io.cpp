@@ -1,0 +1,89 @@
+#include "keypose/data/image_io.h"
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <optional>
+
+#include "core/error.h"
+
+namespace kp {
+
+namespace {
+
+struct DeclaredSize {
+  std::uint32_t width = 0, height = 0;
+};
+
+// A PNG's size, from its IHDR chunk (bytes 16-23, big-endian).
+std::optional<DeclaredSize> png_size(const std::string& head) {
+  static constexpr unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (head.size() < 24 || !std::equal(kSignature, kSignature + 8, head.begin(),
+                                      [](unsigned char a, char b) { return a == static_cast<unsigned char>(b); }))
+    return std::nullopt;
+  auto be32 = [&](std::size_t i) {
+    return std::uint32_t{static_cast<unsigned char>(head[i])} << 24 |
+           std::uint32_t{static_cast<unsigned char>(head[i + 1])} << 16 |
+           std::uint32_t{static_cast<unsigned char>(head[i + 2])} << 8 | static_cast<unsigned char>(head[i + 3]);
+  };
+  return DeclaredSize{be32(16), be32(20)};
+}
+
+// A JPEG's size, from its first start-of-frame segment (SOF0-SOF15 but DHT, JPG and DAC), found
+// by walking the segments from the start of the file; {0, 0} when none is found.
+std::optional<DeclaredSize> jpeg_size(std::ifstream& in) {
+  unsigned char soi[2];
+  in.seekg(0);
+  if (!in.read(reinterpret_cast<char*>(soi), 2) || soi[0] != 0xFF || soi[1] != 0xD8) return std::nullopt;
+  for (;;) {
+    unsigned char marker[4];
+    if (!in.read(reinterpret_cast<char*>(marker), 4) || marker[0] != 0xFF) return DeclaredSize{};
+    const unsigned m = marker[1];
+    const std::uint32_t length = std::uint32_t{marker[2]} << 8 | marker[3];
+    if (m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC) {
+      unsigned char sof[5];
+      if (!in.read(reinterpret_cast<char*>(sof), 5)) return DeclaredSize{};
+      return DeclaredSize{std::uint32_t{sof[3]} << 8 | sof[4], std::uint32_t{sof[1]} << 8 | sof[2]};
+    }
+    if (length < 2) return DeclaredSize{};
+    in.seekg(length - 2, std::ios::cur);
+  }
+}
+
+}  // namespace
+
+cv::Mat read_image(const std::filesystem::path& path, ImageMode mode, const std::string& what) {
+  std::error_code ec;
+  KP_REQUIRE(std::filesystem::is_regular_file(path, ec), path.string(), ": cannot read ", what,
+             " (missing or not a file)");
+  // Only the formats a scan, a texture or a depth image comes in, each with its declared size
+  // checked before OpenCV allocates for it (its other decoders would allocate what any header says).
+  std::ifstream in(path, std::ios::binary);
+  std::string head(24, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(std::max<std::streamsize>(in.gcount(), 0)));
+  in.clear();
+  std::optional<DeclaredSize> size = png_size(head);
+  if (!size) size = jpeg_size(in);
+  KP_REQUIRE(size, path.string(), ": cannot read ", what, " (not a PNG or JPEG file)");
+  const auto [w, h] = *size;
+  KP_REQUIRE(w > 0 && h > 0, path.string(), ": cannot read ", what, " (no image size in its header: truncated?)");
+  // In 64 bits unsigned: two 32-bit sizes cannot overflow it.
+  KP_REQUIRE(std::uint64_t{w} * h <= std::uint64_t{kMaxImagePixels}, path.string(), ": ", what, " declares ", w, "x", h,
+             " pixels; images up to ", kMaxImagePixels, " pixels are read (a truncated or corrupt header?)");
+  const int flags = mode == ImageMode::color  ? cv::IMREAD_COLOR
+                    : mode == ImageMode::gray ? cv::IMREAD_GRAYSCALE
+                                              : cv::IMREAD_UNCHANGED;
+  cv::Mat m;
+  try {
+    m = cv::imread(path.string(), flags);
+  } catch (const cv::Exception& e) {
+    throw Error(detail::concat(path.string(), ": cannot read ", what, " (", e.what(), ")"));
+  }
+  KP_REQUIRE(!m.empty(), path.string(), ": cannot read ", what, " (truncated or not an image)");
+  return m;
+}
+
+}  // namespace kp

@@ -1,0 +1,22 @@
+// Reading an image file for every part of the project (TOD frames, scans, textures, depth,
+// predict's inputs): one place that checks the file, accepts PNG and JPEG only, bounds the size
+// their header declares before anything is decoded, and turns every decoder failure into a
+// kp::Error naming the file.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <string>
+
+namespace kp {
+
+enum class ImageMode { color, gray, unchanged };
+
+// Images larger than this (width x height) are refused before decoding: 64 Mpx, 8x a 4K frame.
+inline constexpr std::int64_t kMaxImagePixels = std::int64_t{1} << 26;
+
+// `what` says what the image is for ("the left image", "the texture image") in the message.
+cv::Mat read_image(const std::filesystem::path& path, ImageMode mode, const std::string& what);
+
+}  // namespace kp

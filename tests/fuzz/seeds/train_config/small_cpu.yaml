@@ -1,0 +1,69 @@
+# The CPU recipe: a small KeyPose that trains in minutes on 2 cores under lavapipe, for the demo
+# and quick experiments on a synthetic corpus (keypose synth corpus). 16 channels, 6 dilated
+# layers, the integral head.
+#
+# Geometry. The model camera is the paper's at half resolution (378x212, fx 200): a 96x80 crop
+# covers what 192x160 covers at fx 400. The corpus's robot paths (0.35-1.05 m from the keypoints)
+# give disparities of 23-66 px at fx 200 (5-95 %: 24-60); the right crop's offset of 42 centres that
+# range, so the shift the network must match is at most +-24 px, inside its +-32 px receptive
+# field, and both crops hold the whole bottle at either end (`keypose data inspect CORPUS --show
+# OUT.png --config configs/small_cpu.yaml` draws the crops). Dither 5 px, not the reference's 20
+# (at twice this resolution): with 10 the held-out image error stayed at the baseline's (3.36
+# against 3.29 px), with 5 it fell to 2.1 px and the 3D error from 77 to 66 mm (BENCHMARKS.md).
+#
+# Schedule. No projection loss: at this budget (under 2k steps) it only adds noise, and switched
+# on at steps 100-200 it sent the held-out error to 300-2500 mm before recovering (BENCHMARKS.md,
+# "Accuracy"). head_init 0.01 starts the predictions at the mean target; a constant learning rate
+# of 0.001 to step 800, then a linear decay (0.003 diverged on the corpus); batch-norm momentum
+# 0.95 so the running statistics that validation uses follow a short run. 1600 steps: the
+# validation error still falls at 2000-2400 steps (BENCHMARKS.md), so `--steps` buys accuracy.
+#
+# Loss: the disparity term weighs 8 times the reference's (loss_disparity: 8; the reference's
+# (d/W)^2 counts a pixel of disparity a quarter of a pixel of u, yet at these depths one pixel of
+# disparity is about 20 mm of depth and one of u about 3.5 mm). On the demo's corpus it took the
+# held-out texture from 52 to 43 mm and the held-out instance from 45 to 35 mm (seed 2: 56 -> 48
+# and 46 -> 37 mm); weights 4 and 16 did the same within noise (BENCHMARKS.md, "Accuracy", runs
+# O-Q and the seeds).
+#
+# Augmentation: the reference's operations and order (keypose/data/augment.h). Deviations, for
+# this budget: blur sigma 0.5-1.0 px instead of 1-4 (half the resolution, and the corpus already
+# renders lens blur 0.35-1 px); occluders up to half the reference's size (occ_fraction 0.1).
+#
+# What it reaches, on the demo's corpus (keypose demo; BENCHMARKS.md, "Accuracy"), in 11 minutes of
+# training at 20-28 samples/s on 2 cores under lavapipe: held-out textures 3D MAE 43 mm (the
+# predict-the-mean baseline 184 mm), disparity error 2.4 px (10.0), image error 2.0 px (3.3);
+# held-out instance 35 mm (180), 1.8 px (10.0), 2.4 px (3.7). Before the disparity weight
+# (loss_disparity 1) and stretched to 12000 steps
+# (learning_rate [6000, 12000, ...]) on a 6-bottle, 60-texture corpus, 1 h 45 min: held-out texture
+# 63 mm (177), instance 56 mm (178), the validation curve flat from step 9000 (BENCHMARKS.md, run N):
+# past the demo's budget, this 16-channel model gains little from more steps.
+batch_size: 8
+steps: 1600
+learning_rate: [800, 1600, 0.001, 0.0003, 0.00005]
+model_camera: [378, 212, 200]
+model_params:
+  batchnorm: [0.95, 1.0e-5, False]
+  num_filters: 16
+  dilations: [1, 2, 4, 8, 16, 1]
+  use_regress: False
+  use_stereo: True
+  crop: [96, 80, 42]
+  head_init: 0.01
+  loss_kp: 1.0
+  loss_kp_step: [0, 20]
+  loss_proj: 0.0
+  loss_proj_step: [5000, 10000]
+  loss_prob: 0.001
+  loss_reg: 0.01
+  loss_disparity: 8.0
+  sym: [0]
+  rot: [5, 0, 0]
+  occ_fraction: 0.1
+  noise: 4.0
+  gamma: [0.8, 1.2]
+  blur: [0.5, 1.0]
+  hue: 0.1
+  saturation: [0.6, 1.2]
+  contrast: [0.7, 1.2]
+  brightness: 32.0
+  dither: 5
