@@ -14,6 +14,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kManifest = ".commit";
+constexpr const char* kManifestTmp = ".commit.tmp";  // written whole, then renamed to kManifest
 constexpr const char* kStaged = ".next";
 
 fs::path staged_path(const fs::path& dir, const std::string& name) { return dir / (name + kStaged); }
@@ -62,7 +63,7 @@ void recover(const fs::path& dir) {
     sync_path(dir);
     remove_quietly(dir / kManifest);
   }
-  remove_quietly(dir / (std::string(kManifest) + ".tmp"));
+  remove_quietly(dir / kManifestTmp);
   for (const auto& e : fs::directory_iterator(dir, ec))
     if (e.path().extension() == kStaged) remove_quietly(e.path());
 }
@@ -106,7 +107,7 @@ void FileSetWriter::add(const std::string& name, const std::function<void(std::o
 void FileSetWriter::commit() {
   KP_REQUIRE(!committed_, dir_.string(), ": file set already committed");
   // The manifest is written whole under a temporary name, then renamed: its appearance is the commit.
-  const fs::path manifest_tmp = dir_ / (std::string(kManifest) + ".tmp");
+  const fs::path manifest_tmp = dir_ / kManifestTmp;
   {
     std::ofstream out(manifest_tmp, std::ios::trunc);
     for (const auto& name : staged_) out << name << "\n";

@@ -129,7 +129,6 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   // A batch that does not fit the device fails now, with the sizes, not at some later step.
   check_batch_fits(measure_step_memory(ctx, model, spec, config, perms), config.batch_size,
                    ctx.info().device_local_bytes, ctx.info().name);
-  fs::create_directories(o.out);
   if (o.tune) {
     const auto t0 = std::chrono::steady_clock::now();
     const int tuned = model.tune(ctx, config.batch_size, true) + (val ? model.tune(ctx, config.batch_size, false) : 0);
