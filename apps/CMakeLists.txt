@@ -27,7 +27,7 @@ add_executable(keypose
 )
 # The apps may use every module (DESIGN.md): the whole source root.
 target_include_directories(keypose PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(keypose PRIVATE keypose_engine keypose_data keypose_model keypose_synth keypose_labeling CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(keypose PRIVATE keypose_engine keypose_data keypose_model keypose_synth keypose_labeling keypose_label_server CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(keypose PRIVATE KEYPOSE_SAMPLE_DATA="${PROJECT_SOURCE_DIR}/tests/data/tod_sample"
                                           KEYPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -1,6 +1,6 @@
-// keypose label: the labeling pipeline (labeling/): detect, select, annotate, triangulate,
-// propagate, mc, warp-depth, and run (detect + select + triangulate + propagate). Each step
-// writes a JSON report into --out and prints a summary.
+// keypose label: the labeling pipeline (labeling/): detect, select, serve (the clicking page),
+// triangulate, propagate, mc, warp-depth, and run (detect + select [+ serve] + triangulate +
+// propagate). Each step writes a JSON report into --out and prints a summary.
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -9,9 +9,10 @@
 #include "apps/json_file.h"
 #include "apps/progress.h"
 #include "core/error.h"
+#include "keypose/data/cad.h"
 #include "keypose/data/image_io.h"
 #include "keypose/data/tod_io.h"
-#include "labeling/annotate.h"
+#include "labeling/label_server.h"
 #include "labeling/monte_carlo.h"
 #include "labeling/propagate.h"
 #include "labeling/select.h"
@@ -26,6 +27,10 @@ using namespace kp::label;
 
 struct LabelOptions {
   std::string scan, board, out, clicks, tod, cad, truth, depth, depth_camera, depth_pose_frame, output;
+  std::string host = "127.0.0.1";
+  int port = 8080;
+  double flag_px = 4;
+  bool serve = false;
   std::vector<double> depth_pose;
   int views = 6, min_tags = 3, threads = 0, trials = 10000, keypoints = 0;
   double threshold = 5, corner_px = 1.21, click_px = 2.28;
@@ -98,6 +103,57 @@ std::vector<std::string> run_select(const LabelOptions& o, const ScanInput& scan
   std::printf("select: %zu views to click:%s (previews in %s)\n", views.size(), list.c_str(),
               (fs::path(o.out) / "previews").string().c_str());
   return views;
+}
+
+// The views to click: select.json's, or a fresh selection when there is none.
+std::vector<std::string> views_to_click(const LabelOptions& o, const ScanInput& scan, const DetectReport& d) {
+  const fs::path p = fs::path(o.out) / "select.json";
+  if (!fs::exists(p)) return run_select(o, scan, d);
+  const auto j = read_json(p, "select");
+  KP_REQUIRE(j.contains("views") && j["views"].is_array(), p.string(), ": no views list; run `keypose label select`");
+  std::vector<std::string> views;
+  for (const auto& v : j["views"]) {
+    KP_REQUIRE(v.is_string(), p.string(), ": views must be frame ids (strings)");
+    views.push_back(v);
+  }
+  return views;
+}
+
+// Step 3: the labeling page, until the labeler presses Done. Keypoints: --keypoints, else the saved
+// clicks' count, else the CAD file's.
+void run_serve(const LabelOptions& o, const ScanInput& scan, const DetectReport& d) {
+  SessionOptions s;
+  s.clicks = clicks_path(o);
+  s.keypoints = o.keypoints;
+  if (s.keypoints == 0 && !o.cad.empty() && !fs::exists(s.clicks))
+    s.keypoints = static_cast<int>(read_cad(o.cad).keypoints.size());
+  s.names = o.names;
+  s.threshold_px = o.threshold;
+  s.flag_px = o.flag_px;
+  LabelSession session(scan, d, views_to_click(o, scan, d), s);
+  ServeOptions so;
+  so.host = o.host;
+  so.port = o.port;
+  so.on_listening = [&](const std::string& url) {
+    std::printf("label serve: open %s in a browser to click %d keypoints in the views; Done there ends this step\n",
+                url.c_str(), session.keypoints());
+    if (o.host != "127.0.0.1" && o.host != "localhost" && o.host != "::1")
+      std::printf("  (listening on %s: anyone who can reach this machine can open the page)\n", o.host.c_str());
+    std::fflush(stdout);
+  };
+  serve(session, so);
+  std::printf("label serve: done; clicks in %s\n", s.clicks.string().c_str());
+  std::fflush(stdout);
+}
+
+void add_serve_options(CLI::App* c, LabelOptions& o) {
+  c->add_option("--host", o.host, "Address to listen on (default: this machine only)");
+  c->add_option("--port", o.port, "Port (0: any free port)")->check(CLI::Range(0, 65535));
+  c->add_option("--keypoints", o.keypoints, "Keypoints to click per view (default: the saved clicks' or --cad's)")
+      ->check(CLI::Range(1, 64));
+  c->add_option("--names", o.names, "Keypoint names, in click order")->delimiter(',');
+  c->add_option("--flag", o.flag_px, "Flag a click this far from its keypoint's reprojection (px)")
+      ->check(CLI::PositiveNumber);
 }
 
 // The triangulated keypoints against a synthetic scan's truth.json (same board frame, same
@@ -205,22 +261,15 @@ void add_label_command(CLI::App& app) {
   select->add_option("--views", o->views, "How many views")->check(CLI::Range(2, 100));
   select->callback([o] { run_select(*o, read_scan(o->scan), load_detect(*o)); });
 
-  auto* annotate =
-      label->add_subcommand("annotate", "3. Click the keypoints in the selected views (clicks.json; needs a display)");
-  add_common(annotate, *o, false);
-  annotate->add_option("--keypoints", o->keypoints, "Keypoints to click per view")
-      ->required()
-      ->check(CLI::Range(1, 64));
-  annotate->add_option("--names", o->names, "Keypoint names, in click order")->delimiter(',');
-  annotate->add_option("--clicks", o->clicks, "Where to write the clicks (default: <out>/clicks.json)");
-  annotate->callback([o] {
-    label::require_display();
-    const ScanInput scan = read_scan(o->scan);
-    const auto sel = read_json(fs::path(o->out) / "select.json", "select");
-    const Clicks c = label::annotate(scan, sel.at("views").get<std::vector<std::string>>(), o->keypoints, o->names);
-    write_clicks(clicks_path(*o), c);
-    std::printf("annotate: %zu views clicked, written to %s\n", c.views.size(), clicks_path(*o).string().c_str());
-  });
+  auto* srv = label->add_subcommand(
+      "serve", "3. The labeling page: click the keypoints in the selected views in a browser (clicks.json)");
+  add_common(srv, *o, false);
+  add_serve_options(srv, *o);
+  srv->add_option("--clicks", o->clicks, "Clicks file to load and save (default: <out>/clicks.json)");
+  srv->add_option("--cad", o->cad, "CAD keypoint file (.obj): how many keypoints to click")->check(CLI::ExistingFile);
+  srv->add_option("--threshold", o->threshold, "The rejection rule shown on the page: keypoint RMSE (px)")
+      ->check(CLI::PositiveNumber);
+  srv->callback([o] { run_serve(*o, read_scan(o->scan), load_detect(*o)); });
 
   auto* tri = label->add_subcommand("triangulate", "4. Keypoints in 3D from the clicks (triangulate.json)");
   add_common(tri, *o, false);
@@ -338,7 +387,9 @@ void add_label_command(CLI::App& app) {
 
   auto* run = label->add_subcommand("run", "detect, select, triangulate and propagate in one go");
   add_common(run, *o, true);
-  run->add_option("--clicks", o->clicks, "Clicks file")->required()->check(CLI::ExistingFile);
+  run->add_option("--clicks", o->clicks, "Clicks file (default: <out>/clicks.json, from --serve)");
+  run->add_flag("--serve", o->serve, "After select, serve the labeling page and go on when the labeler presses Done");
+  add_serve_options(run, *o);
   run->add_option("--tod", o->tod, "The labelled TOD sequence folder (default: <out>/sequence)");
   run->add_option("--cad", o->cad, "CAD keypoint file (.obj): adds masks and borders")->check(CLI::ExistingFile);
   run->add_option("--truth", o->truth, "A synthetic scan's truth.json: print the label error (truth_error.json)")
@@ -350,9 +401,14 @@ void add_label_command(CLI::App& app) {
   run->add_option("--threads", o->threads, "Threads (default: one per core)");
   run->callback([o] {
     const ScanInput scan = read_scan(o->scan);
-    const Clicks clicks = load_clicks(*o, scan);  // before the long steps: clicks of another scan fail now
+    KP_REQUIRE(o->serve || fs::exists(clicks_path(*o)), "label run: ", clicks_path(*o).string(),
+               " does not exist; give --clicks FILE, or --serve to click them in the browser");
+    // Before the long steps: clicks of another scan fail now.
+    if (fs::exists(clicks_path(*o))) load_clicks(*o, scan);
     const DetectReport d = run_detect(*o, scan);
     run_select(*o, scan, d);
+    if (o->serve) run_serve(*o, scan, d);
+    const Clicks clicks = load_clicks(*o, scan);
     const TriangulateReport t = run_triangulate(*o, scan, d, clicks);
     if (!t.accepted) throw Error("the scan is rejected: " + t.rejection + " (reports kept in " + o->out + ")");
     run_propagate(*o, scan, d, t, clicks);

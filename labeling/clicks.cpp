@@ -9,38 +9,45 @@
 
 namespace kp::label {
 
-Clicks read_clicks(const std::filesystem::path& path) {
-  const nlohmann::json j = read_json_file(path, "the clicks file");
+Clicks clicks_from_json(const nlohmann::json& j, const std::string& where) {
   Clicks c;
   try {
-    KP_REQUIRE(j.value("format", "") == "keypose-clicks", path.string(), ": not a clicks file (format keypose-clicks)");
-    c.keypoints = static_cast<int>(json_int(j, "keypoints", path.string(), 1, 1024));
-    KP_REQUIRE(c.keypoints >= 1, path.string(), ": keypoints must be at least 1");
+    KP_REQUIRE(j.is_object() && j.value("format", "") == "keypose-clicks", where,
+               ": not a clicks file (format keypose-clicks)");
+    c.keypoints = static_cast<int>(json_int(j, "keypoints", where, 1, 1024));
+    KP_REQUIRE(j.at("views").is_array(), where, ": views must be a list");
     for (const auto& v : j.at("views")) {
       ClickView view;
-      view.frame = v.at("frame");
+      KP_REQUIRE(v.is_object() && v.contains("frame") && v["frame"].is_string(), where,
+                 ": every view needs a frame id (a string)");
+      view.frame = v["frame"];
       const std::string image = v.value("image", "left");
-      KP_REQUIRE(image == "left" || image == "right", path.string(), ": view ", view.frame,
-                 ": image must be left or right");
+      KP_REQUIRE(image == "left" || image == "right", where, ": view ", view.frame, ": image must be left or right");
       view.right = image == "right";
       const auto& pts = v.at("points");
-      KP_REQUIRE(static_cast<int>(pts.size()) == c.keypoints, path.string(), ": view ", view.frame, " has ", pts.size(),
-                 " points for ", c.keypoints, " keypoints (use null for one not visible)");
+      KP_REQUIRE(pts.is_array() && static_cast<int>(pts.size()) == c.keypoints, where, ": view ", view.frame, " has ",
+                 pts.is_array() ? pts.size() : 0, " points for ", c.keypoints,
+                 " keypoints (use null for one not visible)");
       for (const auto& p : pts) {
-        if (p.is_null())
+        if (p.is_null()) {
           view.points.emplace_back();
-        else
-          view.points.emplace_back(Eigen::Vector2d(p.at(0).get<double>(), p.at(1).get<double>()));
+          continue;
+        }
+        KP_REQUIRE(p.is_array() && p.size() == 2 && p[0].is_number() && p[1].is_number(), where, ": view ", view.frame,
+                   ": a point must be [u, v] or null");
+        const Eigen::Vector2d uv(p[0].get<double>(), p[1].get<double>());
+        KP_REQUIRE(uv.allFinite(), where, ": view ", view.frame, ": a point is not finite");
+        view.points.emplace_back(uv);
       }
       c.views.push_back(std::move(view));
     }
   } catch (const nlohmann::json::exception& e) {
-    throw Error(detail::concat(path.string(), ": malformed clicks file (", e.what(), ")"));
+    throw Error(detail::concat(where, ": malformed clicks (", e.what(), ")"));
   }
   return c;
 }
 
-void write_clicks(const std::filesystem::path& path, const Clicks& c) {
+nlohmann::json clicks_json(const Clicks& c) {
   nlohmann::json j{
       {"format", "keypose-clicks"}, {"version", 1}, {"keypoints", c.keypoints}, {"views", nlohmann::json::array()}};
   for (const auto& v : c.views) {
@@ -48,7 +55,15 @@ void write_clicks(const std::filesystem::path& path, const Clicks& c) {
     for (const auto& p : v.points) pts.push_back(p ? nlohmann::json{p->x(), p->y()} : nlohmann::json(nullptr));
     j["views"].push_back({{"frame", v.frame}, {"image", v.right ? "right" : "left"}, {"points", pts}});
   }
-  const std::string text = j.dump(2) + "\n";
+  return j;
+}
+
+Clicks read_clicks(const std::filesystem::path& path) {
+  return clicks_from_json(read_json_file(path, "the clicks file"), path.string());
+}
+
+void write_clicks(const std::filesystem::path& path, const Clicks& c) {
+  const std::string text = clicks_json(c).dump(2) + "\n";
   write_atomically(path, [&](std::ostream& out) { out << text; });
 }
 

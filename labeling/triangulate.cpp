@@ -26,11 +26,11 @@ struct ClickResidual {
   }
 };
 
-Eigen::Vector2d project(const tod::CameraModel& c, const Eigen::Matrix4d& w2c, const Eigen::Vector3d& x) {
+}  // namespace
+
+Eigen::Vector2d project_world(const tod::CameraModel& c, const Eigen::Matrix4d& w2c, const Eigen::Vector3d& x) {
   return kp::project(c, Eigen::Vector3d(w2c.topLeftCorner<3, 3>() * x + w2c.topRightCorner<3, 1>()));
 }
-
-}  // namespace
 
 Eigen::Vector3d triangulate_point(const std::vector<Observation>& obs, const tod::CameraModel& cam,
                                   std::vector<double>* residuals, Eigen::Matrix3d* covariance) {
@@ -60,7 +60,7 @@ Eigen::Vector3d triangulate_point(const std::vector<Observation>& obs, const tod
   double sq = 0;
   if (residuals) residuals->clear();
   for (const auto& o : obs) {
-    const double e = (project(cam, o.world_to_camera, point) - o.pixel).norm();
+    const double e = (project_world(cam, o.world_to_camera, point) - o.pixel).norm();
     sq += e * e;
     if (residuals) residuals->push_back(e);
   }

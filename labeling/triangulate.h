@@ -46,6 +46,9 @@ struct Observation {
   Eigen::Matrix4d world_to_camera;
   Eigen::Vector2d pixel;
 };
+// A world point in the image of the camera at `world_to_camera` (pixels, OpenCV's convention).
+Eigen::Vector2d project_world(const tod::CameraModel& camera, const Eigen::Matrix4d& world_to_camera,
+                              const Eigen::Vector3d& world);
 // One point from >= 2 observations (DLT then Ceres); `residuals` gets each view's error.
 Eigen::Vector3d triangulate_point(const std::vector<Observation>& obs, const tod::CameraModel& camera,
                                   std::vector<double>* residuals = nullptr, Eigen::Matrix3d* covariance = nullptr);

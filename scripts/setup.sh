@@ -14,6 +14,9 @@ PACKAGES=(
   libeigen3-dev libopencv-dev libopencv-contrib-dev libapriltag-dev libceres-dev
   libprotobuf-dev protobuf-compiler libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev clang-format
+  libcpp-httplib-dev
+  # The labeling page's browser tests: headless Chromium driven through WebDriver.
+  chromium chromium-driver python3-selenium fonts-liberation
 )
 MODE="${1:-}"
 # The checked build's compiler and its sanitizer and libFuzzer runtimes.

@@ -152,13 +152,29 @@ set_tests_properties(cli.label_warp_depth PROPERTIES FIXTURES_REQUIRED label_det
 kp_cli_test(cli.label_run label run --scan ${KP_LABEL_SCAN} --out ${CMAKE_CURRENT_BINARY_DIR}/cli_labels_run
          --clicks ${KP_LABEL_SCAN}/clicks.json --overwrite --quiet)
 set_tests_properties(cli.label_run PROPERTIES FIXTURES_REQUIRED label_scan PASS_REGULAR_EXPRESSION "frames labelled")
-add_test(NAME cli.label_annotate_without_display
-         COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;label;annotate;--scan;${KP_LABEL_SCAN};--out;${KP_LABELS};--keypoints;2"
-                 "-DENV=DISPLAY=;WAYLAND_DISPLAY=" "-DEXPECT=needs a display" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
-set_tests_properties(cli.label_select cli.label_triangulate cli.label_annotate_without_display
+# The labeling page in headless Chromium (tests/labeling/label_page_test.py): clicks at the truth
+# through `label run --serve`, and a wrong click flagged and rejected through `label serve`.
+foreach(scenario truth wrong-click)
+  add_test(NAME browser.label_page_${scenario}
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/labeling/label_page_test.py ${scenario}
+                   $<TARGET_FILE:keypose> ${KP_LABEL_SCAN} ${CMAKE_CURRENT_BINARY_DIR}/label_page_${scenario}
+                   ${CMAKE_CURRENT_BINARY_DIR}/label_page_screenshots)
+  set_tests_properties(browser.label_page_${scenario} PROPERTIES FIXTURES_REQUIRED label_scan TIMEOUT 300
+                       LABELS browser)
+endforeach()
+add_test(NAME cli.label_run_without_clicks
+         COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;label;run;--scan;${KP_LABEL_SCAN};--out;${CMAKE_CURRENT_BINARY_DIR}/cli_labels_none"
+                 "-DEXPECT=clicks.json does not exist; give --clicks FILE, or --serve to click them in the browser"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+add_test(NAME cli.label_serve_without_keypoints
+         COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;label;serve;--scan;${KP_LABEL_SCAN};--out;${KP_LABELS};--clicks;${CMAKE_CURRENT_BINARY_DIR}/no_clicks.json;--port;0"
+                 "-DEXPECT=how many keypoints to click\\? Give --keypoints N or --cad FILE"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+set_tests_properties(cli.label_run_without_clicks PROPERTIES FIXTURES_REQUIRED label_scan)
+set_tests_properties(cli.label_select cli.label_triangulate cli.label_serve_without_keypoints
                      PROPERTIES FIXTURES_REQUIRED label_detect)
 set_tests_properties(cli.label_scan cli.label_detect cli.label_select cli.label_triangulate cli.label_propagate cli.label_mc
-                     cli.label_warp_depth cli.label_run cli.label_annotate_without_display PROPERTIES TIMEOUT 300)
+                     cli.label_warp_depth cli.label_run PROPERTIES TIMEOUT 300)
 
 # The demo on a very small scale (8 frames, a 2-instance, 3-texture corpus, the tiny model):
 # every step runs, the summary names both held-out sets; a second run reuses every step; a step

@@ -14,7 +14,8 @@ set(KP_FUZZ_TARGETS
     tuning_cache:keypose_engine
     image:keypose_data
     detect_report:keypose_labeling
-    triangulate_report:keypose_labeling)
+    triangulate_report:keypose_labeling
+    label_request:keypose_labeling)
 add_custom_target(fuzz_targets)
 foreach(entry ${KP_FUZZ_TARGETS})
   string(REPLACE ":" ";" parts ${entry})
