@@ -385,7 +385,7 @@ void add_label_command(CLI::App& app) {
                 view.c_str(), dist, cv::countNonZero(warped), warped.cols * warped.rows, o->output.c_str());
   });
 
-  auto* run = label->add_subcommand("run", "detect, select, triangulate and propagate in one go");
+  auto* run = label->add_subcommand("run", "detect, select, [serve,] triangulate and propagate in one go");
   add_common(run, *o, true);
   run->add_option("--clicks", o->clicks, "Clicks file (default: <out>/clicks.json, from --serve)");
   run->add_flag("--serve", o->serve, "After select, serve the labeling page and go on when the labeler presses Done");
@@ -403,8 +403,10 @@ void add_label_command(CLI::App& app) {
     const ScanInput scan = read_scan(o->scan);
     KP_REQUIRE(o->serve || fs::exists(clicks_path(*o)), "label run: ", clicks_path(*o).string(),
                " does not exist; give --clicks FILE, or --serve to click them in the browser");
-    // Before the long steps: clicks of another scan fail now.
+    // Before the long steps: clicks of another scan, or a page without a keypoint count, fail now.
     if (fs::exists(clicks_path(*o))) load_clicks(*o, scan);
+    KP_REQUIRE(!o->serve || o->keypoints > 0 || !o->cad.empty() || fs::exists(clicks_path(*o)),
+               "label run --serve: how many keypoints to click? Give --keypoints N or --cad FILE");
     const DetectReport d = run_detect(*o, scan);
     run_select(*o, scan, d);
     if (o->serve) run_serve(*o, scan, d);

@@ -168,9 +168,13 @@ add_test(NAME cli.label_run_without_clicks
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
 add_test(NAME cli.label_serve_without_keypoints
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;label;serve;--scan;${KP_LABEL_SCAN};--out;${KP_LABELS};--clicks;${CMAKE_CURRENT_BINARY_DIR}/no_clicks.json;--port;0"
-                 "-DEXPECT=how many keypoints to click\\? Give --keypoints N or --cad FILE"
+                 "-DEXPECT=how many keypoints to click. Give --keypoints N or --cad FILE"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
-set_tests_properties(cli.label_run_without_clicks PROPERTIES FIXTURES_REQUIRED label_scan)
+add_test(NAME cli.label_run_serve_without_keypoints
+         COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;label;run;--serve;--scan;${KP_LABEL_SCAN};--out;${CMAKE_CURRENT_BINARY_DIR}/cli_labels_none"
+                 "-DEXPECT=how many keypoints to click. Give --keypoints N or --cad FILE"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+set_tests_properties(cli.label_run_without_clicks cli.label_run_serve_without_keypoints PROPERTIES FIXTURES_REQUIRED label_scan)
 set_tests_properties(cli.label_select cli.label_triangulate cli.label_serve_without_keypoints
                      PROPERTIES FIXTURES_REQUIRED label_detect)
 set_tests_properties(cli.label_scan cli.label_detect cli.label_select cli.label_triangulate cli.label_propagate cli.label_mc
