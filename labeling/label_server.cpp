@@ -61,6 +61,8 @@ void serve(LabelSession& session, const ServeOptions& options) {
   httplib::Server server;
   server.set_payload_max_length(kMaxRequestBytes);
   server.set_read_timeout(10, 0);
+  // Idle browser connections hold a worker until this runs out; short, so Done ends the server soon.
+  server.set_keep_alive_timeout(1);
 
   const auto page = [](const char* name) {
     return [name](const httplib::Request&, httplib::Response& res) {
