@@ -443,7 +443,9 @@ DetectReport report_from_json(const nlohmann::json& j, const std::string& where)
       f.right_tags = tags(e.at("tags_right"));
       if (f.ok) {
         const auto m = e.at("world_to_left").get<std::vector<double>>();
-        for (int i = 0; i < 16; ++i) f.world_to_left(i / 4, i % 4) = m.at(static_cast<std::size_t>(i));
+        KP_REQUIRE(m.size() == 16, where, ": frame ", f.id, ": world_to_left has ", m.size(),
+                   " numbers, a 4x4 transform needs 16");
+        for (std::size_t i = 0; i < 16; ++i) f.world_to_left(static_cast<int>(i / 4), static_cast<int>(i % 4)) = m[i];
         f.rmse_px = e.at("rmse_px");
       } else {
         f.rejected = e.value("rejected", "");
