@@ -209,9 +209,10 @@ void apply(const YAML::Node& root, const std::string& file, TrainConfig& c, std:
 
 fs::path resolve_default(const std::string& name, const fs::path& base_dir, const std::string& file) {
   const fs::path given(name);
+  std::error_code ec;  // a name the file system refuses (too long, ...) is one that is not found
   for (const fs::path& p : {base_dir / given.filename(), base_dir / (given.filename().string() + ".yaml"),
                             base_dir / given, base_dir / (name + ".yaml"), given, fs::path(name + ".yaml")})
-    if (fs::is_regular_file(p)) return p;
+    if (fs::is_regular_file(p, ec)) return p;
   throw Error(detail::concat(file, ": default_file '", name, "' not found beside it (",
                              (base_dir / given.filename()).string(), "[.yaml]) or as given"));
 }
