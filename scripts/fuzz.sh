@@ -8,8 +8,9 @@
 # leak, hang (10 s), allocation over 1 GiB or an exception other than kp::Error is a finding: its
 # input lands in build-asan/fuzz/findings/TARGET/ and the script exits 1. Fix the reader, then
 # keep the input in tests/fuzz/regressions/TARGET/ (the fuzz.TARGET test runs it from then on).
-# KEYPOSE_FUZZ_SEED=N fixes libFuzzer's seed (0, the default: a new one each run), so that CI's
-# short pass repeats the same mutations; finding new bugs is what the long runs here are for.
+# KEYPOSE_FUZZ_SEED=N fixes libFuzzer's seed (0, the default: a new one each run) and
+# KEYPOSE_FUZZ_RUNS=N stops after N inputs, so that CI's short pass repeats the same inputs
+# whatever the machine's speed; finding new bugs is what the long runs here are for.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"
@@ -37,7 +38,7 @@ for t in "${targets[@]}"; do
   mkdir -p "$work/corpus/$t" "$work/findings/$t" tests/fuzz/regressions/"$t"
   log="$work/$t.log"
   rc=0
-  "$exe" -max_total_time="$seconds" -seed="${KEYPOSE_FUZZ_SEED:-0}" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 -print_final_stats=1 \
+  "$exe" -max_total_time="$seconds" -seed="${KEYPOSE_FUZZ_SEED:-0}" -runs="${KEYPOSE_FUZZ_RUNS:--1}" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 -print_final_stats=1 \
     -artifact_prefix="$work/findings/$t/" "$work/corpus/$t" "tests/fuzz/seeds/$t" "tests/fuzz/regressions/$t" \
     >"$log" 2>&1 || rc=$?
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
