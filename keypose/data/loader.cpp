@@ -15,7 +15,7 @@ std::uint64_t seed_of(std::uint64_t seed, std::uint64_t a, std::uint64_t b) {
   return mix64(mix64(mix64(seed) ^ a) ^ b);
 }
 
-constexpr int kMaxAttempts = 64;
+constexpr std::uint64_t kMaxAttempts = 64;
 }  // namespace
 
 Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions options)
@@ -29,6 +29,8 @@ Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions opt
       }) {
   KP_REQUIRE(opt_.batch_size >= 1, "loader: batch size must be positive, got ", opt_.batch_size);
   KP_REQUIRE(opt_.reuse >= 1 && opt_.prefetch >= 1, "loader: reuse and prefetch must be positive");
+  KP_REQUIRE(opt_.shards >= 1 && opt_.shard >= 0 && opt_.shard < opt_.shards, "loader: shard ", opt_.shard, " of ",
+             opt_.shards, " does not exist");
   for (std::size_t s = 0; s < data.sequences.size(); ++s)
     for (std::size_t f = 0; f < data.sequences[s].frames.size(); ++f) index_.push_back({s, f});
   KP_REQUIRE(!index_.empty(), "loader: the dataset has no frames");
@@ -38,8 +40,9 @@ Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions opt
     window_ = index_.size();
     stride_ = index_.size();
   } else {
-    window_ = std::max<std::size_t>(fit, static_cast<std::size_t>(opt_.batch_size));
-    stride_ = std::max<std::size_t>(1, static_cast<std::size_t>(opt_.batch_size / opt_.reuse));
+    const std::size_t global = static_cast<std::size_t>(opt_.batch_size) * static_cast<std::size_t>(opt_.shards);
+    window_ = std::max(fit, global);
+    stride_ = std::max<std::size_t>(1, global / static_cast<std::size_t>(opt_.reuse));
   }
   eval_batches_ = (index_.size() + opt_.batch_size - 1) / opt_.batch_size;
   if (opt_.training) next_job_ = consumed_ = opt_.first_batch;
@@ -72,7 +75,6 @@ HostBatch Loader::build(std::uint64_t b) {
   std::uint64_t dropped = 0;
   std::vector<std::string> dropped_sources;
   if (opt_.training) {
-    std::mt19937_64 pick(seed_of(opt_.seed, 0xba7c, b));
     const std::uint64_t base = b * stride_;
     // Permutations of the epochs this window spans, computed once per batch.
     std::map<std::uint64_t, std::size_t> memo;
@@ -81,8 +83,11 @@ HostBatch Loader::build(std::uint64_t b) {
       if (it == memo.end()) it = memo.emplace(pos, frame_at(pos)).first;
       return it->second;
     };
-    for (int j = 0; j < opt_.batch_size; ++j) {
-      for (int attempt = 0;; ++attempt) {
+    for (int i = 0; i < opt_.batch_size; ++i) {
+      // Sample j of the whole batch draws from its own generator: a shard builds its samples alone.
+      const std::uint64_t j = static_cast<std::uint64_t>(opt_.shard) * opt_.batch_size + i;
+      std::mt19937_64 pick(seed_of(mix64(opt_.seed ^ 0xba7c), b, j));
+      for (std::uint64_t attempt = 0;; ++attempt) {
         KP_REQUIRE(attempt < kMaxAttempts, "loader: ", kMaxAttempts,
                    " frames in a row give no crop inside the images (edge rule); are the labels in the image?");
         const std::uint64_t pos = base + std::uniform_int_distribution<std::uint64_t>(0, window_ - 1)(pick);

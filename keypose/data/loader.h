@@ -4,8 +4,9 @@
 //
 // Training draws each sample uniformly from a window of the shuffled frame order that slides by
 // batch_size / reuse frames per batch: with a cache that holds the whole dataset the window is the
-// whole dataset; with a smaller cache each decoded frame serves about `reuse` samples. Batch b is
-// a pure function of (seed, b), whatever the thread timing. Evaluation walks every frame once,
+// whole dataset; with a smaller cache each decoded frame serves about `reuse` samples. Sample j of
+// batch b is a pure function of (seed, b, j), whatever the thread timing and however the batch is
+// split into shards. Evaluation walks every frame once,
 // cropping at the labelled centroid, and reports the frames the edge rule drops.
 #pragma once
 
@@ -33,6 +34,10 @@ struct LoaderOptions {
   std::size_t cache_bytes = std::size_t{4} << 30;
   int reuse = 8;                  // samples per decoded frame when the cache cannot hold the dataset
   std::uint64_t first_batch = 0;  // training: start at this batch (resuming at a step)
+  // Training split over `shards` processes (data-parallel): this loader builds samples
+  // [shard * batch_size, (shard + 1) * batch_size) of the batch of batch_size * shards that one
+  // loader with that batch size builds, so the shards together are exactly that batch.
+  int shard = 0, shards = 1;
 };
 
 struct LoaderStats {

@@ -2,6 +2,8 @@
 // values named. The loader builds deterministic batches on threads from the real sample.
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include "core/error.h"
 #include "keypose/data/loader.h"
 
@@ -122,6 +124,50 @@ TEST(Loader, TrainingBatchesAreDeterministicWhateverTheThreads) {
     EXPECT_EQ(x.proj_uv.size(), 4u * 5 * 2 * 2);
   }
   EXPECT_NE(runs[0][0].images, runs[0][1].images);
+}
+
+// Data-parallel training: N shards of batch b are, side by side, exactly the batch of N x b, with
+// a cache that holds the dataset and with one that does not (the sliding window).
+TEST(Loader, ShardsTogetherAreTheWholeBatch) {
+  const tod::Dataset d = tod::read_dataset({kData / "tod_sample"});
+  TrainConfig cfg;
+  const std::size_t frame_bytes = static_cast<std::size_t>(cfg.model_camera.width) * cfg.model_camera.height * 6;
+  for (const std::size_t cache : {std::size_t{1} << 30, 2 * frame_bytes}) {
+    tod::LoaderOptions o;
+    o.seed = 3;
+    o.cache_bytes = cache;
+    o.batch_size = 6;
+    tod::Loader whole(d, cfg, o);
+    o.batch_size = 2;
+    o.shards = 3;
+    std::vector<std::unique_ptr<tod::Loader>> shards;
+    for (int r = 0; r < 3; ++r) {
+      o.shard = r;
+      shards.push_back(std::make_unique<tod::Loader>(d, cfg, o));
+    }
+    for (int b = 0; b < 3; ++b) {
+      const tod::HostBatch w = *whole.next();
+      tod::HostBatch joined;
+      for (auto& s : shards) {
+        const tod::HostBatch part = *s->next();
+        ASSERT_EQ(part.size, 2);
+        joined.images.insert(joined.images.end(), part.images.begin(), part.images.end());
+        joined.uvd.insert(joined.uvd.end(), part.uvd.begin(), part.uvd.end());
+        joined.proj.insert(joined.proj.end(), part.proj.begin(), part.proj.end());
+        joined.crop_origin.insert(joined.crop_origin.end(), part.crop_origin.begin(), part.crop_origin.end());
+        joined.sources.insert(joined.sources.end(), part.sources.begin(), part.sources.end());
+      }
+      EXPECT_EQ(joined.sources, w.sources) << "batch " << b << ", cache " << cache;
+      EXPECT_EQ(joined.images, w.images) << "batch " << b << ", cache " << cache;
+      EXPECT_EQ(joined.uvd, w.uvd);
+      EXPECT_EQ(joined.proj, w.proj);
+      EXPECT_EQ(joined.crop_origin, w.crop_origin);
+    }
+  }
+  tod::LoaderOptions bad;
+  bad.shards = 2;
+  bad.shard = 2;
+  EXPECT_THROW(tod::Loader(d, cfg, bad), Error);
 }
 
 TEST(Loader, EvaluationWalksEveryFrameOnceAtTheCentroid) {
