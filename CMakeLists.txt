@@ -34,6 +34,15 @@ find_package(Vulkan REQUIRED)
 find_package(Threads REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# Data-parallel training over MPI (Open MPI from Debian: libopenmpi-dev), on when MPI is found;
+# without it `keypose train` uses one device and refuses to run as an mpirun rank.
+set(MPI_CXX_SKIP_MPICXX ON)  # the C API only, not the deprecated C++ bindings
+find_package(MPI COMPONENTS CXX QUIET)
+option(KEYPOSE_MPI "Data-parallel training over MPI (mpirun / srun)" ${MPI_CXX_FOUND})
+if(KEYPOSE_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "KEYPOSE_MPI is on but no MPI was found: apt-get install libopenmpi-dev, or -DKEYPOSE_MPI=OFF")
+endif()
+message(STATUS "KeyPose: data-parallel training over MPI: ${KEYPOSE_MPI}")
 
 add_subdirectory(core)
 add_subdirectory(shaders)

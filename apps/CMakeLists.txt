@@ -21,10 +21,18 @@ add_executable(keypose
   cmd_predict.cpp
   cmd_synth.cpp
   cmd_train.cpp
+  mpi_job_launch.cpp
   progress.cpp
   report.cpp
   run_app.cpp
 )
+# Data-parallel training under mpirun or srun (KEYPOSE_MPI, see the top CMakeLists.txt).
+if(KEYPOSE_MPI)
+  target_sources(keypose PRIVATE mpi_job.cpp)
+  target_link_libraries(keypose PRIVATE MPI::MPI_CXX)
+else()
+  target_sources(keypose PRIVATE mpi_job_none.cpp)
+endif()
 # The apps may use every module (DESIGN.md): the whole source root.
 target_include_directories(keypose PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(keypose PRIVATE keypose_engine keypose_data keypose_model keypose_synth keypose_labeling keypose_label_server CLI11::CLI11 nlohmann_json::nlohmann_json)
@@ -33,7 +41,9 @@ target_compile_definitions(keypose PRIVATE KEYPOSE_SAMPLE_DATA="${PROJECT_SOURCE
 
 # The benchmarks alone, linked --as-needed so that only the engine's and the model's libraries
 # are needed at run time (no OpenCV or codecs): the binary scripts/gpu-pack.sh carries to a GPU.
-add_executable(keypose-bench bench_main.cpp cmd_bench.cpp cmd_bench_model.cpp cmd_devices.cpp run_app.cpp)
+# Never MPI: it runs where only the Vulkan loader is carried.
+add_executable(keypose-bench bench_main.cpp cmd_bench.cpp cmd_bench_model.cpp cmd_devices.cpp mpi_job_launch.cpp
+                             mpi_job_none.cpp run_app.cpp)
 target_include_directories(keypose-bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(keypose-bench PRIVATE keypose_engine keypose_model CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_link_options(keypose-bench PRIVATE -Wl,--as-needed)

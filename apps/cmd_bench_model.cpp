@@ -1,14 +1,17 @@
 // keypose bench model: the full KeyPose network on the device: inference ms per sample (fused
 // path), training samples per second, peak device memory, a per-layer breakdown against the FMA
-// peak measured in the same run.
+// peak measured in the same run. Under mpirun, the training steps run data-parallel: each rank
+// reports its samples/s, rank 0 prints them with the total and the time of the gradient exchange.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 
 #include "apps/commands.h"
+#include "apps/mpi_job.h"
 #include "engine/ops/conv2d.h"
 #include "engine/peak.h"
 #include "keypose/model.h"
@@ -21,7 +24,7 @@ struct BenchModelOptions {
   int channels = 48, batch = 1, reps = 5;
   bool batch_given = false;
   std::string config;  // take the model (and batch) from a training config instead
-  bool train = false, integral = false, no_tune = false, json = false, profile = false;
+  bool train = false, integral = false, no_tune = false, json = false, profile = false, sync_bn = false;
 };
 
 struct StepProfileRow {
@@ -53,7 +56,12 @@ double median(std::vector<double> v) {
 }
 
 void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
-  Context ctx({g.device});
+  Job* job = o.train ? join_job() : nullptr;  // data-parallel training steps under mpirun
+  const int ranks = job ? job->size() : 1;
+  ContextOptions co;
+  co.device = g.device;
+  co.local_rank = job ? job->local_rank() : 0;
+  Context ctx(co);
   TrainConfig cfg;
   if (!o.config.empty()) {
     cfg = load_config(o.config).config;
@@ -112,21 +120,37 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
               ops::conv2d_flops({batch, t.dim(1), spec.crop_height, spec.crop_width}, t.shape()) * 1e-9;
 
   double train_sps = 0, train_peak_mib = 0, train_ms = 0, train_host_ms = 0;
+  double total_sps = 0, exchange_ms = 0, reduce_ms = 0, wait_ms = 0;  // data-parallel: all ranks; per step
+  std::int64_t gradient_floats = 0;
+  std::vector<double> rank_sps;
   std::vector<StepProfileRow> train_profile;
   if (o.train) {
     Adam adam(model.parameters(1e-5f), {0.9f, 0.999f, 1e-8f, 5.0f});
+    if (o.sync_bn && ranks > 1) model.sync_batch_norm(job);
+    std::optional<GradientAverager> averager;
+    if (ranks > 1) averager.emplace(*job, adam.params());
+    std::vector<double> exchange, reduce, wait;
     // Returns {wall ms of the whole step, ms of its submit}: the difference is host recording time.
     auto step = [&] {
       const auto t0 = std::chrono::steady_clock::now();
       Tape tape;
       Var loss = fn::sum_squares(tape, model.forward(tape, x, true).uvd);
       tape.backward(loss);
+      if (averager) {
+        averager->average();
+        exchange.push_back(averager->last_exchange_ms());
+        reduce.push_back(averager->last_reduce_ms());
+        wait.push_back(averager->last_wait_ms());
+      }
       adam.step(1e-4f);
       loss->value.download();
       const double wall = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       return std::pair{wall, ctx.stream().last_submit_ms()};
     };
     step();
+    exchange.clear();
+    reduce.clear();
+    wait.clear();
     ctx.reset_peak_memory();
     std::vector<double> st, host;
     for (int r = 0; r < std::max(2, o.reps / 2); ++r) {
@@ -138,6 +162,19 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
     train_host_ms = median(host);
     train_sps = batch / (train_ms * 1e-3);
     train_peak_mib = ctx.memory_stats().peak / 1048576.0;
+    total_sps = train_sps;
+    if (averager) {
+      gradient_floats = averager->floats();
+      exchange_ms = median(exchange);
+      reduce_ms = median(reduce);
+      wait_ms = median(wait);
+      std::vector<float> each(static_cast<std::size_t>(ranks), 0.0f);  // every rank's samples/s, gathered
+      each[static_cast<std::size_t>(job->rank())] = static_cast<float>(train_sps);
+      job->allreduce_sum(each);
+      rank_sps.assign(each.begin(), each.end());
+      total_sps = 0;
+      for (double v : rank_sps) total_sps += v;
+    }
     if (o.profile) {
       ctx.stream().set_profiling(true);
       step();
@@ -148,6 +185,7 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
 
   double gflop = 0;
   for (const auto& [l, gf] : layer_gflop) gflop += gf;
+  if (job && job->rank() != 0) return;  // rank 0 reports for all
   if (o.json) {
     nlohmann::json j{{"device", ctx.info().name},
                      {"channels", channels},
@@ -166,6 +204,16 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
       j["train_ms_per_step"] = train_ms;
       j["train_host_ms_per_step"] = train_host_ms;
       j["train_peak_mib"] = train_peak_mib;
+      if (job) {
+        j["ranks"] = ranks;
+        j["sync_bn"] = o.sync_bn;
+        j["train_samples_per_s_per_rank"] = rank_sps;
+        j["train_samples_per_s_total"] = total_sps;
+        j["gradient_floats"] = gradient_floats;
+        j["exchange_ms_per_step"] = exchange_ms;
+        j["reduce_ms_per_step"] = reduce_ms;
+        j["wait_ms_per_step"] = wait_ms;
+      }
       for (const auto& r : train_profile)
         j["train_profile"].push_back({{"family", r.family}, {"dispatches", r.dispatches}, {"ms", r.ms}});
     }
@@ -184,6 +232,15 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   if (o.train)
     std::printf("training: %.1f samples/s (%.1f ms per step of %d), peak memory %.0f MiB\n", train_sps, train_ms, batch,
                 train_peak_mib);
+  if (job) {
+    std::printf("data-parallel: %d ranks%s, samples/s per rank:", ranks, o.sync_bn ? " (batch norm synchronized)" : "");
+    for (double v : rank_sps) std::printf(" %.1f", v);
+    std::printf("; total %.1f\n", total_sps);
+    std::printf(
+        "gradient exchange per step (%lld floats): %.2f ms: waiting for the slowest rank %.2f ms, MPI_Allreduce %.2f "
+        "ms, the rest transfers\n",
+        static_cast<long long>(gradient_floats), exchange_ms, wait_ms, reduce_ms);
+  }
   std::printf("\n%-22s %10s %8s %10s %8s\n", "layer (profiled run)", "ms", "GFLOP", "GFLOP/s", "% peak");
   for (const auto& l : order) {
     const double gf = layer_gflop.count(l) ? layer_gflop[l] : 0;
@@ -222,6 +279,7 @@ void add_bench_model_command(CLI::App& bench, const GlobalOptions& global) {
                   "Take the model and batch from a training config (e.g. configs/small_cpu.yaml)")
       ->check(CLI::ExistingFile);
   cmd->add_flag("--profile", o->profile, "With --train: device time of one training step per op family");
+  cmd->add_flag("--sync-bn", o->sync_bn, "With --train under mpirun: synchronized batch norm");
   cmd->add_flag("--json", o->json, "Print JSON");
   cmd->callback([o, &global, cmd] {
     o->batch_given = cmd->count("--batch") > 0;

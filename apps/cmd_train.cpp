@@ -6,6 +6,7 @@
 
 #include "apps/commands.h"
 #include "apps/learning_curve.h"
+#include "apps/mpi_job.h"
 #include "apps/progress.h"
 #include "apps/report.h"
 #include "keypose/data/split.h"
@@ -38,8 +39,9 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     std::string config;
     std::vector<std::string> data, val;
     std::string out, split;
-    bool resume = false, quiet = false, json = false, no_tune = false;
-    std::int64_t steps = -1, val_every = 0;
+    bool resume = false, quiet = false, json = false, no_tune = false, sync_bn = false;
+    std::int64_t steps = -1, val_every = 0, log_every = 50;
+    int batch = 0;
     std::uint64_t seed = 1;
     int threads = 0, val_crops = 0;
   };
@@ -62,6 +64,16 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
                   "Validate on N jittered crops (dither, rotation) instead of one centroid crop per frame: for "
                   "validation data of a few frames")
       ->check(CLI::Range(0, 1000000));
+  cmd->add_option("--batch", o->batch,
+                  "Batch size (default: the config's); under mpirun, per rank: the ranks train on batches of "
+                  "ranks x batch")
+      ->check(CLI::Range(1, 1 << 20));
+  cmd->add_flag("--sync-bn", o->sync_bn,
+                "Under mpirun: batch norm statistics over the whole batch of all ranks (N ranks at batch b then "
+                "compute what one process computes at N x b; a host round trip per batch norm); default: each "
+                "rank's own");
+  cmd->add_option("--log-every", o->log_every, "Steps between lines of train_log.jsonl")
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{100000000}));
   cmd->add_option("--seed", o->seed, "Seed of the initial weights and of every batch");
   cmd->add_option("--threads", o->threads, "Data loader threads (default: one per core)");
   cmd->add_flag("--no-tune", o->no_tune,
@@ -70,9 +82,17 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_flag("--json", o->json, "Print the final result as JSON");
   cmd->callback([o, &global] {
     KP_REQUIRE(!o->data.empty() || !o->split.empty(), "train: give the training data with --data or --split");
-    const LoadedConfig cfg = load_config(o->config);
-    for (const auto& w : cfg.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
-    Context ctx({global.device});
+    Job* job = join_job();  // null unless started by mpirun or srun
+    const bool lead = !job || job->rank() == 0;
+    const bool quiet = o->quiet || !lead;  // rank 0 reports for all
+    LoadedConfig cfg = load_config(o->config);
+    if (lead)
+      for (const auto& w : cfg.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+    if (o->batch > 0) cfg.config.batch_size = o->batch;
+    ContextOptions co;
+    co.device = global.device;
+    co.local_rank = job ? job->local_rank() : 0;
+    Context ctx(co);
     TrainOptions t;
     t.data.assign(o->data.begin(), o->data.end());
     t.val.assign(o->val.begin(), o->val.end());
@@ -90,15 +110,26 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     t.seed = o->seed;
     t.threads = o->threads;
     t.tune = !o->no_tune;
+    t.log_every = o->log_every;
+    t.group = job;
+    t.sync_bn = o->sync_bn;
     if (o->val_crops > 0) t.val_crops = {true, o->val_crops, o->seed + 7919};
-    Progress progress("train", o->quiet);
-    if (!o->quiet) std::fprintf(stderr, "device: %s\n", ctx.info().name.c_str());
+    Progress progress("train", quiet);
+    if (!quiet)
+      std::fprintf(stderr, "device: %s%s\n", ctx.info().name.c_str(),
+                   job ? detail::concat(" (rank 0; ", job->size(), " ranks of batch ", cfg.config.batch_size,
+                                        o->sync_bn ? ", batch norm synchronized)" : ")")
+                             .c_str()
+                       : "");
+    if (o->sync_bn && (!job || job->size() == 1))
+      progress.note("--sync-bn: one process, nothing to synchronize (it takes effect under mpirun)");
     TrainCallbacks cb;
     cb.message = [&](const std::string& s) { progress.note(s); };
     cb.step = [&](const TrainProgress& p) {
       char d[200];
-      std::snprintf(d, sizeof d, "loss %.4f (kp %.4f proj %.4f prob %.3f) lr %.2g, %.0f samples/s", p.loss, p.kp,
-                    p.proj, p.prob, p.lr, p.samples_per_s);
+      std::snprintf(d, sizeof d, "loss %.4f (kp %.4f proj %.4f prob %.3f) lr %.2g, %.0f samples/s%s", p.loss, p.kp,
+                    p.proj, p.prob, p.lr, p.samples_per_s,
+                    job ? detail::concat(", exchange ", static_cast<int>(p.exchange_ms + 0.5), " ms").c_str() : "");
       progress.update(p.step, p.total, d, p.eta_s);
     };
     cb.validation = [&](std::int64_t step, const EvalReport& r) {
@@ -113,6 +144,10 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     stop_on_signals();
     t.stop = &stop_requested;
     const TrainResult res = train(ctx, cfg.config, t, cb);
+    if (!lead) {  // rank 0 reports; the others end alike
+      if (res.interrupted) throw CLI::RuntimeError(130);
+      return;
+    }
     if (res.interrupted) {
       progress.finish(detail::concat("stopped at step ", res.steps));
       plot_learning_curve(fs::path(o->out) / "train_log.jsonl", fs::path(o->out) / "learning_curve.png");

@@ -3,6 +3,7 @@
 # CPU references).
 add_library(keypose_engine STATIC
   autograd.cpp
+  collective.cpp
   context.cpp
   device_info.cpp
   functional.cpp

@@ -66,7 +66,7 @@ Context::Context(const ContextOptions& options) {
     auto pds = physical_devices(instance_);
     std::vector<DeviceInfo> infos;
     for (std::uint32_t i = 0; i < pds.size(); ++i) infos.push_back(describe_device(pds[i], i));
-    info_ = choose_device(infos, options.device);
+    info_ = choose_device(infos, options.device, options.local_rank);
     if (options.without_int64) info_.int64 = false;
     physical_ = pds[info_.index];
 

@@ -33,6 +33,9 @@ struct ContextOptions {
   // Leave shaderInt64 off where the device has it: the engine then runs its 32-bit kernels, as on
   // a device without 64-bit integers (for testing those kernels on any device).
   bool without_int64 = false;
+  // This process's rank among the data-parallel ranks on this machine: without `device` and
+  // $KEYPOSE_DEVICE, picks its GPU round robin (see choose_device).
+  int local_rank = 0;
 };
 
 class Context {

@@ -171,7 +171,8 @@ std::vector<DeviceInfo> list_devices() {
   return out;
 }
 
-const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const std::string& selector_arg) {
+const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const std::string& selector_arg,
+                                int local_rank) {
   std::string selector = selector_arg;
   std::string source = "--device";
   if (selector.empty()) {
@@ -205,8 +206,10 @@ const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const st
                "', which this engine cannot use: ", match->unsupported_reason);
     return *match;
   }
+  std::vector<const DeviceInfo*> gpus;
   for (auto& d : devices)
-    if (d.supported && d.discrete) return d;
+    if (d.supported && d.discrete) gpus.push_back(&d);
+  if (!gpus.empty()) return *gpus[static_cast<std::size_t>(std::max(0, local_rank)) % gpus.size()];
   for (auto& d : devices)
     if (d.supported) return d;
   throw Error(detail::concat("no usable Vulkan device among:", seen()));

@@ -42,6 +42,9 @@ std::vector<DeviceInfo> list_devices();
 // The device the engine picks: `selector` (an index or a case-insensitive name substring) if not
 // empty, else $KEYPOSE_DEVICE if set, else the first supported discrete GPU, else the first
 // supported device. Throws kp::Error naming the selector and the devices seen when none matches.
-const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const std::string& selector);
+// local_rank (one of several processes on this machine, data-parallel): the default is the
+// local_rank-th supported discrete GPU, round robin; without one, all share the first device.
+const DeviceInfo& choose_device(const std::vector<DeviceInfo>& devices, const std::string& selector,
+                                int local_rank = 0);
 
 }  // namespace kp

@@ -47,8 +47,13 @@ Var conv2d(Tape& tape, const Var& x, const Var& w, const Var& bias, int dilation
 }
 
 ops::BatchNormArgs batch_norm_args(const Var& gamma, const Var& beta, const BatchNormState& state) {
-  return {
-      gamma ? gamma->value : Tensor(), beta->value, state.running_mean, state.running_var, state.momentum, state.eps};
+  return {gamma ? gamma->value : Tensor(),
+          beta->value,
+          state.running_mean,
+          state.running_var,
+          state.momentum,
+          state.eps,
+          state.sync};
 }
 
 Var batch_norm(Tape& tape, const Var& x, const Var& gamma, const Var& beta, BatchNormState& state, bool training) {

@@ -17,6 +17,7 @@ struct BatchNormState {
   Tensor running_mean, running_var;  // [C], updated in training mode
   float momentum = 0.999f;
   float eps = 1e-8f;
+  Collective* sync = nullptr;  // synchronized over these ranks (ops::BatchNormArgs::sync)
 };
 // The op-level arguments of a batch norm with these parameters (gamma may be null).
 ops::BatchNormArgs batch_norm_args(const Var& gamma, const Var& beta, const BatchNormState& state);

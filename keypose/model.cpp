@@ -147,6 +147,12 @@ void KeyPoseModel::init_output_bias(const std::vector<float>& mean) {
   }
 }
 
+void KeyPoseModel::sync_batch_norm(Collective* group) {
+  for (auto* layers : {&trunk_, &head_})
+    for (auto& l : *layers)
+      if (l.bn) l.bn->state.sync = group;
+}
+
 std::vector<Parameter> KeyPoseModel::parameters(float decay) const {
   std::vector<Parameter> p;
   for (const auto* group : {&trunk_, &head_})

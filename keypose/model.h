@@ -64,6 +64,9 @@ class KeyPoseModel {
   // Sets what the head has a bias for: all of u, v, d (regression), the disparity maps
   // (integral), u and v (late-fusion regression).
   void init_output_bias(const std::vector<float>& mean_uvd);
+  // Training batch norms take their statistics over all ranks of `group` (null: this rank's
+  // batch alone); see ops::BatchNormArgs::sync.
+  void sync_batch_norm(Collective* group);
   // Trainable tensors; conv kernels get `kernel_decay` (loss += decay * sum w^2).
   std::vector<Parameter> parameters(float kernel_decay) const;
   // Every tensor of the model by name, running statistics included (what a checkpoint stores).

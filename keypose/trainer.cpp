@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <optional>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -86,10 +87,13 @@ void log_line(const fs::path& out, const nlohmann::json& j) {
 TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o, const TrainCallbacks& cb) {
   KP_REQUIRE(!o.data.empty(), "train: no training data given");
   KP_REQUIRE(!o.out.empty(), "train: no output folder given");
+  const int ranks = o.group ? o.group->size() : 1;
+  const bool lead = !o.group || o.group->rank() == 0;  // the rank that writes and reports
   auto say = [&](const std::string& s) {
-    if (cb.message) cb.message(s);
+    if (cb.message && lead) cb.message(s);
   };
-  const FolderLock lock(o.out, "keypose train");
+  std::optional<FolderLock> lock;
+  if (lead) lock.emplace(o.out, "keypose train");
   TrainConfig config = given;
   std::int64_t start = 0;
   std::optional<Checkpoint> resumed;
@@ -116,7 +120,7 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   }
 
   const ModelSpec spec = model_spec(config, num_kp);
-  KeyPoseModel model(ctx, spec, o.seed);
+  KeyPoseModel model(ctx, spec, o.seed);  // the same seed on every rank: the same weights
   Adam adam(model.parameters(kernel_decay(config)), {0.9f, 0.999f, 1e-8f, 5.0f});
   if (resumed) {
     KP_REQUIRE(resumed->spec.num_kp == num_kp, "train --resume: the checkpoint has ", resumed->spec.num_kp,
@@ -142,7 +146,13 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   lo.seed = o.seed;
   lo.threads = o.threads;
   lo.first_batch = static_cast<std::uint64_t>(start);
+  lo.shards = ranks;
+  lo.shard = o.group ? o.group->rank() : 0;
   tod::Loader loader(data, config, lo);
+  std::optional<GradientAverager> averager;
+  if (ranks > 1) averager.emplace(*o.group, adam.params());
+  // Only now: the memory measurement and the tuning above run alone on each rank.
+  if (o.sync_bn && ranks > 1) model.sync_batch_norm(o.group);
 
   const std::int64_t val_every = o.val_every > 0 ? o.val_every : std::max<std::int64_t>(1, total / 10);
   const std::int64_t ckpt_every = o.checkpoint_every > 0 ? o.checkpoint_every : val_every;
@@ -155,23 +165,23 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   double rate = 0;
   std::int64_t last_saved = resumed ? start : -1;  // the last checkpoint written, for a divergence message
   auto save = [&](std::int64_t step) {
-    save_checkpoint(o.out, model, &adam, {step, config, spec});
+    if (lead) save_checkpoint(o.out, model, &adam, {step, config, spec});
     last_saved = step;
   };
   if (const auto best = o.resume ? read_best(o.out) : std::nullopt)
     std::tie(result.best_step, result.best_mae_mm) = *best;
-  if (!o.resume) {  // a fresh run's log and best checkpoint are its own, not an earlier run's
+  if (lead && !o.resume) {  // a fresh run's log and best checkpoint are its own, not an earlier run's
     fs::remove_all(o.out / "best");
     fs::remove(o.out / "train_log.jsonl");
-  } else {
+  } else if (lead) {
     trim_log(o.out, start);
   }
-  if (val && !resumed) {
+  if (val && !resumed && lead) {
     const EvalReport base = evaluate_mean_baseline(data, *val, config, num_kp, o.val_crops);
     log_line(o.out, {{"step", 0}, {"baseline", report_json(base)}});
   }
   auto validate = [&](std::int64_t step) {
-    if (!val) return;
+    if (!val || !lead) return;
     EvalReport r = evaluate(ctx, model, *val, config, config.batch_size, {}, o.val_crops);
     log_line(o.out, {{"step", step}, {"validation", report_json(r)}});
     if (cb.validation) cb.validation(step, r);
@@ -197,6 +207,13 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
       std::vector<double> sum;
       std::size_t count = 0;
       accumulate_targets(batch, spec.crop_width, spec.crop_height, sum, count);
+      if (o.group && ranks > 1) {  // the mean over the whole batch of all ranks
+        std::vector<float> all(sum.begin(), sum.end());
+        all.push_back(static_cast<float>(count));
+        o.group->allreduce_sum(all);
+        for (std::size_t i = 0; i < sum.size(); ++i) sum[i] = all[i];
+        count = static_cast<std::size_t>(all.back());
+      }
       std::vector<float> mean;
       for (double v : sum) mean.push_back(static_cast<float>(v / static_cast<double>(count)));
       model.init_output_bias(mean);
@@ -207,25 +224,34 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     const auto out = model.forward(tape, make_var(t.images), true);
     const Loss loss = keypose_loss(tape, out, targets, loss_weights(config.model, step));
     tape.backward(loss.total);
+    if (averager) averager->average();  // a second submit: the ranks exchange gradients
     const double lr = learning_rate_at(config, step);
     adam.step(static_cast<float>(lr));
-    const float value = loss.total->value.download()[0];  // the step's one submit
+    // The step's (last) submit; with ranks, the means over all of them, and whether any stops.
+    std::vector<float> losses{loss.total->value.download()[0], static_cast<float>(mean(loss.kp->value.download())),
+                              static_cast<float>(mean(loss.proj->value.download())),
+                              loss.prob ? static_cast<float>(mean(loss.prob->value.download())) : 0.0f,
+                              o.stop && o.stop->load() ? 1.0f : 0.0f};
+    if (o.group && ranks > 1) {
+      o.group->allreduce_sum(losses);
+      for (std::size_t i = 0; i < 4; ++i) losses[i] /= static_cast<float>(ranks);
+    }
+    const float value = losses[0];
     if (!std::isfinite(value))
-      throw Error(detail::concat(
-          "training diverged at step ", step + 1, ": the loss is ", value, " (keypoints ",
-          mean(loss.kp->value.download()), ", projection ", mean(loss.proj->value.download()), ", locality ",
-          loss.prob ? mean(loss.prob->value.download()) : 0.0, "; learning rate ", lr, "). ",
-          last_saved >= 0 ? detail::concat("The last checkpoint written is step ", last_saved, " in ", o.out.string(),
-                                           " (--resume continues from it)")
-                          : std::string("No checkpoint was written yet"),
-          "; lower the learning rate or check the data"));
+      throw Error(
+          detail::concat("training diverged at step ", step + 1, ": the loss is ", value, " (keypoints ", losses[1],
+                         ", projection ", losses[2], ", locality ", losses[3], "; learning rate ", lr, "). ",
+                         last_saved >= 0 ? detail::concat("The last checkpoint written is step ", last_saved, " in ",
+                                                          o.out.string(), " (--resume continues from it)")
+                                         : std::string("No checkpoint was written yet"),
+                         "; lower the learning rate or check the data"));
     result.final_loss = value;
     result.steps = step + 1;
 
     const double now = std::chrono::duration<double>(clock::now() - t0).count();
     ++window_steps;
     if (now - window_start_s >= 2.0 || step + 1 == total || window_steps == 1) {
-      rate = window_steps * config.batch_size / std::max(1e-9, now - window_start_s);
+      rate = window_steps * config.batch_size * ranks / std::max(1e-9, now - window_start_s);
       window_start_s = now;
       window_steps = 0;
     }
@@ -233,14 +259,15 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     p.step = step + 1;
     p.total = total;
     p.loss = value;
-    p.kp = mean(loss.kp->value.download());
-    p.proj = mean(loss.proj->value.download());
-    p.prob = loss.prob ? mean(loss.prob->value.download()) : 0.0;
+    p.kp = losses[1];
+    p.proj = losses[2];
+    p.prob = losses[3];
     p.lr = lr;
     p.samples_per_s = rate;
-    p.eta_s = rate > 0 ? static_cast<double>((total - step - 1) * config.batch_size) / rate : 0;
-    if (cb.step) cb.step(p);
-    if ((step + 1) % 50 == 0 || step + 1 == total)
+    p.eta_s = rate > 0 ? static_cast<double>((total - step - 1) * config.batch_size * ranks) / rate : 0;
+    p.exchange_ms = averager ? averager->last_exchange_ms() : 0;
+    if (cb.step && lead) cb.step(p);
+    if (lead && ((step + 1) % std::max<std::int64_t>(1, o.log_every) == 0 || step + 1 == total))
       log_line(o.out, {{"step", p.step},
                        {"loss", p.loss},
                        {"kp", p.kp},
@@ -249,7 +276,7 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
                        {"lr", lr},
                        {"samples_per_s", rate}});
     const bool last = step + 1 == total;
-    const bool stopping = !last && o.stop && o.stop->load();
+    const bool stopping = !last && losses[4] > 0;  // every rank decides alike
     if ((step + 1) % val_every == 0 || last) validate(step + 1);
     if ((step + 1) % ckpt_every == 0 || last || stopping) save(step + 1);
     if (stopping) {

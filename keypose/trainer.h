@@ -4,6 +4,8 @@
 // ramps, loss_reg (weight decay = loss_reg * 1e-3 on conv kernels: 1e-5 for the reference's
 // 0.01). Adam: beta 0.9 / 0.999, epsilon 1e-8, each gradient tensor clipped to norm 5.
 // A batch depends only on (seed, step), so a resumed run continues exactly as an unbroken one.
+// Under mpirun (TrainOptions::group) the ranks train data-parallel: one batch split among them,
+// gradients averaged before each Adam step (engine/collective.h).
 // With validation data the run also keeps the checkpoint of the best validation MAE in
 // <out>/best/ (best.json says which step), and logs the predict-the-mean baseline on the
 // validation data once, so the learning curve can show the line a model must get under.
@@ -15,6 +17,7 @@
 #include <functional>
 #include <optional>
 
+#include "engine/collective.h"
 #include "keypose/evaluate.h"
 #include "keypose/model.h"
 
@@ -37,12 +40,23 @@ struct TrainOptions {
   // When it becomes true (a signal handler's flag): the running step finishes, its checkpoint is
   // written, and train returns with `interrupted` set. --resume continues from it exactly.
   const std::atomic<bool>* stop = nullptr;
+  std::int64_t log_every = 50;  // steps between lines of train_log.jsonl (and the last step)
+  // Data-parallel training (keypose train under mpirun): this process is one rank of `group`.
+  // Each rank trains on its shard of every batch (the config's batch_size per rank: the ranks
+  // together train on batches of size x batch_size, the samples one process would draw at that
+  // batch size), the gradients are averaged over the ranks before every Adam step, and rank 0
+  // alone validates and writes the checkpoints, the log and the callbacks. With sync_bn the batch
+  // norms use the statistics of the whole batch; without, each rank's own (rank 0's running
+  // statistics are the ones saved).
+  Collective* group = nullptr;
+  bool sync_bn = false;
 };
 
 struct TrainProgress {
   std::int64_t step = 0, total = 0;  // step just done (1-based count) of total
   double loss = 0, kp = 0, proj = 0, prob = 0, lr = 0;
-  double samples_per_s = 0, eta_s = 0;
+  double samples_per_s = 0, eta_s = 0;  // all ranks together
+  double exchange_ms = 0;               // data-parallel: this step's gradient exchange
 };
 
 struct TrainCallbacks {

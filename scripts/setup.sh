@@ -17,6 +17,8 @@ PACKAGES=(
   libcpp-httplib-dev
   # The labeling page's browser tests: headless Chromium driven through WebDriver.
   chromium chromium-driver python3-selenium fonts-liberation
+  # Data-parallel training (keypose train under mpirun) and its test.
+  libopenmpi-dev openmpi-bin
 )
 MODE="${1:-}"
 # The checked build's compiler and its sanitizer and libFuzzer runtimes.

@@ -44,6 +44,12 @@ add_test(NAME cli.bench_without_vulkan_driver
 add_test(NAME cli.unknown_device
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;--device;no-such-gpu;devices" "-DENV=KEYPOSE_X=1"
                  "-DEXPECT=no-such-gpu matches no Vulkan device" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+# keypose-bench never has MPI: started as an mpirun rank (the variable mpirun sets), it says so
+# instead of training alone.
+add_test(NAME cli.bench_rank_without_mpi
+         COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose-bench>;bench;model;--train;--channels;4;--reps;1"
+                 "-DENV=OMPI_COMM_WORLD_SIZE=2" "-DEXPECT=started by mpirun or srun.*no MPI support.*libopenmpi-dev"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
 kp_cli_test(cli.data_inspect data inspect ${PROJECT_SOURCE_DIR}/tests/data/tod_sample --json
          --show ${CMAKE_CURRENT_BINARY_DIR}/inspect.png)
 set_tests_properties(cli.data_inspect PROPERTIES PASS_REGULAR_EXPRESSION "\"frame_count\": 3")
@@ -76,6 +82,14 @@ add_test(NAME cli.train_killed
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_kill.sh $<TARGET_FILE:keypose>
                  ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${KP_SAMPLE} ${CMAKE_CURRENT_BINARY_DIR}/killed)
 set_tests_properties(cli.train_killed PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "equal the unbroken run's")
+# Data-parallel training under mpirun (issue 18): two ranks on the device, against one process.
+if(KEYPOSE_MPI)
+  add_test(NAME cli.train_mpi
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_mpi.sh $<TARGET_FILE:keypose> ${MPIEXEC_EXECUTABLE}
+                   ${PROJECT_SOURCE_DIR}/configs/small_cpu.yaml ${KP_SAMPLE} ${CMAKE_CURRENT_BINARY_DIR}/mpi)
+  set_tests_properties(cli.train_mpi PROPERTIES TIMEOUT 400 LABELS mpi
+                       PASS_REGULAR_EXPRESSION "--sync-bn equals 1 process at batch 8")
+endif()
 kp_cli_test(cli.model_table model --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml)
 set_tests_properties(cli.model_table PROPERTIES PASS_REGULAR_EXPRESSION "trainable, [0-9]+ non-trainable")
 kp_cli_test(cli.eval eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --json ${CMAKE_CURRENT_BINARY_DIR}/eval.json
@@ -235,10 +249,11 @@ add_test(NAME structure.arrows COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-arrow
 add_test(NAME structure.format COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check ${PROJECT_SOURCE_DIR})
 
 # The checked build's CI subset (scripts/test.sh --sanitize -L sanitize): every test of this
-# folder but the full demo, with the readers', synth's and labeling's suites (labelled there).
+# folder but the full demo and keypose-bench's (the subset builds the keypose tool, not
+# keypose-bench), with the readers', synth's and labeling's suites (labelled there).
 get_property(kp_cli_tests DIRECTORY PROPERTY TESTS)
 foreach(t ${kp_cli_tests})
-  if(NOT t STREQUAL "demo.beats_the_baseline")
+  if(NOT t STREQUAL "demo.beats_the_baseline" AND NOT t STREQUAL "cli.bench_rank_without_mpi")
     set_property(TEST ${t} APPEND PROPERTY LABELS sanitize)
   endif()
 endforeach()

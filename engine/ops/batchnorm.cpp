@@ -1,5 +1,6 @@
 #include "engine/ops/batchnorm.h"
 
+#include "engine/collective.h"
 #include "engine/ops/reduce.h"
 
 namespace kp::ops {
@@ -143,22 +144,12 @@ void check_slope(const char* op, std::optional<float> slope) {
 
 // One elementwise pass of shaders/batchnorm.glsl over the planes of `in` into out.
 void plane_pass(NormMode mode, const Tensor& in, const Tensor& dy, const BatchNormArgs& a, const BatchNormSaved& s,
-                const Tensor& sums, const Out& out, std::optional<float> slope, const char* op) {
+                const Tensor& sums, const Out& out, std::optional<float> slope, const char* op, float count = 0) {
   Context& ctx = in.ctx();
   const std::int64_t n = in.dim(0), c = in.dim(1), hw = in.dim(2) * in.dim(3);
-  NormPush p{addr(in),
-             addr(dy),
-             addr(out.t),
-             addr(s.mean),
-             addr(s.invstd),
-             addr(a.gamma),
-             addr(a.beta),
-             addr(sums),
-             u32(op, n * c),
-             u32(op, hw),
-             u32(op, c),
-             static_cast<float>(n * hw),
-             slope.value_or(1.0f)};
+  if (count == 0) count = static_cast<float>(n * hw);
+  NormPush p{addr(in),   addr(dy),       addr(out.t), addr(s.mean), addr(s.invstd), addr(a.gamma),       addr(a.beta),
+             addr(sums), u32(op, n * c), u32(op, hw), u32(op, c),   count,          slope.value_or(1.0f)};
   Accesses acc;
   acc.read(in).read(dy).read(s.mean).read(s.invstd).read(a.gamma).read(a.beta).read(sums).write(out.t);
   if (out.accumulate) acc.read(out.t);
@@ -175,6 +166,15 @@ void elementwise(NormMode mode, const Tensor& in, const BatchNormArgs& a, const 
   plane_pass(mode, in, Tensor(), a, s, Tensor(), {out}, slope, op);
 }
 
+// Synchronized batch norm: the per-channel sums and the element count summed over the ranks (a
+// host round trip); returns the count of the whole batch. Without a group, the local count.
+float synced(const BatchNormArgs& a, const Tensor& sums, float count) {
+  if (!a.sync || a.sync->size() == 1) return count;
+  float c[1] = {count};
+  allreduce_sum(*a.sync, sums, c);
+  return c[0];
+}
+
 void normalize(const Tensor& x, const BatchNormArgs& a, const BatchNormSaved& s, const Tensor& y,
                std::optional<float> slope = std::nullopt) {
   elementwise(kNormalize, x, a, s, y, slope, "batch_norm");
@@ -188,15 +188,17 @@ BatchNormSaved batch_norm_train(const Tensor& x, const BatchNormArgs& a, const T
   check_slope("batch_norm_train", slope);
   Context& ctx = x.ctx();
   const std::int64_t c = x.dim(1);
-  const float count = static_cast<float>(x.dim(0) * x.dim(2) * x.dim(3));
-  KP_REQUIRE(count > 0, "batch_norm_train: x of shape ", x.shape().str(), " has no elements per channel");
+  const float local = static_cast<float>(x.dim(0) * x.dim(2) * x.dim(3));
+  KP_REQUIRE(local > 0, "batch_norm_train: x of shape ", x.shape().str(), " has no elements per channel");
   BatchNormSaved s{Tensor::empty(ctx, {c}), Tensor::empty(ctx, {c})};
   // Two passes (mean, then squared deviations): stable where E[x^2] - E[x]^2 is not.
   Tensor sums = Tensor::empty(ctx, {c});
   channel_sums(kSumX, x, {}, a, s, 1.0f, sums, "batch_norm_train");
+  const float count = synced(a, sums, local);
   stats(ctx, kMean, sums, s, a, count, false, {}, {});
   Tensor sq = Tensor::empty(ctx, {c});
   channel_sums(kSumSquares, x, {}, a, s, 1.0f, sq, "batch_norm_train");
+  synced(a, sq, local);
   stats(ctx, kFinalize, sq, s, a, count, update_running, {}, {});
   normalize(x, a, s, y, slope);
   return s;
@@ -258,9 +260,14 @@ void backward(const char* op, const Tensor& in, const Tensor& dy, const BatchNor
       KP_REQUIRE(a.gamma.defined(), op, ": dgamma asked for a batch norm without gamma");
     }
     require_shape(op, "dbeta", dbeta.t, {c});
+    // From this rank's sums: the ranks' parameter gradients are averaged later, like the others.
     stats(ctx, kGrads, sums, s, a, 1.0f, false, dgamma, dbeta);
   }
-  if (dx.t.defined()) plane_pass(training ? kBackwardBatch : kBackwardRunning, in, dy, a, s, sums, dx, slope, op);
+  if (dx.t.defined()) {
+    // Through the statistics of the whole batch: dx needs the sums over all ranks.
+    const float count = training ? synced(a, sums, static_cast<float>(in.dim(0) * in.dim(2) * in.dim(3))) : 0.0f;
+    plane_pass(training ? kBackwardBatch : kBackwardRunning, in, dy, a, s, sums, dx, slope, op, count);
+  }
 }
 
 }  // namespace

@@ -8,6 +8,10 @@
 
 #include "engine/ops/launch.h"
 
+namespace kp {
+class Collective;
+}
+
 namespace kp::ops {
 
 struct BatchNormSaved {
@@ -21,6 +25,10 @@ struct BatchNormArgs {
   Tensor running_mean, running_var;  // [C]
   float momentum = 0.999f;
   float eps = 1e-8f;
+  // Synchronized batch norm (data-parallel training): training statistics over the batches of all
+  // ranks of the group, so N ranks at batch b compute what one process computes at N x b. Each
+  // use is a host round trip (forward twice, backward once per layer). Null: this rank's batch.
+  Collective* sync = nullptr;
 };
 
 // Training forward; updates the running statistics when update_running. With leaky_slope, y is

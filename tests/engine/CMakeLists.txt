@@ -3,6 +3,7 @@ add_executable(engine_tests
   shader_log.cpp
   autograd_test.cpp
   batchnorm_test.cpp
+  collective_test.cpp
   conv2d_test.cpp
   errors_test.cpp
   geometry_ops_test.cpp
