@@ -58,10 +58,7 @@ double median(std::vector<double> v) {
 void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   Job* job = o.train ? join_job() : nullptr;  // data-parallel training steps under mpirun
   const int ranks = job ? job->size() : 1;
-  ContextOptions co;
-  co.device = g.device;
-  co.local_rank = job ? job->local_rank() : 0;
-  Context ctx(co);
+  Context ctx(rank_context_options(g.device, job));
   TrainConfig cfg;
   if (!o.config.empty()) {
     cfg = load_config(o.config).config;

@@ -89,10 +89,7 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     if (lead)
       for (const auto& w : cfg.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
     if (o->batch > 0) cfg.config.batch_size = o->batch;
-    ContextOptions co;
-    co.device = global.device;
-    co.local_rank = job ? job->local_rank() : 0;
-    Context ctx(co);
+    Context ctx(rank_context_options(global.device, job));
     TrainOptions t;
     t.data.assign(o->data.begin(), o->data.end());
     t.val.assign(o->val.begin(), o->val.end());

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "engine/collective.h"
+#include "engine/context.h"
 
 namespace kp::app {
 
@@ -18,6 +19,8 @@ class Job : public Collective {
 // True when the environment says a launcher started this process as one rank of several
 // (Open MPI's mpirun, PMIx or PMI as srun sets them).
 bool launched_as_rank();
+// The context options of a rank: `device` (--device) if given, else its GPU by local rank.
+ContextOptions rank_context_options(const std::string& device, const Job* job);
 // Joins the job once (MPI_Init) and returns it; null when not launched as a rank. Throws
 // kp::Error in a build without MPI when launched as one.
 Job* join_job();

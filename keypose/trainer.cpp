@@ -207,7 +207,7 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
       std::vector<double> sum;
       std::size_t count = 0;
       accumulate_targets(batch, spec.crop_width, spec.crop_height, sum, count);
-      if (o.group && ranks > 1) {  // the mean over the whole batch of all ranks
+      if (ranks > 1) {  // the mean over the whole batch of all ranks
         std::vector<float> all(sum.begin(), sum.end());
         all.push_back(static_cast<float>(count));
         o.group->allreduce_sum(all);
@@ -232,7 +232,7 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
                               static_cast<float>(mean(loss.proj->value.download())),
                               loss.prob ? static_cast<float>(mean(loss.prob->value.download())) : 0.0f,
                               o.stop && o.stop->load() ? 1.0f : 0.0f};
-    if (o.group && ranks > 1) {
+    if (ranks > 1) {
       o.group->allreduce_sum(losses);
       for (std::size_t i = 0; i < 4; ++i) losses[i] /= static_cast<float>(ranks);
     }
