@@ -227,14 +227,13 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     if (averager) averager->average();  // a second submit: the ranks exchange gradients
     const double lr = learning_rate_at(config, step);
     adam.step(static_cast<float>(lr));
-    // The step's (last) submit; with ranks, the means over all of them, and whether any stops.
+    // The step's (last) submit; with ranks, the means over all of them.
     std::vector<float> losses{loss.total->value.download()[0], static_cast<float>(mean(loss.kp->value.download())),
                               static_cast<float>(mean(loss.proj->value.download())),
-                              loss.prob ? static_cast<float>(mean(loss.prob->value.download())) : 0.0f,
-                              o.stop && o.stop->load() ? 1.0f : 0.0f};
+                              loss.prob ? static_cast<float>(mean(loss.prob->value.download())) : 0.0f};
     if (ranks > 1) {
       o.group->allreduce_sum(losses);
-      for (std::size_t i = 0; i < 4; ++i) losses[i] /= static_cast<float>(ranks);
+      for (float& v : losses) v /= static_cast<float>(ranks);
     }
     const float value = losses[0];
     if (!std::isfinite(value))
@@ -276,7 +275,12 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
                        {"lr", lr},
                        {"samples_per_s", rate}});
     const bool last = step + 1 == total;
-    const bool stopping = !last && losses[4] > 0;  // every rank decides alike
+    bool stopping = !last && o.stop && o.stop->load();
+    if (ranks > 1) {  // any rank's request stops all at this step
+      float vote[1] = {stopping ? 1.0f : 0.0f};
+      o.group->allreduce_sum(vote);
+      stopping = vote[0] > 0;
+    }
     if ((step + 1) % val_every == 0 || last) validate(step + 1);
     if ((step + 1) % ckpt_every == 0 || last || stopping) save(step + 1);
     if (stopping) {
