@@ -33,12 +33,15 @@ struct StepProfileRow {
   double ms = 0;
 };
 
-// Per-command device times grouped by op family (the label after its scopes), largest first.
-std::vector<StepProfileRow> profile_by_family(const std::vector<DispatchTime>& times) {
+// Per-command device times grouped by op family (the label after its scopes) or by layer (the
+// first scope; "(other)" outside any), largest first.
+std::vector<StepProfileRow> profile_by(const std::vector<DispatchTime>& times, bool by_layer) {
   std::map<std::string, StepProfileRow> rows;
   for (const auto& t : times) {
-    const auto slash = t.label.rfind('/');
-    const std::string family = slash == std::string::npos ? t.label : t.label.substr(slash + 1);
+    const auto slash = by_layer ? t.label.find('/') : t.label.rfind('/');
+    const std::string family = slash == std::string::npos ? (by_layer ? "(other)" : t.label)
+                               : by_layer                 ? t.label.substr(0, slash)
+                                                          : t.label.substr(slash + 1);
     auto& r = rows[family];
     r.family = family;
     ++r.dispatches;
@@ -120,7 +123,7 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   double total_sps = 0, exchange_ms = 0, reduce_ms = 0, wait_ms = 0;  // data-parallel: all ranks; per step
   std::int64_t gradient_floats = 0;
   std::vector<double> rank_sps;
-  std::vector<StepProfileRow> train_profile;
+  std::vector<StepProfileRow> train_profile, train_layers;
   if (o.train) {
     Adam adam(model.parameters(1e-5f), {0.9f, 0.999f, 1e-8f, 5.0f});
     if (o.sync_bn && ranks > 1) model.sync_batch_norm(job);
@@ -175,7 +178,8 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
     if (o.profile) {
       ctx.stream().set_profiling(true);
       step();
-      train_profile = profile_by_family(ctx.stream().last_profile());
+      train_profile = profile_by(ctx.stream().last_profile(), false);
+      train_layers = profile_by(ctx.stream().last_profile(), true);
       ctx.stream().set_profiling(false);
     }
   }
@@ -213,6 +217,8 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
       }
       for (const auto& r : train_profile)
         j["train_profile"].push_back({{"family", r.family}, {"dispatches", r.dispatches}, {"ms", r.ms}});
+      for (const auto& r : train_layers)
+        j["train_layers"].push_back({{"layer", r.family}, {"dispatches", r.dispatches}, {"ms", r.ms}});
     }
     std::printf("%s\n", j.dump(2).c_str());
     return;
@@ -258,6 +264,9 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
     std::printf("%-28s %10d %10.2f %7.1f%%\n", r.family.c_str(), r.dispatches, r.ms, 100 * r.ms / sum);
   std::printf("%-28s %10d %10.2f (serialised; the unprofiled step: %.1f ms device, %.1f ms host)\n", "total", count,
               sum, train_ms - train_host_ms, train_host_ms);
+  std::printf("\n%-28s %10s %10s %8s\n", "training step, by layer", "commands", "ms", "share");
+  for (const auto& r : train_layers)
+    std::printf("%-28s %10d %10.2f %7.1f%%\n", r.family.c_str(), r.dispatches, r.ms, 100 * r.ms / sum);
 }
 
 }  // namespace

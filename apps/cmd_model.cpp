@@ -35,6 +35,16 @@ void add_model_command(CLI::App& app, const GlobalOptions& global) {
       nlohmann::json j{{"fusion", fusion_name(spec.fusion)},
                        {"head", spec.regression ? "regression" : "integral"},
                        {"dilations", spec.dilations},
+                       {"channels", spec.channels},
+                       {"head_channels", spec.head_channels},
+                       {"num_kp", spec.num_kp},
+                       {"crop_width", spec.crop_width},
+                       {"crop_height", spec.crop_height},
+                       {"crop_offset", spec.crop_offset},
+                       {"bn_momentum", spec.bn_momentum},
+                       {"bn_eps", spec.bn_eps},
+                       {"bn_scale", spec.bn_scale},
+                       {"batch_size", cfg.config.batch_size},
                        {"trainable", trainable},
                        {"non_trainable", frozen}};
       for (const auto& r : rows)

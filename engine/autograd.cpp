@@ -1,6 +1,7 @@
 #include "engine/autograd.h"
 
 #include "core/error.h"
+#include "engine/context.h"
 
 namespace kp {
 
@@ -14,7 +15,9 @@ Var make_var(Tensor value, bool requires_grad, std::string name) {
 
 void Tape::record(std::string op, std::vector<Var> inputs, Var output, std::function<void()> backward) {
   output->requires_grad = true;
-  nodes_.push_back({std::move(op), std::move(inputs), std::move(output), std::move(backward)});
+  std::string scope;
+  if (output->value.defined() && output->value.ctx().stream().profiling()) scope = output->value.ctx().stream().scope();
+  nodes_.push_back({std::move(op), std::move(inputs), std::move(output), std::move(backward), std::move(scope)});
 }
 
 bool needs_grad(const Tape& tape, std::initializer_list<const Var*> vars) {
@@ -51,7 +54,13 @@ void Tape::backward(const Var& loss) {
   while (!nodes_.empty()) {
     Node node = std::move(nodes_.back());
     nodes_.pop_back();
-    if (node.output->has_grad) node.backward();
+    if (!node.output->has_grad) continue;
+    if (node.scope.empty()) {
+      node.backward();
+    } else {
+      const StreamScope in_layer(node.output->value.ctx().stream(), node.scope);
+      node.backward();
+    }
   }
 }
 

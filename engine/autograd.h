@@ -59,6 +59,7 @@ class Tape {
     std::vector<Var> inputs;
     Var output;
     std::function<void()> backward;
+    std::string scope;  // the stream's scope at record time (profiling only): backward commands land there too
   };
   std::vector<Node> nodes_;
   bool enabled_ = true;

@@ -10,10 +10,19 @@ namespace kp {
 namespace {
 
 struct AdamPush {
-  std::uint64_t w, g, m, v, norm_sq;
-  std::uint32_t n;
+  std::uint64_t table, blocks, norms;
+  std::uint32_t tensors, block_count;
   float lr_t, beta1, beta2, eps, clip;
 };
+
+// One row of shaders/adam_multi.comp's table (std430: four 8-byte addresses, then four 32-bit fields).
+struct AdamEntry {
+  std::uint64_t w, g, m, v;
+  std::uint32_t n, first_block;
+  float wd;
+  std::uint32_t pad;
+};
+static_assert(sizeof(AdamEntry) == 48);
 
 struct SgdPush {
   std::uint64_t w, g, buf, norm_sq;
@@ -58,26 +67,53 @@ void Adam::step(float lr) {
   const double t = static_cast<double>(steps_);
   const float lr_t =
       static_cast<float>(lr * std::sqrt(1.0 - std::pow(opt_.beta2, t)) / (1.0 - std::pow(opt_.beta1, t)));
-  for (std::size_t i = 0; i < params_.size(); ++i) {
-    const auto& p = params_[i];
-    if (!p.var->has_grad) continue;
-    Tensor norm_sq = prepare_gradient(p, opt_.clip_norm);
-    const Tensor& w = p.var->value;
-    AdamPush push{ops::addr(w),
-                  ops::addr(p.var->grad),
-                  ops::addr(m_[i]),
-                  ops::addr(v_[i]),
-                  ops::addr(norm_sq),
-                  ops::u32("Adam", w.numel()),
-                  lr_t,
-                  opt_.beta1,
-                  opt_.beta2,
-                  opt_.eps,
-                  opt_.clip_norm};
-    ops::Accesses acc;
-    acc.read(p.var->grad).read(norm_sq).read(w).write(w).read(m_[i]).write(m_[i]).read(v_[i]).write(v_[i]);
-    ops::launch_1d(w.ctx(), "adam", {}, push, w.numel(), acc, "adam");
+  // The parameters that got a gradient, in one table; rebuilt only when that set or a gradient's
+  // storage changes (the gradients are kept from step to step, so normally once).
+  std::vector<std::uint64_t> key;
+  for (std::size_t i = 0; i < params_.size(); ++i)
+    if (params_[i].var->has_grad) key.insert(key.end(), {i, ops::addr(params_[i].var->grad)});
+  if (key.empty()) return;
+  Context& ctx = params_.front().var->value.ctx();
+  if (key != table_key_) {
+    std::vector<AdamEntry> rows;
+    std::vector<std::int32_t> blocks;
+    for (std::size_t k = 0; k < key.size(); k += 2) {
+      const std::size_t i = key[k];
+      const Tensor& w = params_[i].var->value;
+      KP_REQUIRE(w.numel() / ops::kLocal < ops::kMaxLoopTrips, "Adam: parameter '", params_[i].var->name, "' has ",
+                 w.numel(), " elements; at most ", ops::kMaxLoopTrips * ops::kLocal, " per tensor");
+      rows.push_back({ops::addr(w), ops::addr(params_[i].var->grad), ops::addr(m_[i]), ops::addr(v_[i]),
+                      ops::u32("Adam", w.numel()), static_cast<std::uint32_t>(blocks.size()), params_[i].weight_decay,
+                      0});
+      blocks.insert(blocks.end(), ops::ceil_div(static_cast<std::uint64_t>(w.numel()), ops::kLocal),
+                    static_cast<std::int32_t>(rows.size() - 1));
+    }
+    const auto* words = reinterpret_cast<const std::int32_t*>(rows.data());
+    table_ = Tensor::from_ints(ctx, {static_cast<std::int64_t>(rows.size() * sizeof(AdamEntry) / 4)},
+                               std::span<const std::int32_t>(words, rows.size() * sizeof(AdamEntry) / 4));
+    blocks_ = Tensor::from_ints(ctx, {static_cast<std::int64_t>(blocks.size())}, blocks);
+    norms_ = Tensor::empty(ctx, {static_cast<std::int64_t>(rows.size())});
+    table_key_ = key;
   }
+  const auto tensors = static_cast<std::uint32_t>(key.size() / 2);
+  const auto block_count = static_cast<std::uint32_t>(blocks_.numel());
+  const AdamPush push{ops::addr(table_), ops::addr(blocks_), ops::addr(norms_), tensors,       block_count, lr_t,
+                      opt_.beta1,        opt_.beta2,         opt_.eps,          opt_.clip_norm};
+  ops::Accesses acc;
+  acc.read(table_).read(blocks_);
+  for (std::size_t k = 0; k < key.size(); k += 2) {
+    const std::size_t i = key[k];
+    acc.read(params_[i].var->grad).read(params_[i].var->value).read(m_[i]).read(v_[i]);
+  }
+  if (opt_.clip_norm > 0)
+    ops::launch(ctx, ctx.kernel("adam_multi", {ops::kLocal, 1, 1}, {0}), push, ctx.grid(tensors),
+                ops::Accesses(acc).write(norms_), "adam_norms");
+  acc.read(norms_);
+  for (std::size_t k = 0; k < key.size(); k += 2) {
+    const std::size_t i = key[k];
+    acc.write(params_[i].var->value).write(m_[i]).write(v_[i]);
+  }
+  ops::launch(ctx, ctx.kernel("adam_multi", {ops::kLocal, 1, 1}, {1}), push, ctx.grid(block_count), acc, "adam");
 }
 
 Sgd::Sgd(std::vector<Parameter> params, SgdOptions options) : params_(std::move(params)), opt_(options) {

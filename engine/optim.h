@@ -1,7 +1,8 @@
-// Optimizers as device kernels (shaders/adam.comp, sgd.comp). Per tensor: the L2 weight-decay
+// Optimizers as device kernels (shaders/adam_multi.comp, sgd.comp). Per tensor: the L2 weight-decay
 // gradient 2*wd*w is added (the loss term wd * sum w^2, as the reference adds it), the gradient
 // is clipped by its norm (computed on the device, no host round trip), then the update runs.
-// Tensors that got no gradient in the last backward pass are left alone.
+// Adam does this for all tensors in two dispatches and leaves the gradients as they are; Sgd per
+// tensor. Tensors that got no gradient in the last backward pass are left alone.
 #pragma once
 
 #include <cstdint>
@@ -41,6 +42,9 @@ class Adam {
   AdamOptions opt_;
   std::vector<Tensor> m_, v_;
   std::int64_t steps_ = 0;
+  // shaders/adam_multi.comp's tensor table, block map and norms, for the parameters in table_key_.
+  Tensor table_, blocks_, norms_;
+  std::vector<std::uint64_t> table_key_;  // (index, gradient address) per parameter with a gradient
 };
 
 struct SgdOptions {

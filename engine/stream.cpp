@@ -83,6 +83,12 @@ void Stream::track(std::span<const Access> accesses) {
   }
 }
 
+std::string Stream::scope() const {
+  std::string full;
+  for (const auto& s : scopes_) full += (full.empty() ? "" : "/") + s;
+  return full;
+}
+
 void Stream::after_command(std::string_view label) {
   ++recorded_;
   if (!profiling_) return;

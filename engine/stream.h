@@ -78,6 +78,8 @@ class Stream {
   // per-layer profiles. Use through StreamScope.
   void push_scope(std::string name) { scopes_.push_back(std::move(name)); }
   void pop_scope() { scopes_.pop_back(); }
+  // The current scopes joined by '/' ("" outside any).
+  std::string scope() const;
 
  private:
   void begin_if_needed();

@@ -98,13 +98,34 @@ KeyPoseModel::HeadOut KeyPoseModel::head(Tape& tape, const Var& f, bool training
     if (per == 3) h.d = fn::slice_channels(tape, kp, 2, 1);
     return h;
   }
-  h.prob = fn::spatial_softmax(tape, block(tape, head_[0], f, training));
+  Var maps = head_.size() > 1 ? integral_maps(tape, f) : Var();
+  h.prob = fn::spatial_softmax(tape, maps ? fn::slice_channels(tape, maps, 0, k) : block(tape, head_[0], f, training));
   const float w = static_cast<float>(spec_.crop_width), hh = static_cast<float>(spec_.crop_height);
   h.uv = fn::channel_affine(tape, fn::reshape(tape, fn::expect_grid(tape, h.prob), {n * k, 2, 1, 1}), {2 / w, 2 / hh},
                             {-1, -1});
-  if (head_.size() > 1)
-    h.d = fn::reshape(tape, fn::expect_map(tape, h.prob, block(tape, head_[1], f, training)), {n * k, 1, 1, 1});
+  if (maps)
+    h.d = fn::reshape(tape, fn::expect_map(tape, h.prob, fn::slice_channels(tape, maps, k, k)), {n * k, 1, 1, 1});
   return h;
+}
+
+Var KeyPoseModel::integral_maps(Tape& tape, const Var& f) const {
+  // Two 3x3 convolutions of the same features with K outputs each, run as one with 2K: one pass
+  // over the features instead of two in the forward and in both backward kernels, and a K-output
+  // convolution leaves most of each invocation's output channels idle (bench model --profile: the
+  // two heads took 17 % of the CPU recipe's step). The weights stay two parameters (checkpoints).
+  const StreamScope scope(f->value.ctx().stream(), "head.maps");
+  const ConvBn &prob = head_[0], &disp = head_[1];
+  auto stack = [&](const Var& a, const Var& b) {  // along the first axis
+    const std::int64_t rows = a->value.dim(0), rest = a->value.numel() / rows;
+    std::vector<std::int64_t> both(a->value.shape().dims().begin(), a->value.shape().dims().end());
+    both[0] = 2 * rows;
+    return fn::reshape(
+        tape,
+        fn::concat_channels(tape, {fn::reshape(tape, a, {1, rows, rest, 1}), fn::reshape(tape, b, {1, rows, rest, 1})}),
+        Shape(std::span<const std::int64_t>(both)));
+  };
+  return fn::conv2d(tape, f, stack(prob.conv.weight, disp.conv.weight), stack(prob.conv.bias, disp.conv.bias),
+                    prob.conv.dilation);
 }
 
 KeyPoseModel::Output KeyPoseModel::forward(Tape& tape, const Var& images, bool training) {
@@ -188,9 +209,15 @@ int KeyPoseModel::tune(Context& ctx, std::int64_t n, bool training) const {
   const std::int64_t h = spec_.crop_height, w = spec_.crop_width;
   for (const auto* group : {&trunk_, &head_})
     for (const auto& l : *group) {
-      const Shape ws = l.conv.weight->value.shape();
-      tuned += static_cast<int>(
-          ops::tune_conv2d(ctx, {n, ws[1], h, w}, ws, l.conv.dilation, l.bn.has_value(), training).size());
+      std::vector<std::int64_t> ws(l.conv.weight->value.shape().dims().begin(),
+                                   l.conv.weight->value.shape().dims().end());
+      if (!spec_.regression && head_.size() > 1 && group == &head_) {  // the two maps run as one (integral_maps)
+        if (&l != &head_[0]) continue;
+        ws[0] *= 2;
+      }
+      tuned += static_cast<int>(ops::tune_conv2d(ctx, {n, ws[1], h, w}, Shape(std::span<const std::int64_t>(ws)),
+                                                 l.conv.dilation, l.bn.has_value(), training)
+                                    .size());
     }
   return tuned;
 }

@@ -86,6 +86,8 @@ class KeyPoseModel {
   };
   Var block(Tape& tape, ConvBn& l, const Var& x, bool training) const;
   Var trunk(Tape& tape, const Var& x, bool training);
+  // The integral head's probability logits and disparity map, [n, 2K, h, w], as one convolution.
+  Var integral_maps(Tape& tape, const Var& features) const;
   // One image's head outputs: uv_n [n*K, 2, 1, 1] and (early/mono) d_n [n*K, 1, 1, 1], prob.
   struct HeadOut {
     Var uv, d, prob;

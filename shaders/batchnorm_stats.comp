@@ -7,6 +7,9 @@
 //                    running_var  = mom*running_var  + (1-mom)*var*M/(M-1)   (unbiased)
 // MODE 2 eval:       mean = running_mean; invstd = 1/sqrt(running_var + eps)
 // MODE 3 grads:      dgamma (+)= invstd * sum_dy_xc;  dbeta (+)= sum_dy   (from sums [2, C])
+// MODE 5 merge:      from per-plane moments [N, 2, C] (batchnorm_sums MODE 4: mean, squared
+//                    deviations of hw = M/N elements each): mean = the planes' mean, sqsum =
+//                    sum M2 + hw * sum (mean_n - mean)^2 (Chan et al.); then as finalize
 // MODE 4 fold:       the inference map as y = x * scale + shift: scale = gamma / sqrt(running_var +
 //                    eps) (into invstd), shift = beta - running_mean * scale (into mean)
 #include "common.glsl"
@@ -29,7 +32,19 @@ layout(push_constant) uniform Push {
   uint has_gamma;
   uint accumulate;        // into dbeta
   uint accumulate_gamma;  // into dgamma
+  uint planes;            // MODE 5: N
 } p;
+
+// var = sqsum/M; the running statistics follow.
+void finalize(uint c, float sqsum) {
+  const float var = sqsum / p.count;
+  p.invstd.v[c] = inversesqrt(var + p.eps);
+  if (p.update_running != 0) {
+    const float unbiased = p.count > 1.0 ? var * p.count / (p.count - 1.0) : var;
+    p.running_mean.v[c] = p.momentum * p.running_mean.v[c] + (1.0 - p.momentum) * p.mean.v[c];
+    p.running_var.v[c] = p.momentum * p.running_var.v[c] + (1.0 - p.momentum) * unbiased;
+  }
+}
 
 void main() {
   const uint c = kp_flat_index();
@@ -37,13 +52,20 @@ void main() {
   if (MODE == 0) {
     p.mean.v[c] = p.sums.v[c] / p.count;
   } else if (MODE == 1) {
-    const float var = p.sums.v[c] / p.count;
-    p.invstd.v[c] = inversesqrt(var + p.eps);
-    if (p.update_running != 0) {
-      const float unbiased = p.count > 1.0 ? var * p.count / (p.count - 1.0) : var;
-      p.running_mean.v[c] = p.momentum * p.running_mean.v[c] + (1.0 - p.momentum) * p.mean.v[c];
-      p.running_var.v[c] = p.momentum * p.running_var.v[c] + (1.0 - p.momentum) * unbiased;
+    finalize(c, p.sums.v[c]);
+  } else if (MODE == 5) {
+    const uint C = p.channels;
+    float mean = 0.0;
+    for (uint n = 0; n < p.planes; ++n) mean += p.sums.v[2u * n * C + c];
+    mean /= float(p.planes);
+    float m2 = 0.0, between = 0.0;
+    for (uint n = 0; n < p.planes; ++n) {
+      const float d = p.sums.v[2u * n * C + c] - mean;
+      m2 += p.sums.v[(2u * n + 1u) * C + c];
+      between += d * d;
     }
+    p.mean.v[c] = mean;
+    finalize(c, m2 + between * (p.count / float(p.planes)));
   } else if (MODE == 2) {
     p.mean.v[c] = p.running_mean.v[c];
     p.invstd.v[c] = inversesqrt(p.running_var.v[c] + p.eps);

@@ -5,6 +5,9 @@
 // MODE 2 backward:    o[n, 0, c] = sum dy,  o[n, 1, c] = sum dy * (x - mean[c])
 // MODE 3 backward of leaky(bn(x)) from its output y (in the x slot) and dy: the same two sums of
 //   dz = leaky'(y) * dy, with x - mean = (leaky^-1(y) - beta) / (gamma * invstd) (0 when gamma is 0)
+// MODE 4 moments:     o[n, 0, c] = the plane's mean, o[n, 1, c] = its sum of squared deviations, in
+//   one pass: sums of x - s and (x - s)^2 with s the plane's first element (near its values, so the
+//   difference of squares does not cancel); batchnorm_stats MODE 5 merges the planes.
 #include "common.glsl"
 #include "pairs.glsl"
 #include "reduce_common.glsl"
@@ -38,6 +41,10 @@ void add(float v, float d, inout float s1, inout float s2) {
   } else if (MODE == 2) {
     s1 += d;
     s2 += d * (v - mean_);
+  } else if (MODE == 4) {
+    const float e = v - mean_;
+    s1 += e;
+    s2 += e * e;
   } else {
     const bool neg = v <= 0.0;
     const float dz = neg ? d * p.slope : d;
@@ -51,14 +58,14 @@ void main() {
   const uint row = kp_flat_group();
   if (row >= p.rows) return;  // uniform over the workgroup
   const uint c = row % p.channels;
-  mean_ = (MODE == 1 || MODE == 2) ? p.mean.v[c] : 0.0;
+  const uint base = row * p.hw;
+  mean_ = (MODE == 1 || MODE == 2) ? p.mean.v[c] : MODE == 4 ? p.x.v[base] : 0.0;
   if (MODE == 3) {
     const float gs = (HAS_GAMMA ? p.gamma.v[c] : 1.0) * p.invstd.v[c];
     inv_gs_ = gs != 0.0 ? 1.0 / gs : 0.0;
     beta_ = p.beta.v[c];
   }
-  const bool uses_dy = MODE >= 2;
-  const uint base = row * p.hw;
+  const bool uses_dy = MODE == 2 || MODE == 3;
   float s1 = 0.0, s2 = 0.0;
   if (PAIRS) {
     for (uint j = 2u * gl_LocalInvocationID.x; j < p.hw; j += 2u * gl_WorkGroupSize.x) {
@@ -78,7 +85,8 @@ void main() {
     p.o.v[row] = t1;
   } else {
     const uint n = row / p.channels;
-    p.o.v[2u * n * p.channels + c] = t1;
-    p.o.v[(2u * n + 1u) * p.channels + c] = t2;
+    const float m = float(p.hw);
+    p.o.v[2u * n * p.channels + c] = MODE == 4 ? mean_ + t1 / m : t1;
+    p.o.v[(2u * n + 1u) * p.channels + c] = MODE == 4 ? max(t2 - t1 * t1 / m, 0.0) : t2;
   }
 }

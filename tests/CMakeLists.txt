@@ -90,6 +90,12 @@ if(KEYPOSE_MPI)
   set_tests_properties(cli.train_mpi PROPERTIES TIMEOUT 400 LABELS mpi
                        PASS_REGULAR_EXPRESSION "--sync-bn equals 1 process at batch 8")
 endif()
+# The optional PyTorch peer benchmark (issue 19); skipped without python3-torch.
+add_test(NAME cli.pytorch_peer
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/pytorch_peer.sh $<TARGET_FILE:keypose>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${PROJECT_SOURCE_DIR}/bench/pytorch_peer.py)
+set_tests_properties(cli.pytorch_peer PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77
+                     PASS_REGULAR_EXPRESSION "peer benchmark: PyTorch|skipped")
 kp_cli_test(cli.model_table model --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml)
 set_tests_properties(cli.model_table PROPERTIES PASS_REGULAR_EXPRESSION "trainable, [0-9]+ non-trainable")
 kp_cli_test(cli.eval eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --json ${CMAKE_CURRENT_BINARY_DIR}/eval.json
@@ -249,11 +255,12 @@ add_test(NAME structure.arrows COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-arrow
 add_test(NAME structure.format COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check ${PROJECT_SOURCE_DIR})
 
 # The checked build's CI subset (scripts/test.sh --sanitize -L sanitize): every test of this
-# folder but the full demo and keypose-bench's (the subset builds the keypose tool, not
+# folder but the full demo, the PyTorch peer benchmark and keypose-bench's (the subset builds the keypose tool, not
 # keypose-bench), with the readers', synth's and labeling's suites (labelled there).
 get_property(kp_cli_tests DIRECTORY PROPERTY TESTS)
 foreach(t ${kp_cli_tests})
-  if(NOT t STREQUAL "demo.beats_the_baseline" AND NOT t STREQUAL "cli.bench_rank_without_mpi")
+  if(NOT t STREQUAL "demo.beats_the_baseline" AND NOT t STREQUAL "cli.bench_rank_without_mpi" AND NOT t STREQUAL
+                                                                                   "cli.pytorch_peer")
     set_property(TEST ${t} APPEND PROPERTY LABELS sanitize)
   endif()
 endforeach()

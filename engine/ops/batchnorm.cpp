@@ -8,7 +8,7 @@ namespace kp::ops {
 namespace {
 
 enum NormMode : std::int32_t { kNormalize = 0, kBackwardBatch = 1, kBackwardRunning = 2, kInputFromOutput = 3 };
-enum StatsMode : std::int32_t { kMean = 0, kFinalize = 1, kEval = 2, kGrads = 3, kFold = 4 };
+enum StatsMode : std::int32_t { kMean = 0, kFinalize = 1, kEval = 2, kGrads = 3, kFold = 4, kMerge = 5 };
 
 struct NormPush {
   std::uint64_t x, dy, o, mean, invstd, gamma, beta, sums;
@@ -22,7 +22,7 @@ struct SumsPush {
   float slope;
 };
 
-enum SumsMode : std::int32_t { kSumX = 0, kSumSquares = 1, kSumGrads = 2, kSumGradsActivated = 3 };
+enum SumsMode : std::int32_t { kSumX = 0, kSumSquares = 1, kSumGrads = 2, kSumGradsActivated = 3, kMoments = 4 };
 
 // Both batch-norm shaders run one workgroup per (n, c) plane; pairs need even planes and 8-byte
 // aligned tensors (views may start anywhere).
@@ -39,18 +39,19 @@ const Kernel& plane_kernel(Context& ctx, const char* shader, std::int64_t hw, co
   return ctx.kernel(name, {row_local_size(op, ctx, hw, 1), 1, 1}, spec);
 }
 
-// Per-plane sums of x (and dy) into [N, C] (one sum) or [N, 2, C] (two), then over n into out.
-void channel_sums(SumsMode mode, const Tensor& x, const Tensor& dy, const BatchNormArgs& a, const BatchNormSaved& s,
-                  float slope, const Tensor& out, const char* op) {
+// Per-plane sums of x (and dy) into [N, C] (one sum) or [N, 2, C] (two), then over n into out;
+// kMoments: the per-plane moments [N, 2, C] themselves, returned (batchnorm_stats merges them).
+Tensor channel_sums(SumsMode mode, const Tensor& x, const Tensor& dy, const BatchNormArgs& a, const BatchNormSaved& s,
+                    float slope, const Tensor& out, const char* op) {
   Context& ctx = x.ctx();
   const std::int64_t n = x.dim(0), c = x.dim(1), hw = x.dim(2) * x.dim(3);
-  const bool two = mode >= kSumGrads;
+  const bool two = mode >= kSumGrads, uses_dy = mode == kSumGrads || mode == kSumGradsActivated;
   Tensor per_plane = Tensor::empty(ctx, {n, two ? 2 * c : c});
   const bool act = mode == kSumGradsActivated;
   SumsPush p{addr(x),
-             two ? addr(dy) : 0,
+             uses_dy ? addr(dy) : 0,
              addr(per_plane),
-             act ? 0 : addr(s.mean),
+             act || mode == kMoments ? 0 : addr(s.mean),
              act ? addr(s.invstd) : 0,
              act ? addr(a.gamma) : 0,
              act ? addr(a.beta) : 0,
@@ -60,13 +61,15 @@ void channel_sums(SumsMode mode, const Tensor& x, const Tensor& dy, const BatchN
              slope};
   Accesses acc;
   acc.read(x).write(per_plane);
-  if (two) acc.read(dy);
+  if (uses_dy) acc.read(dy);
   if (mode == kSumSquares || mode == kSumGrads) acc.read(s.mean);
   if (act) acc.read(s.invstd).read(a.gamma).read(a.beta);
-  const bool pairs = plane_pairs_fit(hw, {&x, two ? &dy : nullptr});
+  const bool pairs = plane_pairs_fit(hw, {&x, uses_dy ? &dy : nullptr});
   launch(ctx, plane_kernel(ctx, "batchnorm_sums", hw, op, {mode, act && a.gamma.defined() ? 1 : 0, pairs ? 1 : 0}), p,
          ctx.grid(static_cast<std::uint64_t>(n * c)), acc, "batch_norm_sums");
+  if (mode == kMoments) return per_plane;
   reduce_leading(per_plane, 1.0f, {out});
+  return {};
 }
 
 struct StatsPush {
@@ -74,6 +77,7 @@ struct StatsPush {
   std::uint32_t channels;
   float count, eps, momentum;
   std::uint32_t update_running, has_gamma, accumulate, accumulate_gamma;
+  std::uint32_t planes;
 };
 
 void check(const char* op, const Tensor& x, const BatchNormArgs& a, const Tensor& y) {
@@ -95,7 +99,7 @@ void check(const char* op, const Tensor& x, const BatchNormArgs& a, const Tensor
 }
 
 void stats(Context& ctx, StatsMode mode, const Tensor& sums, const BatchNormSaved& s, const BatchNormArgs& a,
-           float count, bool update_running, const Out& dgamma, const Out& dbeta) {
+           float count, bool update_running, const Out& dgamma, const Out& dbeta, std::uint32_t planes = 0) {
   const std::int64_t c = s.mean.numel();
   StatsPush p{addr(sums),
               addr(s.mean),
@@ -111,7 +115,8 @@ void stats(Context& ctx, StatsMode mode, const Tensor& sums, const BatchNormSave
               update_running,
               dgamma.t.defined(),
               dbeta.accumulate,
-              dgamma.accumulate};
+              dgamma.accumulate,
+              planes};
   Accesses acc;
   acc.read(sums);
   switch (mode) {
@@ -119,7 +124,10 @@ void stats(Context& ctx, StatsMode mode, const Tensor& sums, const BatchNormSave
       acc.write(s.mean);
       break;
     case kFinalize:
-      acc.read(s.mean).write(s.invstd);
+    case kMerge:
+      if (mode == kFinalize) acc.read(s.mean);
+      if (mode == kMerge) acc.write(s.mean);
+      acc.write(s.invstd);
       if (update_running) acc.write(a.running_mean).write(a.running_var);
       break;
     case kEval:
@@ -191,7 +199,14 @@ BatchNormSaved batch_norm_train(const Tensor& x, const BatchNormArgs& a, const T
   const float local = static_cast<float>(x.dim(0) * x.dim(2) * x.dim(3));
   KP_REQUIRE(local > 0, "batch_norm_train: x of shape ", x.shape().str(), " has no elements per channel");
   BatchNormSaved s{Tensor::empty(ctx, {c}), Tensor::empty(ctx, {c})};
-  // Two passes (mean, then squared deviations): stable where E[x^2] - E[x]^2 is not.
+  if (!a.sync || a.sync->size() == 1) {
+    // One pass: each plane's mean and squared deviations, merged per channel.
+    const Tensor moments = channel_sums(kMoments, x, {}, a, s, 1.0f, {}, "batch_norm_train");
+    stats(ctx, kMerge, moments, s, a, local, update_running, {}, {}, u32("batch_norm_train", x.dim(0)));
+    normalize(x, a, s, y, slope);
+    return s;
+  }
+  // Across ranks, two passes (mean, then squared deviations): stable where E[x^2] - E[x]^2 is not.
   Tensor sums = Tensor::empty(ctx, {c});
   channel_sums(kSumX, x, {}, a, s, 1.0f, sums, "batch_norm_train");
   const float count = synced(a, sums, local);

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Data-parallel training under mpirun, two ranks sharing the device (lavapipe):
 #  1. 2 ranks x batch 4 with --sync-bn train the same weights and loss curve as 1 process at
-#     batch 8 (to float reduction order: weights within 2e-4, losses within 1e-3 relative);
+#     batch 8 (to float reduction order: weights within 2e-4, batch-norm running statistics within
+#     1e-3 relative, losses within 1e-3 relative);
 #  2. resumed under mpirun, the run ends exactly where the unbroken one does;
 #  3. without --sync-bn it trains, its loss curve within noise of the single process (the mean of
 #     the last 10 losses within 25 %), and it is measurably not the synchronized run;
@@ -30,7 +31,7 @@ skip=head.prob.conv.bias
 "$keypose" "${common[@]}" --batch 8 --out "$out/one" >"$out/one.log" 2>&1 || { cat "$out/one.log"; fail "1 process failed"; }
 "${mpi[@]}" -np 2 "$keypose" "${common[@]}" --batch 4 --sync-bn --out "$out/sync" >"$out/sync.log" 2>&1 ||
   { cat "$out/sync.log"; fail "2 ranks with --sync-bn failed"; }
-python3 "$here/compare_runs.py" "$out/one" "$out/sync" --weights-atol 2e-4 --loss-rtol 1e-3 --skip "$skip" ||
+python3 "$here/compare_runs.py" "$out/one" "$out/sync" --weights-atol 2e-4 --stats-rtol 1e-3 --loss-rtol 1e-3 --skip "$skip" ||
   fail "2 ranks x batch 4 with --sync-bn differ from 1 process at batch 8"
 
 "${mpi[@]}" -np 2 "$keypose" "${base[@]}" --data "$data" --steps 12 --batch 4 --sync-bn --out "$out/resumed" >"$out/resumed.log" 2>&1 ||
@@ -51,7 +52,7 @@ ma, mb = sum(a[-10:]) / 10, sum(b[-10:]) / 10
 print(f"train_mpi: mean of the last 10 losses: 1 process {ma:.4f}, 2 ranks without --sync-bn {mb:.4f}")
 sys.exit(0 if len(b) == 20 and all(math.isfinite(x) for x in b) and abs(ma - mb) <= 0.25 * ma else 1)
 PY
-if python3 "$here/compare_runs.py" "$out/one" "$out/local" --weights-atol 2e-4 --loss-rtol 1e-3 --skip "$skip" >/dev/null; then
+if python3 "$here/compare_runs.py" "$out/one" "$out/local" --weights-atol 2e-4 --stats-rtol 1e-3 --loss-rtol 1e-3 --skip "$skip" >/dev/null; then
   fail "without --sync-bn the weights equal the synchronized ones: the comparison cannot tell them apart"
 fi
 

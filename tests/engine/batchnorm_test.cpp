@@ -142,6 +142,28 @@ INSTANTIATE_TEST_SUITE_P(Shapes, BatchNorm,
                                            BnCase{{3, 5, 33, 17}, false}, BnCase{{1, 6, 120, 180}, true},
                                            BnCase{{3, 2, 120, 180}, false}));
 
+// The training statistics take one pass (each plane's mean and squared deviations about its first
+// element, merged per channel): far from zero, where sum x^2 - (sum x)^2 / M loses most digits in
+// fp32 (3e-4 to 7 % error in these checks), they must still match the reference. y is checked for
+// means up to 300 std: beyond, the fp32 mean itself limits y to ulp(mean) / std (1e-4 at 3000).
+TEST(BatchNorm, OnePassStatisticsStayExactFarFromZero) {
+  for (const float offset : {100.0f, -40.0f, 2000.0f}) {
+    const Shape shape{4, 3, 17, 21};
+    auto x = random_array(shape, 1.0f);
+    for (std::size_t i = 0; i < x.v.size(); ++i)
+      x.v[i] += offset * (1 + static_cast<float>((i / (17 * 21)) % 3));  // channel c: offset * (c + 1)
+    const auto beta = random_array({3});
+    ops::BatchNormArgs args{Tensor(), to_device(beta), to_device(random_array({3})), to_device(random_array({3})), 0.9f,
+                            1e-5f};
+    Tensor y = poisoned(shape);
+    const auto saved = ops::batch_norm_train(to_device(x), args, y);
+    const auto f = ref::batch_norm_train(x, nullptr, beta, 1e-5);
+    EXPECT_CLOSE(saved.mean, f.mean);
+    EXPECT_CLOSE(saved.invstd, f.invstd);
+    if (std::abs(offset) <= 100) EXPECT_CLOSE(y, f.y);
+  }
+}
+
 TEST(BatchNormReference, GradientsMatchFiniteDifferences) {
   const Shape s{2, 3, 4, 5};
   const auto x = random_array(s), gamma = random_array({3}), beta = random_array({3}), dy = random_array(s);

@@ -26,6 +26,42 @@ TEST(Adam, StepsMatchReferenceWithClipAndWeightDecay) {
   EXPECT_EQ(adam.steps(), 4);
 }
 
+// All parameters in one table (shaders/adam_multi.comp): tensors of one to several 256-element
+// blocks, their own weight decay, one without a gradient in a step (left alone, and the table
+// rebuilt), gradients in new storages and then rewritten in place (the cached table).
+TEST(Adam, SeveralTensorsInOneStepMatchTheReference) {
+  const std::vector<Shape> shapes{{5, 3, 3, 3}, {700}, {48}, {1}};
+  const std::vector<float> decay{1e-2f, 0.0f, 1e-3f, 0.0f};
+  std::vector<ref::Array> w, m, v;
+  std::vector<Parameter> params;
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    w.push_back(random_array(shapes[i]));
+    m.emplace_back(shapes[i]);
+    v.emplace_back(shapes[i]);
+    params.push_back({make_var(to_device(w[i]), true, "p" + std::to_string(i)), decay[i]});
+  }
+  Adam adam(params, {0.9f, 0.999f, 1e-8f, 2.0f});
+  for (int t = 1; t <= 5; ++t) {
+    for (std::size_t i = 0; i < shapes.size(); ++i) {
+      Var p = params[i].var;
+      p->has_grad = !(t == 2 && i == 1);
+      if (!p->has_grad) continue;
+      const auto g = random_array(shapes[i], (t + i) % 2 ? 3.0f : 0.05f);  // some clipped, some not
+      if (t <= 2)
+        p->grad = to_device(g);
+      else
+        p->grad.upload(g.to_float());
+      ref::adam_step(w[i], g, m[i], v[i], t, 1e-3, 0.9, 0.999, 1e-8, 2.0, decay[i]);
+    }
+    adam.step(1e-3f);
+  }
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    EXPECT_CLOSE(params[i].var->value, w[i]);
+    EXPECT_CLOSE(adam.first_moments()[i], m[i]);
+    EXPECT_CLOSE(adam.second_moments()[i], v[i]);
+  }
+}
+
 TEST(Adam, SkipsParametersWithoutGradient) {
   Var a = make_var(Tensor::from(ctx(), {2}, std::vector<float>{1, 2}), true);
   Adam adam({{a}});

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <random>
 
 #include "core/error.h"
@@ -137,6 +138,82 @@ TEST(Model, FusedInferenceMatchesTheLayerByLayerPath) {
       den += a[i] * a[i];
     }
     EXPECT_LT(std::sqrt(num / den), 1e-4) << (regression ? "regression" : "integral");
+  }
+}
+
+// The integral head's two maps run as one convolution (KeyPoseModel::integral_maps). Checked from
+// outside: a constant disparity map (zero weights, bias b) predicts exactly b and uniform logits
+// the crop's mean grid point, each with the other map's weights random; and the gradients that reach each of the two
+// parameters match finite differences of the loss.
+TEST(Model, IntegralHeadMapsAreTheirOwnConvolutions) {
+  TrainConfig cfg;
+  cfg.model.num_filters = 4;
+  cfg.model.dilations = {1, 2};
+  cfg.model.use_regress = false;
+  cfg.model.crop_width = 24;
+  cfg.model.crop_height = 16;
+  KeyPoseModel m(ctx(), model_spec(cfg, 2), 5);
+  std::map<std::string, Var> params;
+  for (const auto& p : m.parameters(0)) params[p.var->name] = p.var;
+  ASSERT_TRUE(params.count("head.prob.conv.weight") && params.count("head.disp.conv.bias"));
+  std::mt19937 rng(4);
+  std::normal_distribution<float> nd;
+  std::vector<float> img(2 * 6 * 16 * 24);
+  for (auto& v : img) v = nd(rng);
+  Var x = make_var(Tensor::from(ctx(), {2, 6, 16, 24}, img));
+  auto set = [&](const std::string& name, std::vector<float> v) { params.at(name)->value.upload(v); };
+  auto numel = [&](const std::string& name) { return static_cast<std::size_t>(params.at(name)->value.numel()); };
+
+  const auto saved_pw = params.at("head.prob.conv.weight")->value.download();
+  const auto saved_dw = params.at("head.disp.conv.weight")->value.download();
+  // Each check zeroes one map's weights and leaves the other's random, so maps that were swapped
+  // or mixed would show.
+  auto check = [&](bool uniform_prob) {
+    Tape tape;
+    const auto uvd = m.forward(tape, x, true).uvd->value.download();  // [2, 2, 3]
+    for (int s = 0; s < 2; ++s)
+      for (int k = 0; k < 2; ++k) {
+        const float* p = &uvd[static_cast<std::size_t>((s * 2 + k) * 3)];
+        if (uniform_prob) {  // uniform probabilities: the mean pixel index (W-1)/2, normalised by 2/W - 1
+          EXPECT_NEAR(p[0], (23.0f / 2) * 2 / 24 - 1, 1e-5);
+          EXPECT_NEAR(p[1], (15.0f / 2) * 2 / 16 - 1, 1e-5);
+        } else {  // a constant disparity map
+          EXPECT_NEAR(p[2], k == 0 ? 0.25f : -0.5f, 1e-5);
+        }
+      }
+  };
+  set("head.prob.conv.weight", std::vector<float>(numel("head.prob.conv.weight"), 0.0f));
+  set("head.prob.conv.bias", {0.0f, 0.0f});
+  check(true);
+  set("head.prob.conv.weight", saved_pw);
+  set("head.prob.conv.bias", {0.1f, -0.2f});
+  set("head.disp.conv.weight", std::vector<float>(numel("head.disp.conv.weight"), 0.0f));
+  set("head.disp.conv.bias", {0.25f, -0.5f});
+  check(false);
+  set("head.disp.conv.weight", saved_dw);
+  auto loss_of = [&] {
+    Tape tape;
+    return static_cast<double>(fn::sum_squares(tape, m.forward(tape, x, true).uvd)->value.download()[0]);
+  };
+  Tape tape;
+  Var loss = fn::sum_squares(tape, m.forward(tape, x, true).uvd);
+  tape.backward(loss);
+  for (const char* name : {"head.prob.conv.weight", "head.disp.conv.weight", "head.disp.conv.bias"}) {
+    const auto grad = params.at(name)->grad.download();
+    auto w = params.at(name)->value.download();
+    for (std::size_t i : {std::size_t{0}, numel(name) / 2, numel(name) - 1}) {
+      const float eps = 1e-2f, w0 = w[i];
+      w[i] = w0 + eps;
+      set(name, w);
+      const double up = loss_of();
+      w[i] = w0 - eps;
+      set(name, w);
+      const double down = loss_of();
+      w[i] = w0;
+      set(name, w);
+      const double fd = (up - down) / (2 * eps);
+      EXPECT_NEAR(grad[i], fd, 2e-2 * std::abs(fd) + 1e-4) << name << "[" << i << "]";
+    }
   }
 }
 
