@@ -52,6 +52,8 @@ add_subdirectory(keypose)
 add_subdirectory(synth)
 add_subdirectory(labeling)
 add_subdirectory(apps)
+include(Install)
+include(Package)
 
 include(CTest)
 if(BUILD_TESTING)

@@ -16,7 +16,9 @@ add_executable(keypose
   prediction_overlay.cpp
   cmd_devices.cpp
   cmd_eval.cpp
+  cmd_export_onnx.cpp
   cmd_label.cpp
+  cmd_label_export_bop.cpp
   cmd_model.cpp
   cmd_predict.cpp
   cmd_synth.cpp
@@ -24,6 +26,7 @@ add_executable(keypose
   mpi_job_launch.cpp
   progress.cpp
   report.cpp
+  resources.cpp
   run_app.cpp
 )
 # Data-parallel training under mpirun or srun (KEYPOSE_MPI, see the top CMakeLists.txt).
@@ -35,9 +38,9 @@ else()
 endif()
 # The apps may use every module (DESIGN.md): the whole source root.
 target_include_directories(keypose PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(keypose PRIVATE keypose_engine keypose_data keypose_model keypose_synth keypose_labeling keypose_label_server CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_definitions(keypose PRIVATE KEYPOSE_SAMPLE_DATA="${PROJECT_SOURCE_DIR}/tests/data/tod_sample"
-                                          KEYPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(keypose PRIVATE keypose_engine keypose_data keypose_model keypose_onnx keypose_synth keypose_labeling keypose_label_server CLI11::CLI11 nlohmann_json::nlohmann_json)
+# The source tree, where apps/resources.cpp finds the configs and the sample when not installed.
+target_compile_definitions(keypose PRIVATE KEYPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The benchmarks alone, linked --as-needed so that only the engine's and the model's libraries
 # are needed at run time (no OpenCV or codecs): the binary scripts/gpu-pack.sh carries to a GPU.

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/resources.h"
 #include "core/error.h"
 #include "core/parallel.h"
 #include "keypose/data/loader.h"
@@ -15,7 +16,7 @@ namespace kp::app {
 namespace {
 
 struct BenchDataOptions {
-  std::vector<std::string> data{KEYPOSE_SAMPLE_DATA};
+  std::vector<std::string> data{resource_path("tod_sample")};
   std::string config;
   int batch = 32, batches = 20, threads = 0;
   bool json = false;

@@ -14,6 +14,7 @@
 #include "apps/child_process.h"
 #include "apps/commands.h"
 #include "apps/json_file.h"
+#include "apps/resources.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "keypose/checkpoint.h"
@@ -29,7 +30,7 @@ constexpr const char* kStepUnfinished = " (the step that writes it did not finis
 
 struct DemoOptions {
   std::string out = "demo";
-  std::string config = KEYPOSE_SOURCE_DIR "/configs/small_cpu.yaml";
+  std::string config = resource_path("configs/small_cpu.yaml");
   int frames = 40, predict_frames = 4;
   // The corpus: bottles only (one model per category), 480x270 renders (the recipe's model
   // camera is 378x212, so nothing is lost).

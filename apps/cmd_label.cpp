@@ -415,6 +415,8 @@ void add_label_command(CLI::App& app) {
     if (!t.accepted) throw Error("the scan is rejected: " + t.rejection + " (reports kept in " + o->out + ")");
     run_propagate(*o, scan, d, t, clicks);
   });
+
+  add_label_export_bop_command(*label);
 }
 
 }  // namespace kp::app

@@ -9,9 +9,9 @@
 #include "apps/json_file.h"
 #include "apps/prediction_overlay.h"
 #include "apps/progress.h"
-#include "keypose/checkpoint.h"
+#include "core/atomic_file.h"
 #include "keypose/data/image_io.h"
-#include "keypose/predict.h"
+#include "keypose/predictor.h"
 
 namespace kp::app {
 
@@ -19,10 +19,13 @@ namespace {
 
 nlohmann::json prediction_json(const Prediction& p) {
   nlohmann::json kps = nlohmann::json::array();
-  for (const auto& k : p.keypoints)
-    kps.push_back({{"uvd", {k.uvd_image.x(), k.uvd_image.y(), k.uvd_image.z()}},
-                   {"xyz", {k.xyz.x(), k.xyz.y(), k.xyz.z()}},
-                   {"uvd_model_camera", {k.uvd_model.x(), k.uvd_model.y(), k.uvd_model.z()}}});
+  for (const auto& k : p.keypoints) {
+    nlohmann::json kj{{"uvd", {k.uvd_image.x(), k.uvd_image.y(), k.uvd_image.z()}},
+                      {"xyz", {k.xyz.x(), k.xyz.y(), k.xyz.z()}},
+                      {"uvd_model_camera", {k.uvd_model.x(), k.uvd_model.y(), k.uvd_model.z()}}};
+    if (k.spread_px) kj["spread_px"] = *k.spread_px;
+    kps.push_back(kj);
+  }
   nlohmann::json j{{"keypoints", kps},
                    {"crop", {p.crop_in_image.x, p.crop_in_image.y, p.crop_in_image.width, p.crop_in_image.height}},
                    {"device_ms", p.device_ms}};
@@ -37,8 +40,10 @@ nlohmann::json prediction_json(const Prediction& p) {
 void print_prediction(const Prediction& p) {
   for (std::size_t i = 0; i < p.keypoints.size(); ++i) {
     const auto& k = p.keypoints[i];
-    std::printf("  kp %zu  uvd (%8.2f %8.2f %7.2f) px   xyz (%7.4f %7.4f %7.4f) m\n", i, k.uvd_image.x(),
-                k.uvd_image.y(), k.uvd_image.z(), k.xyz.x(), k.xyz.y(), k.xyz.z());
+    std::printf("  kp %zu  uvd (%8.2f %8.2f %7.2f) px   xyz (%7.4f %7.4f %7.4f) m", i, k.uvd_image.x(), k.uvd_image.y(),
+                k.uvd_image.z(), k.xyz.x(), k.xyz.y(), k.xyz.z());
+    if (k.spread_px) std::printf("   spread %.1f px", *k.spread_px);
+    std::printf("\n");
   }
   if (p.pose) {
     const auto& t = p.pose->object_to_camera;
@@ -49,14 +54,28 @@ void print_prediction(const Prediction& p) {
   std::printf("  device time %.2f ms\n", p.device_ms);
 }
 
+// Raw little-endian float32 arrays and their shapes, for checking another runtime against this one.
+void save_tensors(const std::filesystem::path& dir, const NetworkTensors& t, const ModelSpec& spec) {
+  std::filesystem::create_directories(dir);
+  auto raw = [&](const std::string& name, const std::vector<float>& v) {
+    write_atomically(dir / name, [&](std::ostream& os) {
+      os.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(v.size() * sizeof(float)));
+    });
+  };
+  raw("input.f32", t.input);
+  raw("uvd.f32", t.uvd);
+  write_json_file(dir / "tensors.json",
+                  {{"input", {t.samples, 6, spec.crop_height, spec.crop_width}}, {"uvd", {t.samples, spec.num_kp, 3}}});
+}
+
 }  // namespace
 
 void add_predict_command(CLI::App& app, const GlobalOptions& global) {
   struct Options {
-    std::string model, left, right, camera, cad, out, overlay;
+    std::string model, left, right, camera, cad, out, overlay, save_tensors;
     std::vector<double> center, box;
     std::vector<std::string> data;
-    int frames = 0;
+    int frames = 0, batch = 8;
     bool quiet = false;
   };
   auto o = std::make_shared<Options>();
@@ -76,14 +95,13 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--overlay", o->overlay, "Overlay PNG (batch mode: a folder of them)");
   cmd->add_option("--frames", o->frames, "Batch mode: only this many frames, spread evenly (default: all)")
       ->check(CLI::Range(1, 1000000));
+  cmd->add_option("--save-tensors", o->save_tensors,
+                  "Batch mode: write the network's inputs and outputs here (input.f32, uvd.f32, tensors.json)");
+  cmd->add_option("--batch", o->batch, "Batch mode: crops per forward pass")->check(CLI::Range(1, 4096));
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, &global] {
-    Context ctx({global.device});
-    LoadedModel m = load_model(ctx, o->model);
-    std::optional<CadModel> cad;
-    if (!o->cad.empty()) cad = read_cad(o->cad);
-    KP_REQUIRE(!cad || static_cast<int>(cad->keypoints.size()) == m.info.spec.num_kp, o->cad, " has ",
-               cad ? cad->keypoints.size() : 0, " keypoints, the model predicts ", m.info.spec.num_kp);
+    Predictor predictor(o->model, {global.device, o->cad});
+    const CadModel* cad = predictor.cad() ? &*predictor.cad() : nullptr;
     nlohmann::json all;
     if (!o->data.empty()) {
       const tod::Dataset d = tod::read_dataset({o->data.begin(), o->data.end()});
@@ -99,37 +117,50 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
           picked.push_back(chosen[i * chosen.size() / static_cast<std::size_t>(o->frames)]);
         chosen = std::move(picked);
       }
+      NetworkTensors tensors;
       Progress progress("predict", o->quiet);
       std::size_t done = 0;
       double ms = 0;
       all = nlohmann::json::array();
-      for (const auto& [sp, fp] : chosen) {
-        const tod::Sequence& s = *sp;
-        const tod::Frame& f = *fp;
-        const tod::StereoImages im = tod::load_images(s, f);
-        PredictRequest req{im.left, im.right, s.params.camera, Eigen::Vector2d::Zero()};
-        for (const auto& k : f.left.kp_target.keypoints) req.center += Eigen::Vector2d(k.u, k.v);
-        req.center /= static_cast<double>(f.left.kp_target.keypoints.size());
-        const Prediction p = predict(ctx, *m.model, m.info.config.model_camera, req, cad ? &*cad : nullptr);
-        nlohmann::json j = prediction_json(p);
-        j["source"] = s.object + "/" + s.name + "/" + f.id;
-        double err = 0;
-        for (std::size_t i = 0; i < p.keypoints.size(); ++i)
-          err += (p.keypoints[i].xyz - f.left.kp_target.camera_point(i)).norm();
-        j["mean_error_mm"] = 1000 * err / static_cast<double>(p.keypoints.size());
-        all.push_back(j);
-        ms += p.device_ms;
-        if (!o->overlay.empty()) {
-          std::vector<Eigen::Vector2d> labelled;
-          for (const auto& k : f.left.kp_target.keypoints) labelled.emplace_back(k.u, k.v);
-          tod::write_image(std::filesystem::path(o->overlay) / (s.object + "_" + s.name + "_" + f.id + ".png"),
-                           draw_prediction(req, p, cad ? &*cad : nullptr, labelled));
+      // --batch crops per forward pass; the images of one batch only are held at a time.
+      for (std::size_t first = 0; first < chosen.size(); first += static_cast<std::size_t>(o->batch)) {
+        const std::size_t count = std::min(chosen.size() - first, static_cast<std::size_t>(o->batch));
+        std::vector<PredictRequest> reqs;
+        for (std::size_t i = first; i < first + count; ++i) {
+          const auto& [s, f] = chosen[i];
+          const tod::StereoImages im = tod::load_images(*s, *f);
+          PredictRequest req{im.left, im.right, s->params.camera, Eigen::Vector2d::Zero()};
+          for (const auto& k : f->left.kp_target.keypoints) req.center += Eigen::Vector2d(k.u, k.v);
+          req.center /= static_cast<double>(f->left.kp_target.keypoints.size());
+          reqs.push_back(std::move(req));
         }
-        progress.update(static_cast<std::int64_t>(++done), static_cast<std::int64_t>(chosen.size()),
-                        detail::concat(p.device_ms, " ms device time"));
+        const std::vector<Prediction> ps = predictor.predict(reqs, o->save_tensors.empty() ? nullptr : &tensors);
+        for (std::size_t b = 0; b < count; ++b) {
+          const auto& [s, f] = chosen[first + b];
+          const Prediction& p = ps[b];
+          nlohmann::json j = prediction_json(p);
+          j["source"] = s->object + "/" + s->name + "/" + f->id;
+          double err = 0;
+          for (std::size_t i = 0; i < p.keypoints.size(); ++i)
+            err += (p.keypoints[i].xyz - f->left.kp_target.camera_point(i)).norm();
+          j["mean_error_mm"] = 1000 * err / static_cast<double>(p.keypoints.size());
+          all.push_back(j);
+          if (!o->overlay.empty()) {
+            std::vector<Eigen::Vector2d> labelled;
+            for (const auto& k : f->left.kp_target.keypoints) labelled.emplace_back(k.u, k.v);
+            tod::write_image(std::filesystem::path(o->overlay) / (s->object + "_" + s->name + "_" + f->id + ".png"),
+                             draw_prediction(reqs[b], p, cad, labelled));
+          }
+        }
+        ms += ps.front().device_ms;
+        done += count;
+        progress.update(
+            static_cast<std::int64_t>(done), static_cast<std::int64_t>(chosen.size()),
+            detail::concat(ps.front().device_ms / static_cast<double>(count), " ms device time per sample"));
       }
       progress.finish(detail::concat(ms / static_cast<double>(done), " ms device time per sample"));
       std::printf("%zu frame(s), %.2f ms device time per sample\n", done, ms / static_cast<double>(done));
+      if (!o->save_tensors.empty()) save_tensors(o->save_tensors, tensors, predictor.spec());
     } else {
       KP_REQUIRE(!o->left.empty() && !o->right.empty() && !o->camera.empty(),
                  "predict: give --left, --right and --camera (or --data for a TOD folder)");
@@ -139,12 +170,12 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
                          tod::read_data_params(o->camera).camera,
                          o->center.empty() ? box_center(o->box[0], o->box[1], o->box[2], o->box[3])
                                            : Eigen::Vector2d(o->center[0], o->center[1])};
-      const Prediction p = predict(ctx, *m.model, m.info.config.model_camera, req, cad ? &*cad : nullptr);
+      const Prediction p = predictor.predict(req);
       std::printf("%s:\n", o->left.c_str());
       print_prediction(p);
       all = prediction_json(p);
       if (!o->overlay.empty()) {
-        tod::write_image(o->overlay, draw_prediction(req, p, cad ? &*cad : nullptr));
+        tod::write_image(o->overlay, draw_prediction(req, p, cad));
         std::printf("overlay: %s\n", o->overlay.c_str());
       }
     }

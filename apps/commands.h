@@ -19,11 +19,13 @@ void add_model_command(CLI::App& app, const GlobalOptions& global);
 void add_train_command(CLI::App& app, const GlobalOptions& global);
 void add_eval_command(CLI::App& app, const GlobalOptions& global);
 void add_predict_command(CLI::App& app, const GlobalOptions& global);
+void add_export_onnx_command(CLI::App& app, const GlobalOptions& global);
 void add_bench_data_command(CLI::App& bench);
 void add_bench_synth_command(CLI::App& bench);
 void add_bench_model_command(CLI::App& bench, const GlobalOptions& global);
 void add_synth_command(CLI::App& app);
 void add_label_command(CLI::App& app);
+void add_label_export_bop_command(CLI::App& label);  // label export-bop
 void add_demo_command(CLI::App& app, const GlobalOptions& global);
 void add_board_command(CLI::App& app);
 

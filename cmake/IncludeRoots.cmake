@@ -26,5 +26,6 @@ function(kp_include_root target)
       file(CREATE_LINK ${base}/${folder} ${root}/${folder} SYMBOLIC)
     endforeach()
   endforeach()
-  target_include_directories(${target} PUBLIC ${root})
+  # Installed, every library's headers sit under one root, include/keypose (cmake/Install.cmake).
+  target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${root}> $<INSTALL_INTERFACE:include/keypose>)
 endfunction()

@@ -41,7 +41,13 @@ target_link_libraries(keypose_data PUBLIC keypose_core protobuf::libprotobuf ${O
 target_compile_options(keypose_data PRIVATE -Wno-deprecated-declarations)
 
 # The model side: data on the engine (the KeyPose network and training build on this).
-add_library(keypose_model STATIC batch_tensors.cpp checkpoint.cpp evaluate.cpp loss.cpp model.cpp predict.cpp safetensors.cpp
+add_library(keypose_model STATIC batch_tensors.cpp checkpoint.cpp evaluate.cpp loss.cpp model.cpp predict.cpp predictor.cpp safetensors.cpp
             step_memory.cpp trainer.cpp)
 kp_include_root(keypose_model keypose)
 target_link_libraries(keypose_model PUBLIC keypose_data keypose_engine nlohmann_json::nlohmann_json)
+
+# ONNX export (keypose export-onnx) on Debian's compiled ONNX schema (libonnx-dev): a library of
+# its own, so that the predictor package does not carry the ONNX dependency.
+find_package(ONNX REQUIRED)
+add_library(keypose_onnx STATIC onnx_export.cpp)
+target_link_libraries(keypose_onnx PUBLIC keypose_model PRIVATE onnx_proto protobuf::libprotobuf)

@@ -204,6 +204,21 @@ std::vector<std::pair<std::string, Tensor>> KeyPoseModel::state() const {
   return s;
 }
 
+std::vector<KeyPoseModel::LayerView> KeyPoseModel::views(const std::vector<ConvBn>& layers) {
+  std::vector<LayerView> v;
+  for (const auto& l : layers) {
+    LayerView x{l.name, l.conv.dilation, &l.conv.weight->value, l.conv.bias ? &l.conv.bias->value : nullptr};
+    if (l.bn) {
+      x.gamma = l.bn->gamma ? &l.bn->gamma->value : nullptr;
+      x.beta = &l.bn->beta->value;
+      x.running_mean = &l.bn->state.running_mean;
+      x.running_var = &l.bn->state.running_var;
+    }
+    v.push_back(x);
+  }
+  return v;
+}
+
 int KeyPoseModel::tune(Context& ctx, std::int64_t n, bool training) const {
   int tuned = 0;
   const std::int64_t h = spec_.crop_height, w = spec_.crop_width;

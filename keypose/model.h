@@ -78,6 +78,19 @@ class KeyPoseModel {
   // Returns the number of shapes newly tuned.
   int tune(Context& ctx, std::int64_t n, bool training) const;
 
+  // One convolution (with its batch norm and leaky ReLU 0.1, or an output conv with a bias), for
+  // exporters (keypose export-onnx): the network is the trunk's layers in order, then the head's.
+  struct LayerView {
+    std::string name;  // "trunk.3", "head.prob"
+    int dilation = 1;
+    const Tensor* weight = nullptr;  // [cout, cin, k, k]
+    const Tensor* bias = nullptr;    // output convs only
+    // Batch norm (null on output convs; gamma also null without bn_scale, i.e. 1).
+    const Tensor *gamma = nullptr, *beta = nullptr, *running_mean = nullptr, *running_var = nullptr;
+  };
+  std::vector<LayerView> trunk_layers() const { return views(trunk_); }
+  std::vector<LayerView> head_layers() const { return views(head_); }
+
  private:
   struct ConvBn {
     std::string name;
@@ -93,6 +106,7 @@ class KeyPoseModel {
     Var uv, d, prob;
   };
   HeadOut head(Tape& tape, const Var& features, bool training);
+  static std::vector<LayerView> views(const std::vector<ConvBn>& layers);
 
   ModelSpec spec_;
   std::vector<ConvBn> trunk_, head_;

@@ -1,5 +1,6 @@
 #include "keypose/predict.h"
 
+#include <cmath>
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
@@ -14,8 +15,17 @@ Eigen::Vector2d box_center(double x, double y, double w, double h) {
   return {x + w / 2, y + h / 2};
 }
 
-Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc, const PredictRequest& req,
-                   const CadModel* cad) {
+namespace {
+
+// One request taken to the model camera and cropped: what the network sees and what maps its
+// output back to the original image.
+struct PreparedCrop {
+  tod::ResizePlan plan;
+  tod::CameraModel model_camera;
+  tod::CropWindow crop;
+};
+
+PreparedCrop prepare(const tod::ModelCamera& mc, const ModelSpec& spec, const PredictRequest& req, float* planes) {
   const auto& cam = req.camera;
   KP_REQUIRE(!req.left.empty() && !req.right.empty(), "predict: missing left or right image");
   KP_REQUIRE(req.left.size() == req.right.size(), "predict: the left image is ", req.left.cols, "x", req.left.rows,
@@ -23,52 +33,96 @@ Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc
   KP_REQUIRE(req.left.cols == cam.resx && req.left.rows == cam.resy, "predict: the camera file describes ", cam.resx,
              "x", cam.resy, " images but the images are ", req.left.cols, "x", req.left.rows,
              "; give the data_params.pbtxt of the camera that took them");
-  const ModelSpec& spec = model.spec();
-  const tod::ResizePlan plan = tod::plan_resize(cam, mc);
-  const cv::Mat left = tod::resize_image(req.left, plan), right = tod::resize_image(req.right, plan);
-  const tod::CameraModel mcam = tod::resize_camera(cam, plan);
+  PreparedCrop c{tod::plan_resize(cam, mc), {}, {}};
+  const cv::Mat left = tod::resize_image(req.left, c.plan), right = tod::resize_image(req.right, c.plan);
+  c.model_camera = tod::resize_camera(cam, c.plan);
   const tod::CropSpec cs{spec.crop_width, spec.crop_height, spec.crop_offset, 0};
-  Prediction p;
-  p.crop = tod::crop_window(plan.u(req.center.x()), plan.v(req.center.y()), cs);
-  const std::string why = tod::crop_problem(p.crop, left.cols, left.rows, 0);
+  c.crop = tod::crop_window(c.plan.u(req.center.x()), c.plan.v(req.center.y()), cs);
+  const std::string why = tod::crop_problem(c.crop, left.cols, left.rows, 0);
   KP_REQUIRE(why.empty(), "predict: a crop centred at (", req.center.x(), ", ", req.center.y(),
              ") does not fit in the image: ", why, "; the object must be farther from the image edge");
   cv::Mat lc, rc;
-  tod::extract_crops(left, right, p.crop, lc, rc);
-  std::vector<float> planes(static_cast<std::size_t>(6 * spec.crop_width * spec.crop_height));
-  tod::write_input_planes(lc, rc, planes.data());
+  tod::extract_crops(left, right, c.crop, lc, rc);
+  tod::write_input_planes(lc, rc, planes);
+  return c;
+}
+
+// Root mean square distance of a probability map (h x w, summing to 1) from its expectation.
+double map_spread(const float* p, int w, int h, double u, double v) {
+  double s = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) s += p[y * w + x] * ((x - u) * (x - u) + (y - v) * (y - v));
+  return std::sqrt(std::max(s, 0.0));
+}
+
+}  // namespace
+
+std::vector<Prediction> predict_batch(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
+                                      std::span<const PredictRequest> requests, const CadModel* cad,
+                                      NetworkTensors* tensors) {
+  KP_REQUIRE(!requests.empty(), "predict: no crops given");
+  const ModelSpec& spec = model.spec();
+  const std::int64_t n = static_cast<std::int64_t>(requests.size()), w = spec.crop_width, h = spec.crop_height;
+  const std::size_t sample = static_cast<std::size_t>(6 * w * h);
+  std::vector<float> planes(static_cast<std::size_t>(n) * sample);
+  std::vector<PreparedCrop> crops;
+  for (std::size_t i = 0; i < requests.size(); ++i)
+    crops.push_back(prepare(mc, spec, requests[i], planes.data() + i * sample));
 
   Tape tape;
   tape.set_enabled(false);
   ctx.flush();
   const bool was = ctx.stream().profiling();
   ctx.stream().set_profiling(true);
-  const auto out =
-      model.forward(tape, make_var(Tensor::from(ctx, {1, 6, spec.crop_height, spec.crop_width}, planes)), false);
+  const auto out = model.forward(tape, make_var(Tensor::from(ctx, {n, 6, h, w}, planes)), false);
   const std::vector<float> uvd = out.uvd->value.download();
-  p.device_ms = ctx.stream().last_device_ms();
+  const double device_ms = ctx.stream().last_device_ms();
   ctx.stream().set_profiling(was);
+  const std::vector<float> prob = out.prob ? out.prob->value.download() : std::vector<float>();
+  if (tensors) {
+    tensors->samples += n;
+    tensors->input.insert(tensors->input.end(), planes.begin(), planes.end());
+    tensors->uvd.insert(tensors->uvd.end(), uvd.begin(), uvd.end());
+  }
 
-  for (int k = 0; k < spec.num_kp; ++k) {
-    const auto at = static_cast<std::size_t>(k * 3);
-    const Eigen::Vector3d crop_px = pixel_uvd({uvd[at], uvd[at + 1], uvd[at + 2]}, spec.crop_width, spec.crop_height);
-    KeypointPrediction kp;
-    kp.uvd_model = crop_px + Eigen::Vector3d(p.crop.left_x, p.crop.top, 0);
-    kp.xyz = mcam.uvd_to_xyz(kp.uvd_model);
-    // Back through the resize: u = (u' + 0.5 + crop_x) / s - 0.5; disparity scales with fx.
-    kp.uvd_image = {(kp.uvd_model.x() + 0.5 + plan.crop_x) / plan.scale - 0.5,
-                    (kp.uvd_model.y() + 0.5 + plan.crop_y) / plan.scale - 0.5, kp.uvd_model.z() / plan.scale};
-    p.keypoints.push_back(kp);
+  std::vector<Prediction> all;
+  for (std::size_t i = 0; i < requests.size(); ++i) {
+    const PreparedCrop& c = crops[i];
+    const tod::ResizePlan& plan = c.plan;
+    Prediction p;
+    p.crop = c.crop;
+    p.device_ms = device_ms;
+    for (int k = 0; k < spec.num_kp; ++k) {
+      const auto at = (i * static_cast<std::size_t>(spec.num_kp) + static_cast<std::size_t>(k)) * 3;
+      const Eigen::Vector3d crop_px = pixel_uvd({uvd[at], uvd[at + 1], uvd[at + 2]}, spec.crop_width, spec.crop_height);
+      KeypointPrediction kp;
+      kp.uvd_model = crop_px + Eigen::Vector3d(p.crop.left_x, p.crop.top, 0);
+      kp.xyz = c.model_camera.uvd_to_xyz(kp.uvd_model);
+      // Back through the resize: u = (u' + 0.5 + crop_x) / s - 0.5; disparity scales with fx.
+      kp.uvd_image = {(kp.uvd_model.x() + 0.5 + plan.crop_x) / plan.scale - 0.5,
+                      (kp.uvd_model.y() + 0.5 + plan.crop_y) / plan.scale - 0.5, kp.uvd_model.z() / plan.scale};
+      if (!prob.empty())
+        kp.spread_px = map_spread(prob.data() + (at / 3) * static_cast<std::size_t>(w * h), spec.crop_width,
+                                  spec.crop_height, crop_px.x(), crop_px.y()) /
+                       plan.scale;
+      p.keypoints.push_back(kp);
+    }
+    p.crop_in_image = cv::Rect2d((p.crop.left_x + 0.5 + plan.crop_x) / plan.scale - 0.5,
+                                 (p.crop.top + 0.5 + plan.crop_y) / plan.scale - 0.5, p.crop.width / plan.scale,
+                                 p.crop.height / plan.scale);
+    if (cad) {
+      std::vector<Eigen::Vector3d> pts;
+      for (const auto& k : p.keypoints) pts.push_back(k.xyz);
+      p.pose = fit_pose(*cad, pts);
+    }
+    all.push_back(std::move(p));
   }
-  p.crop_in_image = cv::Rect2d((p.crop.left_x + 0.5 + plan.crop_x) / plan.scale - 0.5,
-                               (p.crop.top + 0.5 + plan.crop_y) / plan.scale - 0.5, p.crop.width / plan.scale,
-                               p.crop.height / plan.scale);
-  if (cad) {
-    std::vector<Eigen::Vector3d> pts;
-    for (const auto& k : p.keypoints) pts.push_back(k.xyz);
-    p.pose = fit_pose(*cad, pts);
-  }
-  return p;
+  return all;
+}
+
+Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc, const PredictRequest& req,
+                   const CadModel* cad) {
+  return std::move(predict_batch(ctx, model, mc, std::span<const PredictRequest>(&req, 1), cad).front());
 }
 
 }  // namespace kp

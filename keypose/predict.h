@@ -6,6 +6,8 @@
 
 #include <opencv2/core.hpp>
 #include <optional>
+#include <span>
+#include <vector>
 
 #include "keypose/data/cad.h"
 #include "keypose/data/crop.h"
@@ -23,6 +25,10 @@ struct KeypointPrediction {
   Eigen::Vector3d uvd_image;  // original image: u, v, disparity (px)
   Eigen::Vector3d uvd_model;  // model camera image
   Eigen::Vector3d xyz;        // left camera frame, metres
+  // The integral head's confidence: the spread of its probability map about (u, v), the root
+  // mean square distance in original-image pixels (small: a sharp peak). Absent for the
+  // regression head, which gives none.
+  std::optional<double> spread_px;
 };
 
 struct Prediction {
@@ -33,10 +39,23 @@ struct Prediction {
   std::optional<Pose> pose;
 };
 
+// What the network saw and gave (keypose predict --save-tensors, to check an exported model
+// against this one): the input planes [n, 6, H, W] and the normalised uvd [n, K, 3], appended
+// batch after batch.
+struct NetworkTensors {
+  std::int64_t samples = 0;
+  std::vector<float> input, uvd;
+};
+
 // Box x, y, w, h (original pixels) -> its centre.
 Eigen::Vector2d box_center(double x, double y, double w, double h);
 
 Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& model_camera, const PredictRequest& req,
                    const CadModel* cad = nullptr);
+// Several crops (of one stereo pair or of many) in one forward pass; the results are those of
+// predict() on each (inference batch norm does not mix samples). device_ms is the whole pass's.
+std::vector<Prediction> predict_batch(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& model_camera,
+                                      std::span<const PredictRequest> requests, const CadModel* cad = nullptr,
+                                      NetworkTensors* tensors = nullptr);
 
 }  // namespace kp

@@ -4,6 +4,7 @@
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d rgbd)
 add_library(keypose_labeling STATIC
+  bop_export.cpp
   clicks.cpp
   detect.cpp
   label_session.cpp

@@ -15,6 +15,9 @@ PACKAGES=(
   libprotobuf-dev protobuf-compiler libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev clang-format
   libcpp-httplib-dev
+  # ONNX export (its compiled protobuf schema) and the checker its test runs; the test's
+  # independent runtime is onnxruntime-node from npm (below).
+  libonnx-dev python3-onnx
   # The labeling page's browser tests: headless Chromium driven through WebDriver.
   chromium chromium-driver python3-selenium fonts-liberation
   # Data-parallel training (keypose train under mpirun) and its test.
@@ -28,13 +31,28 @@ missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
+SUDO=""
+[ "$(id -u)" -ne 0 ] && SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
 if ((${#missing[@]})); then
   echo "setup: installing ${missing[*]}"
-  SUDO=""
-  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
-  export DEBIAN_FRONTEND=noninteractive
   $SUDO apt-get update -qq
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# Node.js and npm (the machine's own where it has them, else Debian's), and onnxruntime-node, the
+# ONNX runtime the export test checks against (its CPU runtime ships in the npm package, so no
+# install script is needed or run).
+if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
+  echo "setup: installing nodejs npm"
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends nodejs npm
+fi
+ORT_DIR=build/onnxruntime-node
+if [ ! -f "$ORT_DIR/node_modules/onnxruntime-node/package.json" ]; then
+  echo "setup: npm install onnxruntime-node into $ORT_DIR"
+  mkdir -p "$ORT_DIR"
+  npm install --prefix "$ORT_DIR" --ignore-scripts --no-audit --no-fund --silent onnxruntime-node@1.30.0
 fi
 
 [ "$MODE" = "--no-build" ] && exit 0

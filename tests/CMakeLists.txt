@@ -116,6 +116,25 @@ set_tests_properties(cli.predict_crop_outside PROPERTIES FIXTURES_REQUIRED cli_m
 set_tests_properties(cli.train cli.model_table cli.eval cli.predict cli.predict_batch cli.predict_crop_outside
                      PROPERTIES TIMEOUT 300)
 
+# The installed package (issue 20): an example program built against `cmake --install` alone
+# predicts what the tool predicts; `cpack -G DEB` gives packages with their dependencies declared.
+add_test(NAME cli.install_example
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/install_example.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                 ${KP_CLI_MODEL} ${KP_FRAME} ${PROJECT_SOURCE_DIR}/tests/data/tod_objects/bottle_0.obj
+                 ${CMAKE_CURRENT_BINARY_DIR}/install_example)
+set_tests_properties(cli.install_example PROPERTIES FIXTURES_REQUIRED cli_model TIMEOUT 600
+                     PASS_REGULAR_EXPRESSION "equal keypose predict's")
+add_test(NAME cli.debian_package COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/debian_package.sh ${PROJECT_BINARY_DIR}
+                                         ${CMAKE_CURRENT_BINARY_DIR}/debian_package ${PROJECT_VERSION})
+set_tests_properties(cli.debian_package PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "the tool runs")
+
+# ONNX export (issue 20): every fusion and head through ONNX's checker and onnxruntime (npm).
+add_test(NAME cli.onnx_export
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/onnx_export.sh $<TARGET_FILE:keypose>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${KP_SAMPLE} ${CMAKE_CURRENT_SOURCE_DIR}/onnx/run_onnx.js
+                 ${PROJECT_SOURCE_DIR}/build/onnxruntime-node ${CMAKE_CURRENT_BINARY_DIR}/onnx_export)
+set_tests_properties(cli.onnx_export PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "runs in onnxruntime as in keypose")
+
 # Synthetic scans from the command line.
 kp_cli_test(cli.synth synth --out ${CMAKE_CURRENT_BINARY_DIR}/cli_scan --object cup --frames 3
          --texture checker --overwrite --json)
@@ -162,13 +181,21 @@ set_tests_properties(cli.label_triangulate PROPERTIES FIXTURES_SETUP label_trian
 kp_cli_test(cli.label_propagate label propagate --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
          --clicks ${KP_LABEL_SCAN}/clicks.json --cad ${KP_LABEL_SCAN}/object.obj --overwrite)
 set_tests_properties(cli.label_propagate PROPERTIES FIXTURES_REQUIRED "label_detect;label_triangulate"
-                     PASS_REGULAR_EXPRESSION "12 frames labelled")
+                     FIXTURES_SETUP label_propagate PASS_REGULAR_EXPRESSION "12 frames labelled")
 kp_cli_test(cli.label_mc label mc --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --trials 300 --quiet)
 set_tests_properties(cli.label_mc PROPERTIES FIXTURES_REQUIRED "label_detect;label_triangulate" PASS_REGULAR_EXPRESSION "3D RMSE")
 kp_cli_test(cli.label_warp_depth label warp-depth --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
          --depth ${KP_LABEL_SCAN}/depth/000004_true.png --depth-camera ${KP_LABEL_SCAN}/depth/camera.json --frame 000004
          --output ${CMAKE_CURRENT_BINARY_DIR}/warped_depth.png)
-set_tests_properties(cli.label_warp_depth PROPERTIES FIXTURES_REQUIRED label_detect PASS_REGULAR_EXPRESSION "into frame 000004")
+set_tests_properties(cli.label_warp_depth PROPERTIES FIXTURES_REQUIRED label_detect FIXTURES_SETUP label_warp_depth
+                     PASS_REGULAR_EXPRESSION "into frame 000004")
+# The labelled sequence as a BOP scene, with the warped depth of frame 000004 (issue 20).
+add_test(NAME cli.label_export_bop
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/export_bop.sh $<TARGET_FILE:keypose> ${KP_LABELS}/sequence
+                 ${KP_LABEL_SCAN}/object.obj ${CMAKE_CURRENT_SOURCE_DIR}/labeling/check_bop.py
+                 ${CMAKE_CURRENT_BINARY_DIR}/label_bop ${CMAKE_CURRENT_BINARY_DIR}/warped_depth.png 000004)
+set_tests_properties(cli.label_export_bop PROPERTIES FIXTURES_REQUIRED "label_propagate;label_warp_depth" TIMEOUT 300
+                     PASS_REGULAR_EXPRESSION "passes the field-by-field check")
 kp_cli_test(cli.label_run label run --scan ${KP_LABEL_SCAN} --out ${CMAKE_CURRENT_BINARY_DIR}/cli_labels_run
          --clicks ${KP_LABEL_SCAN}/clicks.json --overwrite --quiet)
 set_tests_properties(cli.label_run PROPERTIES FIXTURES_REQUIRED label_scan PASS_REGULAR_EXPRESSION "frames labelled")
@@ -212,6 +239,13 @@ set_tests_properties(cli.demo PROPERTIES FIXTURES_SETUP cli_demo
 kp_cli_test(cli.demo_reuses_finished_steps ${KP_DEMO_ARGS} --quiet)
 set_tests_properties(cli.demo_reuses_finished_steps PROPERTIES FIXTURES_REQUIRED cli_demo FIXTURES_SETUP cli_demo_reused
                      PASS_REGULAR_EXPRESSION "reused.*reused.*reused.*reused.*reused.*reused.*reused.*reused: finished by an earlier run")
+# The demo's labelled sequence as a BOP scene (issue 20's acceptance).
+add_test(NAME cli.demo_export_bop
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/export_bop.sh $<TARGET_FILE:keypose> ${KP_DEMO}/labels/sequence
+                 ${KP_DEMO}/scans/bottle_wood/object.obj ${CMAKE_CURRENT_SOURCE_DIR}/labeling/check_bop.py
+                 ${CMAKE_CURRENT_BINARY_DIR}/demo_bop)
+set_tests_properties(cli.demo_export_bop PROPERTIES FIXTURES_REQUIRED cli_demo TIMEOUT 300
+                     PASS_REGULAR_EXPRESSION "passes the field-by-field check")
 add_test(NAME cli.demo_failing_step
          COMMAND ${CMAKE_COMMAND}
                  "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${KP_DEMO};--config;${CMAKE_CURRENT_SOURCE_DIR}/configs/broken.yaml;--frames;8;--instances;2;--textures;3;--heldout-textures;1;--poses;1;--corpus-frames;3;--quiet"
@@ -255,12 +289,15 @@ add_test(NAME structure.arrows COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-arrow
 add_test(NAME structure.format COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check ${PROJECT_SOURCE_DIR})
 
 # The checked build's CI subset (scripts/test.sh --sanitize -L sanitize): every test of this
-# folder but the full demo, the PyTorch peer benchmark and keypose-bench's (the subset builds the keypose tool, not
-# keypose-bench), with the readers', synth's and labeling's suites (labelled there).
+# folder but the full demo, the PyTorch peer benchmark, keypose-bench's (the subset builds the
+# keypose tool, not keypose-bench) and the installed package's two (an instrumented library does
+# not link into an uninstrumented program, nor belongs in a package), with the readers', synth's
+# and labeling's suites (labelled there).
+set(kp_not_sanitized demo.beats_the_baseline cli.bench_rank_without_mpi cli.pytorch_peer cli.install_example
+                     cli.debian_package)
 get_property(kp_cli_tests DIRECTORY PROPERTY TESTS)
 foreach(t ${kp_cli_tests})
-  if(NOT t STREQUAL "demo.beats_the_baseline" AND NOT t STREQUAL "cli.bench_rank_without_mpi" AND NOT t STREQUAL
-                                                                                   "cli.pytorch_peer")
+  if(NOT t IN_LIST kp_not_sanitized)
     set_property(TEST ${t} APPEND PROPERTY LABELS sanitize)
   endif()
 endforeach()

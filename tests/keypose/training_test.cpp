@@ -8,10 +8,13 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <thread>
 
 #include "core/error.h"
 #include "keypose/checkpoint.h"
+#include "keypose/data/model_camera.h"
 #include "keypose/predict.h"
+#include "keypose/predictor.h"
 #include "keypose/step_memory.h"
 #include "keypose/trainer.h"
 #include "tests/expect_error.h"
@@ -104,6 +107,86 @@ TEST_F(Learning, CheckpointEvaluatesAndPredictsToTheSameNumbers) {
   // The pose maps the CAD keypoints close to the predicted ones (two points fit exactly up to
   // their distance mismatch).
   EXPECT_LT(p.pose->rms_m, 0.03);
+}
+
+// The library's Predictor (its own device context) gives predict()'s keypoints, spreads and
+// poses for several crops in one pass and for calls from two threads at once.
+TEST_F(Learning, PredictorGivesTheSameKeypointsInABatchAndFromTwoThreads) {
+  const fs::path cad_file = fs::path(KEYPOSE_TEST_DATA) / "tod_objects/bottle_0.obj";
+  const CadModel cad = read_cad(cad_file);
+  const tod::Sequence s = tod::read_sequence(kData / "bottle_0/texture_5_pose_0");
+  std::vector<PredictRequest> reqs;
+  for (const auto& f : s.frames)
+    for (const Eigen::Vector2d& shift : {Eigen::Vector2d(0, 0), Eigen::Vector2d(17, -9)}) {
+      const tod::StereoImages im = tod::load_images(s, f);
+      PredictRequest req{im.left, im.right, s.params.camera, shift};
+      for (const auto& k : f.left.kp_target.keypoints) req.center += Eigen::Vector2d(k.u, k.v) / 2;
+      reqs.push_back(req);
+    }
+  LoadedModel m = load_model(ctx(), out_);
+  std::vector<Prediction> one_by_one;
+  for (const auto& r : reqs) one_by_one.push_back(predict(ctx(), *m.model, m.info.config.model_camera, r, &cad));
+
+  Predictor predictor(out_, {.cad = cad_file});
+  EXPECT_EQ(predictor.num_keypoints(), 2);
+  auto expect_same = [&](const Prediction& got, const Prediction& want) {
+    ASSERT_EQ(got.keypoints.size(), 2u);
+    for (std::size_t k = 0; k < 2; ++k) {
+      const auto &g = got.keypoints[k], &w = want.keypoints[k];
+      EXPECT_LT((g.uvd_image - w.uvd_image).norm(), 1e-3);
+      EXPECT_LT((g.xyz - w.xyz).norm(), 1e-6);
+      ASSERT_TRUE(g.spread_px && w.spread_px);  // the recipe's integral head gives one
+      EXPECT_NEAR(*g.spread_px, *w.spread_px, 1e-3);
+    }
+    ASSERT_TRUE(got.pose);
+    EXPECT_LT((got.pose->object_to_camera - want.pose->object_to_camera).norm(), 1e-5);
+  };
+  const std::vector<Prediction> batch = predictor.predict(reqs);
+  ASSERT_EQ(batch.size(), reqs.size());
+  for (std::size_t i = 0; i < reqs.size(); ++i) expect_same(batch[i], one_by_one[i]);
+  EXPECT_GT((batch[0].keypoints[0].uvd_image - batch[2].keypoints[0].uvd_image).norm(), 1e-3)
+      << "different frames give different keypoints";
+
+  std::vector<Prediction> from_thread[2];
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 2; ++t)
+    threads.emplace_back([&, t] {
+      for (int rep = 0; rep < 2; ++rep)
+        for (std::size_t i = static_cast<std::size_t>(t); i < reqs.size(); i += 2)
+          from_thread[t].push_back(predictor.predict(reqs[i]));
+    });
+  for (auto& th : threads) th.join();
+  for (int t = 0; t < 2; ++t)
+    for (std::size_t j = 0; j < from_thread[t].size(); ++j)
+      expect_same(from_thread[t][j], one_by_one[static_cast<std::size_t>(t) + 2 * (j % (reqs.size() / 2))]);
+
+  expect_error([&] { Predictor(out_, {.cad = fs::path(KEYPOSE_TEST_DATA) / "no_such.obj"}); }, {"no_such.obj"});
+  expect_error([&] { Predictor(fs::temp_directory_path() / "keypose_no_model_here"); }, {"keypose_no_model_here"});
+}
+
+// With the probability head's weights and bias zeroed every keypoint's map is uniform: it sits
+// at the crop's centre and its spread is the closed form sqrt((W^2 - 1 + H^2 - 1) / 12).
+TEST_F(Learning, TheSpreadOfAUniformProbabilityMapIsItsClosedForm) {
+  LoadedModel m = load_model(ctx(), out_);
+  int zeroed = 0;
+  for (auto& [name, t] : m.model->state())
+    if (name.rfind("head.prob.", 0) == 0) {
+      t.upload(std::vector<float>(static_cast<std::size_t>(t.numel()), 0.0f));
+      ++zeroed;
+    }
+  ASSERT_EQ(zeroed, 2) << "weight and bias";
+  const tod::Sequence s = tod::read_sequence(kData / "bottle_0/texture_5_pose_0");
+  const tod::StereoImages im = tod::load_images(s, s.frames[0]);
+  const PredictRequest req{im.left, im.right, s.params.camera, {640, 400}};
+  const Prediction p = predict(ctx(), *m.model, m.info.config.model_camera, req);
+  const double w = m.info.spec.crop_width, h = m.info.spec.crop_height;
+  const double scale = tod::plan_resize(s.params.camera, m.info.config.model_camera).scale;
+  for (const auto& k : p.keypoints) {
+    EXPECT_NEAR(k.uvd_model.x(), p.crop.left_x + (w - 1) / 2, 1e-3);
+    EXPECT_NEAR(k.uvd_model.y(), p.crop.top + (h - 1) / 2, 1e-3);
+    ASSERT_TRUE(k.spread_px);
+    EXPECT_NEAR(*k.spread_px, std::sqrt((w * w - 1 + h * h - 1) / 12) / scale, 1e-3);
+  }
 }
 
 TEST_F(Learning, CheckpointOfAnotherConfigIsRefused) {

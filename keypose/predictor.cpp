@@ -1,0 +1,29 @@
+#include "keypose/predictor.h"
+
+#include "core/error.h"
+
+namespace kp {
+
+Predictor::Predictor(const std::filesystem::path& model_dir, const PredictorOptions& options)
+    : ctx_(std::make_unique<Context>(ContextOptions{options.device})), model_(load_model(*ctx_, model_dir)) {
+  if (!options.cad.empty()) {
+    cad_ = read_cad(options.cad);
+    KP_REQUIRE(static_cast<int>(cad_->keypoints.size()) == num_keypoints(), options.cad.string(), " has ",
+               cad_->keypoints.size(), " keypoints, the model in ", model_dir.string(), " predicts ", num_keypoints());
+  }
+}
+
+Predictor::~Predictor() = default;
+
+const std::string& Predictor::device_name() const { return ctx_->info().name; }
+
+Prediction Predictor::predict(const PredictRequest& request) {
+  return std::move(predict(std::span<const PredictRequest>(&request, 1)).front());
+}
+
+std::vector<Prediction> Predictor::predict(std::span<const PredictRequest> requests, NetworkTensors* tensors) {
+  const std::lock_guard lock(mutex_);
+  return predict_batch(*ctx_, *model_.model, model_camera(), requests, cad_ ? &*cad_ : nullptr, tensors);
+}
+
+}  // namespace kp

@@ -1,0 +1,74 @@
+// The library's entry point for programs that embed KeyPose (a grasping node, a ROS driver): a
+// trained model on a Vulkan device, asked for the keypoints of objects in rectified stereo pairs.
+//
+//   kp::Predictor predictor("runs/bottle", {.cad = "bottle_0.obj"});
+//   kp::PredictRequest req{left, right, kp::tod::read_data_params("data_params.pbtxt").camera, {u, v}};
+//   kp::Prediction p = predictor.predict(req);   // p.keypoints[k].xyz, p.pose->object_to_camera
+//
+// Images are cv::Mat (8-bit BGR, as cv::imread gives); raw buffers need no copy:
+// cv::Mat(height, width, CV_8UC3, pointer, row_bytes) wraps them. A detector's box gives the
+// centre through kp::box_center(x, y, w, h).
+//
+// Build against the installed package: find_package(KeyPose REQUIRED) and
+// target_link_libraries(app KeyPose::predict) (examples/predict_pair).
+//
+// Threads: one Predictor may be shared; its calls are serialised on its device (a Vulkan queue
+// runs one command stream), so concurrent callers wait for each other. For throughput give many
+// crops to one call (one forward pass), or make one Predictor per device.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "keypose/checkpoint.h"
+#include "keypose/data/tod_io.h"
+#include "keypose/predict.h"
+
+namespace kp {
+
+struct PredictorOptions {
+  // Vulkan device: an index or a name substring as `keypose devices` lists them; empty:
+  // $KEYPOSE_DEVICE, else the first discrete GPU, else device 0.
+  std::string device;
+  // CAD keypoint file (.obj, the dataset's <object>.obj): each prediction then carries the 6D
+  // pose. Its keypoint count must be the model's.
+  std::filesystem::path cad;
+};
+
+class Predictor {
+ public:
+  // Loads a checkpoint folder of `keypose train` (model.json, model.safetensors). Throws
+  // kp::Error naming the file and the problem (no checkpoint there, another config, a corrupt
+  // file, a CAD file with another number of keypoints, no such device).
+  explicit Predictor(const std::filesystem::path& model_dir, const PredictorOptions& options = {});
+  ~Predictor();
+  Predictor(const Predictor&) = delete;
+  Predictor& operator=(const Predictor&) = delete;
+
+  // The keypoints of the object around request.center; throws kp::Error on images that do not
+  // match their camera or a crop that leaves the image.
+  Prediction predict(const PredictRequest& request);
+  // Several crops in one forward pass (the same results as one call each); `tensors` receives
+  // what the network saw and gave.
+  std::vector<Prediction> predict(std::span<const PredictRequest> requests, NetworkTensors* tensors = nullptr);
+
+  int num_keypoints() const { return model_.info.spec.num_kp; }
+  const ModelSpec& spec() const { return model_.info.spec; }
+  // The camera the network was trained for; requests may come from any camera (they are resized).
+  const tod::ModelCamera& model_camera() const { return model_.info.config.model_camera; }
+  const std::string& device_name() const;
+  const std::optional<CadModel>& cad() const { return cad_; }
+
+ private:
+  std::mutex mutex_;
+  std::unique_ptr<Context> ctx_;
+  LoadedModel model_;
+  std::optional<CadModel> cad_;
+};
+
+}  // namespace kp
