@@ -140,6 +140,7 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
           const Prediction& p = ps[b];
           nlohmann::json j = prediction_json(p);
           j["source"] = s->object + "/" + s->name + "/" + f->id;
+          j["device_ms"] = p.device_ms / static_cast<double>(count);  // the pass's time, shared by its crops
           double err = 0;
           for (std::size_t i = 0; i < p.keypoints.size(); ++i)
             err += (p.keypoints[i].xyz - f->left.kp_target.camera_point(i)).norm();
