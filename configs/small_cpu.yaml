@@ -11,12 +11,14 @@
 # (at twice this resolution): with 10 the held-out image error stayed at the baseline's (3.36
 # against 3.29 px), with 5 it fell to 2.1 px and the 3D error from 77 to 66 mm (BENCHMARKS.md).
 #
-# Schedule. No projection loss: at this budget (under 2k steps) it only adds noise, and switched
+# Schedule. No projection loss: at this budget (under 3k steps) it only adds noise, and switched
 # on at steps 100-200 it sent the held-out error to 300-2500 mm before recovering (BENCHMARKS.md,
 # "Accuracy"). head_init 0.01 starts the predictions at the mean target; a constant learning rate
-# of 0.001 to step 800, then a linear decay (0.003 diverged on the corpus); batch-norm momentum
-# 0.95 so the running statistics that validation uses follow a short run. 1600 steps: the
-# validation error still falls at 2000-2400 steps (BENCHMARKS.md), so `--steps` buys accuracy.
+# of 0.001 to step 1200, then a linear decay (0.003 diverged on the corpus); batch-norm momentum
+# 0.95 so the running statistics that validation uses follow a short run. 2400 steps: against
+# 1600 (the same schedule, scaled) they took the demo's held-out texture from 46 to 36 mm and the
+# held-out instance from 38 to 34 mm at seed 1, and the validation error still falls at the end,
+# so more steps (with both of the schedule's step counts scaled alike) buy more accuracy.
 #
 # Loss: the disparity term weighs 8 times the reference's (loss_disparity: 8; the reference's
 # (d/W)^2 counts a pixel of disparity a quarter of a pixel of u, yet at these depths one pixel of
@@ -28,18 +30,21 @@
 # Augmentation: the reference's operations and order (keypose/data/augment.h). Deviations, for
 # this budget: blur sigma 0.5-1.0 px instead of 1-4 (half the resolution, and the corpus already
 # renders lens blur 0.35-1 px); occluders up to half the reference's size (occ_fraction 0.1).
+# Mirroring on (the reference's swap and flip; its published configs do not set it): over seeds
+# 1-3 it took the held-out texture from 35.7, 37.2, 47.9 to 32.0, 36.3, 42.2 mm and the held-out
+# instance from 33.6, 31.1, 41.2 to 31.2, 31.8, 36.7 mm, through the disparity error, at a cost
+# of about 0.4 px of image error (held-out texture 2.04 -> 2.44 px on average; baseline 3.25).
 #
-# What it reaches, on the demo's corpus (keypose demo; BENCHMARKS.md, "Accuracy"), in 11 minutes of
-# training at 20-28 samples/s on 2 cores under lavapipe: held-out textures 3D MAE 43 mm (the
-# predict-the-mean baseline 184 mm), disparity error 2.4 px (10.0), image error 2.0 px (3.3);
-# held-out instance 35 mm (180), 1.8 px (10.0), 2.4 px (3.7). Before the disparity weight
-# (loss_disparity 1) and stretched to 12000 steps
-# (learning_rate [6000, 12000, ...]) on a 6-bottle, 60-texture corpus, 1 h 45 min: held-out texture
-# 63 mm (177), instance 56 mm (178), the validation curve flat from step 9000 (BENCHMARKS.md, run N):
-# past the demo's budget, this 16-channel model gains little from more steps.
+# What it reaches, on the demo's corpus (keypose demo; BENCHMARKS.md, "Accuracy"), in 13 minutes of
+# training at 20-28 samples/s on 2 cores under lavapipe (the whole demo about 14.5): held-out
+# textures 3D MAE 32 mm at the demo's seed, 32-42 mm over three seeds (the predict-the-mean
+# baseline 184 mm), disparity error 1.6 px (10.0), image error 2.4 px (3.3); held-out instance
+# 31 mm, 31-37 over the seeds (180), 1.5 px (10.0), 2.6 px (3.7). Stretched to 7000 steps
+# (learning_rate [3500, 7000, ...]) on a 6-bottle, 60-texture corpus, 44 minutes: held-out texture
+# 25.6 mm (177), instance 24.5 mm (178), the validation curve still falling (BENCHMARKS.md, run R).
 batch_size: 8
-steps: 1600
-learning_rate: [800, 1600, 0.001, 0.0003, 0.00005]
+steps: 2400
+learning_rate: [1200, 2400, 0.001, 0.0003, 0.00005]
 model_camera: [378, 212, 200]
 model_params:
   batchnorm: [0.95, 1.0e-5, False]
@@ -67,3 +72,4 @@ model_params:
   contrast: [0.7, 1.2]
   brightness: 32.0
   dither: 5
+  mirror: True
