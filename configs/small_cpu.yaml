@@ -36,7 +36,7 @@
 # of about 0.4 px of image error (held-out texture 2.04 -> 2.44 px on average; baseline 3.25).
 #
 # What it reaches, on the demo's corpus (keypose demo; BENCHMARKS.md, "Accuracy"), in 13 minutes of
-# training at 20-28 samples/s on 2 cores under lavapipe (the whole demo about 14.5): held-out
+# training at 20-28 samples/s on 2 cores under lavapipe (the whole demo 15.5): held-out
 # textures 3D MAE 32 mm at the demo's seed, 32-42 mm over three seeds (the predict-the-mean
 # baseline 184 mm), disparity error 1.6 px (10.0), image error 2.4 px (3.3); held-out instance
 # 31 mm, 31-37 over the seeds (180), 1.5 px (10.0), 2.6 px (3.7). Stretched to 7000 steps
