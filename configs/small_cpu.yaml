@@ -42,6 +42,9 @@
 # 31 mm, 31-37 over the seeds (180), 1.5 px (10.0), 2.6 px (3.7). Stretched to 7000 steps
 # (learning_rate [3500, 7000, ...]) on a 6-bottle, 60-texture corpus, 44 minutes: held-out texture
 # 25.6 mm (177), instance 24.5 mm (178), the validation curve still falling (BENCHMARKS.md, run R).
+# Stretched to 13000 steps ([6500, 13000, ...]) on that corpus, 1 h 24 min: 22.7 and 22.8 mm; 4000
+# more at the last rate (--resume --steps 17000), 1 h 49 min in all: 22.1 and 22.2 mm, validation
+# flat at 18.3-20.2 mm from step 11000 (run S): more steps of this recipe will not buy much more.
 batch_size: 8
 steps: 2400
 learning_rate: [1200, 2400, 0.001, 0.0003, 0.00005]
