@@ -19,7 +19,7 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     std::string model, json, plot, split, set = "test_texture";
     std::vector<std::string> data, baseline;
     int batch = 16;
-    bool quiet = false;
+    bool quiet = false, mirror_average = false;
   };
   auto o = std::make_shared<Options>();
   auto* cmd = app.add_subcommand("eval", "Evaluate a model: 3D MAE, <2 cm, AUC, UV and disparity errors");
@@ -35,6 +35,9 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--baseline", o->baseline, "Training folders: also score the predict-the-mean baseline")
       ->check(CLI::ExistingDirectory);
   cmd->add_option("--batch", o->batch, "Batch size")->check(CLI::Range(1, 1024));
+  cmd->add_flag("--mirror-average", o->mirror_average,
+                "Test-time mirroring: also predict every frame mirrored (left and right swapped and flipped, as "
+                "training mirrors) and average the two predictions; twice the forward passes");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, &global] {
     KP_REQUIRE(!o->data.empty() || !o->split.empty(), "eval: give the data with --data or --split");
@@ -50,13 +53,22 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     const tod::Dataset data = tod::read_dataset(folders);
     for (const auto& p : data.problems) std::fprintf(stderr, "skipped: %s\n", p.c_str());
     Progress progress("eval", o->quiet);
-    const EvalReport r =
-        evaluate(ctx, *m.model, data, m.info.config, o->batch, [&](std::size_t done, std::size_t total) {
-          progress.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(total), "frames");
-        });
-    progress.finish(detail::concat(r.ms_per_sample, " ms per sample"));
-    print_report(r, detail::concat("model ", o->model, " (step ", m.info.step, ")").c_str());
+    EvalCrops crops;
+    crops.mirror_average = o->mirror_average;
+    const EvalReport r = evaluate(
+        ctx, *m.model, data, m.info.config, o->batch,
+        [&](std::size_t done, std::size_t total) {
+          progress.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(total), "crops");
+        },
+        crops);
+    progress.finish(detail::concat(r.ms_per_sample, " ms per frame"));
+    for (const auto& u : r.unmirrored)
+      std::fprintf(stderr, "not mirrored (its mirrored crop leaves the image): %s\n", u.c_str());
+    print_report(r, detail::concat("model ", o->model, " (step ", m.info.step, ")",
+                                   o->mirror_average ? ", test-time mirroring" : "")
+                        .c_str());
     nlohmann::json j = report_json(r);
+    j["mirror_average"] = o->mirror_average;
     std::optional<EvalReport> b;
     if (!baseline.empty()) {
       const tod::Dataset train = tod::read_dataset(baseline);

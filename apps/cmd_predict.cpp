@@ -76,7 +76,7 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
     std::vector<double> center, box;
     std::vector<std::string> data;
     int frames = 0, batch = 8;
-    bool quiet = false;
+    bool quiet = false, mirror_average = false;
   };
   auto o = std::make_shared<Options>();
   auto* cmd = app.add_subcommand("predict", "Keypoints (and the 6D pose) of an object in a stereo pair");
@@ -98,9 +98,14 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--save-tensors", o->save_tensors,
                   "Batch mode: write the network's inputs and outputs here (input.f32, uvd.f32, tensors.json)");
   cmd->add_option("--batch", o->batch, "Batch mode: crops per forward pass")->check(CLI::Range(1, 4096));
+  cmd->add_flag("--mirror-average", o->mirror_average,
+                "Test-time mirroring: also predict on the mirror image (left and right swapped and flipped) and "
+                "average the two; twice the forward passes (keypose eval --mirror-average measures the gain)");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, &global] {
-    Predictor predictor(o->model, {global.device, o->cad});
+    KP_REQUIRE(!o->mirror_average || o->save_tensors.empty(),
+               "predict: --save-tensors records one forward pass; leave out --mirror-average");
+    Predictor predictor(o->model, {global.device, o->cad, o->mirror_average});
     const CadModel* cad = predictor.cad() ? &*predictor.cad() : nullptr;
     nlohmann::json all;
     if (!o->data.empty()) {

@@ -35,15 +35,17 @@ std::string legend(const std::string& name, const MetricSummary& m) {
 }  // namespace
 
 void plot_error_curves(const EvalReport& r, const std::filesystem::path& png, const EvalReport* baseline) {
-  cv::Mat img(480, 720, CV_8UC3, cv::Scalar(255, 255, 255));
+  const int rows = (r.objects.size() > 1 ? static_cast<int>(r.objects.size()) : 0) + (baseline ? 2 : 1);
+  const cv::Rect frame(70, 40, 630, 380);
+  cv::Mat img(frame.y + frame.height + height_below_frame(rows) + 8, 720, CV_8UC3, cv::Scalar(255, 255, 255));
   Panel p;
-  p.frame = cv::Rect(70, 40, 630, 380);
+  p.frame = frame;
   p.title = "fraction of keypoints under the error";
   p.x_label = "3D keypoint error (cm)";
   p.x_max = kAucRangeMm / 10.0;
   p.x_ticks = p.y_ticks = 10;
   p.fixed_y = true;
-  p.legend = Panel::Legend::top_left;  // the curves rise to the right: the top left is free
+  p.legend = Panel::Legend::below;  // a good model's curve fills the top left, the baseline's the bottom right
   const int samples = p.frame.width;
   const cv::Scalar colours[] = {{200, 80, 0}, {0, 140, 255}, {40, 160, 40}, {0, 0, 200}, {160, 0, 160}, {120, 120, 0}};
   std::vector<Series> curves;

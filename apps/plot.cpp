@@ -7,6 +7,8 @@
 
 namespace kp::app {
 
+int height_below_frame(int n) { return 52 + 18 * n; }
+
 std::string tick_label(double v) {
   char b[32];
   std::snprintf(b, sizeof b, std::abs(v) >= 100 || v == std::round(v) ? "%.0f" : std::abs(v) >= 1 ? "%.1f" : "%.3g", v);
@@ -124,8 +126,11 @@ void draw_panel(cv::Mat& img, const Panel& p, const std::vector<Series>& series,
       }
   const int rows = static_cast<int>(legend.size());
   for (int i = 0; i < rows; ++i) {
-    const bool bottom = p.legend == Panel::Legend::bottom_right, left = p.legend == Panel::Legend::top_left;
-    const int y = bottom ? r.y + r.height - 12 - 18 * (rows - 1 - i) : r.y + 18 + 18 * i;
+    const bool bottom = p.legend == Panel::Legend::bottom_right, below = p.legend == Panel::Legend::below,
+               left = p.legend == Panel::Legend::top_left || below;
+    const int y = below    ? r.y + r.height + height_below_frame(i + 1) - 6
+                  : bottom ? r.y + r.height - 12 - 18 * (rows - 1 - i)
+                           : r.y + 18 + 18 * i;
     const cv::Point at(left ? r.x + 14 : r.x + r.width - widest - 34, y);
     cv::rectangle(img, at + cv::Point(-4, -13), at + cv::Point(widest + 30, 5), {255, 255, 255}, cv::FILLED);
     cv::line(img, at + cv::Point(0, -4), at + cv::Point(18, -4), legend[static_cast<std::size_t>(i)]->colour, 2,

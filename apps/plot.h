@@ -27,12 +27,17 @@ struct Panel {
   double y_min = 0, y_max = 1;
   int x_ticks = 5, y_ticks = 5;  // about this many: the steps are rounded to 1, 2 or 5 times a power of 10
   double mark_x = NAN;           // a dashed vertical line there (e.g. the best checkpoint)
-  enum class Legend { top_right, top_left, bottom_right } legend = Legend::top_right;
+  // below: under the axis label, one row per series, clear of every curve (the image must have
+  // height_below_frame(n) px of room under the frame).
+  enum class Legend { top_right, top_left, bottom_right, below } legend = Legend::top_right;
 };
 
 // Draws the panel; series are polylines, levels horizontal lines at each of their points' y.
 void draw_panel(cv::Mat& img, const Panel& p, const std::vector<Series>& series,
                 const std::vector<Series>& levels = {});
+
+// Pixels under a panel's frame that its axis labels and n legend rows (Legend::below) take.
+int height_below_frame(int legend_rows);
 
 // A short tick label: integers plainly, others with 1-3 significant digits.
 std::string tick_label(double v);

@@ -45,6 +45,10 @@
 # Stretched to 13000 steps ([6500, 13000, ...]) on that corpus, 1 h 24 min: 22.7 and 22.8 mm; 4000
 # more at the last rate (--resume --steps 17000), 1 h 49 min in all: 22.1 and 22.2 mm, validation
 # flat at 18.3-20.2 mm from step 11000 (run S): more steps of this recipe will not buy much more.
+# Test-time mirroring (keypose eval/predict --mirror-average, twice the forward passes) takes that
+# model to 19.2 and 19.4 mm. On a 150-texture corpus (136 training textures, seed 3), 17000 steps
+# in one run, 1 h 39 min: 18.2 mm on 8 held-out textures, 20.5 mm on the held-out instance (15.8 and
+# 17.9 mirrored; baseline 179-181), validation flat from step 11000 (BENCHMARKS.md, run T).
 batch_size: 8
 steps: 2400
 learning_rate: [1200, 2400, 0.001, 0.0003, 0.00005]

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "keypose/data/augment.h"
 #include "keypose/data/targets.h"
 #include "keypose/loss.h"
 
@@ -106,14 +107,15 @@ void finish_report(EvalReport& r) {
 
 namespace {
 
-// Batches of the chosen crops, handed to `f` in order.
+// Batches of the chosen crops (mirrored: test-time mirroring's pass), handed to `f` in order.
 template <class F>
 std::vector<std::string> for_each_batch(const tod::Dataset& data, const TrainConfig& config, int batch_size,
-                                        const EvalCrops& crops, std::size_t& total, F f) {
+                                        const EvalCrops& crops, bool mirrored, std::size_t& total, F f) {
   tod::LoaderOptions o;
   o.batch_size = batch_size;
   o.training = crops.jittered;
   o.seed = crops.seed;
+  o.mirror = mirrored;
   tod::Loader loader(data, config, o);
   if (crops.jittered) {
     KP_REQUIRE(crops.samples > 0, "evaluate: jittered crops need a sample count");
@@ -136,30 +138,89 @@ std::vector<std::string> for_each_batch(const tod::Dataset& data, const TrainCon
   return loader.stats().dropped_sources;
 }
 
+// The network's normalised uvd [n, K, 3] of a batch; adds the pass's device time to ms.
+std::vector<float> forward_batch(Context& ctx, KeyPoseModel& model, const tod::HostBatch& b, double& ms) {
+  Tape tape;
+  tape.set_enabled(false);
+  // A batch cut short (jittered crops) keeps its full image buffer: upload the first b.size.
+  const std::int64_t n = b.size;
+  const std::size_t values = static_cast<std::size_t>(n) * 6 * b.height * b.width;
+  const Tensor images = Tensor::from(ctx, {n, 6, b.height, b.width}, std::span<const float>(b.images.data(), values));
+  const auto out = model.forward(tape, make_var(images), false);
+  std::vector<float> pred = out.uvd->value.download();
+  ms += ctx.stream().last_submit_ms();
+  return pred;
+}
+
+// Sample s's predicted keypoints as (u, v, d) in the model image (the left crop's origin added).
+std::vector<Eigen::Vector3d> image_uvd(const tod::HostBatch& b, std::size_t s, const std::vector<float>& pred,
+                                       const ModelSpec& spec) {
+  const auto k = static_cast<std::size_t>(b.num_kp);
+  const Eigen::Vector3d origin(b.crop_origin[s * 3], b.crop_origin[s * 3 + 2], 0);
+  std::vector<Eigen::Vector3d> r;
+  for (std::size_t j = 0; j < k; ++j) {
+    const std::size_t i = (s * k + j) * 3;
+    r.push_back(pixel_uvd({pred[i], pred[i + 1], pred[i + 2]}, spec.crop_width, spec.crop_height) + origin);
+  }
+  return r;
+}
+
+using FramePoints = std::map<std::string, std::vector<Eigen::Vector3d>>;
+
+// Averages each sample's prediction with its frame's mirrored one (already in the unmirrored
+// image), taken in the keypoint order closest to it; frames without one are listed in `alone`.
+void average_with_mirrored(const tod::HostBatch& b, std::vector<float>& pred, const ModelSpec& spec,
+                           const FramePoints& mirrored, const std::vector<std::vector<int>>& perms,
+                           std::vector<std::string>& alone) {
+  const auto k = static_cast<std::size_t>(b.num_kp);
+  for (std::size_t s = 0; s < static_cast<std::size_t>(b.size); ++s) {
+    const auto it = mirrored.find(b.sources[s]);
+    if (it == mirrored.end()) {
+      alone.push_back(b.sources[s]);
+      continue;
+    }
+    const std::vector<Eigen::Vector3d> plain = image_uvd(b, s, pred, spec), &m = it->second;
+    const std::vector<int>& order = tod::closest_permutation(perms, m, plain);
+    const Eigen::Vector3d origin(b.crop_origin[s * 3], b.crop_origin[s * 3 + 2], 0);
+    for (std::size_t j = 0; j < k; ++j) {
+      const Eigen::Vector3d mean = 0.5 * (plain[j] + m[static_cast<std::size_t>(order[j])]);
+      const Eigen::Vector3d n = normalise_uvd(mean - origin, spec.crop_width, spec.crop_height);
+      for (int c = 0; c < 3; ++c) pred[(s * k + j) * 3 + static_cast<std::size_t>(c)] = static_cast<float>(n[c]);
+    }
+  }
+}
+
 }  // namespace
 
 EvalReport evaluate(Context& ctx, KeyPoseModel& model, const tod::Dataset& data, const TrainConfig& config,
                     int batch_size, const BatchCallback& progress, const EvalCrops& crops) {
+  KP_REQUIRE(!(crops.mirror_average && crops.jittered), "evaluate: test-time mirroring scores centroid crops only");
   const auto perms = tod::symmetric_permutations(model.spec().num_kp, config.model.sym);
+  const std::size_t passes = crops.mirror_average ? 2 : 1;
   EvalReport r;
   double ms = 0;
   std::size_t done = 0, samples = 0, total = 0;
-  r.dropped = for_each_batch(data, config, batch_size, crops, total, [&](const tod::HostBatch& b) {
-    Tape tape;
-    tape.set_enabled(false);
-    // A batch cut short (jittered crops) keeps its full image buffer: upload the first b.size.
-    const std::int64_t n = b.size;
-    const std::size_t values = static_cast<std::size_t>(n) * 6 * b.height * b.width;
-    const Tensor images = Tensor::from(ctx, {n, 6, b.height, b.width}, std::span<const float>(b.images.data(), values));
-    const auto out = model.forward(tape, make_var(images), false);
-    const std::vector<float> pred = out.uvd->value.download();
-    ms += ctx.stream().last_submit_ms();
+  FramePoints mirrored;
+  if (crops.mirror_average)
+    for_each_batch(data, config, batch_size, crops, true, total, [&](const tod::HostBatch& b) {
+      const std::vector<float> pred = forward_batch(ctx, model, b, ms);
+      for (std::size_t s = 0; s < static_cast<std::size_t>(b.size); ++s) {
+        auto& points = mirrored[b.sources[s]];
+        for (const Eigen::Vector3d& p : image_uvd(b, s, pred, model.spec()))
+          points.push_back(tod::mirror_uvd(p, config.model_camera.width));
+      }
+      done += static_cast<std::size_t>(b.size);
+      if (progress) progress(done, passes * total);
+    });
+  r.dropped = for_each_batch(data, config, batch_size, crops, false, total, [&](const tod::HostBatch& b) {
+    std::vector<float> pred = forward_batch(ctx, model, b, ms);
+    if (crops.mirror_average) average_with_mirrored(b, pred, model.spec(), mirrored, perms, r.unmirrored);
     score_batch(b, pred, model.spec(), perms, r.keypoints);
-    samples += static_cast<std::size_t>(n);
-    done += static_cast<std::size_t>(n);
-    if (progress) progress(done, total);
+    samples += static_cast<std::size_t>(b.size);
+    done += static_cast<std::size_t>(b.size);
+    if (progress) progress(done, passes * total);
   });
-  if (progress) progress(total, total);
+  if (progress) progress(passes * total, passes * total);
   r.ms_per_sample = samples ? ms / static_cast<double>(samples) : 0;
   finish_report(r);
   return r;
@@ -182,7 +243,7 @@ EvalReport evaluate_mean_baseline(const tod::Dataset& train, const tod::Dataset&
   const auto perms = tod::symmetric_permutations(num_kp, config.model.sym);
   EvalReport r;
   std::size_t total = 0;
-  r.dropped = for_each_batch(data, config, 16, crops, total, [&](const tod::HostBatch& b) {
+  r.dropped = for_each_batch(data, config, 16, crops, false, total, [&](const tod::HostBatch& b) {
     std::vector<float> pred;
     for (int s = 0; s < b.size; ++s)
       for (double m : mean) pred.push_back(static_cast<float>(m));
@@ -203,6 +264,7 @@ nlohmann::json report_json(const EvalReport& r) {
                           {"disparity_mae_px", m.disparity_px}};
   };
   nlohmann::json j{{"overall", summary(r.overall)}, {"ms_per_sample", r.ms_per_sample}, {"dropped", r.dropped}};
+  if (!r.unmirrored.empty()) j["unmirrored"] = r.unmirrored;
   for (const auto& [o, m] : r.objects) j["objects"][o] = summary(m);
   return j;
 }

@@ -40,7 +40,9 @@ struct EvalReport {
   std::map<std::string, MetricSummary> objects;
   std::vector<KeypointResult> keypoints;
   std::vector<std::string> dropped;  // frames the edge rule left out
-  double ms_per_sample = 0;          // submit wall time of the forward passes
+  // Test-time mirroring: frames whose mirrored crop the edge rule refused, scored on one crop.
+  std::vector<std::string> unmirrored;
+  double ms_per_sample = 0;  // per frame scored, submit wall time of its forward passes
 };
 
 std::string object_of(const std::string& source);
@@ -57,6 +59,11 @@ struct EvalCrops {
   bool jittered = false;
   int samples = 0;
   std::uint64_t seed = 0;
+  // Test-time mirroring (centroid crops only): each frame is also predicted mirrored (the pair
+  // swapped and flipped, as training mirrors it) and the two predictions are averaged in (u, v,
+  // d), the mirrored one in the keypoint order of the object's symmetries closest to the other.
+  // Twice the forward passes.
+  bool mirror_average = false;
 };
 
 using BatchCallback = std::function<void(std::size_t done, std::size_t total)>;

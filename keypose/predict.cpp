@@ -4,8 +4,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "keypose/data/augment.h"
 #include "keypose/data/batch.h"
 #include "keypose/data/model_camera.h"
+#include "keypose/data/targets.h"
 #include "keypose/loss.h"
 
 namespace kp {
@@ -45,6 +47,14 @@ PreparedCrop prepare(const tod::ModelCamera& mc, const ModelSpec& spec, const Pr
   tod::extract_crops(left, right, c.crop, lc, rc);
   tod::write_input_planes(lc, rc, planes);
   return c;
+}
+
+// The object's 6D pose from the predicted keypoints, given its CAD keypoints.
+void add_pose(Prediction& p, const CadModel* cad) {
+  if (!cad) return;
+  std::vector<Eigen::Vector3d> pts;
+  for (const auto& k : p.keypoints) pts.push_back(k.xyz);
+  p.pose = fit_pose(*cad, pts);
 }
 
 // Root mean square distance of a probability map (h x w, summing to 1) from its expectation.
@@ -110,14 +120,59 @@ std::vector<Prediction> predict_batch(Context& ctx, KeyPoseModel& model, const t
     p.crop_in_image = cv::Rect2d((p.crop.left_x + 0.5 + plan.crop_x) / plan.scale - 0.5,
                                  (p.crop.top + 0.5 + plan.crop_y) / plan.scale - 0.5, p.crop.width / plan.scale,
                                  p.crop.height / plan.scale);
-    if (cad) {
-      std::vector<Eigen::Vector3d> pts;
-      for (const auto& k : p.keypoints) pts.push_back(k.xyz);
-      p.pose = fit_pose(*cad, pts);
-    }
+    add_pose(p, cad);
     all.push_back(std::move(p));
   }
   return all;
+}
+
+std::vector<Prediction> predict_batch_mirror_average(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
+                                                     std::span<const PredictRequest> requests,
+                                                     const std::vector<int>& sym, const CadModel* cad) {
+  std::vector<Prediction> plain = predict_batch(ctx, model, mc, requests);
+  std::vector<PredictRequest> mirrored;
+  for (std::size_t i = 0; i < requests.size(); ++i) {
+    const PredictRequest& r = requests[i];
+    PredictRequest m;
+    cv::flip(r.right, m.left, 1);
+    cv::flip(r.left, m.right, 1);
+    m.camera = r.camera;
+    m.camera.cx = r.camera.resx - 1 - r.camera.cx;
+    // The centre's point in the right image, at the object's predicted disparity, mirrored.
+    double d = 0;
+    for (const auto& k : plain[i].keypoints) d += k.uvd_image.z() / static_cast<double>(plain[i].keypoints.size());
+    m.center = tod::mirror_uvd({r.center.x(), r.center.y(), d}, r.camera.resx).head<2>();
+    mirrored.push_back(std::move(m));
+  }
+  std::vector<Prediction> flipped;
+  try {
+    flipped = predict_batch(ctx, model, mc, mirrored);
+  } catch (const Error& e) { throw Error(detail::concat("test-time mirroring, the mirror image: ", e.what())); }
+  const auto perms = tod::symmetric_permutations(model.spec().num_kp, sym);
+  for (std::size_t i = 0; i < requests.size(); ++i) {
+    Prediction& p = plain[i];
+    const tod::ResizePlan plan = tod::plan_resize(requests[i].camera, mc);
+    const tod::CameraModel camera = tod::resize_camera(requests[i].camera, plan);
+    std::vector<KeypointPrediction> back = flipped[i].keypoints;
+    std::vector<Eigen::Vector3d> here, there;
+    for (auto& k : back) {
+      k.uvd_image = tod::mirror_uvd(k.uvd_image, requests[i].camera.resx);
+      there.push_back(k.uvd_image);
+    }
+    for (const auto& k : p.keypoints) here.push_back(k.uvd_image);
+    const std::vector<int>& order = tod::closest_permutation(perms, there, here);
+    for (std::size_t k = 0; k < p.keypoints.size(); ++k) {
+      KeypointPrediction& kp = p.keypoints[k];
+      const KeypointPrediction& q = back[static_cast<std::size_t>(order[k])];
+      kp.uvd_image = 0.5 * (kp.uvd_image + q.uvd_image);
+      kp.uvd_model = {plan.u(kp.uvd_image.x()), plan.v(kp.uvd_image.y()), kp.uvd_image.z() * plan.scale};
+      kp.xyz = camera.uvd_to_xyz(kp.uvd_model);
+      if (kp.spread_px && q.spread_px) kp.spread_px = 0.5 * (*kp.spread_px + *q.spread_px);
+    }
+    p.device_ms += flipped[i].device_ms;
+    add_pose(p, cad);
+  }
+  return plain;
 }
 
 Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc, const PredictRequest& req,

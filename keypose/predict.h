@@ -58,4 +58,14 @@ std::vector<Prediction> predict_batch(Context& ctx, KeyPoseModel& model, const t
                                       std::span<const PredictRequest> requests, const CadModel* cad = nullptr,
                                       NetworkTensors* tensors = nullptr);
 
+// Test-time mirroring (keypose eval --mirror-average): each request is predicted again on its
+// mirror image (the pair swapped and flipped, the crop at the mirror of its centre at the
+// object's predicted disparity) and the two are averaged in the image's (u, v, d), the mirrored
+// keypoints in the order of the symmetric keypoints `sym` (the config's) closest to the plain
+// ones. Twice the forward passes; device_ms is both.
+std::vector<Prediction> predict_batch_mirror_average(Context& ctx, KeyPoseModel& model,
+                                                     const tod::ModelCamera& model_camera,
+                                                     std::span<const PredictRequest> requests,
+                                                     const std::vector<int>& sym, const CadModel* cad = nullptr);
+
 }  // namespace kp

@@ -5,7 +5,9 @@
 namespace kp {
 
 Predictor::Predictor(const std::filesystem::path& model_dir, const PredictorOptions& options)
-    : ctx_(std::make_unique<Context>(ContextOptions{options.device})), model_(load_model(*ctx_, model_dir)) {
+    : ctx_(std::make_unique<Context>(ContextOptions{options.device})),
+      model_(load_model(*ctx_, model_dir)),
+      mirror_average_(options.mirror_average) {
   if (!options.cad.empty()) {
     cad_ = read_cad(options.cad);
     KP_REQUIRE(static_cast<int>(cad_->keypoints.size()) == num_keypoints(), options.cad.string(), " has ",
@@ -23,7 +25,13 @@ Prediction Predictor::predict(const PredictRequest& request) {
 
 std::vector<Prediction> Predictor::predict(std::span<const PredictRequest> requests, NetworkTensors* tensors) {
   const std::lock_guard lock(mutex_);
-  return predict_batch(*ctx_, *model_.model, model_camera(), requests, cad_ ? &*cad_ : nullptr, tensors);
+  const CadModel* cad = cad_ ? &*cad_ : nullptr;
+  if (mirror_average_) {
+    KP_REQUIRE(!tensors, "predict: the network's tensors are those of one pass; test-time mirroring makes two");
+    return predict_batch_mirror_average(*ctx_, *model_.model, model_camera(), requests, model_.info.config.model.sym,
+                                        cad);
+  }
+  return predict_batch(*ctx_, *model_.model, model_camera(), requests, cad, tensors);
 }
 
 }  // namespace kp

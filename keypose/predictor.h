@@ -38,6 +38,9 @@ struct PredictorOptions {
   // CAD keypoint file (.obj, the dataset's <object>.obj): each prediction then carries the 6D
   // pose. Its keypoint count must be the model's.
   std::filesystem::path cad;
+  // Test-time mirroring (predict_batch_mirror_average): each crop is also predicted on the
+  // mirror image and the two averaged; twice the forward passes for better keypoints.
+  bool mirror_average = false;
 };
 
 class Predictor {
@@ -69,6 +72,7 @@ class Predictor {
   std::unique_ptr<Context> ctx_;
   LoadedModel model_;
   std::optional<CadModel> cad_;
+  bool mirror_average_ = false;
 };
 
 }  // namespace kp

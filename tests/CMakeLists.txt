@@ -113,8 +113,19 @@ add_test(NAME cli.predict_crop_outside
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;predict;--model;${KP_CLI_MODEL};--left;${KP_FRAME}/000001_L.png;--right;${KP_FRAME}/000001_R.png;--camera;${KP_FRAME}/data_params.pbtxt;--center;5,5"
                  "-DENV=KEYPOSE_X=1" "-DEXPECT=does not fit" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
 set_tests_properties(cli.predict_crop_outside PROPERTIES FIXTURES_REQUIRED cli_model)
+# Test-time mirroring: both passes run, and predict refuses to save the tensors of one of two.
+kp_cli_test(cli.eval_mirror eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --mirror-average --quiet)
+set_tests_properties(cli.eval_mirror PROPERTIES FIXTURES_REQUIRED cli_model
+                     PASS_REGULAR_EXPRESSION "test-time mirroring.*all +3 ")
+kp_cli_test(cli.predict_mirror predict --model ${KP_CLI_MODEL} --left ${KP_FRAME}/000001_L.png
+         --right ${KP_FRAME}/000001_R.png --camera ${KP_FRAME}/data_params.pbtxt --box 380,380,80,120 --mirror-average)
+set_tests_properties(cli.predict_mirror PROPERTIES FIXTURES_REQUIRED cli_model PASS_REGULAR_EXPRESSION "device time")
+add_test(NAME cli.predict_mirror_tensors
+         COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;predict;--model;${KP_CLI_MODEL};--data;${KP_SAMPLE};--mirror-average;--save-tensors;${CMAKE_CURRENT_BINARY_DIR}/mirror_tensors"
+                 "-DENV=KEYPOSE_X=1" "-DEXPECT=--save-tensors records one forward pass" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+set_tests_properties(cli.predict_mirror_tensors PROPERTIES FIXTURES_REQUIRED cli_model)
 set_tests_properties(cli.train cli.model_table cli.eval cli.predict cli.predict_batch cli.predict_crop_outside
-                     PROPERTIES TIMEOUT 300)
+                     cli.eval_mirror cli.predict_mirror PROPERTIES TIMEOUT 300)
 
 # The installed package (issue 20): an example program built against `cmake --install` alone
 # predicts what the tool predicts; `cpack -G DEB` gives packages with their dependencies declared.

@@ -89,10 +89,13 @@ View mirror_view(const View& left, int width) {
   m.world_to_camera = flip * right_from_left(left.world_to_camera, left.camera.baseline);
   for (std::size_t i = 0; i < m.keypoints.size(); ++i) {
     const auto& k = left.keypoints[i];
-    const double u_right = k.u - left.camera.disparity(k.z);
-    m.keypoints[i].u = w1 - u_right;
+    m.keypoints[i].u = mirror_uvd({k.u, k.v, left.camera.disparity(k.z)}, width).x();
   }
   return m;
+}
+
+Eigen::Vector3d mirror_uvd(const Eigen::Vector3d& uvd, int width) {
+  return {width - 1 - (uvd.x() - uvd.z()), uvd.y(), uvd.z()};
 }
 
 Eigen::Matrix3d rotate_view(View& view, double angle) {

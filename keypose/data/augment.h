@@ -54,6 +54,9 @@ GeometricWarp augment_geometry(View& left, bool mirror, double rot_x, int width)
 
 // Mirrors a view's labels: the left view becomes the mirrored right camera (see above).
 View mirror_view(const View& left, int width);
+// A left-image point (u, v, disparity) in the mirrored pair of width px images: u -> w - 1 -
+// (u - d), the point's u in the right image, flipped; v and d stay. Its own inverse.
+Eigen::Vector3d mirror_uvd(const Eigen::Vector3d& uvd, int width);
 // Rotates a view's camera by `angle` about its x axis; returns the pixel homography new <- old.
 Eigen::Matrix3d rotate_view(View& view, double angle);
 

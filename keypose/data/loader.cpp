@@ -104,7 +104,7 @@ HostBatch Loader::build(std::uint64_t b) {
   } else {
     const std::size_t begin = b * opt_.batch_size, end = std::min(index_.size(), begin + opt_.batch_size);
     for (std::size_t i = begin; i < end; ++i) {
-      SampleResult r = make_eval_sample(*cache_.get(i), crop_);
+      SampleResult r = make_eval_sample(*cache_.get(i), crop_, opt_.mirror);
       if (r.sample) {
         samples.push_back(std::move(*r.sample));
       } else {

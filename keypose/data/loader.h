@@ -38,6 +38,7 @@ struct LoaderOptions {
   // [shard * batch_size, (shard + 1) * batch_size) of the batch of batch_size * shards that one
   // loader with that batch size builds, so the shards together are exactly that batch.
   int shard = 0, shards = 1;
+  bool mirror = false;  // evaluation: every crop mirrored (test-time mirroring; make_eval_sample)
 };
 
 struct LoaderStats {

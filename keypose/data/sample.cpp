@@ -57,17 +57,23 @@ SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& 
   return {std::move(s), {}};
 }
 
-SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& spec) {
+SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& spec, bool mirror) {
   Sample s;
   s.source = frame.source;
   s.left_view = frame.left_view;
   s.proj = first_proj(frame.proj);
-  s.mirrored = frame.mirrored;
+  s.mirrored = frame.mirrored != mirror;
+  const GeometricWarp g = augment_geometry(s.left_view, mirror, 0, frame.left.cols);
   const Eigen::Vector2d c = centroid(s.left_view);
   s.crop = crop_window(c.x(), c.y(), spec);
   if (auto why = crop_problem(s.crop, frame.left.cols, frame.left.rows, spec.margin); !why.empty())
-    return {std::nullopt, frame.source + ": " + why};
-  extract_crops(frame.left, frame.right, s.crop, s.left, s.right);
+    return {std::nullopt, frame.source + (mirror ? " (mirrored): " : ": ") + why};
+  if (mirror) {
+    s.left = warp_crop(frame.right, g.left_from, s.crop.left_x, s.crop.top, s.crop.width, s.crop.height);
+    s.right = warp_crop(frame.left, g.right_from, s.crop.right_x, s.crop.top, s.crop.width, s.crop.height);
+  } else {
+    extract_crops(frame.left, frame.right, s.crop, s.left, s.right);
+  }
   s.targets = make_targets(s.left_view, s.proj, s.crop);
   return {std::move(s), {}};
 }

@@ -46,7 +46,9 @@ struct SampleResult {
 SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& aug, const CropSpec& crop,
                                   std::uint64_t seed);
 // Evaluation: crop at the labelled centroid, no dither, no augmentation (as the paper evaluates).
-SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& crop);
+// mirror: the pair mirrored as training mirrors it (left and right swapped, both flipped) and
+// cropped at the mirrored centroid, for test-time mirroring.
+SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& crop, bool mirror = false);
 
 CropSpec crop_spec(const ModelConfig& m);
 

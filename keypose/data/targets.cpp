@@ -1,5 +1,7 @@
 #include "keypose/data/targets.h"
 
+#include <cmath>
+
 #include "core/error.h"
 
 namespace kp::tod {
@@ -46,6 +48,22 @@ std::vector<std::vector<int>> symmetric_permutations(int num_kp, const std::vect
     perms.push_back(p);
   }
   return perms;
+}
+
+const std::vector<int>& closest_permutation(const std::vector<std::vector<int>>& perms,
+                                            const std::vector<Eigen::Vector3d>& points,
+                                            const std::vector<Eigen::Vector3d>& reference) {
+  KP_REQUIRE(!perms.empty() && points.size() == reference.size(), "closest_permutation: ", perms.size(), " orders, ",
+             points.size(), " points against ", reference.size());
+  const std::vector<int>* best = &perms.front();
+  double best_sum = INFINITY;
+  for (const auto& perm : perms) {
+    double sum = 0;
+    for (std::size_t j = 0; j < reference.size(); ++j)
+      sum += (points[static_cast<std::size_t>(perm[j])] - reference[j]).norm();
+    if (sum < best_sum) best_sum = sum, best = &perm;
+  }
+  return *best;
 }
 
 }  // namespace kp::tod

@@ -36,5 +36,10 @@ SampleTargets make_targets(const View& left, const std::vector<View>& proj, cons
 // cyclic rotation of the keypoints listed in `sym` (a list of fewer than two indices: identity
 // only). Throws on an index outside [0, num_kp).
 std::vector<std::vector<int>> symmetric_permutations(int num_kp, const std::vector<int>& sym);
+// The order p among `perms` that puts `points` closest to `reference`: the least sum over j of
+// |points[p[j]] - reference[j]| (the same keypoints of two predictions of one symmetric object).
+const std::vector<int>& closest_permutation(const std::vector<std::vector<int>>& perms,
+                                            const std::vector<Eigen::Vector3d>& points,
+                                            const std::vector<Eigen::Vector3d>& reference);
 
 }  // namespace kp::tod

@@ -1,7 +1,7 @@
 // Augmentations keep labels on the image content: dots rendered at the keypoints (left at u, right
 // at u - d) are found after augmentation where the updated labels say; rotation keeps rows equal
-// in left and right; mirroring round-trips; photometric changes leave labels alone; a seed
-// always gives the same sample.
+// in left and right; mirroring round-trips, and a mirrored evaluation crop maps back; photometric
+// changes leave labels alone; a seed always gives the same sample.
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
@@ -146,6 +146,25 @@ TEST(Augment, MirroringTwiceIsTheIdentity) {
   cv::Mat a = warp_crop(f.right, Eigen::Matrix3d{{-1, 0, 755}, {0, 1, 0}, {0, 0, 1}}, 0, 0, 756, 424);
   cv::Mat b = warp_crop(a, Eigen::Matrix3d{{-1, 0, 755}, {0, 1, 0}, {0, 0, 1}}, 0, 0, 756, 424);
   EXPECT_EQ(cv::norm(b, f.right, cv::NORM_INF), 0.0);
+}
+
+// Test-time mirroring's crop: the dots sit at its labels, and mirror_uvd takes each label back to
+// the plain crop's label in the unmirrored image.
+TEST(Augment, AMirroredEvalCropHoldsTheDotsAndItsLabelsMapBack) {
+  const ModelFrame f = dot_frame();
+  const auto plain = make_eval_sample(f, {});
+  const auto mirrored = make_eval_sample(f, {}, true);
+  ASSERT_TRUE(plain.sample && mirrored.sample) << plain.dropped << mirrored.dropped;
+  const Sample& m = *mirrored.sample;
+  EXPECT_TRUE(m.mirrored);
+  expect_dots_at_labels(m);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const Eigen::Vector3d at(m.crop.left_x, m.crop.top, 0),
+        plain_at(plain.sample->crop.left_x, plain.sample->crop.top, 0);
+    const Eigen::Vector3d back = mirror_uvd(m.targets.uvd[i] + at, 756);
+    EXPECT_LT((back - (plain.sample->targets.uvd[i] + plain_at)).norm(), 1e-9) << "kp " << i;
+    EXPECT_GT(std::abs(m.targets.uvd[i].x() - plain.sample->targets.uvd[i].x()), 1.0) << "the crop is mirrored";
+  }
 }
 
 TEST(Augment, PhotometricChangesPixelsNotLabels) {

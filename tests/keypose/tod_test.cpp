@@ -191,6 +191,18 @@ TEST(Targets, SymmetricPermutationsAreCyclic) {
   EXPECT_THROW(symmetric_permutations(2, {0, 2}), Error);
 }
 
+// Two predictions of a 4-keypoint object symmetric in 1-3: the second lists the rim points
+// rotated by one; the order that matches them is the one that undoes the rotation.
+TEST(Targets, TheClosestPermutationMatchesTheSameKeypoints) {
+  const auto perms = symmetric_permutations(4, {1, 2, 3});
+  const std::vector<Eigen::Vector3d> ref{{0, 0, 9}, {10, 0, 9}, {0, 10, 9}, {-10, 0, 9}};
+  const std::vector<Eigen::Vector3d> rotated{{0.2, 0, 9}, {-9.8, 0.1, 9}, {10.1, 0, 9}, {0, 9.9, 9}};
+  const std::vector<int>& p = closest_permutation(perms, rotated, ref);
+  for (std::size_t j = 0; j < 4; ++j) EXPECT_LT((rotated[static_cast<std::size_t>(p[j])] - ref[j]).norm(), 0.3);
+  EXPECT_EQ(closest_permutation(perms, ref, ref), perms.front());
+  EXPECT_THROW(closest_permutation(perms, {ref.begin(), ref.begin() + 3}, ref), Error);
+}
+
 TEST(TodIo, WrittenLabelsReadBackAndMatchTheOriginal) {
   const fs::path dir = fs::temp_directory_path() / "keypose_tod_write";
   fs::remove_all(dir);

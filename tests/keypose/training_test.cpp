@@ -8,11 +8,13 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <opencv2/core.hpp>
 #include <thread>
 
 #include "core/error.h"
 #include "keypose/checkpoint.h"
 #include "keypose/data/model_camera.h"
+#include "keypose/data/sample.h"
 #include "keypose/predict.h"
 #include "keypose/predictor.h"
 #include "keypose/step_memory.h"
@@ -111,6 +113,88 @@ TEST_F(Learning, CheckpointEvaluatesAndPredictsToTheSameNumbers) {
   // The pose maps the CAD keypoints close to the predicted ones (two points fit exactly up to
   // their distance mismatch).
   EXPECT_LT(p.pose->rms_m, 0.03);
+}
+
+// Test-time mirroring scores the mean of predict() on a frame and on its mirror image (flipped
+// and swapped by hand, the camera's cx mirrored), taken back with mirror_uvd.
+TEST_F(Learning, TestTimeMirroringAveragesTheFramesAndItsMirrorImagesPredictions) {
+  LoadedModel m = load_model(ctx(), out_);
+  const tod::Dataset d = tod::read_dataset({kData});
+  EvalCrops mirrored;
+  mirrored.mirror_average = true;
+  const EvalReport r = evaluate(ctx(), *m.model, d, m.info.config, 4, {}, mirrored);
+  EXPECT_EQ(r.keypoints.size(), evaluate(ctx(), *m.model, d, m.info.config, 4).keypoints.size());
+  EXPECT_TRUE(r.unmirrored.empty());
+  expect_error(
+      [&] {
+        evaluate(ctx(), *m.model, d, m.info.config, 4, {}, {true, 8, 1, true});
+      },
+      {"centroid crops only"});
+
+  // The model-camera images with a camera of their own: predict() neither resizes nor shifts them.
+  const tod::Sequence& s = d.sequences[0];
+  const tod::ModelFrame f = tod::load_model_frame(s, s.frames[0], m.info.config.model_camera);
+  const tod::CameraModel cam = f.left_view.camera;
+  ASSERT_EQ(cam.resx, f.left.cols);
+  auto centre = [](const tod::View& v) -> Eigen::Vector2d {
+    return 0.5 * Eigen::Vector2d(v.keypoints[0].u + v.keypoints[1].u, v.keypoints[0].v + v.keypoints[1].v);
+  };
+  cv::Mat left, right;
+  cv::flip(f.right, left, 1);
+  cv::flip(f.left, right, 1);
+  tod::CameraModel flipped = cam;
+  flipped.cx = cam.resx - 1 - cam.cx;
+  const auto& mc = m.info.config.model_camera;
+  const Prediction a = predict(ctx(), *m.model, mc, {f.left, f.right, cam, centre(f.left_view)});
+  const Prediction b =
+      predict(ctx(), *m.model, mc, {left, right, flipped, centre(tod::mirror_view(f.left_view, cam.resx))});
+  for (std::size_t k = 0; k < 2; ++k) {
+    const Eigen::Vector3d pa = a.keypoints[k].uvd_model, pb = tod::mirror_uvd(b.keypoints[k].uvd_model, cam.resx);
+    ASSERT_EQ(r.keypoints[k].source, "bottle_0/texture_5_pose_0/000001");
+    EXPECT_LT((r.keypoints[k].predicted_uvd - 0.5 * (pa + pb)).norm(), 1e-3) << "kp " << k;
+    EXPECT_GT((pa - pb).norm(), 0.01) << "the mirrored pass predicts on its own";
+  }
+}
+
+// predict's test-time mirroring: the mean of predict() on the pair and, taken back with
+// mirror_uvd, on its mirror image (flipped and swapped by hand, the camera's cx and the centre
+// mirrored at the predicted disparity); the camera point and the pose follow the mean.
+TEST_F(Learning, PredictorWithTestTimeMirroringAveragesThePairAndItsMirrorImage) {
+  const fs::path cad_file = fs::path(KEYPOSE_TEST_DATA) / "tod_objects/bottle_0.obj";
+  Predictor mirrored(out_, {.cad = cad_file, .mirror_average = true});
+  LoadedModel m = load_model(ctx(), out_);
+  const tod::Dataset d = tod::read_dataset({kData});
+  const tod::Sequence& s = d.sequences[0];
+  const tod::StereoImages im = tod::load_images(s, s.frames[1]);
+  const tod::CameraModel cam = s.params.camera;
+  PredictRequest req{im.left, im.right, cam, Eigen::Vector2d::Zero()};
+  for (const auto& k : s.frames[1].left.kp_target.keypoints) req.center += Eigen::Vector2d(k.u, k.v) / 2;
+  const Prediction p = mirrored.predict(req);
+
+  const auto& mc = m.info.config.model_camera;
+  const Prediction a = predict(ctx(), *m.model, mc, req);
+  PredictRequest flipped{{}, {}, cam, {}};
+  cv::flip(im.right, flipped.left, 1);
+  cv::flip(im.left, flipped.right, 1);
+  flipped.camera.cx = cam.resx - 1 - cam.cx;
+  const double disparity = 0.5 * (a.keypoints[0].uvd_image.z() + a.keypoints[1].uvd_image.z());
+  flipped.center = {cam.resx - 1 - (req.center.x() - disparity), req.center.y()};
+  const Prediction b = predict(ctx(), *m.model, mc, flipped);
+  const tod::ResizePlan plan = tod::plan_resize(cam, mc);
+  const tod::CameraModel model_cam = tod::resize_camera(cam, plan);
+  ASSERT_EQ(p.keypoints.size(), 2u);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const Eigen::Vector3d pa = a.keypoints[k].uvd_image, pb = tod::mirror_uvd(b.keypoints[k].uvd_image, cam.resx);
+    const Eigen::Vector3d mean = 0.5 * (pa + pb);
+    EXPECT_LT((p.keypoints[k].uvd_image - mean).norm(), 1e-3) << "kp " << k;
+    EXPECT_GT((pa - pb).norm(), 0.01) << "the mirror image gives its own prediction";
+    const Eigen::Vector3d model_uvd(plan.u(mean.x()), plan.v(mean.y()), mean.z() * plan.scale);
+    EXPECT_LT((p.keypoints[k].xyz - model_cam.uvd_to_xyz(model_uvd)).norm(), 1e-6);
+  }
+  ASSERT_TRUE(p.pose);
+  EXPECT_LT(p.pose->rms_m, 0.03);
+  NetworkTensors t;
+  expect_error([&] { mirrored.predict(std::span<const PredictRequest>(&req, 1), &t); }, {"one pass"});
 }
 
 // The library's Predictor (its own device context) gives predict()'s keypoints, spreads and
