@@ -11,7 +11,13 @@ fi
 root="${1:-$(cd "$(dirname "$0")/.." && pwd)}"
 cd "$root"
 command -v clang-format >/dev/null || { echo "format: clang-format is not installed (scripts/setup.sh installs it)" >&2; exit 2; }
-mapfile -t files < <(git ls-files '*.cpp' '*.h')
+mapfile -t files < <(git ls-files '*.cpp' '*.h' 2>/dev/null || true)
+# Outside a git checkout (or in an empty one) there is nothing to check, and saying "all 0 files
+# match" would pass a check that looked at nothing.
+if ((${#files[@]} == 0)); then
+  echo "format: no tracked C++ files under $root (not a git checkout?); nothing was checked" >&2
+  exit 1
+fi
 if ((check == 0)); then
   clang-format -i "${files[@]}"
   echo "format: ${#files[@]} files formatted"

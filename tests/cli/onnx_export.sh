@@ -3,7 +3,8 @@
 # late) and both heads, a tiny model trained two steps on the real sample, exported, checked by
 # ONNX's own checker (python3-onnx, full shape inference), and run by onnxruntime (npm's
 # onnxruntime-node, CPU) on the crops `keypose predict --save-tensors` gave the network; its uvd
-# must be keypose's to 1e-4.
+# must be keypose's to 2e-6 (observed: 2-4e-7), and two crops' outputs further apart than 100
+# times that. Mutation: the exported batch norms' epsilon x30 fails here (it passed at 1e-4).
 #   onnx_export.sh KEYPOSE TINY_CONFIG SAMPLE RUN_ONNX_JS ORT_DIR WORK_DIR
 set -euo pipefail
 keypose=$1 tiny=$2 sample=$3 runner=$4 ort=$5 work=$6
@@ -33,6 +34,6 @@ YAML
   "$keypose" export-onnx --model "$work/$name" --out "$work/$name.onnx"
   /usr/bin/python3 -c "import onnx, sys; onnx.checker.check_model(onnx.load(sys.argv[1]), full_check=True)" \
     "$work/$name.onnx"
-  node "$runner" "$ort/node_modules" "$work/$name.onnx" "$work/$name.tensors" 1e-4
+  node "$runner" "$ort/node_modules" "$work/$name.onnx" "$work/$name.tensors" 2e-6
 done
 echo "every exported variant runs in onnxruntime as in keypose"

@@ -112,9 +112,13 @@ TEST_P(Conv2dVariants, ForwardBackwardDataAndEpilogueMatchReference) {
   const auto ref_y = ref::conv2d(x, w, c.bias ? &b : nullptr, c.dilation);
   auto ref_dx = ref::conv2d_backward(x, w, dy, c.dilation).dx;
   for (std::size_t i = 0; i < ref_dx.v.size(); ++i) ref_dx.v[i] += dx0.v[i];
-  EXPECT_CLOSE(y, ref_y);
-  EXPECT_CLOSE(dx, ref_dx);
-  EXPECT_CLOSE(fused, ref::leaky_relu(ref::channel_affine(ref_y, scale, shift), 0.1));
+  // Winograd rows at the bound Conv2dOp.WinogradErrorBound states for it (the direct and tile
+  // kernels at the op table's 1e-4). Mutation: the weight transform's first coefficient (G's
+  // 1/4) off by 1e-4 relative gives errors of 5-7e-5: every row fails here, all passed at 1e-4.
+  const double tol = t.wino ? 8e-6 : kTol;
+  EXPECT_LT(rel_l2(y, ref_y), tol) << "forward";
+  EXPECT_LT(rel_l2(dx, ref_dx), tol) << "backward data";
+  EXPECT_LT(rel_l2(fused, ref::leaky_relu(ref::channel_affine(ref_y, scale, shift), 0.1)), tol) << "fused epilogue";
 }
 
 INSTANTIATE_TEST_SUITE_P(

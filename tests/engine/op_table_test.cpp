@@ -3,7 +3,10 @@
 // forward). Every row runs on several random shapes drawn afresh: the forward on the device
 // against the reference, then the tape's backward (the device's backward kernels) against
 // central differences of the reference. Outputs start as NaN (the test context poisons new
-// tensors), so a kernel that skips elements or a workgroup fails its row.
+// tensors), so a kernel that skips elements or a workgroup fails its row; a gradient with a NaN
+// or inf anywhere fails it too (mutation: the last 256 entries, or half, of every gradient set
+// to NaN fails all 54 rows; it passed them when only 60 sampled entries were looked at through
+// std::max). Shapes and values come from the test's seed, printed on failure.
 #include <functional>
 #include <string>
 
@@ -137,7 +140,7 @@ const std::vector<OpRow>& rows() {
 
 // A random base shape: odd sizes included, enough pixels for batch statistics; `large` spans
 // several workgroups of every kernel (a kernel that drops its last workgroup fails there).
-Shape random_shape(std::mt19937& rng, bool large) {
+Shape random_shape(std::mt19937_64& rng, bool large) {
   auto pick = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
   if (large) return {pick(2, 3), pick(2, 5), pick(16, 33), pick(16, 41)};
   return {pick(1, 3), pick(1, 5), pick(2, 11), pick(2, 13)};
@@ -147,9 +150,9 @@ class OpTable : public ::testing::TestWithParam<std::tuple<std::size_t, int>> {}
 
 TEST_P(OpTable, DeviceMatchesTheReferenceForwardAndBackward) {
   const OpRow& row = rows()[std::get<0>(GetParam())];
-  std::mt19937 rng(std::random_device{}());
-  const Shape base = random_shape(rng, std::get<1>(GetParam()) == 2);
-  SCOPED_TRACE(row.name + " on base shape " + base.str());
+  const Shape base = random_shape(test_rng(), std::get<1>(GetParam()) == 2);
+  SCOPED_TRACE(row.name + " on base shape " + base.str() + ", seed " + std::to_string(test_seed()) +
+               " (replay: KEYPOSE_TEST_SEED and --gtest_filter as printed below)");
   Arrays x;
   for (const Shape& s : row.inputs(base)) {
     ref::Array a = random_array(s, row.scale);

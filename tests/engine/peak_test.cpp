@@ -1,6 +1,10 @@
 // The FMA-peak kernel that benchmarks measure against: its result against a CPU reference of the
 // same FMA chains (so the timing runs real work), and the measurement's plausibility.
+#include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <optional>
+#include <string>
 
 #include "engine/ops/launch.h"
 #include "engine/peak.h"
@@ -43,12 +47,53 @@ TEST(FmaPeak, TheKernelComputesItsChains) {
   }
 }
 
-TEST(FmaPeak, MeasuresAPlausibleRate) {
+// What the CPU under a software device (lavapipe) can do at most and at least, from its own
+// figures: logical cores, the clock /proc/cpuinfo lists, the widest FMA its flags name (AVX-512:
+// 2 x 16 lanes x 2 flops per cycle; AVX2 + FMA: 2 x 8 x 2; else 2 x 4 x 2).
+struct CpuFigures {
+  int cores = 0;
+  double ghz = 0;
+  int flops_per_cycle = 0;
+};
+std::optional<CpuFigures> cpu_figures() {
+  std::ifstream in("/proc/cpuinfo");
+  CpuFigures f;
+  std::string line;
+  bool avx512 = false, avx2 = false, fma = false;
+  while (std::getline(in, line)) {
+    if (line.rfind("processor", 0) == 0) ++f.cores;
+    if (line.rfind("cpu MHz", 0) == 0) f.ghz = std::max(f.ghz, std::stod(line.substr(line.find(':') + 1)) / 1000);
+    if (line.rfind("flags", 0) == 0) {
+      avx512 = avx512 || line.find(" avx512f") != std::string::npos;
+      avx2 = avx2 || line.find(" avx2") != std::string::npos;
+      fma = fma || line.find(" fma") != std::string::npos;
+    }
+  }
+  if (f.cores == 0 || f.ghz <= 0) return std::nullopt;
+  f.flops_per_cycle = avx512 ? 64 : (avx2 && fma) ? 32 : 16;
+  return f;
+}
+
+// On a software device the rate must lie between a floor that any vectorised kernel beats, on a
+// machine busy with a second test (one 128-bit FMA every other cycle per core: 4 flops), and the
+// CPU's own peak with room for boost clocks above the listed one (2x). Here: 2 cores at 2.1 GHz
+// with AVX-512, so 16.8 to 538 GFLOP/s; measured about 110. Mutation: a kernel 10 times slower
+// (one FMA chain instead of eight) fails the floor; the old bounds (0.1 to 1e6) passed it. On a
+// GPU only the loose bounds hold (the test cannot know its clocks).
+TEST(FmaPeak, MeasuresARateTheDeviceCanReach) {
   const PeakResult r = measure_fma_peak(ctx(), 2);
-  EXPECT_TRUE(std::isfinite(r.gflops));
-  EXPECT_GT(r.gflops, 0.1) << "even a software device does more than 0.1 GFLOP/s";
-  EXPECT_LT(r.gflops, 1e6) << "no device does a PFLOP/s of fp32 FMA";
+  ASSERT_TRUE(std::isfinite(r.gflops));
   EXPECT_GT(r.ms, 0);
+  const std::optional<CpuFigures> cpu = cpu_figures();
+  if (ctx().info().type == "CPU" && cpu) {
+    const double clock = cpu->cores * cpu->ghz;
+    EXPECT_GT(r.gflops, 4 * clock) << cpu->cores << " cores at " << cpu->ghz << " GHz";
+    EXPECT_LT(r.gflops, 2 * clock * cpu->flops_per_cycle)
+        << cpu->cores << " cores at " << cpu->ghz << " GHz, " << cpu->flops_per_cycle << " flops per cycle";
+  } else {
+    EXPECT_GT(r.gflops, 0.1) << "even a software device does more than 0.1 GFLOP/s";
+    EXPECT_LT(r.gflops, 1e6) << "no device does a PFLOP/s of fp32 FMA";
+  }
 }
 
 }  // namespace

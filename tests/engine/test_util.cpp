@@ -1,7 +1,10 @@
 #include "tests/engine/test_util.h"
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <memory>
+#include <string>
 
 namespace kp::test {
 
@@ -19,11 +22,49 @@ Context& ctx() {
 }
 
 namespace {
-std::mt19937& rng() {
-  static std::mt19937 r(std::random_device{}());
+
+// The run's base seed: $KEYPOSE_TEST_SEED, or a fresh one. Every test reseeds the shared
+// generator from it and the test's name, so one failing test replays alone with the seed and
+// --gtest_filter that its failure prints.
+std::uint64_t base_seed() {
+  static const std::uint64_t s = [] {
+    const char* e = std::getenv("KEYPOSE_TEST_SEED");
+    return e && *e ? std::strtoull(e, nullptr, 10)
+                   : (std::uint64_t{std::random_device{}()} << 32) ^ std::random_device{}();
+  }();
+  return s;
+}
+
+std::mt19937_64& rng() {
+  static std::mt19937_64 r(base_seed());
   return r;
 }
+
+std::uint64_t seed_of(const ::testing::TestInfo& t) {
+  return base_seed() ^ std::hash<std::string>{}(std::string(t.test_suite_name()) + "." + t.name());
+}
+
+class SeedPerTest : public ::testing::EmptyTestEventListener {
+  void OnTestStart(const ::testing::TestInfo& t) override { rng().seed(seed_of(t)); }
+  void OnTestEnd(const ::testing::TestInfo& t) override {
+    if (t.result() && t.result()->Failed())
+      std::printf("[  SEED    ] replay: KEYPOSE_TEST_SEED=%llu --gtest_filter='%s.%s'\n",
+                  static_cast<unsigned long long>(base_seed()), t.test_suite_name(), t.name());
+  }
+};
+const bool kSeedListener = [] {
+  ::testing::UnitTest::GetInstance()->listeners().Append(new SeedPerTest);
+  return true;
+}();
+
 }  // namespace
+
+std::uint64_t test_seed() {
+  const ::testing::TestInfo* t = ::testing::UnitTest::GetInstance()->current_test_info();
+  return t ? seed_of(*t) : base_seed();
+}
+
+std::mt19937_64& test_rng() { return rng(); }
 
 std::vector<float> random_values(std::int64_t n, float scale) {
   std::normal_distribution<float> d(0.0f, scale);
@@ -68,6 +109,11 @@ double rel_l2(const Tensor& gpu, const ref::Array& ref) { return rel_l2(gpu.down
 
 double gradient_error(const std::function<ref::Array(const ref::Array&)>& f, const ref::Array& x, const ref::Array& dy,
                       const ref::Array& analytic, int samples) {
+  // Every analytic entry must be finite: a NaN or inf anywhere fails, sampled or not (std::max
+  // would drop a NaN, so the worst error is taken by hand).
+  if (analytic.v.size() != x.v.size()) return INFINITY;
+  for (double g : analytic.v)
+    if (!std::isfinite(g)) return INFINITY;
   auto loss = [&](const ref::Array& in) {
     const ref::Array y = f(in);
     double s = 0;
@@ -88,7 +134,8 @@ double gradient_error(const std::function<ref::Array(const ref::Array&)>& f, con
     xp.v[i] += h;
     xm.v[i] -= h;
     const double numeric = (loss(xp) - loss(xm)) / (2 * h);
-    worst = std::max(worst, std::abs(numeric - analytic.v[i]) / std::max(1.0, std::abs(numeric)));
+    const double e = std::abs(numeric - analytic.v[i]) / std::max(1.0, std::abs(numeric));
+    if (!(e <= worst)) worst = e;  // NaN (a non-finite reference) wins too
   }
   return worst;
 }

@@ -23,7 +23,13 @@ namespace kp::test {
 // The shared test context; it poisons every new tensor with NaN.
 Context& ctx();
 
-// Fresh random values (normal, mean 0, sd 1) from a seed that differs per call.
+// The current test's seed (KEYPOSE_TEST_SEED and the test's name; printed when it fails) and the
+// generator it seeds at the start of each test: tests that draw their own values (shapes,
+// indices) take them from here, so a failure replays.
+std::uint64_t test_seed();
+std::mt19937_64& test_rng();
+
+// Random values (normal, mean 0, sd 1) from the test's generator: fresh on every call.
 std::vector<float> random_values(std::int64_t n, float scale = 1.0f);
 ref::Array random_array(const Shape& s, float scale = 1.0f);
 // Batch norm scales with |gamma| >= 0.5 and a random sign: the paths that recover a batch
@@ -48,7 +54,8 @@ constexpr double kTol = 1e-4;  // GPU fp32 against the double reference
 
 // Checks analytic gradients of L(x) = sum(dy * f(x)) against central differences in double
 // precision at up to `samples` entries of x (all when x is small). Returns the worst relative
-// error (|numeric - analytic| / max(1, |numeric|)).
+// error (|numeric - analytic| / max(1, |numeric|)); infinity when any entry of `analytic` (all
+// of them, not only the sampled ones) is NaN or infinite, or its size differs from x's.
 double gradient_error(const std::function<ref::Array(const ref::Array&)>& f, const ref::Array& x, const ref::Array& dy,
                       const ref::Array& analytic, int samples = 60);
 

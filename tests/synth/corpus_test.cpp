@@ -8,6 +8,8 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <set>
 #include <unistd.h>
 
@@ -134,6 +136,35 @@ TEST_F(Corpus, HeldOutDataNeverAppearsInTraining) {
   for (const auto& rel : split.sets.at("val")) val.insert(truth_of(dir_ / rel)["texture_seed"].get<std::uint64_t>());
   for (const auto& rel : split.sets.at("test_texture"))
     EXPECT_EQ(val.count(truth_of(dir_ / rel)["texture_seed"].get<std::uint64_t>()), 0u) << rel;
+}
+
+// The same on pixels: the board texture each held-out scan shows (textures/texture_<j>.png, as
+// printed) differs from every training scan's, so a held-out texture that is a training one
+// under another seed or name fails. Mutation: texture j of the test set written as a copy of a
+// training texture fails here and passed the seed checks above.
+TEST_F(Corpus, HeldOutTexturesDifferFromEveryTrainingTextureOnPixels) {
+  const tod::Split split = tod::read_split(dir_ / "split.json");
+  auto texture_of = [&](const std::string& rel) {
+    const std::string seq = fs::path(rel).filename().string();  // texture_<j>_pose_<k>
+    const fs::path png = dir_ / "textures" / (seq.substr(0, seq.find("_pose_")) + ".png");
+    cv::Mat m = cv::imread(png.string(), cv::IMREAD_COLOR);
+    EXPECT_FALSE(m.empty()) << png << " is missing or unreadable";
+    return std::pair{png, m};
+  };
+  std::map<fs::path, cv::Mat> train;
+  for (const auto& rel : split.sets.at("train")) train.insert(texture_of(rel));
+  ASSERT_GE(train.size(), 2u);
+  for (const char* set : {"val", "test_texture"})
+    for (const auto& rel : split.sets.at(set)) {
+      const auto [png, held] = texture_of(rel);
+      ASSERT_FALSE(held.empty());
+      EXPECT_EQ(train.count(png), 0u) << rel << " shows a training texture file";
+      for (const auto& [other, pixels] : train) {
+        ASSERT_EQ(pixels.size(), held.size()) << other;
+        const double mean_abs = cv::norm(held, pixels, cv::NORM_L1) / static_cast<double>(held.total() * 3);
+        EXPECT_GT(mean_abs, 4.0) << rel << ": its texture " << png << " is (nearly) the training texture " << other;
+      }
+    }
 }
 
 TEST(CorpusRun, AKilledRunContinuesToTheSameCorpus) {
