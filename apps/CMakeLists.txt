@@ -2,15 +2,18 @@
 # learning and error curves, prediction overlays); the top of the arrows: it may use every module.
 add_executable(keypose
   main.cpp
+  board_file.cpp
   cmd_bench.cpp
   cmd_bench_data.cpp
   cmd_bench_model.cpp
   child_process.cpp
+  config_file.cpp
   cmd_data.cpp
   cmd_demo.cpp
   cmd_board.cpp
   error_curve_plot.cpp
   json_file.cpp
+  keypoint_marks.cpp
   learning_curve.cpp
   plot.cpp
   prediction_overlay.cpp
@@ -45,7 +48,7 @@ target_compile_definitions(keypose PRIVATE KEYPOSE_SOURCE_DIR="${PROJECT_SOURCE_
 # The benchmarks alone, linked --as-needed so that only the engine's and the model's libraries
 # are needed at run time (no OpenCV or codecs): the binary scripts/gpu-pack.sh carries to a GPU.
 # Never MPI: it runs where only the Vulkan loader is carried.
-add_executable(keypose-bench bench_main.cpp cmd_bench.cpp cmd_bench_model.cpp cmd_devices.cpp mpi_job_launch.cpp
+add_executable(keypose-bench bench_main.cpp cmd_bench.cpp cmd_bench_model.cpp cmd_devices.cpp config_file.cpp mpi_job_launch.cpp
                              mpi_job_none.cpp run_app.cpp)
 target_include_directories(keypose-bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(keypose-bench PRIVATE keypose_engine keypose_model CLI11::CLI11 nlohmann_json::nlohmann_json)

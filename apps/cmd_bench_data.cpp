@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/config_file.h"
 #include "apps/resources.h"
 #include "core/error.h"
 #include "core/parallel.h"
@@ -22,14 +23,10 @@ struct BenchDataOptions {
   bool json = false;
 };
 
-void run_bench_data(const BenchDataOptions& o) {
+void run_bench_data(const BenchDataOptions& o, const GlobalOptions& g) {
   const tod::Dataset d = tod::read_dataset({o.data.begin(), o.data.end()});
   TrainConfig cfg;
-  if (!o.config.empty()) {
-    auto loaded = load_config(o.config);
-    for (const auto& w : loaded.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
-    cfg = loaded.config;
-  }
+  if (!o.config.empty()) { cfg = read_config(o.config, g).config; }
   tod::LoaderOptions lo;
   lo.batch_size = o.batch;
   lo.threads = o.threads;
@@ -72,7 +69,7 @@ void run_bench_data(const BenchDataOptions& o) {
 
 }  // namespace
 
-void add_bench_data_command(CLI::App& bench) {
+void add_bench_data_command(CLI::App& bench, const GlobalOptions& global) {
   auto o = std::make_shared<BenchDataOptions>();
   auto* cmd = bench.add_subcommand("data", "Training batches per second from the data loader");
   cmd->add_option("--data", o->data, "TOD folders (default: the bundled sample)")->check(CLI::ExistingDirectory);
@@ -82,7 +79,7 @@ void add_bench_data_command(CLI::App& bench) {
   cmd->add_option("--batches", o->batches, "Timed batches")->check(CLI::Range(1, 100000));
   cmd->add_option("--threads", o->threads, "Worker threads (default: one per core)")->check(CLI::Range(0, 256));
   cmd->add_flag("--json", o->json, "Print JSON");
-  cmd->callback([o] { run_bench_data(*o); });
+  cmd->callback([o, &global] { run_bench_data(*o, global); });
 }
 
 }  // namespace kp::app

@@ -11,6 +11,7 @@
 #include <random>
 
 #include "apps/commands.h"
+#include "apps/config_file.h"
 #include "apps/mpi_job.h"
 #include "engine/ops/conv2d.h"
 #include "engine/peak.h"
@@ -64,7 +65,7 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   Context ctx(rank_context_options(g.device, job));
   TrainConfig cfg;
   if (!o.config.empty()) {
-    cfg = load_config(o.config).config;
+    cfg = read_config(o.config, g).config;
   } else {
     cfg.model.num_filters = o.channels;
     cfg.model.use_regress = !o.integral;

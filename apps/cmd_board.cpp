@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "apps/board_file.h"
 #include "apps/commands.h"
 #include "core/error.h"
 #include "keypose/data/tod_io.h"
@@ -23,9 +24,9 @@ struct BoardOptions {
   bool json = false;
 };
 
-void run_board(const BoardOptions& o) {
+void run_board(const BoardOptions& o, const GlobalOptions& g) {
   namespace fs = std::filesystem;
-  const Board b = o.board.empty() ? default_board() : read_board(o.board);
+  const Board b = o.board.empty() ? default_board() : read_board_file(o.board, g);
   const fs::path png(o.out);
   KP_REQUIRE(png.extension() == ".png", o.out, ": the board picture must be a .png file");
   const fs::path yaml = o.yaml.empty() ? fs::path(png).replace_extension(".yaml") : fs::path(o.yaml);
@@ -60,7 +61,7 @@ void run_board(const BoardOptions& o) {
 
 }  // namespace
 
-void add_board_command(CLI::App& app) {
+void add_board_command(CLI::App& app, const GlobalOptions& global) {
   auto o = std::make_shared<BoardOptions>();
   auto* cmd = app.add_subcommand("board", "The printable AprilTag board (PNG) and its board YAML, for a real scan");
   cmd->add_option("--out", o->out, "Board picture to write (.png)")->required();
@@ -72,7 +73,7 @@ void add_board_command(CLI::App& app) {
   cmd->add_option("--dpi", o->dpi, "Print resolution, dots per inch")->check(CLI::Range(50.0, 1200.0));
   cmd->add_option("--seed", o->seed, "Seed of the procedural texture");
   cmd->add_flag("--json", o->json, "Print a JSON summary");
-  cmd->callback([o] { run_board(*o); });
+  cmd->callback([o, &global] { run_board(*o, global); });
 }
 
 }  // namespace kp::app

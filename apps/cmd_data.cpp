@@ -6,7 +6,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "apps/commands.h"
+#include "apps/config_file.h"
+#include "apps/keypoint_marks.h"
 #include "core/error.h"
+#include "keypose/data/image_io.h"
 #include "keypose/data/sample.h"
 
 namespace kp::app {
@@ -53,26 +56,28 @@ cv::Mat draw_frame(const tod::Sequence& seq, const tod::Frame& f, const TrainCon
     cv::rectangle(canvas, cv::Rect(c.left_x, c.top, c.width, c.height), cv::Scalar(0, 220, 0), 2);
     cv::rectangle(canvas, cv::Rect(w + c.right_x, c.top, c.width, c.height), cv::Scalar(0, 160, 255), 2);
   }
-  const cv::Scalar colours[] = {{0, 0, 255}, {0, 255, 255}, {255, 0, 255}, {255, 255, 0}};
-  for (std::size_t i = 0; i < v.keypoints.size(); ++i) {
-    const auto& k = v.keypoints[i];
-    const cv::Scalar col = colours[i % 4];
-    const cv::Point2d pl(k.u, k.v), pr(w + k.u - v.camera.disparity(k.z), k.v);
-    for (const auto& p : {pl, pr}) {
-      cv::circle(canvas, p, 5, col, 2, cv::LINE_AA);
-      cv::putText(canvas, std::to_string(i), p + cv::Point2d(7, -7), cv::FONT_HERSHEY_SIMPLEX, 0.5, col, 1,
-                  cv::LINE_AA);
-    }
+  std::vector<cv::Point2d> left, right;
+  for (const auto& k : v.keypoints) {
+    left.emplace_back(k.u, k.v);
+    right.emplace_back(w + k.u - v.camera.disparity(k.z), k.v);
   }
+  draw_numbered_points(canvas, left, 5);  // numbers away from the other keypoints: none overlap
+  draw_numbered_points(canvas, right, 5);
   const std::string label = m.source + (s.sample ? "" : "  (dropped: " + s.dropped + ")");
   cv::putText(canvas, label, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
   cv::putText(canvas, label, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   return canvas;
 }
 
-void run_inspect(const InspectOptions& o) {
+void run_inspect(const InspectOptions& o, const GlobalOptions& g) {
   std::vector<tod::fs::path> roots(o.paths.begin(), o.paths.end());
-  const tod::Dataset d = tod::read_dataset(roots);
+  tod::Dataset d = tod::read_dataset(roots);
+  // Each frame's images, checked without decoding (a truncated PNG once passed as problems: []).
+  for (const auto& s : d.sequences)
+    for (const auto& f : s.frames)
+      for (const auto* image : {&f.left_image, &f.right_image})
+        if (const std::string why = png_file_problem(*image, s.params.resx, s.params.resy); !why.empty())
+          d.problems.push_back(image->string() + ": " + why);
   if (o.json) {
     nlohmann::json j;
     j["sequences"] = nlohmann::json::array();
@@ -110,11 +115,11 @@ void run_inspect(const InspectOptions& o) {
         }
       }
     }
-    for (const auto& p : d.problems) std::fprintf(stderr, "skipped: %s\n", p.c_str());
+    for (const auto& p : d.problems) std::fprintf(stderr, "problem: %s\n", p.c_str());
   }
   if (!o.show.empty()) {
     // The model camera and crop of the config given, else of the reference defaults.
-    const TrainConfig cfg = o.config.empty() ? TrainConfig{} : load_config(o.config).config;
+    const TrainConfig cfg = o.config.empty() ? TrainConfig{} : read_config(o.config, g).config;
     std::vector<cv::Mat> rows;
     for (const auto& s : d.sequences)
       for (const auto& f : s.frames)
@@ -130,7 +135,7 @@ void run_inspect(const InspectOptions& o) {
 
 }  // namespace
 
-void add_data_command(CLI::App& app) {
+void add_data_command(CLI::App& app, const GlobalOptions& global) {
   auto* data = app.add_subcommand("data", "TOD dataset tools");
   data->require_subcommand(1);
   auto o = std::make_shared<InspectOptions>();
@@ -145,7 +150,7 @@ void add_data_command(CLI::App& app) {
                    "Training config whose model camera and crop --show draws (default: the reference's)")
       ->check(CLI::ExistingFile);
   inspect->add_option("--max-frames", o->max_frames, "Frames in the --show picture")->check(CLI::Range(1, 64));
-  inspect->callback([o] { run_inspect(*o); });
+  inspect->callback([o, &global] { run_inspect(*o, global); });
 }
 
 }  // namespace kp::app

@@ -50,9 +50,10 @@ std::string joined(const std::vector<std::string>& args) {
 class Steps {
  public:
   // Step lines go to `say` (stderr under --json, so stdout holds only the JSON).
-  Steps(fs::path out, std::string device, bool quiet, int total, std::FILE* say)
+  Steps(fs::path out, std::string device, bool lenient, bool quiet, int total, std::FILE* say)
       : out_(std::move(out)),
         device_(std::move(device)),
+        lenient_(lenient),
         quiet_(quiet),
         total_(total),
         say_(say),
@@ -71,6 +72,7 @@ class Steps {
            bool continues = false) {
     ++number_;
     if (!device_.empty()) args.insert(args.begin(), {"--device", device_});
+    if (lenient_) args.insert(args.begin(), "--lenient");
     const fs::path marker = out_ / ".steps" / (name + ".done");
     const fs::path log = out_ / "logs" / (name + ".log");
     const std::string key = joined(args);
@@ -122,6 +124,7 @@ class Steps {
   }
   fs::path out_;
   std::string device_;
+  bool lenient_ = false;
   bool quiet_;
   int total_, number_ = 0;
   std::FILE* say_;
@@ -190,7 +193,7 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   const fs::path labels = out / "labels", model = out / "model", best = model / "best", overlays = out / "overlays";
   const auto p = [](const fs::path& x) { return x.string(); };
   std::FILE* say = o.json ? stderr : stdout;
-  Steps steps(out, g.device, o.quiet || o.json, 8, say);
+  Steps steps(out, g.device, g.lenient, o.quiet || o.json, 8, say);
 
   steps.run("synth-scan",
             detail::concat("render a synthetic scan to label: a glass bottle on a wood-textured AprilTag board, ",
@@ -271,7 +274,9 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   nlohmann::json summary{{"label_error_mm", {{"mean", truth["mean_mm"]}, {"max", truth["max_mm"]}}},
                          {"heldout_texture", heldout["texture"]},
                          {"heldout_instance", heldout["instance"]},
-                         {"beats_baseline", heldout["texture"]["beats_baseline"]},
+                         // true only when both held-out sets beat it on every metric
+                         {"beats_baseline", heldout["texture"]["beats_baseline"].get<bool>() &&
+                                                heldout["instance"]["beats_baseline"].get<bool>()},
                          {"artefacts",
                           {{"overlays", p(overlays)},
                            {"learning_curve", p(model / "learning_curve.png")},

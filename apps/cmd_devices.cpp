@@ -9,10 +9,16 @@
 
 namespace kp::app {
 
-void add_device_option(CLI::App& app, GlobalOptions& global) {
+void add_global_options(CLI::App& app, GlobalOptions& global) {
   app.add_option("--device", global.device,
                  "Vulkan device: index or part of its name (default: $KEYPOSE_DEVICE, else the first discrete GPU, "
-                 "else device 0)");
+                 "else device 0); before or after the subcommand");
+  app.add_flag("--lenient", global.lenient,
+               "Read config and board files with unknown keys as warnings (default: an error naming the closest "
+               "known key, since a typo would otherwise become a default)");
+  // Subcommands made after this pass options they do not know to the tool itself, so
+  // `keypose eval ... --device 1` works as `keypose --device 1 eval ...` does.
+  app.fallthrough();
 }
 
 namespace {

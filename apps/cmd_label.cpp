@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "apps/board_file.h"
 #include "apps/commands.h"
 #include "apps/json_file.h"
 #include "apps/progress.h"
@@ -35,8 +36,10 @@ struct LabelOptions {
   int views = 6, min_tags = 3, threads = 0, trials = 10000, keypoints = 0;
   double threshold = 5, corner_px = 1.21, click_px = 2.28;
   std::vector<std::string> names;
+  std::string object;  // the labelled sequence's object name (default: the scan folder's)
   bool no_stereo = false, overwrite = false, quiet = false;
   std::uint64_t seed = 1;
+  const GlobalOptions* global = nullptr;  // the tool's options (--lenient for the board file)
 };
 
 nlohmann::json read_json(const fs::path& p, const char* what) {
@@ -49,10 +52,10 @@ void write_json(const fs::path& p, const nlohmann::json& j) {
 }
 
 Board board_for(const LabelOptions& o) {
-  if (!o.board.empty()) return read_board(o.board);
+  if (!o.board.empty()) return read_board_file(o.board, *o.global);
   const fs::path beside = fs::path(o.scan) / "board.yaml";
   KP_REQUIRE(fs::exists(beside), "no --board given and ", beside.string(), " does not exist; give the board file");
-  return read_board(beside);
+  return read_board_file(beside, *o.global);
 }
 
 fs::path clicks_path(const LabelOptions& o) {
@@ -215,6 +218,7 @@ void run_propagate(const LabelOptions& o, const ScanInput& scan, const DetectRep
   PropagateOptions p;
   p.out = tod_path(o);
   p.cad = cad ? &*cad : nullptr;
+  p.object = o.object;
   p.overwrite = o.overwrite;
   p.progress = [&](int done, int total) { progress.update(done, total, "frames"); };
   const PropagateResult r = propagate(scan, d, t, clicks, p);
@@ -241,11 +245,12 @@ void add_common(CLI::App* c, LabelOptions& o, bool needs_board) {
 
 }  // namespace
 
-void add_label_command(CLI::App& app) {
+void add_label_command(CLI::App& app, const GlobalOptions& global) {
   auto* label =
       app.add_subcommand("label", "Label 3D keypoints from a stereo scan on an AprilTag board and a few clicks");
   label->require_subcommand(1);
   auto o = std::make_shared<LabelOptions>();
+  o->global = &global;
 
   auto* detect = label->add_subcommand("detect", "1. Tags and board poses in every frame (detect.json)");
   add_common(detect, *o, true);
@@ -288,6 +293,7 @@ void add_label_command(CLI::App& app) {
   add_common(prop, *o, false);
   prop->add_option("--clicks", o->clicks, "Clicks file (default: <out>/clicks.json)")->check(CLI::ExistingFile);
   prop->add_option("--tod", o->tod, "The labelled TOD sequence folder (default: <out>/sequence)");
+  prop->add_option("--object", o->object, "The object's name in the labelled sequence (default: the scan folder's)");
   prop->add_option("--cad", o->cad, "CAD keypoint file (.obj): adds masks and borders")->check(CLI::ExistingFile);
   prop->add_flag("--overwrite", o->overwrite, "Replace an existing sequence folder");
   prop->callback([o] {
@@ -391,6 +397,7 @@ void add_label_command(CLI::App& app) {
   run->add_flag("--serve", o->serve, "After select, serve the labeling page and go on when the labeler presses Done");
   add_serve_options(run, *o);
   run->add_option("--tod", o->tod, "The labelled TOD sequence folder (default: <out>/sequence)");
+  run->add_option("--object", o->object, "The object's name in the labelled sequence (default: the scan folder's)");
   run->add_option("--cad", o->cad, "CAD keypoint file (.obj): adds masks and borders")->check(CLI::ExistingFile);
   run->add_option("--truth", o->truth, "A synthetic scan's truth.json: print the label error (truth_error.json)")
       ->check(CLI::ExistingFile);

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/config_file.h"
 #include "keypose/model.h"
 
 namespace kp::app {
@@ -20,8 +21,7 @@ void add_model_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--num-kp", o->num_kp, "Keypoints per object")->check(CLI::Range(1, 64));
   cmd->add_flag("--json", o->json, "Print JSON");
   cmd->callback([o, &global] {
-    const LoadedConfig cfg = load_config(o->config);
-    for (const auto& w : cfg.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+    const LoadedConfig cfg = read_config(o->config, global);
     Context ctx({global.device});
     const ModelSpec spec = model_spec(cfg.config, o->num_kp);
     KeyPoseModel model(ctx, spec, 1);

@@ -1,9 +1,11 @@
 // keypose predict: keypoints (UVD in the image, camera-frame XYZ) of the object in a stereo pair,
 // around a given centre or box; with a CAD keypoint file also its 6D pose, drawn on an overlay.
-// With --data, every frame of TOD folders, cropped at its labelled centroid.
+// With --data, every frame of TOD folders, cropped at its labelled centroid, or at the --center or
+// --box given (for a folder of raw pairs: NNNNNN_L.png, NNNNNN_R.png and data_params.pbtxt).
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
 
 #include "apps/commands.h"
 #include "apps/json_file.h"
@@ -68,6 +70,18 @@ void save_tensors(const std::filesystem::path& dir, const NetworkTensors& t, con
                   {{"input", {t.samples, 6, spec.crop_height, spec.crop_width}}, {"uvd", {t.samples, spec.num_kp, 3}}});
 }
 
+std::optional<cv::Rect2d> given_box(const std::vector<double>& box) {
+  if (box.empty()) return std::nullopt;
+  return cv::Rect2d(box[0], box[1], box[2], box[3]);
+}
+
+// The crop centre of --center U,V or --box X,Y,W,H, if given.
+std::optional<Eigen::Vector2d> given_center(const std::vector<double>& center, const std::vector<double>& box) {
+  if (!center.empty()) return Eigen::Vector2d(center[0], center[1]);
+  if (!box.empty()) return box_center(box[0], box[1], box[2], box[3]);
+  return std::nullopt;
+}
+
 }  // namespace
 
 void add_predict_command(CLI::App& app, const GlobalOptions& global) {
@@ -89,7 +103,10 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
   auto* box =
       cmd->add_option("--box", o->box, "Object box X,Y,W,H in the left image (px)")->delimiter(',')->expected(4);
   center->excludes(box);
-  cmd->add_option("--data", o->data, "Batch mode: every frame of these TOD folders")->check(CLI::ExistingDirectory);
+  cmd->add_option("--data", o->data,
+                  "Batch mode: every frame of these TOD folders, labelled or raw pairs (NNNNNN_L.png, NNNNNN_R.png, "
+                  "data_params.pbtxt); the crop at each frame's labelled centroid, or at --center / --box for all")
+      ->check(CLI::ExistingDirectory);
   cmd->add_option("--cad", o->cad, "CAD keypoint file (.obj): adds the 6D pose")->check(CLI::ExistingFile);
   cmd->add_option("--out", o->out, "Write the predictions as JSON");
   cmd->add_option("--overlay", o->overlay, "Overlay PNG (batch mode: a folder of them)");
@@ -109,7 +126,9 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
     const CadModel* cad = predictor.cad() ? &*predictor.cad() : nullptr;
     nlohmann::json all;
     if (!o->data.empty()) {
-      const tod::Dataset d = tod::read_dataset({o->data.begin(), o->data.end()});
+      const tod::Dataset d = tod::read_dataset({o->data.begin(), o->data.end()}, tod::Labels::optional);
+      for (const auto& p : d.problems) std::fprintf(stderr, "skipped: %s\n", p.c_str());
+      const std::optional<Eigen::Vector2d> given = given_center(o->center, o->box);
       if (!o->overlay.empty()) std::filesystem::create_directories(o->overlay);
       // Every frame, or --frames of them spread evenly over the folders.
       std::vector<std::pair<const tod::Sequence*, const tod::Frame*>> chosen;
@@ -135,8 +154,15 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
           const auto& [s, f] = chosen[i];
           const tod::StereoImages im = tod::load_images(*s, *f);
           PredictRequest req{im.left, im.right, s->params.camera, Eigen::Vector2d::Zero()};
-          for (const auto& k : f->left.kp_target.keypoints) req.center += Eigen::Vector2d(k.u, k.v);
-          req.center /= static_cast<double>(f->left.kp_target.keypoints.size());
+          if (given) {
+            req.center = *given;
+          } else {
+            KP_REQUIRE(f->labelled, f->left_image.string(),
+                       ": an unlabelled frame has no keypoints to centre the crop on; give the object's --center "
+                       "U,V or --box X,Y,W,H in the left image (used for every frame)");
+            for (const auto& k : f->left.kp_target.keypoints) req.center += Eigen::Vector2d(k.u, k.v);
+            req.center /= static_cast<double>(f->left.kp_target.keypoints.size());
+          }
           reqs.push_back(std::move(req));
         }
         const std::vector<Prediction> ps = predictor.predict(reqs, o->save_tensors.empty() ? nullptr : &tensors);
@@ -146,16 +172,18 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
           nlohmann::json j = prediction_json(p);
           j["source"] = s->object + "/" + s->name + "/" + f->id;
           j["device_ms"] = p.device_ms / static_cast<double>(count);  // the pass's time, shared by its crops
-          double err = 0;
-          for (std::size_t i = 0; i < p.keypoints.size(); ++i)
-            err += (p.keypoints[i].xyz - f->left.kp_target.camera_point(i)).norm();
-          j["mean_error_mm"] = 1000 * err / static_cast<double>(p.keypoints.size());
+          if (f->labelled) {
+            double err = 0;
+            for (std::size_t i = 0; i < p.keypoints.size(); ++i)
+              err += (p.keypoints[i].xyz - f->left.kp_target.camera_point(i)).norm();
+            j["mean_error_mm"] = 1000 * err / static_cast<double>(p.keypoints.size());
+          }
           all.push_back(j);
           if (!o->overlay.empty()) {
             std::vector<Eigen::Vector2d> labelled;
             for (const auto& k : f->left.kp_target.keypoints) labelled.emplace_back(k.u, k.v);
             tod::write_image(std::filesystem::path(o->overlay) / (s->object + "_" + s->name + "_" + f->id + ".png"),
-                             draw_prediction(reqs[b], p, cad, labelled));
+                             draw_prediction(reqs[b], p, cad, labelled, given_box(o->box)));
           }
         }
         ms += ps.front().device_ms;
@@ -170,18 +198,17 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
     } else {
       KP_REQUIRE(!o->left.empty() && !o->right.empty() && !o->camera.empty(),
                  "predict: give --left, --right and --camera (or --data for a TOD folder)");
-      KP_REQUIRE(!o->center.empty() || !o->box.empty(), "predict: give the object's --center U,V or --box X,Y,W,H");
+      const std::optional<Eigen::Vector2d> given = given_center(o->center, o->box);
+      KP_REQUIRE(given, "predict: give the object's --center U,V or --box X,Y,W,H");
       PredictRequest req{read_image(o->left, ImageMode::color, "the left image"),
                          read_image(o->right, ImageMode::color, "the right image"),
-                         tod::read_data_params(o->camera).camera,
-                         o->center.empty() ? box_center(o->box[0], o->box[1], o->box[2], o->box[3])
-                                           : Eigen::Vector2d(o->center[0], o->center[1])};
+                         tod::read_data_params(o->camera).camera, *given};
       const Prediction p = predictor.predict(req);
       std::printf("%s:\n", o->left.c_str());
       print_prediction(p);
       all = prediction_json(p);
       if (!o->overlay.empty()) {
-        tod::write_image(o->overlay, draw_prediction(req, p, cad));
+        tod::write_image(o->overlay, draw_prediction(req, p, cad, {}, given_box(o->box)));
         std::printf("overlay: %s\n", o->overlay.c_str());
       }
     }

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include "apps/board_file.h"
 #include "apps/commands.h"
 #include "apps/progress.h"
 #include "core/error.h"
@@ -22,6 +23,7 @@ struct SynthOptions {
   int width = 0, height = 0;
   double fx = 0, baseline = 0;
   bool no_depth = false, quiet = false, json = false;
+  const GlobalOptions* global = nullptr;  // the tool's options (--lenient for --board); none in bench synth
 };
 
 void add_scan_options(CLI::App* cmd, SynthOptions& o) {
@@ -67,7 +69,7 @@ void apply_camera_options(tod::CameraModel& c, int width, int height, double fx,
 
 void apply_camera(SynthOptions& o) {
   apply_camera_options(o.scan.camera, o.width, o.height, o.fx, o.baseline);
-  if (!o.board.empty()) o.scan.board = read_board(o.board);
+  if (!o.board.empty()) o.scan.board = o.global ? read_board_file(o.board, *o.global) : read_board(o.board);
 }
 
 void add_corpus_command(CLI::App* synth) {
@@ -138,8 +140,9 @@ void add_corpus_command(CLI::App* synth) {
 
 }  // namespace
 
-void add_synth_command(CLI::App& app) {
+void add_synth_command(CLI::App& app, const GlobalOptions& global) {
   auto o = std::make_shared<SynthOptions>();
+  o->global = &global;
   auto* cmd =
       app.add_subcommand("synth", "Render a synthetic stereo scan of a glass object on an AprilTag board (TOD folder)");
   cmd->add_option("--out", o->scan.out, "Output folder (a TOD sequence folder)");

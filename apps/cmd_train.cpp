@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/config_file.h"
 #include "apps/learning_curve.h"
 #include "apps/mpi_job.h"
 #include "apps/progress.h"
@@ -32,6 +33,29 @@ void stop_on_signals() {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 }
+
+// The step's loss and its terms that count now (weight > 0), each as its value times its weight,
+// so that the terms add up to the loss (with the kernels' weight decay).
+std::string progress_line(const TrainProgress& p, const Job* job) {
+  std::string terms;
+  auto term = [&](const char* name, double value, double weight) {
+    if (weight <= 0) return;
+    char t[80];
+    if (weight == 1)
+      std::snprintf(t, sizeof t, "%s %.4f", name, value);
+    else
+      std::snprintf(t, sizeof t, "%s %.4f x %.3g", name, value, weight);
+    terms += (terms.empty() ? "" : ", ") + std::string(t);
+  };
+  term("kp", p.kp, p.weights.kp);
+  term("proj", p.proj, p.weights.proj);
+  term("prob", p.prob, p.weights.prob);
+  char d[300];
+  std::snprintf(d, sizeof d, "loss %.4f (%s) lr %.2g, %.0f samples/s%s", p.loss, terms.c_str(), p.lr, p.samples_per_s,
+                job ? detail::concat(", exchange ", static_cast<int>(p.exchange_ms + 0.5), " ms").c_str() : "");
+  return d;
+}
+
 }  // namespace
 
 void add_train_command(CLI::App& app, const GlobalOptions& global) {
@@ -39,7 +63,8 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     std::string config;
     std::vector<std::string> data, val;
     std::string out, split;
-    bool resume = false, quiet = false, json = false, no_tune = false, sync_bn = false;
+    bool resume = false, overwrite = false, keep_schedule = false, quiet = false, json = false, no_tune = false,
+         sync_bn = false;
     std::int64_t steps = -1, val_every = 0, log_every = 50;
     int batch = 0;
     std::uint64_t seed = 1;
@@ -57,8 +82,15 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--out", o->out, "Model folder (checkpoints, model.json, train_log.jsonl)")->required();
   cmd->add_option("--val", o->val, "Validation TOD folders (a held-out texture, say)")->check(CLI::ExistingDirectory);
   cmd->add_flag("--resume", o->resume, "Continue from the checkpoint in --out");
-  cmd->add_option("--steps", o->steps, "Steps (default: the config's)")
+  cmd->add_flag("--overwrite", o->overwrite,
+                "Replace the model --out holds (its checkpoint, best/ and log); without it or --resume such a "
+                "folder is refused and left as it is");
+  cmd->add_option("--steps", o->steps,
+                  "Steps (default: the config's); other than the config's, its whole schedule is scaled to them")
       ->check(CLI::Range(std::int64_t{0}, std::int64_t{100000000}));
+  cmd->add_flag("--keep-schedule", o->keep_schedule,
+                "With --steps: keep the config's schedule as it is, cut at --steps (a first part of a run that "
+                "--resume --steps continues exactly)");
   cmd->add_option("--val-every", o->val_every, "Validate and checkpoint every N steps (default: a tenth of the run)");
   cmd->add_option("--val-crops", o->val_crops,
                   "Validate on N jittered crops (dither, rotation) instead of one centroid crop per frame: for "
@@ -85,9 +117,7 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     Job* job = join_job();  // null unless started by mpirun or srun
     const bool lead = !job || job->rank() == 0;
     const bool quiet = o->quiet || !lead;  // rank 0 reports for all
-    LoadedConfig cfg = load_config(o->config);
-    if (lead)
-      for (const auto& w : cfg.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+    LoadedConfig cfg = lead ? read_config(o->config, global) : load_config(o->config, global.lenient);
     if (o->batch > 0) cfg.config.batch_size = o->batch;
     Context ctx(rank_context_options(global.device, job));
     TrainOptions t;
@@ -102,6 +132,7 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     }
     t.out = o->out;
     t.resume = o->resume;
+    t.overwrite = o->overwrite;
     t.steps = o->steps;
     t.val_every = o->val_every;
     t.seed = o->seed;
@@ -112,6 +143,17 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     t.sync_bn = o->sync_bn;
     if (o->val_crops > 0) t.val_crops = {true, o->val_crops, o->seed + 7919};
     Progress progress("train", quiet);
+    // --steps other than the config's runs the config's whole schedule in that many steps (a
+    // resumed run keeps the schedule its checkpoint stored).
+    if (o->steps >= 0 && !o->resume && !o->keep_schedule && o->steps != cfg.config.steps && cfg.config.steps > 0) {
+      const TrainConfig scaled = with_steps(cfg.config, o->steps);
+      const auto& lr = scaled.learning_rate;
+      progress.note(detail::concat("--steps ", o->steps, " of a ", cfg.config.steps,
+                                   "-step config: its schedule is scaled by ",
+                                   static_cast<double>(o->steps) / cfg.config.steps, " (learning rate ", lr[2],
+                                   " to step ", lr[0], ", down to ", lr.back(), " at step ", lr[1], ")"));
+      cfg.config = scaled;
+    }
     if (!quiet)
       std::fprintf(stderr, "device: %s%s\n", ctx.info().name.c_str(),
                    job ? detail::concat(" (rank 0; ", job->size(), " ranks of batch ", cfg.config.batch_size,
@@ -122,13 +164,7 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
       progress.note("--sync-bn: one process, nothing to synchronize (it takes effect under mpirun)");
     TrainCallbacks cb;
     cb.message = [&](const std::string& s) { progress.note(s); };
-    cb.step = [&](const TrainProgress& p) {
-      char d[200];
-      std::snprintf(d, sizeof d, "loss %.4f (kp %.4f proj %.4f prob %.3f) lr %.2g, %.0f samples/s%s", p.loss, p.kp,
-                    p.proj, p.prob, p.lr, p.samples_per_s,
-                    job ? detail::concat(", exchange ", static_cast<int>(p.exchange_ms + 0.5), " ms").c_str() : "");
-      progress.update(p.step, p.total, d, p.eta_s);
-    };
+    cb.step = [&](const TrainProgress& p) { progress.update(p.step, p.total, progress_line(p, job), p.eta_s); };
     cb.validation = [&](std::int64_t step, const EvalReport& r) {
       char d[200];
       std::snprintf(d, sizeof d,

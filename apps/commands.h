@@ -6,28 +6,30 @@
 
 namespace kp::app {
 
+// Options of the tool as a whole; they may stand before or after the subcommand.
 struct GlobalOptions {
-  std::string device;  // --device: index or name substring (else $KEYPOSE_DEVICE)
+  std::string device;    // --device: index or name substring (else $KEYPOSE_DEVICE)
+  bool lenient = false;  // --lenient: unknown keys in config and board files are warnings, not errors
 };
 
-void add_device_option(CLI::App& app, GlobalOptions& global);  // --device
+void add_global_options(CLI::App& app, GlobalOptions& global);  // --device, --lenient
 void add_devices_command(CLI::App& app, const GlobalOptions& global);
 // `bench` with its engine-only subcommands (ops, model); returns it for the data-side ones.
 CLI::App* add_bench_command(CLI::App& app, const GlobalOptions& global);
-void add_data_command(CLI::App& app);
+void add_data_command(CLI::App& app, const GlobalOptions& global);
 void add_model_command(CLI::App& app, const GlobalOptions& global);
 void add_train_command(CLI::App& app, const GlobalOptions& global);
 void add_eval_command(CLI::App& app, const GlobalOptions& global);
 void add_predict_command(CLI::App& app, const GlobalOptions& global);
 void add_export_onnx_command(CLI::App& app, const GlobalOptions& global);
-void add_bench_data_command(CLI::App& bench);
+void add_bench_data_command(CLI::App& bench, const GlobalOptions& global);
 void add_bench_synth_command(CLI::App& bench);
 void add_bench_model_command(CLI::App& bench, const GlobalOptions& global);
-void add_synth_command(CLI::App& app);
-void add_label_command(CLI::App& app);
+void add_synth_command(CLI::App& app, const GlobalOptions& global);
+void add_label_command(CLI::App& app, const GlobalOptions& global);
 void add_label_export_bop_command(CLI::App& label);  // label export-bop
 void add_demo_command(CLI::App& app, const GlobalOptions& global);
-void add_board_command(CLI::App& app);
+void add_board_command(CLI::App& app, const GlobalOptions& global);
 
 // Both executables: one subcommand required, --device, devices, bench (returned, for the
 // data-side bench subcommands).

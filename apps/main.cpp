@@ -5,12 +5,12 @@ int main(int argc, char** argv) {
   CLI::App app{"KeyPose: 3D keypoints of transparent objects from stereo, on any Vulkan device", "keypose"};
   kp::app::GlobalOptions global;
   CLI::App* bench = kp::app::add_engine_commands(app, global);
-  kp::app::add_bench_data_command(*bench);
+  kp::app::add_bench_data_command(*bench, global);
   kp::app::add_bench_synth_command(*bench);
-  kp::app::add_data_command(app);
-  kp::app::add_synth_command(app);
-  kp::app::add_board_command(app);
-  kp::app::add_label_command(app);
+  kp::app::add_data_command(app, global);
+  kp::app::add_synth_command(app, global);
+  kp::app::add_board_command(app, global);
+  kp::app::add_label_command(app, global);
   kp::app::add_model_command(app, global);
   kp::app::add_train_command(app, global);
   kp::app::add_eval_command(app, global);

@@ -125,13 +125,46 @@ void draw_panel(cv::Mat& img, const Panel& p, const std::vector<Series>& series,
         widest = std::max(widest, text_width(s.label, 0.4));
       }
   const int rows = static_cast<int>(legend.size());
+  if (rows == 0) return;
+  // The legend box at one corner of the frame, and how many sampled curve pixels it would cover.
+  using L = Panel::Legend;
+  auto box_at = [&](L where) {
+    const bool left = where == L::top_left || where == L::bottom_left,
+               bottom = where == L::bottom_right || where == L::bottom_left;
+    const int x = left ? r.x + 10 : r.x + r.width - widest - 38, h = 18 * rows + 4;
+    return cv::Rect(x, bottom ? r.y + r.height - h - 8 : r.y + 3, widest + 34, h);
+  };
+  L where = p.legend;
+  if (where == L::clearest) {
+    std::size_t fewest = SIZE_MAX;
+    for (L c : {L::top_right, L::top_left, L::bottom_right, L::bottom_left}) {
+      const cv::Rect b = box_at(c);
+      std::size_t covered = 0;
+      for (const auto& s : series) {
+        std::vector<cv::Point> pts;
+        for (const auto& q : s.points)
+          if (drawable(q, p.log_y)) pts.push_back(px(q.x, q.y));
+        for (std::size_t i = 0; i + 1 < pts.size(); ++i)
+          for (int t = 0; t <= 8; ++t) covered += b.contains(pts[i] + (pts[i + 1] - pts[i]) * t / 8);
+        if (pts.size() == 1) covered += b.contains(pts[0]);
+      }
+      for (const auto& l : levels)
+        for (const auto& q : l.points)
+          if (drawable(q, p.log_y)) covered += 9 * (px(p.x_min, q.y).y >= b.y && px(p.x_min, q.y).y < b.y + b.height);
+      if (covered < fewest) {
+        fewest = covered;
+        where = c;
+      }
+    }
+  }
   for (int i = 0; i < rows; ++i) {
-    const bool bottom = p.legend == Panel::Legend::bottom_right, below = p.legend == Panel::Legend::below,
-               left = p.legend == Panel::Legend::top_left || below;
-    const int y = below    ? r.y + r.height + height_below_frame(i + 1) - 6
-                  : bottom ? r.y + r.height - 12 - 18 * (rows - 1 - i)
-                           : r.y + 18 + 18 * i;
-    const cv::Point at(left ? r.x + 14 : r.x + r.width - widest - 34, y);
+    cv::Point at;
+    if (where == L::below) {
+      at = cv::Point(r.x + 14, r.y + r.height + height_below_frame(i + 1) - 6);
+    } else {
+      const cv::Rect b = box_at(where);
+      at = cv::Point(b.x + 4, b.y + 15 + 18 * i);
+    }
     cv::rectangle(img, at + cv::Point(-4, -13), at + cv::Point(widest + 30, 5), {255, 255, 255}, cv::FILLED);
     cv::line(img, at + cv::Point(0, -4), at + cv::Point(18, -4), legend[static_cast<std::size_t>(i)]->colour, 2,
              cv::LINE_AA);

@@ -28,8 +28,9 @@ struct Panel {
   int x_ticks = 5, y_ticks = 5;  // about this many: the steps are rounded to 1, 2 or 5 times a power of 10
   double mark_x = NAN;           // a dashed vertical line there (e.g. the best checkpoint)
   // below: under the axis label, one row per series, clear of every curve (the image must have
-  // height_below_frame(n) px of room under the frame).
-  enum class Legend { top_right, top_left, bottom_right, below } legend = Legend::top_right;
+  // height_below_frame(n) px of room under the frame). clearest: the inside corner whose legend
+  // box the curves cross least (a fixed corner once hid a cup model's learning curve).
+  enum class Legend { clearest, top_right, top_left, bottom_right, bottom_left, below } legend = Legend::clearest;
 };
 
 // Draws the panel; series are polylines, levels horizontal lines at each of their points' y.

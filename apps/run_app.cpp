@@ -13,7 +13,7 @@ namespace kp::app {
 CLI::App* add_engine_commands(CLI::App& app, GlobalOptions& global) {
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string(app.get_name() + " " + kVersion));
-  add_device_option(app, global);
+  add_global_options(app, global);
   add_devices_command(app, global);
   return add_bench_command(app, global);
 }

@@ -1,6 +1,8 @@
 // One writer per output folder: a second `keypose train` into the folder of a running one would
 // interleave their checkpoints. The lock is an flock on FOLDER/.lock, so the kernel drops it when
-// its holder exits in any way (kill -9 included) and a stale lock never blocks a resume.
+// its holder exits in any way (kill -9 included) and a stale lock never blocks a resume. The
+// holder removes the file when it lets go (a run that ends, fails or is stopped leaves no .lock;
+// only a killed one does, and that one blocks nothing).
 #pragma once
 
 #include <filesystem>
@@ -18,6 +20,7 @@ class FolderLock {
   FolderLock& operator=(const FolderLock&) = delete;
 
  private:
+  std::filesystem::path file_;
   int fd_ = -1;
 };
 

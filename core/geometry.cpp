@@ -34,4 +34,19 @@ std::vector<std::size_t> farthest_point_sampling(const std::vector<Eigen::Vector
   return chosen;
 }
 
+std::vector<std::size_t> views_to_click(const std::vector<Eigen::Vector3d>& centres, std::size_t count,
+                                        const std::vector<bool>& allowed) {
+  auto ok = [&](std::size_t i) { return allowed.empty() || allowed[i]; };
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < centres.size(); ++i)
+    if (ok(i)) mean += centres[i], ++n;
+  if (n == 0) return {};
+  mean /= static_cast<double>(n);
+  std::size_t first = centres.size();
+  for (std::size_t i = 0; i < centres.size(); ++i)
+    if (ok(i) && (first == centres.size() || (centres[i] - mean).norm() < (centres[first] - mean).norm())) first = i;
+  return farthest_point_sampling(centres, first, count, allowed);
+}
+
 }  // namespace kp

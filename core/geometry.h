@@ -24,4 +24,10 @@ Eigen::Vector3d camera_centre(const Eigen::Matrix4d& world_to_camera);
 std::vector<std::size_t> farthest_point_sampling(const std::vector<Eigen::Vector3d>& points, std::size_t first,
                                                  std::size_t count, const std::vector<bool>& allowed = {});
 
+// The views to click, as `keypose label select` picks them and the synthesiser simulates them:
+// `count` of the camera centres, starting at the allowed one nearest to the allowed centres'
+// mean, then farthest-point sampling among the allowed.
+std::vector<std::size_t> views_to_click(const std::vector<Eigen::Vector3d>& centres, std::size_t count,
+                                        const std::vector<bool>& allowed = {});
+
 }  // namespace kp

@@ -219,20 +219,27 @@ std::vector<KeyPoseModel::LayerView> KeyPoseModel::views(const std::vector<ConvB
   return v;
 }
 
-int KeyPoseModel::tune(Context& ctx, std::int64_t n, bool training) const {
-  int tuned = 0;
+int KeyPoseModel::tune(Context& ctx, std::int64_t n, bool training,
+                       const std::function<void(int done, int layers, int tuned)>& after_layer) const {
+  int tuned = 0, done = 0;
+  const int layers = static_cast<int>(trunk_.size() + head_.size());
   const std::int64_t h = spec_.crop_height, w = spec_.crop_width;
   for (const auto* group : {&trunk_, &head_})
     for (const auto& l : *group) {
+      ++done;
       std::vector<std::int64_t> ws(l.conv.weight->value.shape().dims().begin(),
                                    l.conv.weight->value.shape().dims().end());
       if (!spec_.regression && head_.size() > 1 && group == &head_) {  // the two maps run as one (integral_maps)
-        if (&l != &head_[0]) continue;
+        if (&l != &head_[0]) {
+          if (after_layer) after_layer(done, layers, tuned);
+          continue;
+        }
         ws[0] *= 2;
       }
       tuned += static_cast<int>(ops::tune_conv2d(ctx, {n, ws[1], h, w}, Shape(std::span<const std::int64_t>(ws)),
                                                  l.conv.dilation, l.bn.has_value(), training)
                                     .size());
+      if (after_layer) after_layer(done, layers, tuned);
     }
   return tuned;
 }

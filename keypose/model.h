@@ -12,6 +12,8 @@
 // 2/H, d by 1/W) is plain squared error in these units.
 #pragma once
 
+#include <functional>
+
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -75,8 +77,10 @@ class KeyPoseModel {
   std::vector<LayerInfo> summary(std::int64_t n) const;
   // Times the convolution variants for every layer of this model at batch n (inference, and with
   // `training` the backward kernels too) and keeps the fastest in the context's tuning cache.
-  // Returns the number of shapes newly tuned.
-  int tune(Context& ctx, std::int64_t n, bool training) const;
+  // Returns the number of shapes newly tuned. `after_layer(done, layers, tuned)` is called after
+  // each layer (tuned: shapes timed so far), so a caller can show progress of a long first tuning.
+  int tune(Context& ctx, std::int64_t n, bool training,
+           const std::function<void(int done, int layers, int tuned)>& after_layer = {}) const;
 
   // One convolution (with its batch norm and leaky ReLU 0.1, or an output conv with a bias), for
   // exporters (keypose export-onnx): the network is the trunk's layers in order, then the head's.

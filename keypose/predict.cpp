@@ -1,6 +1,7 @@
 #include "keypose/predict.h"
 
 #include <cmath>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
@@ -40,9 +41,23 @@ PreparedCrop prepare(const tod::ModelCamera& mc, const ModelSpec& spec, const Pr
   c.model_camera = tod::resize_camera(cam, c.plan);
   const tod::CropSpec cs{spec.crop_width, spec.crop_height, spec.crop_offset, 0};
   c.crop = tod::crop_window(c.plan.u(req.center.x()), c.plan.v(req.center.y()), cs);
-  const std::string why = tod::crop_problem(c.crop, left.cols, left.rows, 0);
-  KP_REQUIRE(why.empty(), "predict: a crop centred at (", req.center.x(), ", ", req.center.y(),
-             ") does not fit in the image: ", why, "; the object must be farther from the image edge");
+  if (!tod::crop_problem(c.crop, left.cols, left.rows, 0).empty()) {
+    // Said in the user's image pixels: the centres whose crops fit (both crops inside the model
+    // image, the right one `offset` px further left), mapped back from the model camera.
+    const double a = spec.crop_width / 2.0 + (spec.crop_width - spec.crop_height) / 2.0;
+    auto image_u = [&](double u) { return (u + c.plan.crop_x + 0.5) / c.plan.scale - 0.5; };
+    auto image_v = [&](double v) { return (v + c.plan.crop_y + 0.5) / c.plan.scale - 0.5; };
+    char range[240];
+    std::snprintf(range, sizeof range, "u from %.0f to %.0f and v from %.0f to %.0f", image_u(a + spec.crop_offset),
+                  image_u(left.cols - spec.crop_width + a), image_v(spec.crop_height / 2.0),
+                  image_v(left.rows - spec.crop_height / 2.0));
+    throw Error(detail::concat("predict: the crop centre (", req.center.x(), ", ", req.center.y(),
+                               ") lies outside the ", cam.resx, "x", cam.resy,
+                               " image's range where this model's crops fit: ", range, " (image px; the model's ",
+                               spec.crop_width, "x", spec.crop_height, " crop and the right one ", spec.crop_offset,
+                               " px further left must lie inside the image); the object must be farther from the "
+                               "image edge"));
+  }
   cv::Mat lc, rc;
   tod::extract_crops(left, right, c.crop, lc, rc);
   tod::write_input_planes(lc, rc, planes);

@@ -7,6 +7,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/file_set.h"
 #include "core/folder_lock.h"
 #include "keypose/batch_tensors.h"
 #include "keypose/checkpoint.h"
@@ -82,6 +83,32 @@ void log_line(const fs::path& out, const nlohmann::json& j) {
   if (f) f << j.dump() << "\n";
 }
 
+// What a training run writes into its folder: a fresh run over these needs --overwrite.
+const char* const kModelFiles[] = {"model.json", "model.safetensors", "optimizer.safetensors",
+                                   "best",       "train_log.jsonl",   "learning_curve.png"};
+
+// Before anything is written: a folder holding a model is left exactly as it is.
+void refuse_existing_model(const fs::path& out) {
+  std::string found;
+  for (const char* name : kModelFiles)
+    if (fs::exists(out / name) || (std::string(name) != "best" && fs::exists(checkpoint_file(out, name))))
+      found += (found.empty() ? "" : ", ") + std::string(name);
+  if (found.empty()) return;
+  std::string at;
+  if (fs::exists(checkpoint_file(out, "model.json"))) {
+    try {
+      at = detail::concat(" (a checkpoint at step ", read_checkpoint_info(out).step, ")");
+    } catch (const Error&) {}
+  }
+  throw Error(detail::concat(out.string(), " already holds a model", at, ": ", found,
+                             ". Give --resume to continue it, --overwrite to replace it, or another --out"));
+}
+
+void remove_model_files(const fs::path& out) {
+  file_set::recover(out);  // an interrupted checkpoint's staged files are the model's too
+  for (const char* name : kModelFiles) fs::remove_all(out / name);
+}
+
 }  // namespace
 
 TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o, const TrainCallbacks& cb) {
@@ -92,8 +119,21 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   auto say = [&](const std::string& s) {
     if (cb.message && lead) cb.message(s);
   };
+  KP_REQUIRE(!(o.resume && o.overwrite), "train: --resume continues the model in ", o.out.string(),
+             ", --overwrite replaces it; give one of them");
+  if (lead && !o.resume && !o.overwrite) refuse_existing_model(o.out);
+  // A run that fails before writing anything leaves no folder behind (the guard runs after the
+  // lock's release, which removes .lock; a folder with anything in it stays).
+  struct RemoveIfEmpty {
+    fs::path dir;
+    ~RemoveIfEmpty() {
+      std::error_code ec;
+      if (!dir.empty() && fs::is_empty(dir, ec)) fs::remove(dir, ec);
+    }
+  } created{lead && !fs::exists(o.out) ? o.out : fs::path()};
   std::optional<FolderLock> lock;
   if (lead) lock.emplace(o.out, "keypose train");
+  if (lead && o.overwrite) remove_model_files(o.out);
   TrainConfig config = given;
   std::int64_t start = 0;
   std::optional<Checkpoint> resumed;
@@ -107,6 +147,8 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     start = resumed->step;
   }
   const std::int64_t total = o.steps >= 0 ? o.steps : config.steps;
+  KP_REQUIRE(start <= total, "train --resume: the checkpoint in ", o.out.string(), " is at step ", start, ", past the ",
+             total, " steps asked for; nothing to train (give --steps more than ", start, ")");
 
   const tod::Dataset data = tod::read_dataset(o.data);
   for (const auto& p : data.problems) say("skipped: " + p);
@@ -135,7 +177,18 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
                    ctx.info().device_local_bytes, ctx.info().name);
   if (o.tune) {
     const auto t0 = std::chrono::steady_clock::now();
-    const int tuned = model.tune(ctx, config.batch_size, true) + (val ? model.tune(ctx, config.batch_size, false) : 0);
+    // A model shape this device has not seen takes minutes to time: say so while it runs.
+    int told = 0;
+    auto tell = [&](const char* what) {
+      return [&, what](int done, int layers, int tuned) {
+        if (tuned > 0 && (told == 0 || done == layers))
+          say(detail::concat("timing kernel variants for this device (", what,
+                             ", new shapes; once, then cached): ", done, " of ", layers, " layers"));
+        told += tuned > 0;
+      };
+    };
+    const int tuned = model.tune(ctx, config.batch_size, true, tell("training")) +
+                      (val ? model.tune(ctx, config.batch_size, false, tell("validation")) : 0);
     if (tuned > 0)
       say(detail::concat("tuned ", tuned, " kernel shape(s) for this device in ",
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), " s (cached)"));
@@ -222,7 +275,9 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     const BatchTensors t = upload_batch(ctx, batch);
     const LossTargets targets = loss_targets(ctx, batch, spec, perms, config.model.loss_disparity);
     const auto out = model.forward(tape, make_var(t.images), true);
-    const Loss loss = keypose_loss(tape, out, targets, loss_weights(config.model, step));
+    LossWeights weights = loss_weights(config.model, step);
+    const Loss loss = keypose_loss(tape, out, targets, weights);
+    if (!loss.prob) weights.prob = 0;  // the regression head has no locality term
     tape.backward(loss.total);
     if (averager) averager->average();  // a second submit: the ranks exchange gradients
     const double lr = learning_rate_at(config, step);
@@ -262,8 +317,11 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     p.proj = losses[2];
     p.prob = losses[3];
     p.lr = lr;
+    p.weights = weights;
     p.samples_per_s = rate;
-    p.eta_s = rate > 0 ? static_cast<double>((total - step - 1) * config.batch_size * ranks) / rate : 0;
+    // The run's own pace, validations and checkpoints included: a window's rate alone jumped
+    // after each validation (the ETA once read 7 minutes where 1.5 remained).
+    p.eta_s = now / static_cast<double>(step + 1 - start) * static_cast<double>(total - step - 1);
     p.exchange_ms = averager ? averager->last_exchange_ms() : 0;
     if (cb.step && lead) cb.step(p);
     if (lead && ((step + 1) % std::max<std::int64_t>(1, o.log_every) == 0 || step + 1 == total))
@@ -283,6 +341,10 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     }
     if ((step + 1) % val_every == 0 || last) validate(step + 1);
     if ((step + 1) % ckpt_every == 0 || last || stopping) save(step + 1);
+    if ((step + 1) % val_every == 0 || (step + 1) % ckpt_every == 0) {  // samples/s counts training alone
+      window_start_s = std::chrono::duration<double>(clock::now() - t0).count();
+      window_steps = 0;
+    }
     if (stopping) {
       result.interrupted = true;
       break;

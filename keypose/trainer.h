@@ -19,6 +19,7 @@
 
 #include "engine/collective.h"
 #include "keypose/evaluate.h"
+#include "keypose/loss.h"
 #include "keypose/model.h"
 
 namespace kp {
@@ -30,6 +31,10 @@ struct TrainOptions {
   std::vector<std::filesystem::path> data, val;
   std::filesystem::path out;
   bool resume = false;
+  // A folder that already holds a model (a checkpoint, best/ or a training log) is refused unless
+  // the run resumes it or `overwrite` says to replace it: a fresh run never deletes a trained
+  // model without being asked.
+  bool overwrite = false;
   std::int64_t steps = -1;            // -1: the config's
   std::int64_t val_every = 0;         // 0: a tenth of the steps
   std::int64_t checkpoint_every = 0;  // 0: with every validation (and at the end)
@@ -55,8 +60,10 @@ struct TrainOptions {
 struct TrainProgress {
   std::int64_t step = 0, total = 0;  // step just done (1-based count) of total
   double loss = 0, kp = 0, proj = 0, prob = 0, lr = 0;
-  double samples_per_s = 0, eta_s = 0;  // all ranks together
-  double exchange_ms = 0;               // data-parallel: this step's gradient exchange
+  LossWeights weights;       // of the three terms at this step (0: not part of the loss now)
+  double samples_per_s = 0;  // all ranks together, over the last seconds of training (validation excluded)
+  double eta_s = 0;          // the rest at this run's average pace so far, validations included
+  double exchange_ms = 0;    // data-parallel: this step's gradient exchange
 };
 
 struct TrainCallbacks {

@@ -92,6 +92,17 @@ BopExportReport export_bop(const BopExportOptions& o) {
   KP_REQUIRE(!seq.frames.empty(), o.sequence.string(), ": no frames");
   const CadModel cad = read_cad(o.cad);
   const tod::CameraModel& cam = seq.params.camera;
+  // One image size per BOP dataset: camera.json names it, and a scene of another size is refused
+  // (it once rewrote camera.json for the scenes already there). Intrinsics may differ per
+  // scene: each image's cam_K in scene_camera.json carries its own.
+  const fs::path camera_file = o.out / "camera.json";
+  if (fs::exists(camera_file)) {
+    const nlohmann::json c = read_json_file(camera_file, "the BOP dataset's camera.json");
+    KP_REQUIRE(c.value("width", -1) == cam.resx && c.value("height", -1) == cam.resy, camera_file.string(),
+               " describes ", c.value("width", -1), "x", c.value("height", -1), " images, ", o.sequence.string(),
+               " holds ", cam.resx, "x", cam.resy,
+               " ones; a BOP dataset has one image size: export into another --out");
+  }
 
   // Everything about the scene first: a sequence that cannot be exported writes nothing.
   nlohmann::json scene_camera = nlohmann::json::object(), scene_gt = nlohmann::json::object();
@@ -142,13 +153,14 @@ BopExportReport export_bop(const BopExportOptions& o) {
   write_json(staging / "scene_camera.json", scene_camera);
   write_json(staging / "scene_gt.json", scene_gt);
   write_model(cad, o.out / "models", o.obj_id);
-  write_json(o.out / "camera.json", {{"cx", cam.cx},
-                                     {"cy", cam.cy},
-                                     {"fx", cam.fx},
-                                     {"fy", cam.fy},
-                                     {"width", cam.resx},
-                                     {"height", cam.resy},
-                                     {"depth_scale", 1.0}});
+  if (!fs::exists(camera_file))
+    write_json(camera_file, {{"cx", cam.cx},
+                             {"cy", cam.cy},
+                             {"fx", cam.fx},
+                             {"fy", cam.fy},
+                             {"width", cam.resx},
+                             {"height", cam.resy},
+                             {"depth_scale", 1.0}});
   fs::remove_all(scene_dir);
   fs::rename(staging, scene_dir);
   report.scene_dir = scene_dir;

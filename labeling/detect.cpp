@@ -328,13 +328,23 @@ DetectReport detect_scan(const ScanInput& scan, const Board& board, const Detect
         " — wrong board file?"));
   }
   if (r.posed() == 0) {
-    std::size_t most = 0;
+    std::size_t most = 0, enough = 0;
     std::string where;
-    for (const auto& f : r.frames)
+    for (const auto& f : r.frames) {
       if (f.left_tags.size() > most || where.empty()) {
         most = std::max(most, f.left_tags.size());
         where = f.id;
       }
+      enough += static_cast<int>(f.left_tags.size()) >= o.min_tags;
+    }
+    if (enough > 0)  // the tags are there, but no board pose fits their corners
+      throw Error(detail::concat(
+          scan.dir.string(), ": no frame could be posed, though ", enough, " of the ", scan.frames.size(),
+          " frames show ", o.min_tags, " or more board tags (up to ", most, ", frame ", where,
+          "): no single board pose fits their corners, so the board file does not match the print. Measure a "
+          "printed tag's outer black square against tag_size and the distances between tag centres against the "
+          "tags' center values; if the whole print is scaled, multiply every length in the board file (tag_size, "
+          "board_size, texture_region, each center) by the same factor"));
     throw Error(detail::concat(scan.dir.string(), ": no frame could be posed: every one of the ", scan.frames.size(),
                                " frames shows fewer than ", o.min_tags,
                                " board tags in its left image (the most: ", most, ", frame ", where,
@@ -342,14 +352,16 @@ DetectReport detect_scan(const ScanInput& scan, const Board& board, const Detect
   }
   r.stereo_scale = stereo_scale(r, scan.camera, o.min_tags);
   if (r.stereo_scale && std::abs(*r.stereo_scale - 1.0) > kMaxStereoScaleError) {
-    char numbers[160];
+    char numbers[640];
     std::snprintf(numbers, sizeof numbers,
-                  "%.2f times those of the printed board: posed from the tags, the two "
-                  "cameras are %.3f m apart, data_params.pbtxt's baseline is %.3f m",
-                  *r.stereo_scale, *r.stereo_scale * scan.camera.baseline, scan.camera.baseline);
-    throw Error(detail::concat(scan.dir.string(), ": the board file's sizes look ", numbers,
-                               ". Measure a printed tag's outer black square and correct tag_size and the positions in "
-                               "the board file (a printer that scaled the page to fit?), or the baseline"));
+                  "%.3f times those of the printed board (posed from the tags, the two cameras are %.4f m apart; "
+                  "data_params.pbtxt's baseline is %.4f m; at most %.0f %% off is accepted). If the board was printed "
+                  "scaled (a printer's \"fit to page\"), multiply every length in the board file (tag_size, "
+                  "board_size, texture_region and each tag's center) by %.3f, or print it again at 100 %%; if the "
+                  "board file is right, the baseline is wrong",
+                  *r.stereo_scale, *r.stereo_scale * scan.camera.baseline, scan.camera.baseline,
+                  100 * kMaxStereoScaleError, 1.0 / *r.stereo_scale);
+    throw Error(detail::concat(scan.dir.string(), ": the board file's sizes look ", numbers));
   }
   std::vector<double> rm;
   for (const auto& f : r.frames)
@@ -358,6 +370,15 @@ DetectReport detect_scan(const ScanInput& scan, const Board& board, const Detect
   double var = 0;
   for (double x : rm) var += (x - r.rmse_mean) * (x - r.rmse_mean);
   r.rmse_std = rm.size() > 1 ? std::sqrt(var / static_cast<double>(rm.size() - 1)) : 0;
+  if (r.rmse_mean > kMaxCornerRmsePx) {
+    char numbers[200];
+    std::snprintf(numbers, sizeof numbers, "%.2f px on average over %zu posed frames (at most %.1f px is accepted)",
+                  r.rmse_mean, rm.size(), kMaxCornerRmsePx);
+    throw Error(detail::concat(
+        scan.dir.string(), ": the tag corners fit the board poses to ", numbers,
+        ": the board file does not match the print (check tag_size against a printed tag's outer black square and "
+        "the tags' center values against the print), or the images are badly blurred"));
+  }
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }

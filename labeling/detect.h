@@ -70,8 +70,14 @@ struct DetectOptions {
   std::function<void(int done, int total)> progress;
 };
 
-// How far the stereo scale measured from the tags may be from 1 before a scan is refused.
-inline constexpr double kMaxStereoScaleError = 0.25;
+// The board check, before any click is used. The stereo scale measured from the tags may be this
+// far from 1 (synthetic scans: within 0.0004; a board printed at 97 % of its file, as "fit to
+// page" prints, is 0.03 off and would put every label about 3 % too near): beyond it the scan is
+// refused with the factor to correct the board file by.
+inline constexpr double kMaxStereoScaleError = 0.03;
+// The mean corner RMSE of the posed frames may be at most this (synthetic scans 0.1-0.2 px, the
+// paper's real scans 1.2 px; a board file 10 % off gives 3.3 px).
+inline constexpr double kMaxCornerRmsePx = 2.5;
 
 struct DetectReport {
   std::vector<FramePoses> frames;

@@ -102,6 +102,7 @@ PropagateResult propagate(const ScanInput& scan, const DetectReport& poses, cons
       if (o.progress) o.progress(++done, total);
     }
     tod::write_data_params(dir / "data_params.pbtxt", {cam.resx, cam.resy, static_cast<int>(world.size()), cam});
+    tod::write_sequence_object(dir, o.object.empty() ? tod::scan_object_name(scan.dir) : o.object);
   } catch (...) {
     fs::remove_all(dir);
     throw;

@@ -18,6 +18,9 @@ namespace kp::label {
 struct PropagateOptions {
   std::filesystem::path out;
   const CadModel* cad = nullptr;
+  // The object's name, written into the sequence (sequence.json) so that readers name it so
+  // rather than after the folder the labels were written to; empty: the scan folder's name.
+  std::string object;
   bool overwrite = false;
   std::function<void(int done, int total)> progress;
 };

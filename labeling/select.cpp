@@ -18,17 +18,9 @@ std::vector<std::string> select_views(const DetectReport& r, int count) {
   KP_REQUIRE(static_cast<int>(posed.size()) >= count, "select: ", posed.size(), " posed frame(s), fewer than the ",
              count, " views asked for");
   std::vector<Eigen::Vector3d> c;
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto* f : posed) {
-    c.push_back(camera_centre(f->world_to_left));
-    mean += c.back();
-  }
-  mean /= static_cast<double>(c.size());
-  std::size_t first = 0;
-  for (std::size_t i = 1; i < c.size(); ++i)
-    if ((c[i] - mean).norm() < (c[first] - mean).norm()) first = i;
+  for (const auto* f : posed) c.push_back(camera_centre(f->world_to_left));
   std::vector<std::string> ids;
-  for (std::size_t i : farthest_point_sampling(c, first, static_cast<std::size_t>(count))) ids.push_back(posed[i]->id);
+  for (std::size_t i : views_to_click(c, static_cast<std::size_t>(count))) ids.push_back(posed[i]->id);
   return ids;
 }
 

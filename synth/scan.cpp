@@ -377,23 +377,21 @@ ScanResult make_scan(const ScanOptions& o) {
   write_board(dir / "board.yaml", o.board);
   write_cad(dir / "object.obj", s.scene.shape, 1000, o.seed);
 
-  // Simulated clicks on farthest-point views that see every keypoint.
-  std::vector<bool> sees(n);
+  // Simulated clicks on the views `keypose label select` picks (core's views_to_click over the
+  // frames with 3 or more tags in view, the ones label detect poses), so that the labeling page,
+  // which offers the selected views, accepts them; once they were other views, which it refused.
+  std::vector<bool> posable(n);
+  std::vector<Eigen::Vector3d> centres;
   for (std::size_t i = 0; i < n; ++i) {
-    bool ok = s.tags_seen[i] >= 3;
-    for (const auto& p : s.keypoints) ok = ok && in_image(o.camera, s.poses[i], p, 20);
-    sees[i] = ok;
+    posable[i] = s.tags_seen[i] >= 3;
+    centres.push_back(camera_centre(s.poses[i]));
   }
-  std::size_t first = 0;
-  while (first < n && !sees[first]) ++first;
   nlohmann::json clicks{{"format", "keypose-clicks"},
                         {"version", 1},
                         {"keypoints", s.keypoints.size()},
                         {"views", nlohmann::json::array()}};
-  if (first < n && o.click_views > 0) {
-    std::vector<std::size_t> views{first};
-    for (std::size_t j : farthest_frames(s.poses, first, static_cast<std::size_t>(o.click_views - 1), sees))
-      views.push_back(j);
+  if (o.click_views > 0) {
+    const std::vector<std::size_t> views = views_to_click(centres, static_cast<std::size_t>(o.click_views), posable);
     std::mt19937_64 rng(o.seed * 424243);
     std::normal_distribution<double> noise(0, o.click_noise);
     for (std::size_t i : views) {

@@ -9,6 +9,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_yaml.h"
+#include "core/unknown_keys.h"
 
 namespace kp {
 
@@ -113,11 +114,13 @@ void validate_board(const Board& b, const std::string& name) {
   }
 }
 
-Board parse_board(const std::string& text, const std::string& name) {
+Board parse_board(const std::string& text, const std::string& name, bool lenient, std::vector<std::string>* warnings) {
   const YAML::Node root = parse_yaml(text, name);
   KP_REQUIRE(root.IsMap(), name, ": expected a mapping with family, tag_size, board_size, texture_region, tags");
   Board b;
   b.tags.clear();
+  // `tagsize: 0.03` once left the default 0.05 in place without a word.
+  check_keys(root, {"family", "tag_size", "board_size", "texture_region", "tags"}, name, "", lenient, warnings);
   try {
     if (root["family"]) b.family = root["family"].as<std::string>();
     if (root["tag_size"]) b.tag_size = root["tag_size"].as<double>();
@@ -133,6 +136,7 @@ Board parse_board(const std::string& text, const std::string& name) {
     }
     KP_REQUIRE(root["tags"] && root["tags"].IsSequence(), name, ": no tags list");
     for (const auto& t : root["tags"]) {
+      check_keys(t, {"id", "center", "rotation"}, name, "tags[].", lenient, warnings);
       BoardTag tag;
       tag.id = t["id"].as<int>();
       auto c = t["center"].as<std::vector<double>>();
@@ -146,8 +150,8 @@ Board parse_board(const std::string& text, const std::string& name) {
   return b;
 }
 
-Board read_board(const std::filesystem::path& yaml) {
-  return parse_board(read_text_file(yaml, "the board file"), yaml.string());
+Board read_board(const std::filesystem::path& yaml, bool lenient, std::vector<std::string>* warnings) {
+  return parse_board(read_text_file(yaml, "the board file"), yaml.string(), lenient, warnings);
 }
 
 void write_board(const std::filesystem::path& yaml, const Board& b) {

@@ -53,8 +53,10 @@ std::pair<int, int> family_cells(const std::string& family);
 
 // Reads and validates (tags on the board, none overlapping another or the texture, ids unique
 // and within the family). Errors name the file and the tag.
-Board read_board(const std::filesystem::path& yaml);
-Board parse_board(const std::string& yaml, const std::string& name);
+// Unknown keys are errors naming the closest known key; `lenient` makes them warnings.
+Board read_board(const std::filesystem::path& yaml, bool lenient = false, std::vector<std::string>* warnings = nullptr);
+Board parse_board(const std::string& yaml, const std::string& name, bool lenient = false,
+                  std::vector<std::string>* warnings = nullptr);
 void validate_board(const Board& b, const std::string& name);
 void write_board(const std::filesystem::path& yaml, const Board& b);
 

@@ -17,12 +17,21 @@ function(kp_test_environment)
   endif()
 endfunction()
 
-# A CLI test of `keypose ARGS...` whose exit code counts: the output reaches CTest's
-# PASS_REGULAR_EXPRESSION only when the command exits 0 (cli/expect_success.cmake).
-function(kp_cli_test name)
-  add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;${ARGN}"
-                                -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_success.cmake)
+# kp_checked_test(NAME EXPECT COMMAND PROG ARGS...): passes only when the command exits 0 and its
+# stdout or stderr matches the regular expression EXPECT ("" for the exit code alone); the script
+# checks both itself (cli/expect_success.cmake; CTest's PASS_REGULAR_EXPRESSION ignores the exit
+# code and is not used in this project; cli.harness_self_test shows failing commands fail).
+function(kp_checked_test name expect)
+  cmake_parse_arguments(PARSE_ARGV 2 arg "" "" "COMMAND")
+  add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} "-DCMD=${arg_COMMAND}" "-DEXPECT=${expect}"
+                                -P ${PROJECT_SOURCE_DIR}/tests/cli/expect_success.cmake)
 endfunction()
+# kp_cli_test(NAME EXPECT ARGS...): the same for `keypose ARGS...`.
+function(kp_cli_test name expect)
+  kp_checked_test(${name} "${expect}" COMMAND $<TARGET_FILE:keypose> ${ARGN})
+endfunction()
+add_test(NAME cli.harness_self_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/harness_self_test.sh
+                                            ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_success.cmake)
 add_subdirectory(core)
 add_subdirectory(engine)
 add_subdirectory(keypose)
@@ -50,18 +59,18 @@ add_test(NAME cli.bench_rank_without_mpi
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose-bench>;bench;model;--train;--channels;4;--reps;1"
                  "-DENV=OMPI_COMM_WORLD_SIZE=2" "-DEXPECT=started by mpirun or srun.*no MPI support.*libopenmpi-dev"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
-kp_cli_test(cli.data_inspect data inspect ${PROJECT_SOURCE_DIR}/tests/data/tod_sample --json
+kp_cli_test(cli.data_inspect "\"frame_count\": 3" data inspect ${PROJECT_SOURCE_DIR}/tests/data/tod_sample --json
          --show ${CMAKE_CURRENT_BINARY_DIR}/inspect.png)
-set_tests_properties(cli.data_inspect PROPERTIES PASS_REGULAR_EXPRESSION "\"frame_count\": 3")
+
 add_test(NAME cli.data_inspect_empty_folder
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;data;inspect;${CMAKE_CURRENT_SOURCE_DIR}/cli" "-DENV=KEYPOSE_X=1"
                  "-DEXPECT=no TOD sequences found" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
-kp_cli_test(cli.bench_data bench data --batch 8 --batches 2 --json)
-set_tests_properties(cli.bench_data PROPERTIES PASS_REGULAR_EXPRESSION "samples_per_s")
-kp_cli_test(cli.devices devices --json)
-set_tests_properties(cli.devices PROPERTIES PASS_REGULAR_EXPRESSION "\"chosen\": 0")
-kp_cli_test(cli.bench_ops_small bench ops --channels 8 --height 24 --width 32 --reps 1 --json)
-set_tests_properties(cli.bench_ops_small PROPERTIES PASS_REGULAR_EXPRESSION "percent_of_peak")
+kp_cli_test(cli.bench_data "samples_per_s" bench data --batch 8 --batches 2 --json)
+
+kp_cli_test(cli.devices "\"chosen\": 0" devices --json)
+
+kp_cli_test(cli.bench_ops_small "percent_of_peak" bench ops --channels 8 --height 24 --width 32 --reps 1 --json)
+
 set_tests_properties(cli.devices_without_vulkan_driver cli.bench_without_vulkan_driver cli.unknown_device cli.devices
                      cli.bench_ops_small cli.data_inspect cli.data_inspect_empty_folder cli.bench_data PROPERTIES TIMEOUT 120)
 
@@ -69,57 +78,56 @@ set_tests_properties(cli.devices_without_vulkan_driver cli.bench_without_vulkan_
 set(KP_CLI_MODEL ${CMAKE_CURRENT_BINARY_DIR}/cli_model)
 set(KP_SAMPLE ${PROJECT_SOURCE_DIR}/tests/data/tod_sample)
 set(KP_FRAME ${KP_SAMPLE}/bottle_0/texture_5_pose_0)
-kp_cli_test(cli.train train --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --data ${KP_SAMPLE}
-         --val ${KP_SAMPLE} --out ${KP_CLI_MODEL} --json)
-set_tests_properties(cli.train PROPERTIES FIXTURES_SETUP cli_model PASS_REGULAR_EXPRESSION "\"steps\": 4")
+kp_cli_test(cli.train "\"steps\": 4" train --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --data ${KP_SAMPLE}
+         --val ${KP_SAMPLE} --out ${KP_CLI_MODEL} --overwrite --json)
+set_tests_properties(cli.train PROPERTIES FIXTURES_SETUP cli_model)
+# A model folder is never replaced without --overwrite, and a failed run leaves nothing behind.
+kp_checked_test(cli.train_model_folder "train refuses a model folder and leaves nothing behind"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_model_folder.sh $<TARGET_FILE:keypose>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${KP_SAMPLE} ${KP_CLI_MODEL}
+                 ${CMAKE_CURRENT_BINARY_DIR}/train_model_folder)
+set_tests_properties(cli.train_model_folder PROPERTIES FIXTURES_REQUIRED cli_model TIMEOUT 300)
 # Ctrl-C: the run stops after its step with a checkpoint and says how to resume (exit 130).
 add_test(NAME cli.train_interrupted
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_interrupt.sh $<TARGET_FILE:keypose>
                  ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${KP_SAMPLE} ${CMAKE_CURRENT_BINARY_DIR}/interrupted)
 set_tests_properties(cli.train_interrupted PROPERTIES TIMEOUT 300)
 # kill -9 at random moments, resumed each time: the run ends with an unbroken run's weights.
-add_test(NAME cli.train_killed
+kp_checked_test(cli.train_killed "equal the unbroken run's"
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_kill.sh $<TARGET_FILE:keypose>
                  ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${KP_SAMPLE} ${CMAKE_CURRENT_BINARY_DIR}/killed)
-set_tests_properties(cli.train_killed PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "equal the unbroken run's")
+set_tests_properties(cli.train_killed PROPERTIES TIMEOUT 300)
 # Data-parallel training under mpirun (issue 18): two ranks on the device, against one process.
 if(KEYPOSE_MPI)
-  add_test(NAME cli.train_mpi
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_mpi.sh $<TARGET_FILE:keypose> ${MPIEXEC_EXECUTABLE}
+  kp_checked_test(cli.train_mpi "--sync-bn equals 1 process at batch 8"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_mpi.sh $<TARGET_FILE:keypose> ${MPIEXEC_EXECUTABLE}
                    ${PROJECT_SOURCE_DIR}/configs/small_cpu.yaml ${KP_SAMPLE} ${CMAKE_CURRENT_BINARY_DIR}/mpi)
-  set_tests_properties(cli.train_mpi PROPERTIES TIMEOUT 400 LABELS mpi
-                       PASS_REGULAR_EXPRESSION "--sync-bn equals 1 process at batch 8")
+  set_tests_properties(cli.train_mpi PROPERTIES TIMEOUT 400 LABELS mpi)
 endif()
-# The optional PyTorch peer benchmark (issue 19); skipped without python3-torch.
-add_test(NAME cli.pytorch_peer
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/pytorch_peer.sh $<TARGET_FILE:keypose>
-                 ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${PROJECT_SOURCE_DIR}/bench/pytorch_peer.py)
-set_tests_properties(cli.pytorch_peer PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77
-                     PASS_REGULAR_EXPRESSION "peer benchmark: PyTorch|skipped")
-kp_cli_test(cli.model_table model --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml)
-set_tests_properties(cli.model_table PROPERTIES PASS_REGULAR_EXPRESSION "trainable, [0-9]+ non-trainable")
-kp_cli_test(cli.eval eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --json ${CMAKE_CURRENT_BINARY_DIR}/eval.json
+kp_cli_test(cli.model_table "trainable, [0-9]+ non-trainable" model --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml)
+
+kp_cli_test(cli.eval "predict-the-mean baseline" eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --json ${CMAKE_CURRENT_BINARY_DIR}/eval.json
          --plot ${CMAKE_CURRENT_BINARY_DIR}/eval.png --baseline ${KP_SAMPLE})
-set_tests_properties(cli.eval PROPERTIES FIXTURES_REQUIRED cli_model PASS_REGULAR_EXPRESSION "predict-the-mean baseline")
-kp_cli_test(cli.predict predict --model ${KP_CLI_MODEL} --left ${KP_FRAME}/000001_L.png
+set_tests_properties(cli.eval PROPERTIES FIXTURES_REQUIRED cli_model)
+kp_cli_test(cli.predict "device time" predict --model ${KP_CLI_MODEL} --left ${KP_FRAME}/000001_L.png
          --right ${KP_FRAME}/000001_R.png --camera ${KP_FRAME}/data_params.pbtxt --box 380,380,80,120
          --cad ${PROJECT_SOURCE_DIR}/tests/data/tod_objects/bottle_0.obj --out ${CMAKE_CURRENT_BINARY_DIR}/pred.json
          --overlay ${CMAKE_CURRENT_BINARY_DIR}/pred.png)
-set_tests_properties(cli.predict PROPERTIES FIXTURES_REQUIRED cli_model PASS_REGULAR_EXPRESSION "device time")
-kp_cli_test(cli.predict_batch predict --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --quiet
+set_tests_properties(cli.predict PROPERTIES FIXTURES_REQUIRED cli_model)
+kp_cli_test(cli.predict_batch "3 frame" predict --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --quiet
          --out ${CMAKE_CURRENT_BINARY_DIR}/preds.json --overlay ${CMAKE_CURRENT_BINARY_DIR}/overlays)
-set_tests_properties(cli.predict_batch PROPERTIES FIXTURES_REQUIRED cli_model PASS_REGULAR_EXPRESSION "3 frame")
+set_tests_properties(cli.predict_batch PROPERTIES FIXTURES_REQUIRED cli_model)
 add_test(NAME cli.predict_crop_outside
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;predict;--model;${KP_CLI_MODEL};--left;${KP_FRAME}/000001_L.png;--right;${KP_FRAME}/000001_R.png;--camera;${KP_FRAME}/data_params.pbtxt;--center;5,5"
-                 "-DENV=KEYPOSE_X=1" "-DEXPECT=does not fit" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
+                 "-DENV=KEYPOSE_X=1" "-DEXPECT=lies outside the 1280x720 image's range where this model's crops fit: u from [0-9]+ to [0-9]+ and v from"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
 set_tests_properties(cli.predict_crop_outside PROPERTIES FIXTURES_REQUIRED cli_model)
 # Test-time mirroring: both passes run, and predict refuses to save the tensors of one of two.
-kp_cli_test(cli.eval_mirror eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --mirror-average --quiet)
-set_tests_properties(cli.eval_mirror PROPERTIES FIXTURES_REQUIRED cli_model
-                     PASS_REGULAR_EXPRESSION "test-time mirroring.*all +3 ")
-kp_cli_test(cli.predict_mirror predict --model ${KP_CLI_MODEL} --left ${KP_FRAME}/000001_L.png
+kp_cli_test(cli.eval_mirror "test-time mirroring.*all +3 " eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --mirror-average --quiet)
+set_tests_properties(cli.eval_mirror PROPERTIES FIXTURES_REQUIRED cli_model)
+kp_cli_test(cli.predict_mirror "device time" predict --model ${KP_CLI_MODEL} --left ${KP_FRAME}/000001_L.png
          --right ${KP_FRAME}/000001_R.png --camera ${KP_FRAME}/data_params.pbtxt --box 380,380,80,120 --mirror-average)
-set_tests_properties(cli.predict_mirror PROPERTIES FIXTURES_REQUIRED cli_model PASS_REGULAR_EXPRESSION "device time")
+set_tests_properties(cli.predict_mirror PROPERTIES FIXTURES_REQUIRED cli_model)
 add_test(NAME cli.predict_mirror_tensors
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;predict;--model;${KP_CLI_MODEL};--data;${KP_SAMPLE};--mirror-average;--save-tensors;${CMAKE_CURRENT_BINARY_DIR}/mirror_tensors"
                  "-DENV=KEYPOSE_X=1" "-DEXPECT=--save-tensors records one forward pass" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
@@ -127,50 +135,58 @@ set_tests_properties(cli.predict_mirror_tensors PROPERTIES FIXTURES_REQUIRED cli
 set_tests_properties(cli.train cli.model_table cli.eval cli.predict cli.predict_batch cli.predict_crop_outside
                      cli.eval_mirror cli.predict_mirror PROPERTIES TIMEOUT 300)
 
+# What a new user tripped over (issue 33): each case checks its exit code, its message and the disk.
+foreach(case config_typo board_typo device_after_subcommand raw_pairs center_outside resume_past_end
+             steps_scale_schedule tuning_progress scaled_board truncated_png labels_as_camera object_name
+             bop_camera_size)
+  kp_checked_test(cli.new_user_${case} "new-user case ${case}: as the issue asks"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/new_user.sh ${case} $<TARGET_FILE:keypose> ${KP_SAMPLE} ${KP_CLI_MODEL}
+                 ${CMAKE_CURRENT_BINARY_DIR}/cli_label_scan ${CMAKE_CURRENT_BINARY_DIR}/new_user)
+  set_tests_properties(cli.new_user_${case} PROPERTIES FIXTURES_REQUIRED "cli_model;label_scan" TIMEOUT 300)
+endforeach()
+
 # The installed package (issue 20): an example program built against `cmake --install` alone
 # predicts what the tool predicts; `cpack -G DEB` gives packages with their dependencies declared.
-add_test(NAME cli.install_example
+kp_checked_test(cli.install_example "equal keypose predict's"
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/install_example.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
                  ${KP_CLI_MODEL} ${KP_FRAME} ${PROJECT_SOURCE_DIR}/tests/data/tod_objects/bottle_0.obj
                  ${CMAKE_CURRENT_BINARY_DIR}/install_example)
-set_tests_properties(cli.install_example PROPERTIES FIXTURES_REQUIRED cli_model TIMEOUT 600
-                     PASS_REGULAR_EXPRESSION "equal keypose predict's")
-add_test(NAME cli.debian_package COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/debian_package.sh ${PROJECT_BINARY_DIR}
+set_tests_properties(cli.install_example PROPERTIES FIXTURES_REQUIRED cli_model TIMEOUT 600)
+kp_checked_test(cli.debian_package "the tool runs"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/debian_package.sh ${PROJECT_BINARY_DIR}
                                          ${CMAKE_CURRENT_BINARY_DIR}/debian_package ${PROJECT_VERSION})
-set_tests_properties(cli.debian_package PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "the tool runs")
+set_tests_properties(cli.debian_package PROPERTIES TIMEOUT 600)
 
 # ONNX export (issue 20): every fusion and head through ONNX's checker and onnxruntime (npm).
-add_test(NAME cli.onnx_export
+kp_checked_test(cli.onnx_export "runs in onnxruntime as in keypose"
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/onnx_export.sh $<TARGET_FILE:keypose>
                  ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${KP_SAMPLE} ${CMAKE_CURRENT_SOURCE_DIR}/onnx/run_onnx.js
                  ${PROJECT_SOURCE_DIR}/build/onnxruntime-node ${CMAKE_CURRENT_BINARY_DIR}/onnx_export)
-set_tests_properties(cli.onnx_export PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "runs in onnxruntime as in keypose")
+set_tests_properties(cli.onnx_export PROPERTIES TIMEOUT 600)
 
 # Synthetic scans from the command line.
-kp_cli_test(cli.synth synth --out ${CMAKE_CURRENT_BINARY_DIR}/cli_scan --object cup --frames 3
+kp_cli_test(cli.synth "\"frames\": 3" synth --out ${CMAKE_CURRENT_BINARY_DIR}/cli_scan --object cup --frames 3
          --texture checker --overwrite --json)
-set_tests_properties(cli.synth PROPERTIES PASS_REGULAR_EXPRESSION "\"frames\": 3")
+
 add_test(NAME cli.synth_unknown_object
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;synth;--out;${CMAKE_CURRENT_BINARY_DIR}/cli_bad_scan;--object;vase"
                  "-DENV=KEYPOSE_X=1" "-DEXPECT=unknown object 'vase'" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
-kp_cli_test(cli.bench_synth bench synth --count 2 --json)
-set_tests_properties(cli.bench_synth PROPERTIES PASS_REGULAR_EXPRESSION "frames_per_s")
+kp_cli_test(cli.bench_synth "frames_per_s" bench synth --count 2 --json)
+
 set_tests_properties(cli.synth cli.synth_unknown_object cli.bench_synth PROPERTIES TIMEOUT 300)
 
 # A corpus from the command line, then training and evaluation through its split file: the
 # training keeps a best checkpoint and draws its learning curve.
 set(KP_CORPUS ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus)
-kp_cli_test(cli.synth_corpus synth corpus --out ${KP_CORPUS} --objects cup --instances 2 --textures 3
+kp_cli_test(cli.synth_corpus "\"scans\": 6" synth corpus --out ${KP_CORPUS} --objects cup --instances 2 --textures 3
          --test-textures 1 --val-textures 1 --poses 1 --frames 3 --width 480 --overwrite --json)
-set_tests_properties(cli.synth_corpus PROPERTIES FIXTURES_SETUP cli_corpus PASS_REGULAR_EXPRESSION "\"scans\": 6")
-kp_cli_test(cli.train_split train --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml
-         --split ${KP_CORPUS}/split.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model --quiet --json)
-set_tests_properties(cli.train_split PROPERTIES FIXTURES_REQUIRED cli_corpus FIXTURES_SETUP cli_corpus_model
-                     PASS_REGULAR_EXPRESSION "\"best\".*\"learning_curve\": \"[^\"]*learning_curve.png\"")
-kp_cli_test(cli.eval_split eval --model ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model/best
+set_tests_properties(cli.synth_corpus PROPERTIES FIXTURES_SETUP cli_corpus)
+kp_cli_test(cli.train_split "\"best\".*\"learning_curve\": \"[^\"]*learning_curve.png\"" train --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml
+         --split ${KP_CORPUS}/split.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model --overwrite --quiet --json)
+set_tests_properties(cli.train_split PROPERTIES FIXTURES_REQUIRED cli_corpus FIXTURES_SETUP cli_corpus_model)
+kp_cli_test(cli.eval_split "all +6 .*predict-the-mean baseline" eval --model ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model/best
          --split ${KP_CORPUS}/split.json --set test_instance --quiet)
-set_tests_properties(cli.eval_split PROPERTIES FIXTURES_REQUIRED cli_corpus_model
-                     PASS_REGULAR_EXPRESSION "all +6 .*predict-the-mean baseline")
+set_tests_properties(cli.eval_split PROPERTIES FIXTURES_REQUIRED cli_corpus_model)
 add_test(NAME cli.eval_split_unknown_set
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;eval;--model;${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model/best;--split;${KP_CORPUS}/split.json;--set;test"
                  "-DEXPECT=split.json: no sequences in set 'test'; it has test_instance \\(2\\), test_texture \\(1\\)" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
@@ -182,34 +198,31 @@ set(KP_LABEL_SCAN ${CMAKE_CURRENT_BINARY_DIR}/cli_label_scan)
 set(KP_LABELS ${CMAKE_CURRENT_BINARY_DIR}/cli_labels)
 add_test(NAME cli.label_scan COMMAND keypose synth --out ${KP_LABEL_SCAN} --object bottle --frames 12 --overwrite --quiet)
 set_tests_properties(cli.label_scan PROPERTIES FIXTURES_SETUP label_scan)
-kp_cli_test(cli.label_detect label detect --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --quiet)
-set_tests_properties(cli.label_detect PROPERTIES FIXTURES_REQUIRED label_scan FIXTURES_SETUP label_detect
-                     PASS_REGULAR_EXPRESSION "12 of 12 frames posed")
+kp_cli_test(cli.label_detect "12 of 12 frames posed" label detect --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --quiet)
+set_tests_properties(cli.label_detect PROPERTIES FIXTURES_REQUIRED label_scan FIXTURES_SETUP label_detect)
 add_test(NAME cli.label_select COMMAND keypose label select --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --views 6)
-kp_cli_test(cli.label_triangulate label triangulate --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
+kp_cli_test(cli.label_triangulate "accepted" label triangulate --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
          --clicks ${KP_LABEL_SCAN}/clicks.json)
-set_tests_properties(cli.label_triangulate PROPERTIES FIXTURES_SETUP label_triangulate PASS_REGULAR_EXPRESSION "accepted")
-kp_cli_test(cli.label_propagate label propagate --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
+set_tests_properties(cli.label_triangulate PROPERTIES FIXTURES_SETUP label_triangulate)
+kp_cli_test(cli.label_propagate "12 frames labelled" label propagate --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
          --clicks ${KP_LABEL_SCAN}/clicks.json --cad ${KP_LABEL_SCAN}/object.obj --overwrite)
 set_tests_properties(cli.label_propagate PROPERTIES FIXTURES_REQUIRED "label_detect;label_triangulate"
-                     FIXTURES_SETUP label_propagate PASS_REGULAR_EXPRESSION "12 frames labelled")
-kp_cli_test(cli.label_mc label mc --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --trials 300 --quiet)
-set_tests_properties(cli.label_mc PROPERTIES FIXTURES_REQUIRED "label_detect;label_triangulate" PASS_REGULAR_EXPRESSION "3D RMSE")
-kp_cli_test(cli.label_warp_depth label warp-depth --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
+                     FIXTURES_SETUP label_propagate)
+kp_cli_test(cli.label_mc "3D RMSE" label mc --scan ${KP_LABEL_SCAN} --out ${KP_LABELS} --trials 300 --quiet)
+set_tests_properties(cli.label_mc PROPERTIES FIXTURES_REQUIRED "label_detect;label_triangulate")
+kp_cli_test(cli.label_warp_depth "into frame 000004" label warp-depth --scan ${KP_LABEL_SCAN} --out ${KP_LABELS}
          --depth ${KP_LABEL_SCAN}/depth/000004_true.png --depth-camera ${KP_LABEL_SCAN}/depth/camera.json --frame 000004
          --output ${CMAKE_CURRENT_BINARY_DIR}/warped_depth.png)
-set_tests_properties(cli.label_warp_depth PROPERTIES FIXTURES_REQUIRED label_detect FIXTURES_SETUP label_warp_depth
-                     PASS_REGULAR_EXPRESSION "into frame 000004")
+set_tests_properties(cli.label_warp_depth PROPERTIES FIXTURES_REQUIRED label_detect FIXTURES_SETUP label_warp_depth)
 # The labelled sequence as a BOP scene, with the warped depth of frame 000004 (issue 20).
-add_test(NAME cli.label_export_bop
+kp_checked_test(cli.label_export_bop "passes the field-by-field check"
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/export_bop.sh $<TARGET_FILE:keypose> ${KP_LABELS}/sequence
                  ${KP_LABEL_SCAN}/object.obj ${CMAKE_CURRENT_SOURCE_DIR}/labeling/check_bop.py
                  ${CMAKE_CURRENT_BINARY_DIR}/label_bop ${CMAKE_CURRENT_BINARY_DIR}/warped_depth.png 000004)
-set_tests_properties(cli.label_export_bop PROPERTIES FIXTURES_REQUIRED "label_propagate;label_warp_depth" TIMEOUT 300
-                     PASS_REGULAR_EXPRESSION "passes the field-by-field check")
-kp_cli_test(cli.label_run label run --scan ${KP_LABEL_SCAN} --out ${CMAKE_CURRENT_BINARY_DIR}/cli_labels_run
+set_tests_properties(cli.label_export_bop PROPERTIES FIXTURES_REQUIRED "label_propagate;label_warp_depth" TIMEOUT 300)
+kp_cli_test(cli.label_run "frames labelled" label run --scan ${KP_LABEL_SCAN} --out ${CMAKE_CURRENT_BINARY_DIR}/cli_labels_run
          --clicks ${KP_LABEL_SCAN}/clicks.json --overwrite --quiet)
-set_tests_properties(cli.label_run PROPERTIES FIXTURES_REQUIRED label_scan PASS_REGULAR_EXPRESSION "frames labelled")
+set_tests_properties(cli.label_run PROPERTIES FIXTURES_REQUIRED label_scan)
 # The labeling page in headless Chromium (tests/labeling/label_page_test.py): clicks at the truth
 # through `label run --serve`, and a wrong click flagged and rejected through `label serve`.
 foreach(scenario truth wrong-click)
@@ -244,19 +257,18 @@ set_tests_properties(cli.label_scan cli.label_detect cli.label_select cli.label_
 set(KP_DEMO ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
 set(KP_DEMO_ARGS demo --out ${KP_DEMO} --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --frames 8 --instances 2
     --textures 3 --heldout-textures 1 --poses 1 --corpus-frames 3 --predict-frames 1)
-kp_cli_test(cli.demo ${KP_DEMO_ARGS} --fresh --json)
-set_tests_properties(cli.demo PROPERTIES FIXTURES_SETUP cli_demo
-                     PASS_REGULAR_EXPRESSION "\"heldout_instance\".*\"beats_baseline\": (true|false).*\"heldout_texture\"")
-kp_cli_test(cli.demo_reuses_finished_steps ${KP_DEMO_ARGS} --quiet)
-set_tests_properties(cli.demo_reuses_finished_steps PROPERTIES FIXTURES_REQUIRED cli_demo FIXTURES_SETUP cli_demo_reused
-                     PASS_REGULAR_EXPRESSION "reused.*reused.*reused.*reused.*reused.*reused.*reused.*reused: finished by an earlier run")
+kp_checked_test(cli.demo "the demo summary's verdicts follow its numbers"
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_demo_summary.py $<TARGET_FILE:keypose>
+                 ${KP_DEMO_ARGS} --fresh --json)
+set_tests_properties(cli.demo PROPERTIES FIXTURES_SETUP cli_demo)
+kp_cli_test(cli.demo_reuses_finished_steps "reused.*reused.*reused.*reused.*reused.*reused.*reused.*reused: finished by an earlier run" ${KP_DEMO_ARGS} --quiet)
+set_tests_properties(cli.demo_reuses_finished_steps PROPERTIES FIXTURES_REQUIRED cli_demo FIXTURES_SETUP cli_demo_reused)
 # The demo's labelled sequence as a BOP scene (issue 20's acceptance).
-add_test(NAME cli.demo_export_bop
+kp_checked_test(cli.demo_export_bop "passes the field-by-field check"
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/export_bop.sh $<TARGET_FILE:keypose> ${KP_DEMO}/labels/sequence
                  ${KP_DEMO}/scans/bottle_wood/object.obj ${CMAKE_CURRENT_SOURCE_DIR}/labeling/check_bop.py
                  ${CMAKE_CURRENT_BINARY_DIR}/demo_bop)
-set_tests_properties(cli.demo_export_bop PROPERTIES FIXTURES_REQUIRED cli_demo TIMEOUT 300
-                     PASS_REGULAR_EXPRESSION "passes the field-by-field check")
+set_tests_properties(cli.demo_export_bop PROPERTIES FIXTURES_REQUIRED cli_demo TIMEOUT 300)
 add_test(NAME cli.demo_failing_step
          COMMAND ${CMAKE_COMMAND}
                  "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${KP_DEMO};--config;${CMAKE_CURRENT_SOURCE_DIR}/configs/broken.yaml;--frames;8;--instances;2;--textures;3;--heldout-textures;1;--poses;1;--corpus-frames;3;--quiet"
@@ -274,19 +286,23 @@ add_test(NAME cli.bench_model_profile
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_json.cmake)
 set_tests_properties(cli.bench_model_profile PROPERTIES TIMEOUT 300)
 
-# The demo as a user runs it (the CPU recipe on its corpus, about 10 minutes on 2 cores): it must
+# The demo as a user runs it (the CPU recipe on its corpus, about 15 minutes on 2 cores): it must
 # beat the predict-the-mean baseline on 3D, image and disparity error on the held-out texture and
-# on the held-out instance.
+# on the held-out instance, and stay near today's numbers (32 and 31 mm, UV 0.73 and 0.70 of the
+# baseline's): held-out MAE at most 60 mm and UV error at most 0.85 of the baseline's on both.
+# Mutation: a model five times worse than today's (about 160 mm, still under the baseline's
+# 184 mm) fails the MAE bounds; it passed when only the baseline was asked for.
 add_test(NAME demo.beats_the_baseline
          COMMAND ${CMAKE_COMMAND}
                  "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${CMAKE_CURRENT_BINARY_DIR}/demo_full;--fresh;--json"
                  "-DTRUE=heldout_texture.beats_baseline_on.mae_mm;heldout_texture.beats_baseline_on.uv_px;heldout_texture.beats_baseline_on.disparity_px;heldout_instance.beats_baseline_on.mae_mm;heldout_instance.beats_baseline_on.uv_px;heldout_instance.beats_baseline_on.disparity_px;beats_baseline"
+                 "-DAT_MOST=heldout_texture.model.mae_mm<=60;heldout_instance.model.mae_mm<=60;heldout_texture.model.uv_px<=0.85*heldout_texture.baseline.uv_px;heldout_instance.model.uv_px<=0.85*heldout_instance.baseline.uv_px"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_json.cmake)
 set_tests_properties(demo.beats_the_baseline PROPERTIES TIMEOUT 2400 LABELS demo)
 
 # The printable board: the picture and its YAML; a name that is not a PNG is refused.
-kp_cli_test(cli.board board --out ${CMAKE_CURRENT_BINARY_DIR}/cli_board/board.png --dpi 50)
-set_tests_properties(cli.board PROPERTIES PASS_REGULAR_EXPRESSION "1102x866 px at 50 dpi = 559.8 x 439.9 mm, 8 tag36h11 tags")
+kp_cli_test(cli.board "1102x866 px at 50 dpi = 559.8 x 439.9 mm, 8 tag36h11 tags" board --out ${CMAKE_CURRENT_BINARY_DIR}/cli_board/board.png --dpi 50)
+
 add_test(NAME cli.board_not_png
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;board;--out;${CMAKE_CURRENT_BINARY_DIR}/board.jpg"
                  "-DENV=KEYPOSE_X=1" "-DEXPECT=board.jpg: the board picture must be a .png file"
@@ -300,11 +316,11 @@ add_test(NAME structure.arrows COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-arrow
 add_test(NAME structure.format COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check ${PROJECT_SOURCE_DIR})
 
 # The checked build's CI subset (scripts/test.sh --sanitize -L sanitize): every test of this
-# folder but the full demo, the PyTorch peer benchmark, keypose-bench's (the subset builds the
+# folder but the full demo, keypose-bench's (the subset builds the
 # keypose tool, not keypose-bench) and the installed package's two (an instrumented library does
 # not link into an uninstrumented program, nor belongs in a package), with the readers', synth's
 # and labeling's suites (labelled there).
-set(kp_not_sanitized demo.beats_the_baseline cli.bench_rank_without_mpi cli.pytorch_peer cli.install_example
+set(kp_not_sanitized demo.beats_the_baseline cli.bench_rank_without_mpi cli.install_example
                      cli.debian_package)
 get_property(kp_cli_tests DIRECTORY PROPERTY TESTS)
 foreach(t ${kp_cli_tests})

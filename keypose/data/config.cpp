@@ -2,11 +2,13 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <set>
 #include <sstream>
 
 #include "core/error.h"
 #include "core/json_yaml.h"
+#include "core/unknown_keys.h"
 
 namespace kp {
 
@@ -37,11 +39,9 @@ class Reader {
     return Error(detail::concat(file_, ": ", prefix_, key, " = ", dump(node_[key]), ": ", why));
   }
 
-  void report_unknown(const std::set<std::string>& known, std::vector<std::string>& warnings) const {
-    for (const auto& kv : node_) {
-      const auto k = kv.first.as<std::string>();
-      if (!known.count(k)) warnings.push_back(detail::concat(file_, ": unknown key '", prefix_, k, "' (ignored)"));
-    }
+  // Unknown keys are errors with the closest known key named (warnings when lenient).
+  void check_known(const std::vector<std::string>& known, bool lenient, std::vector<std::string>& warnings) const {
+    check_keys(node_, known, file_, prefix_, lenient, &warnings);
   }
 
  private:
@@ -82,7 +82,7 @@ void read_range(const Reader& r, const char* key, double& lo, double& hi, double
   hi = v[1];
 }
 
-void apply_model_params(const YAML::Node& node, const std::string& file, TrainConfig& c,
+void apply_model_params(const YAML::Node& node, const std::string& file, TrainConfig& c, bool lenient,
                         std::vector<std::string>& warnings) {
   Reader r(node, file, "model_params.");
   auto& m = c.model;
@@ -173,16 +173,17 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   read_range(r, "contrast", a.contrast_min, a.contrast_max, 1.0);
   r.get("brightness", a.brightness);
 
-  r.report_unknown({"batchnorm", "filter_size",    "loss_prob",   "loss_onscreen",  "loss_kp",     "loss_kp_step",
-                    "loss_proj", "loss_proj_step", "loss_reg",    "loss_disparity", "num_filters", "noise",
-                    "gamma",     "motion",         "blur",        "occ_fraction",   "rot",         "shear",
-                    "scale",     "max_dilation",   "sym",         "use_regress",    "use_stereo",  "dilation_rep",
-                    "crop",      "dilations",      "mirror",      "dither",         "hue",         "saturation",
-                    "contrast",  "brightness",     "late_fusion", "head_init"},
-                   warnings);
+  r.check_known({"batchnorm", "filter_size",    "loss_prob",   "loss_onscreen",  "loss_kp",     "loss_kp_step",
+                 "loss_proj", "loss_proj_step", "loss_reg",    "loss_disparity", "num_filters", "noise",
+                 "gamma",     "motion",         "blur",        "occ_fraction",   "rot",         "shear",
+                 "scale",     "max_dilation",   "sym",         "use_regress",    "use_stereo",  "dilation_rep",
+                 "crop",      "dilations",      "mirror",      "dither",         "hue",         "saturation",
+                 "contrast",  "brightness",     "late_fusion", "head_init"},
+                lenient, warnings);
 }
 
-void apply(const YAML::Node& root, const std::string& file, TrainConfig& c, std::vector<std::string>& warnings) {
+void apply(const YAML::Node& root, const std::string& file, TrainConfig& c, bool lenient,
+           std::vector<std::string>& warnings) {
   Reader r(root, file, "");
   r.get("batch_size", c.batch_size);
   if (c.batch_size < 1) throw r.bad("batch_size", "must be positive");
@@ -201,10 +202,10 @@ void apply(const YAML::Node& root, const std::string& file, TrainConfig& c, std:
   }
   if (r.has("model_params")) {
     if (!root["model_params"].IsMap()) throw r.bad("model_params", "expected a mapping");
-    apply_model_params(root["model_params"], file, c, warnings);
+    apply_model_params(root["model_params"], file, c, lenient, warnings);
   }
-  r.report_unknown({"batch_size", "learning_rate", "steps", "model_params", "default_file", "dset_dir", "model_camera"},
-                   warnings);
+  r.check_known({"batch_size", "learning_rate", "steps", "model_params", "default_file", "dset_dir", "model_camera"},
+                lenient, warnings);
 }
 
 fs::path resolve_default(const std::string& name, const fs::path& base_dir, const std::string& file) {
@@ -217,7 +218,8 @@ fs::path resolve_default(const std::string& name, const fs::path& base_dir, cons
                              (base_dir / given.filename()).string(), "[.yaml]) or as given"));
 }
 
-LoadedConfig parse_impl(const std::string& text, const std::string& name, const fs::path& base_dir, int depth) {
+LoadedConfig parse_impl(const std::string& text, const std::string& name, const fs::path& base_dir, int depth,
+                        bool lenient) {
   KP_REQUIRE(depth < 8, name, ": default_file chain deeper than 8 (a cycle?)");
   YAML::Node root = parse_yaml(text, name);
   LoadedConfig out;
@@ -230,9 +232,9 @@ LoadedConfig parse_impl(const std::string& text, const std::string& name, const 
       const YAML::Node d = root["default_file"];
       KP_REQUIRE(d.IsScalar(), name, ":", d.Mark().line + 1, ": default_file must be a file name");
       const fs::path base = resolve_default(d.as<std::string>(), base_dir, name);
-      out = parse_impl(read_text_file(base, "the config file"), base.string(), base.parent_path(), depth + 1);
+      out = parse_impl(read_text_file(base, "the config file"), base.string(), base.parent_path(), depth + 1, lenient);
     }
-    apply(root, name, out.config, out.warnings);
+    apply(root, name, out.config, lenient, out.warnings);
   } catch (const YAML::Exception& e) {
     throw Error(detail::concat(name, ":", e.mark.line + 1, ":", e.mark.column + 1, ": ", e.msg));
   }
@@ -242,12 +244,23 @@ LoadedConfig parse_impl(const std::string& text, const std::string& name, const 
 
 }  // namespace
 
-LoadedConfig parse_config(const std::string& yaml, const std::string& name, const fs::path& base_dir) {
-  return parse_impl(yaml, name, base_dir, 0);
+LoadedConfig parse_config(const std::string& yaml, const std::string& name, const fs::path& base_dir, bool lenient) {
+  return parse_impl(yaml, name, base_dir, 0, lenient);
 }
 
-LoadedConfig load_config(const fs::path& file) {
-  return parse_impl(read_text_file(file, "the config file"), file.string(), file.parent_path(), 0);
+LoadedConfig load_config(const fs::path& file, bool lenient) {
+  return parse_impl(read_text_file(file, "the config file"), file.string(), file.parent_path(), 0, lenient);
+}
+
+TrainConfig with_steps(const TrainConfig& c, std::int64_t steps) {
+  TrainConfig r = c;
+  if (c.steps <= 0 || steps == c.steps) return r;
+  const double f = static_cast<double>(steps) / static_cast<double>(c.steps);
+  r.steps = static_cast<int>(steps);
+  for (int i = 0; i < 2; ++i) r.learning_rate[static_cast<std::size_t>(i)] = std::round(c.learning_rate[i] * f);
+  for (auto* ramp : {&r.model.loss_kp_step, &r.model.loss_proj_step})
+    for (double& x : *ramp) x = std::round(x * f);
+  return r;
 }
 
 std::string to_yaml(const TrainConfig& c) {

@@ -62,19 +62,26 @@ struct TrainConfig {
 
 struct LoadedConfig {
   TrainConfig config;
-  std::vector<std::string> warnings;         // unknown keys, with the file they are in
+  std::vector<std::string> warnings;         // unknown keys read leniently, with their file and line
   std::vector<std::filesystem::path> files;  // the file and the defaults it pulled in
 };
 
 // Reads a config file, following default_file (resolved beside the file, with or without
-// ".yaml", then as given). Throws kp::Error naming the file and key for a bad value.
-LoadedConfig load_config(const std::filesystem::path& file);
+// ".yaml", then as given). Throws kp::Error naming the file and key for a bad value, and for an
+// unknown key (with the closest known one) unless `lenient`, which makes those warnings.
+LoadedConfig load_config(const std::filesystem::path& file, bool lenient = false);
 // The same from YAML text (base_dir resolves default_file).
-LoadedConfig parse_config(const std::string& yaml, const std::string& name, const std::filesystem::path& base_dir);
+LoadedConfig parse_config(const std::string& yaml, const std::string& name, const std::filesystem::path& base_dir,
+                          bool lenient = false);
 
 // The config as YAML with every key (reference keys and this project's), so that
 // parse_config(to_yaml(c)) gives c back: what a checkpoint stores.
 std::string to_yaml(const TrainConfig& c);
+
+// The config trained for `steps` steps instead of its own: every step count of its schedule (the
+// learning rate's start and end, the keypoint and projection loss ramps) scaled by steps /
+// c.steps, so that `--steps 400` of an 80000-step recipe runs the whole schedule, compressed.
+TrainConfig with_steps(const TrainConfig& c, std::int64_t steps);
 
 // The trunk's dilations: the explicit `dilations` list if given, else 1, then dilation_rep + 1
 // blocks of 1, 2, 4, ..., max_dilation, then 1: for the defaults the reference code's

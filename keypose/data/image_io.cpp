@@ -86,4 +86,23 @@ cv::Mat read_image(const std::filesystem::path& path, ImageMode mode, const std:
   return m;
 }
 
+std::string png_file_problem(const std::filesystem::path& path, int width, int height) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "cannot be opened";
+  std::string head(24, '\0');
+  in.read(head.data(), 24);
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  const auto size = png_size(head);
+  if (!size) return "not a PNG file";
+  if (static_cast<int>(size->width) != width || static_cast<int>(size->height) != height)
+    return detail::concat(size->width, "x", size->height, ", not the ", width, "x", height, " of data_params.pbtxt");
+  // The last chunk of every PNG: length 0, type IEND, its fixed CRC.
+  static const std::string kEnd("\0\0\0\0IEND\xae\x42\x60\x82", 12);
+  in.clear();
+  in.seekg(-12, std::ios::end);
+  std::string tail(12, '\0');
+  if (!in.read(tail.data(), 12) || tail != kEnd) return "cut short (it does not end with the IEND chunk)";
+  return "";
+}
+
 }  // namespace kp

@@ -19,4 +19,9 @@ inline constexpr std::int64_t kMaxImagePixels = std::int64_t{1} << 26;
 // `what` says what the image is for ("the left image", "the texture image") in the message.
 cv::Mat read_image(const std::filesystem::path& path, ImageMode mode, const std::string& what);
 
+// Without decoding (so a dataset of thousands of frames is checked in a moment): what is wrong
+// with a PNG file, or "" when nothing is: not a PNG, a size other than width x height, or cut
+// short (no IEND chunk at its end, as a copy or a write killed midway leaves it).
+std::string png_file_problem(const std::filesystem::path& path, int width, int height);
+
 }  // namespace kp

@@ -6,11 +6,13 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/json_yaml.h"
 #include "keypose/data/frame_ids.h"
 #include "keypose/data/image_io.h"
 #include "keypose/proto/tod.pb.h"
@@ -150,6 +152,12 @@ FrameLabels read_labels(const fs::path& p) {
 }
 
 DataParams read_data_params(const fs::path& p) {
+  // A frame's labels given where the camera goes: say which file that is and where the camera is.
+  if (p.filename().string() != "data_params.pbtxt" && fs::is_regular_file(p) &&
+      read_text(p).find("kp_target") != std::string::npos)
+    throw Error(detail::concat(p.string(), " is a frame's labels (NNNNNN_L.pbtxt, KeyTargets), not the camera: give ",
+                               "the sequence's data_params.pbtxt (", (p.parent_path() / "data_params.pbtxt").string(),
+                               ")"));
   const auto m = parse<pb::DataParams>(p);
   const std::string where = p.string();
   KP_REQUIRE(m.resx() > 0 && m.resy() > 0, where, ": resx ", m.resx(), " and resy ", m.resy(), " must be positive");
@@ -179,7 +187,18 @@ void write_data_params(const fs::path& p, const DataParams& d) {
   write_text_atomically(p, text);
 }
 
-Sequence read_sequence(const fs::path& dir) {
+void write_sequence_object(const fs::path& dir, const std::string& object) {
+  KP_REQUIRE(!object.empty(), dir.string(), ": an empty object name");
+  write_text_atomically(dir / "sequence.json", nlohmann::json{{"object", object}}.dump(2) + "\n");
+}
+
+std::string scan_object_name(const fs::path& scan_dir) {
+  fs::path norm = fs::absolute(scan_dir).lexically_normal();
+  if (norm.filename().empty()) norm = norm.parent_path();
+  return norm.filename().string();
+}
+
+Sequence read_sequence(const fs::path& dir, Labels labels) {
   KP_REQUIRE(fs::is_directory(dir), dir.string(), ": not a folder");
   Sequence s;
   s.dir = dir;
@@ -187,6 +206,13 @@ Sequence read_sequence(const fs::path& dir) {
   if (norm.filename().empty()) norm = norm.parent_path();  // "a/b/" -> "a/b"
   s.name = norm.filename().string();
   s.object = norm.parent_path().filename().string();
+  if (const fs::path named = dir / "sequence.json"; fs::exists(named)) {
+    const nlohmann::json j = read_json_file(named, "the sequence's object name");
+    KP_REQUIRE(
+        j.is_object() && j.contains("object") && j["object"].is_string() && !j["object"].get<std::string>().empty(),
+        named.string(), ": expected {\"object\": \"<name>\"}");
+    s.object = j["object"].get<std::string>();
+  }
   const fs::path params = dir / "data_params.pbtxt";
   KP_REQUIRE(fs::exists(params), params.string(), ": missing (every TOD sequence folder has one)");
   s.params = read_data_params(params);
@@ -202,6 +228,12 @@ Sequence read_sequence(const fs::path& dir) {
   KP_REQUIRE(!ids.empty(), dir.string(),
              ": no frames (expected NNNNNN_L.png with NNNNNN_R.png and their .pbtxt labels)");
   check_frame_ids(dir, ids);
+  // A folder of raw pairs where labels are needed: one message for the folder, with the way on.
+  if (labels == Labels::required &&
+      std::none_of(ids.begin(), ids.end(), [&](const std::string& id) { return fs::exists(dir / (id + "_L.pbtxt")); }))
+    throw Error(detail::concat(dir.string(), ": its ", ids.size(), " frame(s) have no labels (", ids.front(),
+                               "_L.pbtxt and the others are missing): training and evaluation need labelled frames "
+                               "(keypose label writes them); keypose predict --data predicts on unlabelled pairs"));
   for (const auto& id : ids) {
     Frame f;
     f.id = id;
@@ -209,10 +241,19 @@ Sequence read_sequence(const fs::path& dir) {
     f.right_image = dir / (id + "_R.png");
     f.left_labels_file = dir / (id + "_L.pbtxt");
     f.right_labels_file = dir / (id + "_R.pbtxt");
-    for (const auto* p : {&f.left_image, &f.right_image, &f.left_labels_file, &f.right_labels_file})
-      KP_REQUIRE(fs::exists(*p), p->string(), ": missing (frame ", id, " needs left and right PNG and pbtxt)");
+    f.labelled = labels == Labels::required || fs::exists(f.left_labels_file) || fs::exists(f.right_labels_file);
+    for (const auto* p : {&f.left_image, &f.right_image})
+      KP_REQUIRE(fs::exists(*p), p->string(), ": missing (frame ", id, " needs left and right PNG)");
     if (fs::exists(dir / (id + "_mask.png"))) f.mask = dir / (id + "_mask.png");
     if (fs::exists(dir / (id + "_border.png"))) f.border = dir / (id + "_border.png");
+    if (!f.labelled) {
+      f.left_labels_file.clear();
+      f.right_labels_file.clear();
+      s.frames.push_back(std::move(f));
+      continue;
+    }
+    for (const auto* p : {&f.left_labels_file, &f.right_labels_file})
+      KP_REQUIRE(fs::exists(*p), p->string(), ": missing (frame ", id, " needs left and right PNG and pbtxt)");
     f.left = read_labels(f.left_labels_file);
     f.right = read_labels(f.right_labels_file);
     const int n = s.params.num_kp;
@@ -232,7 +273,7 @@ std::size_t Dataset::frame_count() const {
   return n;
 }
 
-Dataset read_dataset(const std::vector<fs::path>& roots) {
+Dataset read_dataset(const std::vector<fs::path>& roots, Labels labels) {
   Dataset d;
   for (const auto& root : roots) {
     KP_REQUIRE(fs::exists(root), root.string(), ": no such folder");
@@ -251,7 +292,7 @@ Dataset read_dataset(const std::vector<fs::path>& roots) {
                "data_params.pbtxt and NNNNNN_L.png, NNNNNN_R.png, NNNNNN_L.pbtxt, NNNNNN_R.pbtxt)");
     for (const auto& dir : dirs) {
       try {
-        d.sequences.push_back(read_sequence(dir));
+        d.sequences.push_back(read_sequence(dir, labels));
       } catch (const Error& e) { d.problems.push_back(e.what()); }
     }
   }

@@ -56,6 +56,7 @@ struct Frame {
   std::string id;                                                                       // "000001"
   fs::path left_image, right_image, left_labels_file, right_labels_file, mask, border;  // mask, border may be empty
   FrameLabels left, right;
+  bool labelled = true;  // false: a raw pair (read with Labels::optional), `left` and `right` empty
 };
 
 struct Sequence {
@@ -66,8 +67,19 @@ struct Sequence {
   std::vector<Frame> frames;
 };
 
+// A sequence's object is the name of its parent folder (<object>/texture_<T>_pose_<P>), unless
+// the folder holds sequence.json {"object": NAME}, as keypose label propagate writes it (its
+// sequences live in <labels>/sequence, whose parent is no object's name).
+void write_sequence_object(const fs::path& dir, const std::string& object);
+// A scan folder's name as an object name ("scans/mug_wood/" -> "mug_wood").
+std::string scan_object_name(const fs::path& scan_dir);
+
+// Whether frames must carry their NNNNNN_{L,R}.pbtxt labels (training, evaluation) or may be raw
+// stereo pairs (prediction on a user's own capture).
+enum class Labels { required, optional };
+
 // One sequence folder; throws kp::Error naming the file at fault.
-Sequence read_sequence(const fs::path& dir);
+Sequence read_sequence(const fs::path& dir, Labels labels = Labels::required);
 
 struct Dataset {
   std::vector<Sequence> sequences;
@@ -77,7 +89,7 @@ struct Dataset {
 
 // Sequences under each root: a sequence folder, an object folder or a whole tree. Bad sequences
 // are skipped and listed in problems; a root with no sequence at all throws.
-Dataset read_dataset(const std::vector<fs::path>& roots);
+Dataset read_dataset(const std::vector<fs::path>& roots, Labels labels = Labels::required);
 
 struct StereoImages {
   cv::Mat left, right;  // 8-bit, 3 channels, BGR (OpenCV's order)

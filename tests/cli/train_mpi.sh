@@ -21,7 +21,9 @@ export OMPI_MCA_rmaps_base_oversubscribe=1
 [ -n "${ASAN_OPTIONS:-}" ] && export ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=0"
 mpi=("$mpirun" --bind-to none)  # unbound: each rank's lavapipe threads may use every core
 fail() { echo "train_mpi: $*"; exit 1; }
-base=(train --config "$config" --log-every 1 --no-tune --quiet)
+# --keep-schedule: the recipe's schedule as it is, cut at --steps, so that a run of 12 steps
+# resumed to 20 trains what a 20-step run does.
+base=(train --config "$config" --log-every 1 --no-tune --quiet --keep-schedule)
 common=("${base[@]}" --data "$data" --steps 20)
 # The softmax's bias of the integral head gets a zero gradient in exact arithmetic (a constant
 # added to every logit changes nothing), so Adam turns its rounding noise into steps of the

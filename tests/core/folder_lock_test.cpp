@@ -36,8 +36,10 @@ TEST(FolderLock, ASecondWriterIsRefusedWithTheHolderNamed) {
     });
     EXPECT_EQ(status, 7) << "8: the message misses the folder or the holder, 9: not refused";
   }
-  // Released: the next writer gets it.
+  // Released: no .lock is left in the folder, and the next writer gets it.
+  EXPECT_FALSE(fs::exists(dir / ".lock")) << "a released lock left its file behind";
   EXPECT_NO_THROW(FolderLock(dir, "keypose train"));
+  EXPECT_FALSE(fs::exists(dir / ".lock"));
   fs::remove_all(dir);
 }
 

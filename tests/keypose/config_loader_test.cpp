@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "keypose/data/loader.h"
+#include "tests/expect_error.h"
 
 namespace kp {
 namespace {
@@ -61,12 +62,23 @@ TEST(Config, ShippedConfigsLoadCleanly) {
   EXPECT_EQ(to_yaml(widened), to_yaml(cat));
 }
 
-TEST(Config, UnknownKeysAreReported) {
-  const LoadedConfig c = parse_config("batch_size: 8\nbatchsize: 4\nmodel_params:\n  num_filter: 3\n", "x.yaml", ".");
+// A typo is an error naming the file, the line and the closest known key (issue 33: `num_filter:
+// 16` silently trained the 48-channel model); --lenient reads such a file with warnings instead.
+TEST(Config, UnknownKeysAreErrorsWithTheClosestKnownKey) {
+  const std::string yaml = "batch_size: 8\nmodel_params:\n  num_filter: 16\nbatchsize: 4\n";
+  test::expect_error([&] { parse_config(yaml, "x.yaml", "."); },
+                     {"x.yaml:3: unknown key 'model_params.num_filter'; did you mean 'model_params.num_filters'?"});
+  test::expect_error([] { parse_config("batchsize: 4\n", "x.yaml", "."); },
+                     {"x.yaml:1: unknown key 'batchsize'; did you mean 'batch_size'?", "--lenient"});
+  test::expect_error([] { parse_config("zzzzqqq: 1\n", "x.yaml", "."); },
+                     {"unknown key 'zzzzqqq'; the keys here are batch_size, "});
+
+  const LoadedConfig c = parse_config(yaml, "x.yaml", ".", true);
   EXPECT_EQ(c.config.batch_size, 8);
+  EXPECT_EQ(c.config.model.num_filters, TrainConfig{}.model.num_filters) << "the unknown key is ignored";
   ASSERT_EQ(c.warnings.size(), 2u);
   const std::string all = c.warnings[0] + "\n" + c.warnings[1];
-  EXPECT_NE(all.find("x.yaml: unknown key 'batchsize'"), std::string::npos) << all;
+  EXPECT_NE(all.find("did you mean 'batch_size'? (ignored: --lenient)"), std::string::npos) << all;
   EXPECT_NE(all.find("unknown key 'model_params.num_filter'"), std::string::npos) << all;
 }
 

@@ -5,6 +5,7 @@
 // resuming is exact; and bad checkpoints, crops and cameras give clear errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -325,7 +326,8 @@ TEST_F(Learning, CropOutsideTheImageAndAMismatchedCameraAreRefused) {
   const tod::Sequence s = tod::read_sequence(kData / "bottle_0/texture_5_pose_0");
   const tod::StereoImages im = tod::load_images(s, s.frames[0]);
   PredictRequest req{im.left, im.right, s.params.camera, {20, 15}};
-  expect_error([&] { predict(ctx(), *m.model, m.info.config.model_camera, req); }, {"does not fit", "(20, 15)"});
+  expect_error([&] { predict(ctx(), *m.model, m.info.config.model_camera, req); },
+               {"the crop centre (20, 15) lies outside the 1280x720 image's range", "u from "});
   req.center = {640, 400};
   req.camera.resx = 640;
   req.camera.resy = 360;

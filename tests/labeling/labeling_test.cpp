@@ -155,6 +155,17 @@ TEST_F(Synthetic, SelectionSpreadsTheViews) {
   EXPECT_GT(closest, 0.05) << "farthest-point views should be spread out";
 }
 
+// The synthesiser's simulated clicks are on the views label select picks (issue 33: they were on
+// other frames, which the labeling page, offering the selected views, refused).
+TEST_F(Synthetic, TheSimulatedClicksAreOnTheSelectedViews) {
+  const Clicks clicks = read_clicks(dir_ / "clicks.json");
+  std::vector<std::string> clicked, selected = select_views(*poses_, static_cast<int>(clicks.views.size()));
+  for (const auto& v : clicks.views) clicked.push_back(v.frame);
+  std::sort(clicked.begin(), clicked.end());
+  std::sort(selected.begin(), selected.end());
+  EXPECT_EQ(clicked, selected);
+}
+
 TEST_F(Synthetic, MonteCarloWithThePapersNoiseLandsNearItsLabelError) {
   std::vector<McView> views;
   for (const auto& id : select_views(*poses_, 6)) {
@@ -316,21 +327,49 @@ TEST_F(Synthetic, AScanWithoutPosableFramesNamesTheBestFrameAndTheFix) {
                      best, "); film the scan with 100 or more of the board's tags in view"));
 }
 
+// The board check (issue 33): a board file 10 % off the print (its every length x 0.9, as a
+// printer's "fit to page" does) once passed with labels 9 mm off; it is refused with the
+// factor measured and the fix. 1.5 x is refused alike.
+Board scaled_board(const Board& b, double f) {
+  Board scaled = b;
+  scaled.tag_size *= f;
+  scaled.size *= f;
+  scaled.texture_region *= f;
+  for (auto& t : scaled.tags) t.center *= f;
+  return scaled;
+}
+
 TEST_F(Synthetic, ABoardFileAtAnotherScaleThanThePrintIsRefused) {
   ASSERT_TRUE(poses_->stereo_scale);
-  EXPECT_NEAR(*poses_->stereo_scale, 1.0, 0.05) << "the right board measures the calibrated baseline";
-  Board scaled = *board_;
-  scaled.tag_size *= 1.5;
-  scaled.size *= 1.5;
-  scaled.texture_region *= 1.5;
-  for (auto& t : scaled.tags) t.center *= 1.5;
-  test::expect_error_exactly([&] { detect_scan(*scan_, scaled, {}); },
+  EXPECT_NEAR(*poses_->stereo_scale, 1.0, 0.005) << "the right board measures the calibrated baseline";
+  EXPECT_LT(poses_->rmse_mean, kMaxCornerRmsePx / 5);
+  test::expect_error_exactly([&] { detect_scan(*scan_, scaled_board(*board_, 1.5), {}); },
                              dir_.string() +
-                                 ": the board file's sizes look 1.50 times those of the printed board: "
-                                 "posed from the tags, the two cameras are 0.180 m apart, "
-                                 "data_params.pbtxt's baseline is 0.120 m. Measure a printed tag's outer "
-                                 "black square and correct tag_size and the positions in the board file (a "
-                                 "printer that scaled the page to fit?), or the baseline");
+                                 ": the board file's sizes look 1.500 times those of the printed board (posed from "
+                                 "the tags, the two cameras are 0.1800 m apart; data_params.pbtxt's baseline is "
+                                 "0.1200 m; at most 3 % off is accepted). If the board was printed scaled (a "
+                                 "printer's \"fit to page\"), multiply every length in the board file (tag_size, "
+                                 "board_size, texture_region and each tag's center) by 0.667, or print it again at "
+                                 "100 %; if the board file is right, the baseline is wrong");
+  test::expect_error([&] { detect_scan(*scan_, scaled_board(*board_, 0.9), {}); },
+                     {"the board file's sizes look 0.900 times those of the printed board",
+                      "multiply every length in the board file", "by 1.111"});
+}
+
+// Only tag_size wrong (the centres right): the frames show all their tags, but no pose fits
+// them; the message says so and names tag_size, not "fewer than 3 tags" as it once did.
+TEST_F(Synthetic, ABoardFileWithTheWrongTagSizeIsRefusedNamingIt) {
+  Board wrong = *board_;
+  wrong.tag_size *= 0.7;
+  try {
+    detect_scan(*scan_, wrong, {});
+    ADD_FAILURE() << "a board file with tag_size x 0.7 was accepted";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(m.find("fewer than"), std::string::npos) << m;
+    EXPECT_NE(m.find("tag_size"), std::string::npos) << m;
+    EXPECT_NE(m.find("board file"), std::string::npos) << m;
+  }
 }
 
 TEST_F(Synthetic, ClicksOfAnotherScanAreRefused) {
