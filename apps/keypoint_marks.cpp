@@ -19,8 +19,9 @@ cv::Scalar keypoint_colour(std::size_t i) {
 void put_text_inside(cv::Mat& img, const std::string& text, cv::Point2d at, const cv::Scalar& colour) {
   int base = 0;
   const cv::Size size = cv::getTextSize(text, kFont, kTextScale, 1, &base);
-  const cv::Point p(static_cast<int>(std::clamp(at.x, 2.0, std::max(2.0, img.cols - size.width - 2.0))),
-                    static_cast<int>(std::clamp(at.y, size.height + 2.0, std::max(size.height + 2.0, img.rows - base - 2.0))));
+  const cv::Point p(
+      static_cast<int>(std::clamp(at.x, 2.0, std::max(2.0, img.cols - size.width - 2.0))),
+      static_cast<int>(std::clamp(at.y, size.height + 2.0, std::max(size.height + 2.0, img.rows - base - 2.0))));
   cv::putText(img, text, p, kFont, kTextScale, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
   cv::putText(img, text, p, kFont, kTextScale, colour, 1, cv::LINE_AA);
 }

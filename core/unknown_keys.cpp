@@ -55,9 +55,9 @@ void check_keys(const YAML::Node& node, const std::vector<std::string>& known, c
     const std::string near = closest_name(key, known);
     std::string all;
     for (const auto& k : known) all += (all.empty() ? "" : ", ") + prefix + k;
-    const std::string message = detail::concat(
-        file, ":", kv.first.Mark().line + 1, ": unknown key '", prefix, key, "'",
-        near.empty() ? "; the keys here are " + all : "; did you mean '" + prefix + near + "'?");
+    const std::string message =
+        detail::concat(file, ":", kv.first.Mark().line + 1, ": unknown key '", prefix, key, "'",
+                       near.empty() ? "; the keys here are " + all : "; did you mean '" + prefix + near + "'?");
     if (!lenient) throw Error(message + " (--lenient reads the file with unknown keys ignored)");
     if (warnings) warnings->push_back(message + " (ignored: --lenient)");
   }

@@ -354,10 +354,10 @@ DetectReport detect_scan(const ScanInput& scan, const Board& board, const Detect
   if (r.stereo_scale && std::abs(*r.stereo_scale - 1.0) > kMaxStereoScaleError) {
     char numbers[640];
     std::snprintf(numbers, sizeof numbers,
-                  "%.3f times those of the printed board (posed from the tags, the two cameras are %.4f m apart; "
-                  "data_params.pbtxt's baseline is %.4f m; at most %.0f %% off is accepted). If the board was printed "
+                  "%.2f times those of the printed board (posed from the tags, the two cameras are %.3f m apart; "
+                  "data_params.pbtxt's baseline is %.3f m; at most %.0f %% off is accepted). If the board was printed "
                   "scaled (a printer's \"fit to page\"), multiply every length in the board file (tag_size, "
-                  "board_size, texture_region and each tag's center) by %.3f, or print it again at 100 %%; if the "
+                  "board_size, texture_region and each tag's center) by %.2f, or print it again at 100 %%; if the "
                   "board file is right, the baseline is wrong",
                   *r.stereo_scale, *r.stereo_scale * scan.camera.baseline, scan.camera.baseline,
                   100 * kMaxStereoScaleError, 1.0 / *r.stereo_scale);

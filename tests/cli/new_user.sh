@@ -94,9 +94,9 @@ scaled_board)  # a board file 10 % off the print is refused before any click, wi
   python3 -c "import re,sys; t=open(sys.argv[1]).read(); open(sys.argv[2],'w').write(re.sub(r'-?\d+\.\d+', lambda m: repr(round(float(m.group(0))*0.9, 6)), t))" \
     "$scan/board.yaml" "$work/board.yaml"
   grep -q "tag_size: 0.045" "$work/board.yaml" || fail "the scaled board file: $(head -3 "$work/board.yaml")"
-  expect_error "the board file's sizes look 0.900 times those of the printed board" \
+  expect_error "the board file's sizes look 0.90 times those of the printed board" \
     "$keypose" label detect --scan "$scan" --board "$work/board.yaml" --out "$work/labels" --quiet
-  grep -qF "by 1.111, or print it again at 100 %" "$work/err" || fail "no factor: $(cat "$work/err")"
+  grep -qF "by 1.11, or print it again at 100 %" "$work/err" || fail "no factor: $(cat "$work/err")"
   [ -e "$work/labels/detect.json" ] && fail "a refused scan wrote detect.json"
   ;;
 truncated_png)  # data inspect names a cut-short image (it said problems: [])
