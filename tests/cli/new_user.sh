@@ -51,6 +51,12 @@ raw_pairs)  # a folder of raw pairs (images and data_params.pbtxt, no labels)
   python3 -c "import json,sys; p=json.load(open(sys.argv[1])); sys.exit(0 if len(p)==int(sys.argv[2]) and all(len(x['keypoints'])>0 and 'mean_error_mm' not in x for x in p) else 1)" \
     "$work/preds.json" "$n" || fail "not $n predictions without errors in preds.json"
   [ "$(ls "$work"/overlays/*.png | wc -l)" = "$n" ] || fail "not $n overlays"
+  # Each overlay is the 1280x720 frame with the enlarged crop area beside it (the README's
+  # promise; it was left out at every size the demo uses).
+  for png in "$work"/overlays/*.png; do
+    python3 -c "import struct,sys; w,h=struct.unpack('>II', open(sys.argv[1],'rb').read()[16:24]); sys.exit(0 if w > 1280 + 100 and h == 720 else 1)" \
+      "$png" || fail "$png: not the frame with a panel beside it"
+  done
   expect_error "have no labels (000001_L.pbtxt and the others are missing): training and evaluation need labelled frames" \
     "$keypose" eval --model "$model" --data "$work/capture" --quiet
   ;;
