@@ -23,7 +23,7 @@ struct SynthOptions {
   int width = 0, height = 0;
   double fx = 0, baseline = 0;
   bool no_depth = false, quiet = false, json = false;
-  const GlobalOptions* global = nullptr;  // the tool's options (--lenient for --board); none in bench synth
+  const GlobalOptions* global = nullptr;  // the tool's options (--lenient for --board)
 };
 
 void add_scan_options(CLI::App* cmd, SynthOptions& o) {
@@ -69,7 +69,7 @@ void apply_camera_options(tod::CameraModel& c, int width, int height, double fx,
 
 void apply_camera(SynthOptions& o) {
   apply_camera_options(o.scan.camera, o.width, o.height, o.fx, o.baseline);
-  if (!o.board.empty()) o.scan.board = o.global ? read_board_file(o.board, *o.global) : read_board(o.board);
+  if (!o.board.empty()) o.scan.board = read_board_file(o.board, *o.global);
 }
 
 void add_corpus_command(CLI::App* synth) {
@@ -181,8 +181,9 @@ void add_synth_command(CLI::App& app, const GlobalOptions& global) {
   });
 }
 
-void add_bench_synth_command(CLI::App& bench) {
+void add_bench_synth_command(CLI::App& bench, const GlobalOptions& global) {
   auto o = std::make_shared<SynthOptions>();
+  o->global = &global;
   auto* cmd = bench.add_subcommand("synth", "Synthetic stereo frames per second (rendering only)");
   add_scan_options(cmd, *o);
   auto n = std::make_shared<int>(8);

@@ -23,7 +23,7 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global);
 void add_predict_command(CLI::App& app, const GlobalOptions& global);
 void add_export_onnx_command(CLI::App& app, const GlobalOptions& global);
 void add_bench_data_command(CLI::App& bench, const GlobalOptions& global);
-void add_bench_synth_command(CLI::App& bench);
+void add_bench_synth_command(CLI::App& bench, const GlobalOptions& global);
 void add_bench_model_command(CLI::App& bench, const GlobalOptions& global);
 void add_synth_command(CLI::App& app, const GlobalOptions& global);
 void add_label_command(CLI::App& app, const GlobalOptions& global);

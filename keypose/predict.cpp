@@ -44,13 +44,12 @@ PreparedCrop prepare(const tod::ModelCamera& mc, const ModelSpec& spec, const Pr
   if (!tod::crop_problem(c.crop, left.cols, left.rows, 0).empty()) {
     // Said in the user's image pixels: the centres whose crops fit (both crops inside the model
     // image, the right one `offset` px further left), mapped back from the model camera.
-    const double a = spec.crop_width / 2.0 + (spec.crop_width - spec.crop_height) / 2.0;
+    const tod::CentreRange r = tod::crop_centre_range(cs, left.cols, left.rows, 0);
     auto image_u = [&](double u) { return (u + c.plan.crop_x + 0.5) / c.plan.scale - 0.5; };
     auto image_v = [&](double v) { return (v + c.plan.crop_y + 0.5) / c.plan.scale - 0.5; };
     char range[240];
-    std::snprintf(range, sizeof range, "u from %.0f to %.0f and v from %.0f to %.0f", image_u(a + spec.crop_offset),
-                  image_u(left.cols - spec.crop_width + a), image_v(spec.crop_height / 2.0),
-                  image_v(left.rows - spec.crop_height / 2.0));
+    std::snprintf(range, sizeof range, "u from %.0f to %.0f and v from %.0f to %.0f", image_u(r.u_min),
+                  image_u(r.u_max), image_v(r.v_min), image_v(r.v_max));
     throw Error(detail::concat("predict: the crop centre (", req.center.x(), ", ", req.center.y(),
                                ") lies outside the ", cam.resx, "x", cam.resy,
                                " image's range where this model's crops fit: ", range, " (image px; the model's ",

@@ -178,13 +178,13 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   if (o.tune) {
     const auto t0 = std::chrono::steady_clock::now();
     // A model shape this device has not seen takes minutes to time: say so while it runs.
-    int told = 0;
+    bool told = false;
     auto tell = [&](const char* what) {
       return [&, what](int done, int layers, int tuned) {
-        if (tuned > 0 && (told == 0 || done == layers))
+        if (tuned > 0 && (!told || done == layers))
           say(detail::concat("timing kernel variants for this device (", what,
                              ", new shapes; once, then cached): ", done, " of ", layers, " layers"));
-        told += tuned > 0;
+        told = told || tuned > 0;
       };
     };
     const int tuned = model.tune(ctx, config.batch_size, true, tell("training")) +
@@ -223,12 +223,9 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   };
   if (const auto best = o.resume ? read_best(o.out) : std::nullopt)
     std::tie(result.best_step, result.best_mae_mm) = *best;
-  if (lead && !o.resume) {  // a fresh run's log and best checkpoint are its own, not an earlier run's
-    fs::remove_all(o.out / "best");
-    fs::remove(o.out / "train_log.jsonl");
-  } else if (lead) {
-    trim_log(o.out, start);
-  }
+  // A fresh run starts in a folder without a log or best/ (refused, or cleared by --overwrite,
+  // above); a resumed one keeps the log up to its checkpoint.
+  if (lead && o.resume) trim_log(o.out, start);
   if (val && !resumed && lead) {
     const EvalReport base = evaluate_mean_baseline(data, *val, config, num_kp, o.val_crops);
     log_line(o.out, {{"step", 0}, {"baseline", report_json(base)}});

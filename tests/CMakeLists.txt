@@ -61,16 +61,12 @@ add_test(NAME cli.bench_rank_without_mpi
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
 kp_cli_test(cli.data_inspect "\"frame_count\": 3" data inspect ${PROJECT_SOURCE_DIR}/tests/data/tod_sample --json
          --show ${CMAKE_CURRENT_BINARY_DIR}/inspect.png)
-
 add_test(NAME cli.data_inspect_empty_folder
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;data;inspect;${CMAKE_CURRENT_SOURCE_DIR}/cli" "-DENV=KEYPOSE_X=1"
                  "-DEXPECT=no TOD sequences found" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
 kp_cli_test(cli.bench_data "samples_per_s" bench data --batch 8 --batches 2 --json)
-
 kp_cli_test(cli.devices "\"chosen\": 0" devices --json)
-
 kp_cli_test(cli.bench_ops_small "percent_of_peak" bench ops --channels 8 --height 24 --width 32 --reps 1 --json)
-
 set_tests_properties(cli.devices_without_vulkan_driver cli.bench_without_vulkan_driver cli.unknown_device cli.devices
                      cli.bench_ops_small cli.data_inspect cli.data_inspect_empty_folder cli.bench_data PROPERTIES TIMEOUT 120)
 
@@ -105,7 +101,6 @@ if(KEYPOSE_MPI)
   set_tests_properties(cli.train_mpi PROPERTIES TIMEOUT 400 LABELS mpi)
 endif()
 kp_cli_test(cli.model_table "trainable, [0-9]+ non-trainable" model --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml)
-
 kp_cli_test(cli.eval "predict-the-mean baseline" eval --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --json ${CMAKE_CURRENT_BINARY_DIR}/eval.json
          --plot ${CMAKE_CURRENT_BINARY_DIR}/eval.png --baseline ${KP_SAMPLE})
 set_tests_properties(cli.eval PROPERTIES FIXTURES_REQUIRED cli_model)
@@ -167,12 +162,10 @@ set_tests_properties(cli.onnx_export PROPERTIES TIMEOUT 600)
 # Synthetic scans from the command line.
 kp_cli_test(cli.synth "\"frames\": 3" synth --out ${CMAKE_CURRENT_BINARY_DIR}/cli_scan --object cup --frames 3
          --texture checker --overwrite --json)
-
 add_test(NAME cli.synth_unknown_object
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;synth;--out;${CMAKE_CURRENT_BINARY_DIR}/cli_bad_scan;--object;vase"
                  "-DENV=KEYPOSE_X=1" "-DEXPECT=unknown object 'vase'" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)
 kp_cli_test(cli.bench_synth "frames_per_s" bench synth --count 2 --json)
-
 set_tests_properties(cli.synth cli.synth_unknown_object cli.bench_synth PROPERTIES TIMEOUT 300)
 
 # A corpus from the command line, then training and evaluation through its split file: the
@@ -302,7 +295,6 @@ set_tests_properties(demo.beats_the_baseline PROPERTIES TIMEOUT 2400 LABELS demo
 
 # The printable board: the picture and its YAML; a name that is not a PNG is refused.
 kp_cli_test(cli.board "1102x866 px at 50 dpi = 559.8 x 439.9 mm, 8 tag36h11 tags" board --out ${CMAKE_CURRENT_BINARY_DIR}/cli_board/board.png --dpi 50)
-
 add_test(NAME cli.board_not_png
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;board;--out;${CMAKE_CURRENT_BINARY_DIR}/board.jpg"
                  "-DENV=KEYPOSE_X=1" "-DEXPECT=board.jpg: the board picture must be a .png file"

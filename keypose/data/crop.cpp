@@ -6,12 +6,17 @@
 
 namespace kp::tod {
 
+namespace {
+// The reference's do_occlude_crop: the left crop's left edge at centroid - W/2 - (W - H)/2,
+// whatever the right offset.
+double left_of_centre(const CropSpec& s) { return s.width / 2.0 + (s.width - s.height) / 2.0; }
+}  // namespace
+
 CropWindow crop_window(double u, double v, const CropSpec& s) {
   CropWindow c;
   c.width = s.width;
   c.height = s.height;
-  // The reference's do_occlude_crop: centroid - W/2 - (W - H)/2, whatever the right offset.
-  c.left_x = static_cast<int>(std::lround(u - s.width / 2.0 - (s.width - s.height) / 2.0));
+  c.left_x = static_cast<int>(std::lround(u - left_of_centre(s)));
   c.right_x = c.left_x - s.offset;
   c.top = static_cast<int>(std::lround(v - s.height / 2.0));
   return c;
@@ -20,6 +25,12 @@ CropWindow crop_window(double u, double v, const CropSpec& s) {
 CropWindow crop_window_for_box(double x, double y, double w, double h, const CropSpec& s) {
   KP_REQUIRE(w > 0 && h > 0, "crop box ", x, ",", y, ",", w, ",", h, ": width and height must be positive");
   return crop_window(x + w / 2.0, y + h / 2.0, s);
+}
+
+CentreRange crop_centre_range(const CropSpec& s, int image_width, int image_height, int margin) {
+  const double a = left_of_centre(s);
+  return {a + s.offset + margin, image_width - margin - s.width + a, s.height / 2.0 + margin,
+          image_height - margin - s.height / 2.0};
 }
 
 std::string crop_problem(const CropWindow& c, int image_width, int image_height, int margin) {

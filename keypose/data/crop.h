@@ -29,6 +29,12 @@ struct CropWindow {
 CropWindow crop_window(double u, double v, const CropSpec& spec);
 // Box x, y, w, h in the left image: the window for its centre.
 CropWindow crop_window_for_box(double x, double y, double w, double h, const CropSpec& spec);
+// The centres (u, v) whose windows keep `margin` px from the edges of a width x height image:
+// u in [u_min, u_max], v in [v_min, v_max] (model image px, up to rounding to whole pixels).
+struct CentreRange {
+  double u_min = 0, u_max = 0, v_min = 0, v_max = 0;
+};
+CentreRange crop_centre_range(const CropSpec& spec, int image_width, int image_height, int margin);
 // Empty when both crops keep `margin` px from the edges of a width x height image; else why not.
 std::string crop_problem(const CropWindow& c, int image_width, int image_height, int margin);
 

@@ -192,18 +192,21 @@ void write_sequence_object(const fs::path& dir, const std::string& object) {
   write_text_atomically(dir / "sequence.json", nlohmann::json{{"object", object}}.dump(2) + "\n");
 }
 
-std::string scan_object_name(const fs::path& scan_dir) {
-  fs::path norm = fs::absolute(scan_dir).lexically_normal();
-  if (norm.filename().empty()) norm = norm.parent_path();
-  return norm.filename().string();
+namespace {
+// The folder as an absolute path without a trailing separator ("a/b/" -> "/.../a/b").
+fs::path normal_folder(const fs::path& dir) {
+  fs::path norm = fs::absolute(dir).lexically_normal();
+  return norm.filename().empty() ? norm.parent_path() : norm;
 }
+}  // namespace
+
+std::string scan_object_name(const fs::path& scan_dir) { return normal_folder(scan_dir).filename().string(); }
 
 Sequence read_sequence(const fs::path& dir, Labels labels) {
   KP_REQUIRE(fs::is_directory(dir), dir.string(), ": not a folder");
   Sequence s;
   s.dir = dir;
-  fs::path norm = fs::absolute(dir).lexically_normal();
-  if (norm.filename().empty()) norm = norm.parent_path();  // "a/b/" -> "a/b"
+  const fs::path norm = normal_folder(dir);
   s.name = norm.filename().string();
   s.object = norm.parent_path().filename().string();
   if (const fs::path named = dir / "sequence.json"; fs::exists(named)) {

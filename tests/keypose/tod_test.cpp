@@ -153,6 +153,24 @@ TEST(Crop, WindowRuleAndEdgeMargin) {
   EXPECT_EQ(s.top, 100 - 40);
 }
 
+// The range of centres whose windows fit, by hand for 180x120 crops 30 px apart in a 756x424
+// image with a 10 px margin: u from 120 + 30 + 10 to 756 - 10 - 180 + 120, v from 70 to 354; its
+// ends fit and a pixel beyond each does not.
+TEST(Crop, CentreRangeIsWhereTheWindowsFit) {
+  const CropSpec spec;
+  const CentreRange r = crop_centre_range(spec, 756, 424, 10);
+  EXPECT_DOUBLE_EQ(r.u_min, 160);
+  EXPECT_DOUBLE_EQ(r.u_max, 686);
+  EXPECT_DOUBLE_EQ(r.v_min, 70);
+  EXPECT_DOUBLE_EQ(r.v_max, 354);
+  for (double u : {r.u_min, r.u_max})
+    for (double v : {r.v_min, r.v_max}) EXPECT_TRUE(crop_problem(crop_window(u, v, spec), 756, 424, 10).empty());
+  EXPECT_FALSE(crop_problem(crop_window(r.u_min - 1, 200, spec), 756, 424, 10).empty());
+  EXPECT_FALSE(crop_problem(crop_window(r.u_max + 1, 200, spec), 756, 424, 10).empty());
+  EXPECT_FALSE(crop_problem(crop_window(400, r.v_min - 1, spec), 756, 424, 10).empty());
+  EXPECT_FALSE(crop_problem(crop_window(400, r.v_max + 1, spec), 756, 424, 10).empty());
+}
+
 TEST(Targets, MapBackToTheFrameAndIntoTheOtherViews) {
   const Sequence s = read_sequence(kSample);
   const FrameLabels m = resize_labels(s.frames[1].left, {});
