@@ -6,12 +6,14 @@ add_executable(keypose
   cmd_bench.cpp
   cmd_bench_data.cpp
   cmd_bench_model.cpp
+  cmd_calibrate.cpp
   child_process.cpp
   config_file.cpp
   cmd_data.cpp
   cmd_demo.cpp
   cmd_board.cpp
   error_curve_plot.cpp
+  familiarity_report.cpp
   json_file.cpp
   keypoint_marks.cpp
   learning_curve.cpp

@@ -164,6 +164,7 @@ nlohmann::json heldout_summary(const nlohmann::json& ev) {
     all = all && wins;
   }
   j["beats_baseline"] = all;
+  if (ev.contains("familiarity")) j["unfamiliar_share"] = ev["familiarity"]["share"];
   return j;
 }
 
@@ -182,6 +183,9 @@ void print_heldout(const char* title, const nlohmann::json& h) {
     if (!wins.get<bool>()) lost += (lost.empty() ? "" : ", ") + k;
   std::printf("  %s\n", lost.empty() ? "beats the baseline on 3D, image and disparity error."
                                      : ("does NOT beat the baseline on: " + lost + " (train longer: --steps)").c_str());
+  if (h.contains("unfamiliar_share"))
+    std::printf("  familiarity check: %.0f %% of the frames unlike the training data\n",
+                100 * h["unfamiliar_share"].get<double>());
 }
 
 void run_demo(const DemoOptions& o, const GlobalOptions& g) {
@@ -193,7 +197,7 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   const fs::path labels = out / "labels", model = out / "model", best = model / "best", overlays = out / "overlays";
   const auto p = [](const fs::path& x) { return x.string(); };
   std::FILE* say = o.json ? stderr : stdout;
-  Steps steps(out, g.device, g.lenient, o.quiet || o.json, 8, say);
+  Steps steps(out, g.device, g.lenient, o.quiet || o.json, 10, say);
 
   steps.run("synth-scan",
             detail::concat("render a synthetic scan to label: a glass bottle on a wood-textured AprilTag board, ",
@@ -270,10 +274,25 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
               {shots, preds});
   }
 
+  // The real frames of the public dataset the tool ships (never trained on: another domain).
+  const fs::path sample = resource_path("tod_sample"), real_eval = out / "eval_real.json";
+  steps.run("eval-real",
+            "evaluate the best checkpoint on the real frames of the public dataset (never trained on), against the "
+            "predict-the-mean baseline",
+            {"eval", "--model", p(best), "--data", p(sample), "--split", p(split), "--json", p(real_eval)},
+            {real_eval});
+  nlohmann::json real = heldout_summary(read_json_file(real_eval, kStepUnfinished));
+  real["frames"] = read_json_file(real_eval, kStepUnfinished)["overall"]["samples"];
+  steps.run("predict-real", "predict the real frames: keypoints drawn on each",
+            {"predict", "--model", p(best), "--data", p(sample), "--overlay", p(overlays / "real"), "--out",
+             p(out / "predictions_real.json")},
+            {overlays / "real", out / "predictions_real.json"});
+
   const auto shots = pngs_in(overlays / "texture");
   nlohmann::json summary{{"label_error_mm", {{"mean", truth["mean_mm"]}, {"max", truth["max_mm"]}}},
                          {"heldout_texture", heldout["texture"]},
                          {"heldout_instance", heldout["instance"]},
+                         {"real_frames", real},
                          // true only when both held-out sets beat it on every metric
                          {"beats_baseline", heldout["texture"]["beats_baseline"].get<bool>() &&
                                                 heldout["instance"]["beats_baseline"].get<bool>()},
@@ -281,7 +300,7 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
                           {{"overlays", p(overlays)},
                            {"learning_curve", p(model / "learning_curve.png")},
                            {"error_curves", {p(out / "error_curve_texture.png"), p(out / "error_curve_instance.png")}},
-                           {"eval", {p(out / "eval_texture.json"), p(out / "eval_instance.json")}},
+                           {"eval", {p(out / "eval_texture.json"), p(out / "eval_instance.json"), p(real_eval)}},
                            {"model", p(best)},
                            {"labels", p(labels / "sequence")},
                            {"corpus", p(corpus)},
@@ -300,6 +319,10 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
                 heldout["texture"]);
   print_heldout("held-out instance (a bottle of another shape and glass, never seen in training):",
                 heldout["instance"]);
+  print_heldout(
+      "real frames, never trained on (3 frames of one real scan of the public dataset: rough numbers; the "
+      "synthetic corpus is not yet like the real capture):",
+      real);
   std::printf(
       "\nopen first: %s (predicted keypoints: numbered circles; labels: white crosses; CAD points placed by the "
       "predicted pose)\n",

@@ -11,6 +11,7 @@
 #include "keypose/checkpoint.h"
 #include "keypose/data/split.h"
 #include "keypose/evaluate.h"
+#include "keypose/familiarity_frames.h"
 
 namespace kp::app {
 
@@ -19,7 +20,7 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     std::string model, json, plot, split, set = "test_texture";
     std::vector<std::string> data, baseline;
     int batch = 16;
-    bool quiet = false, mirror_average = false;
+    bool quiet = false, mirror_average = false, no_familiarity_check = false;
   };
   auto o = std::make_shared<Options>();
   auto* cmd = app.add_subcommand("eval", "Evaluate a model: 3D MAE, <2 cm, AUC, UV and disparity errors");
@@ -38,6 +39,8 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_flag("--mirror-average", o->mirror_average,
                 "Test-time mirroring: also predict every frame mirrored (left and right swapped and flipped, as "
                 "training mirrors) and average the two predictions; twice the forward passes");
+  cmd->add_flag("--no-familiarity-check", o->no_familiarity_check,
+                "Skip counting the frames unlike the training data (the check predicts each frame's mirror image too)");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, &global] {
     KP_REQUIRE(!o->data.empty() || !o->split.empty(), "eval: give the data with --data or --split");
@@ -69,6 +72,35 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
                         .c_str());
     nlohmann::json j = report_json(r);
     j["mirror_average"] = o->mirror_average;
+    if (!o->no_familiarity_check) {
+      const auto f = FamiliarityModel::read(o->model);
+      if (!f || f->step() != m.info.step) {
+        std::fprintf(
+            stderr, "note: %s: no familiarity check (%s)\n", o->model.c_str(),
+            f ? detail::concat(FamiliarityModel::kFile, " is of step ", f->step(), "; keypose calibrate renews it")
+                    .c_str()
+              : detail::concat("no ", FamiliarityModel::kFile, "; keypose calibrate adds it").c_str());
+      } else {
+        Progress checking("familiarity", o->quiet);
+        const auto frames = measure_frames(ctx, *m.model, m.info.config.model_camera, m.info.config.model.sym, data, 0,
+                                           o->batch, [&](std::size_t done, std::size_t total) {
+                                             checking.update(static_cast<std::int64_t>(done),
+                                                             static_cast<std::int64_t>(total), "frames");
+                                           });
+        nlohmann::json flagged = nlohmann::json::array();
+        for (const auto& fr : frames)
+          if (f->score(fr.measure).unfamiliar()) flagged.push_back(fr.source);
+        checking.finish(detail::concat(flagged.size(), " of ", frames.size(), " unlike the training data"));
+        const double share =
+            frames.empty() ? 0 : static_cast<double>(flagged.size()) / static_cast<double>(frames.size());
+        std::printf("\nfamiliarity check: %zu of %zu frames (%.1f %%) unlike the training data%s\n", flagged.size(),
+                    frames.size(), 100 * share, flagged.empty() ? "" : ": their keypoints may be far off");
+        j["familiarity"] = {{"checked", frames.size()},
+                            {"unfamiliar", flagged.size()},
+                            {"share", share},
+                            {"unfamiliar_frames", flagged}};
+      }
+    }
     std::optional<EvalReport> b;
     if (!baseline.empty()) {
       const tod::Dataset train = tod::read_dataset(baseline);

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "apps/commands.h"
+#include "apps/familiarity_report.h"
 #include "apps/json_file.h"
 #include "apps/prediction_overlay.h"
 #include "apps/progress.h"
@@ -36,6 +37,8 @@ nlohmann::json prediction_json(const Prediction& p) {
     for (int i = 0; i < 16; ++i) m.push_back(p.pose->object_to_camera(i / 4, i % 4));
     j["pose"] = {{"object_to_camera", m}, {"rms_m", p.pose->rms_m}, {"determined", p.pose->determined}};
   }
+  if (p.familiarity) j["familiarity"] = familiarity_json(*p.familiarity);
+  j["mirror_averaged"] = p.mirror_averaged;
   return j;
 }
 
@@ -53,6 +56,8 @@ void print_prediction(const Prediction& p) {
                 1000 * p.pose->rms_m,
                 p.pose->determined ? "" : " (fewer than 3 non-collinear keypoints: rotation about their axis unknown)");
   }
+  if (p.familiarity && p.familiarity->unfamiliar())
+    std::printf("  warning: %s\n", familiarity_warning(*p.familiarity).c_str());
   std::printf("  device time %.2f ms\n", p.device_ms);
 }
 
@@ -90,7 +95,7 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
     std::vector<double> center, box;
     std::vector<std::string> data;
     int frames = 0, batch = 8;
-    bool quiet = false, mirror_average = false;
+    bool quiet = false, mirror_average = false, no_familiarity_check = false;
   };
   auto o = std::make_shared<Options>();
   auto* cmd = app.add_subcommand("predict", "Keypoints (and the 6D pose) of an object in a stereo pair");
@@ -118,11 +123,21 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_flag("--mirror-average", o->mirror_average,
                 "Test-time mirroring: also predict on the mirror image (left and right swapped and flipped) and "
                 "average the two; twice the forward passes (keypose eval --mirror-average measures the gain)");
+  cmd->add_flag("--no-familiarity-check", o->no_familiarity_check,
+                "Skip the check that each crop is like the training data (it predicts the mirror image too: twice "
+                "the forward passes, shared with --mirror-average)");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, &global] {
     KP_REQUIRE(!o->mirror_average || o->save_tensors.empty(),
                "predict: --save-tensors records one forward pass; leave out --mirror-average");
-    Predictor predictor(o->model, {global.device, o->cad, o->mirror_average});
+    Predictor predictor(
+        o->model, {global.device, o->cad, o->mirror_average, !o->no_familiarity_check && o->save_tensors.empty()});
+    if (!predictor.familiarity_note().empty())
+      std::fprintf(stderr, "note: %s\n", predictor.familiarity_note().c_str());
+    else if (!predictor.familiarity() && !o->no_familiarity_check && !o->quiet)
+      std::fprintf(stderr, "note: %s has no %s: no familiarity check (keypose calibrate adds it)\n", o->model.c_str(),
+                   FamiliarityModel::kFile);
+    std::size_t unfamiliar = 0;
     const CadModel* cad = predictor.cad() ? &*predictor.cad() : nullptr;
     nlohmann::json all;
     if (!o->data.empty()) {
@@ -179,6 +194,11 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
             j["mean_error_mm"] = 1000 * err / static_cast<double>(p.keypoints.size());
           }
           all.push_back(j);
+          if (p.familiarity && p.familiarity->unfamiliar()) {
+            ++unfamiliar;
+            progress.note(
+                detail::concat("warning: ", j["source"].get<std::string>(), ": ", familiarity_warning(*p.familiarity)));
+          }
           if (!o->overlay.empty()) {
             std::vector<Eigen::Vector2d> labelled;
             for (const auto& k : f->left.kp_target.keypoints) labelled.emplace_back(k.u, k.v);
@@ -194,6 +214,8 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
       }
       progress.finish(detail::concat(ms / static_cast<double>(done), " ms device time per sample"));
       std::printf("%zu frame(s), %.2f ms device time per sample\n", done, ms / static_cast<double>(done));
+      if (predictor.familiarity())
+        std::printf("%zu of %zu frame(s) unlike the training data (familiarity check)\n", unfamiliar, done);
       if (!o->save_tensors.empty()) save_tensors(o->save_tensors, tensors, predictor.spec());
     } else {
       KP_REQUIRE(!o->left.empty() && !o->right.empty() && !o->camera.empty(),

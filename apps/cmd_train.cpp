@@ -6,10 +6,12 @@
 
 #include "apps/commands.h"
 #include "apps/config_file.h"
+#include "apps/familiarity_report.h"
 #include "apps/learning_curve.h"
 #include "apps/mpi_job.h"
 #include "apps/progress.h"
 #include "apps/report.h"
+#include "keypose/checkpoint.h"
 #include "keypose/data/split.h"
 #include "keypose/trainer.h"
 
@@ -191,6 +193,17 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
       throw CLI::RuntimeError(130);  // 128 + SIGINT, as a shell reports an interrupted command
     }
     progress.finish(detail::concat("step ", res.steps, ", loss ", res.final_loss));
+    {  // the familiarity check of the last and the best checkpoint, on the training frames
+      Progress calibrating("calibrate", quiet);
+      const tod::Dataset training = tod::read_dataset(t.data);
+      int folders = 0;
+      for (const fs::path& dir : {fs::path(o->out), fs::path(o->out) / "best"})
+        if (fs::exists(checkpoint_file(dir, "model.json"))) {
+          calibrate_model_folder(ctx, dir, training, cfg.config.batch_size, calibrating);
+          ++folders;
+        }
+      calibrating.finish(folders == 2 ? "the last and the best checkpoint" : "the checkpoint");
+    }
     const fs::path curve = fs::path(o->out) / "learning_curve.png";
     const bool plotted = plot_learning_curve(fs::path(o->out) / "train_log.jsonl", curve);
     if (o->json) {

@@ -20,6 +20,7 @@ void add_data_command(CLI::App& app, const GlobalOptions& global);
 void add_model_command(CLI::App& app, const GlobalOptions& global);
 void add_train_command(CLI::App& app, const GlobalOptions& global);
 void add_eval_command(CLI::App& app, const GlobalOptions& global);
+void add_calibrate_command(CLI::App& app, const GlobalOptions& global);
 void add_predict_command(CLI::App& app, const GlobalOptions& global);
 void add_export_onnx_command(CLI::App& app, const GlobalOptions& global);
 void add_bench_data_command(CLI::App& bench, const GlobalOptions& global);

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   kp::app::add_model_command(app, global);
   kp::app::add_train_command(app, global);
   kp::app::add_eval_command(app, global);
+  kp::app::add_calibrate_command(app, global);
   kp::app::add_predict_command(app, global);
   kp::app::add_export_onnx_command(app, global);
   kp::app::add_demo_command(app, global);

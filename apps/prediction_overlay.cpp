@@ -73,6 +73,8 @@ cv::Mat draw_prediction(const PredictRequest& req, const Prediction& p, const Ca
     std::snprintf(t, sizeof t, "pose: keypoint fit %.1f mm rms", 1000 * p.pose->rms_m);
     lines.emplace_back(t, cv::Scalar(255, 200, 0));
   }
+  if (p.familiarity && p.familiarity->unfamiliar())  // the familiarity check's warning, in red
+    lines.emplace_back("unlike the training data: keypoints may be far off", cv::Scalar(60, 60, 255));
   const int line_h = 20, text_h = line_h * static_cast<int>(lines.size() + 1) + 8;
   if (src.area() == 0 || full.rows <= text_h + 40) return full;
   const double zoom = static_cast<double>(full.rows - text_h) / src.height;

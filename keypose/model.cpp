@@ -78,9 +78,12 @@ Var KeyPoseModel::block(Tape& tape, ConvBn& l, const Var& x, bool training) cons
   return l.bn->forward_leaky_relu_inplace(tape, y, training, 0.1f);
 }
 
-Var KeyPoseModel::trunk(Tape& tape, const Var& x, bool training) {
+Var KeyPoseModel::trunk(Tape& tape, const Var& x, bool training, std::vector<Var>* layer_means) {
   Var y = x;
-  for (auto& l : trunk_) y = block(tape, l, y, training);
+  for (auto& l : trunk_) {
+    y = block(tape, l, y, training);
+    if (layer_means) layer_means->push_back(fn::spatial_mean(tape, y));
+  }
   return y;
 }
 
@@ -128,7 +131,7 @@ Var KeyPoseModel::integral_maps(Tape& tape, const Var& f) const {
                     prob.conv.dilation);
 }
 
-KeyPoseModel::Output KeyPoseModel::forward(Tape& tape, const Var& images, bool training) {
+KeyPoseModel::Output KeyPoseModel::forward(Tape& tape, const Var& images, bool training, bool layer_means) {
   const Tensor& im = images->value;
   KP_REQUIRE(
       im.shape().rank() == 4 && im.dim(1) == 6 && im.dim(2) == spec_.crop_height && im.dim(3) == spec_.crop_width,
@@ -139,7 +142,9 @@ KeyPoseModel::Output KeyPoseModel::forward(Tape& tape, const Var& images, bool t
   if (spec_.fusion == Fusion::late) {
     // One trunk and head, run on each image; disparity from the u difference:
     // d = u_left - u_right + offset (crop px), i.e. d_n = (uL_n - uR_n)/2 + offset/W.
-    HeadOut l = head(tape, trunk(tape, fn::slice_channels(tape, images, 0, 3), training), training);
+    HeadOut l = head(
+        tape, trunk(tape, fn::slice_channels(tape, images, 0, 3), training, layer_means ? &out.layer_means : nullptr),
+        training);
     HeadOut r = head(tape, trunk(tape, fn::slice_channels(tape, images, 3, 3), training), training);
     Var du = fn::sub(tape, fn::slice_channels(tape, l.uv, 0, 1), fn::slice_channels(tape, r.uv, 0, 1));
     Var d = fn::channel_affine(tape, du, {0.5f}, {static_cast<float>(spec_.crop_offset) / spec_.crop_width});
@@ -148,7 +153,7 @@ KeyPoseModel::Output KeyPoseModel::forward(Tape& tape, const Var& images, bool t
     return out;
   }
   Var x = spec_.fusion == Fusion::mono ? fn::slice_channels(tape, images, 0, 3) : images;
-  HeadOut h = head(tape, trunk(tape, x, training), training);
+  HeadOut h = head(tape, trunk(tape, x, training, layer_means ? &out.layer_means : nullptr), training);
   out.uvd = fn::reshape(tape, fn::concat_channels(tape, {h.uv, h.d}), {n, k, 3});
   out.prob = h.prob;
   return out;

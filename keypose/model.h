@@ -55,10 +55,13 @@ class KeyPoseModel {
   struct Output {
     Var uvd;   // [n, K, 3] normalised (see above)
     Var prob;  // [n, K, H, W] the integral head's left-image probabilities; null for regression
+    // With `layer_means` asked for: each trunk layer's output averaged over the crop, [n, C] per
+    // layer (late fusion: the left image's trunk), what the familiarity check compares.
+    std::vector<Var> layer_means;
   };
   // images [n, 6, H, W]: left RGB then right RGB, normalised. Inference (training false) on a
   // disabled tape takes the fused path: batch norm folded into each convolution.
-  Output forward(Tape& tape, const Var& images, bool training);
+  Output forward(Tape& tape, const Var& images, bool training, bool layer_means = false);
 
   const ModelSpec& spec() const { return spec_; }
   // Starts the output biases at the mean target, mean_uvd [K * 3] normalised (u, v, d per
@@ -102,7 +105,7 @@ class KeyPoseModel {
     std::optional<nn::BatchNorm2d> bn;  // none on output convs
   };
   Var block(Tape& tape, ConvBn& l, const Var& x, bool training) const;
-  Var trunk(Tape& tape, const Var& x, bool training);
+  Var trunk(Tape& tape, const Var& x, bool training, std::vector<Var>* layer_means = nullptr);
   // The integral head's probability logits and disparity map, [n, 2K, h, w], as one convolution.
   Var integral_maps(Tape& tape, const Var& features) const;
   // One image's head outputs: uv_n [n*K, 2, 1, 1] and (early/mono) d_n [n*K, 1, 1, 1], prob.

@@ -79,11 +79,10 @@ double map_spread(const float* p, int w, int h, double u, double v) {
   return std::sqrt(std::max(s, 0.0));
 }
 
-}  // namespace
-
-std::vector<Prediction> predict_batch(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
-                                      std::span<const PredictRequest> requests, const CadModel* cad,
-                                      NetworkTensors* tensors) {
+// One forward pass over the requests; with `measures`, each request's trunk layer means too.
+std::vector<Prediction> predict_pass(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
+                                     std::span<const PredictRequest> requests, const CadModel* cad,
+                                     NetworkTensors* tensors, std::vector<FamiliarityMeasure>* measures) {
   KP_REQUIRE(!requests.empty(), "predict: no crops given");
   const ModelSpec& spec = model.spec();
   const std::int64_t n = static_cast<std::int64_t>(requests.size()), w = spec.crop_width, h = spec.crop_height;
@@ -98,8 +97,18 @@ std::vector<Prediction> predict_batch(Context& ctx, KeyPoseModel& model, const t
   ctx.flush();
   const bool was = ctx.stream().profiling();
   ctx.stream().set_profiling(true);
-  const auto out = model.forward(tape, make_var(Tensor::from(ctx, {n, 6, h, w}, planes)), false);
+  const auto out = model.forward(tape, make_var(Tensor::from(ctx, {n, 6, h, w}, planes)), false, measures != nullptr);
   const std::vector<float> uvd = out.uvd->value.download();
+  if (measures) {
+    measures->assign(requests.size(), {});
+    for (const Var& layer : out.layer_means) {
+      const std::vector<float> m = layer->value.download();  // [n, C]
+      const std::size_t c = m.size() / requests.size();
+      for (std::size_t i = 0; i < requests.size(); ++i)
+        (*measures)[i].layer_means.emplace_back(m.begin() + static_cast<std::ptrdiff_t>(i * c),
+                                                m.begin() + static_cast<std::ptrdiff_t>((i + 1) * c));
+    }
+  }
   const double device_ms = ctx.stream().last_device_ms();
   ctx.stream().set_profiling(was);
   const std::vector<float> prob = out.prob ? out.prob->value.download() : std::vector<float>();
@@ -140,34 +149,51 @@ std::vector<Prediction> predict_batch(Context& ctx, KeyPoseModel& model, const t
   return all;
 }
 
-std::vector<Prediction> predict_batch_mirror_average(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
-                                                     std::span<const PredictRequest> requests,
-                                                     const std::vector<int>& sym, const CadModel* cad) {
-  std::vector<Prediction> plain = predict_batch(ctx, model, mc, requests);
+}  // namespace
+
+bool crop_fits(const tod::ModelCamera& mc, const ModelSpec& spec, const PredictRequest& req) {
+  const tod::ResizePlan plan = tod::plan_resize(req.camera, mc);
+  const tod::CropWindow crop = tod::crop_window(plan.u(req.center.x()), plan.v(req.center.y()),
+                                                {spec.crop_width, spec.crop_height, spec.crop_offset, 0});
+  return tod::crop_problem(crop, plan.width, plan.height, 0).empty();
+}
+
+std::vector<Prediction> predict_batch(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
+                                      std::span<const PredictRequest> requests, const CadModel* cad,
+                                      NetworkTensors* tensors) {
+  return predict_pass(ctx, model, mc, requests, cad, tensors, nullptr);
+}
+
+TwoWayPredictions predict_two_ways(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
+                                   std::span<const PredictRequest> requests, const std::vector<int>& sym,
+                                   const CadModel* cad) {
+  TwoWayPredictions r;
+  r.plain = predict_pass(ctx, model, mc, requests, cad, nullptr, &r.measures);
+  r.mirrored.resize(requests.size());
   std::vector<PredictRequest> mirrored;
+  std::vector<std::size_t> of;  // the request each mirrored one belongs to
   for (std::size_t i = 0; i < requests.size(); ++i) {
-    const PredictRequest& r = requests[i];
+    const PredictRequest& q = requests[i];
     PredictRequest m;
-    cv::flip(r.right, m.left, 1);
-    cv::flip(r.left, m.right, 1);
-    m.camera = r.camera;
-    m.camera.cx = r.camera.resx - 1 - r.camera.cx;
+    cv::flip(q.right, m.left, 1);
+    cv::flip(q.left, m.right, 1);
+    m.camera = q.camera;
+    m.camera.cx = q.camera.resx - 1 - q.camera.cx;
     // The centre's point in the right image, at the object's predicted disparity, mirrored.
     double d = 0;
-    for (const auto& k : plain[i].keypoints) d += k.uvd_image.z() / static_cast<double>(plain[i].keypoints.size());
-    m.center = tod::mirror_uvd({r.center.x(), r.center.y(), d}, r.camera.resx).head<2>();
+    for (const auto& k : r.plain[i].keypoints) d += k.uvd_image.z() / static_cast<double>(r.plain[i].keypoints.size());
+    m.center = tod::mirror_uvd({q.center.x(), q.center.y(), d}, q.camera.resx).head<2>();
+    if (!crop_fits(mc, model.spec(), m)) continue;  // kept on one crop, as eval's edge rule does
     mirrored.push_back(std::move(m));
+    of.push_back(i);
   }
-  std::vector<Prediction> flipped;
-  try {
-    flipped = predict_batch(ctx, model, mc, mirrored);
-  } catch (const Error& e) { throw Error(detail::concat("test-time mirroring, the mirror image: ", e.what())); }
+  if (mirrored.empty()) return r;
+  const std::vector<Prediction> flipped = predict_pass(ctx, model, mc, mirrored, nullptr, nullptr, nullptr);
   const auto perms = tod::symmetric_permutations(model.spec().num_kp, sym);
-  for (std::size_t i = 0; i < requests.size(); ++i) {
-    Prediction& p = plain[i];
-    const tod::ResizePlan plan = tod::plan_resize(requests[i].camera, mc);
-    const tod::CameraModel camera = tod::resize_camera(requests[i].camera, plan);
-    std::vector<KeypointPrediction> back = flipped[i].keypoints;
+  for (std::size_t j = 0; j < flipped.size(); ++j) {
+    const std::size_t i = of[j];
+    const Prediction& p = r.plain[i];
+    std::vector<KeypointPrediction> back = flipped[j].keypoints;
     std::vector<Eigen::Vector3d> here, there;
     for (auto& k : back) {
       k.uvd_image = tod::mirror_uvd(k.uvd_image, requests[i].camera.resx);
@@ -175,18 +201,42 @@ std::vector<Prediction> predict_batch_mirror_average(Context& ctx, KeyPoseModel&
     }
     for (const auto& k : p.keypoints) here.push_back(k.uvd_image);
     const std::vector<int>& order = tod::closest_permutation(perms, there, here);
+    const double scale = tod::plan_resize(requests[i].camera, mc).scale;  // image px -> model px
+    double worst = 0;
+    for (std::size_t k = 0; k < p.keypoints.size(); ++k) {
+      r.mirrored[i].push_back(back[static_cast<std::size_t>(order[k])]);
+      worst = std::max(worst, std::abs(here[k].z() - r.mirrored[i].back().uvd_image.z()) * scale);
+    }
+    r.measures[i].mirror_px = worst;
+    r.plain[i].device_ms += flipped[j].device_ms;
+  }
+  return r;
+}
+
+std::vector<Prediction> predict_batch_checked(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
+                                              std::span<const PredictRequest> requests, const std::vector<int>& sym,
+                                              const CadModel* cad, const FamiliarityModel* familiarity,
+                                              bool mirror_average) {
+  if (!familiarity && !mirror_average) return predict_batch(ctx, model, mc, requests, cad);
+  TwoWayPredictions two = predict_two_ways(ctx, model, mc, requests, sym, cad);
+  for (std::size_t i = 0; i < requests.size(); ++i) {
+    Prediction& p = two.plain[i];
+    if (familiarity) p.familiarity = familiarity->score(two.measures[i]);
+    if (!mirror_average || two.mirrored[i].empty()) continue;
+    const tod::ResizePlan plan = tod::plan_resize(requests[i].camera, mc);
+    const tod::CameraModel camera = tod::resize_camera(requests[i].camera, plan);
     for (std::size_t k = 0; k < p.keypoints.size(); ++k) {
       KeypointPrediction& kp = p.keypoints[k];
-      const KeypointPrediction& q = back[static_cast<std::size_t>(order[k])];
+      const KeypointPrediction& q = two.mirrored[i][k];
       kp.uvd_image = 0.5 * (kp.uvd_image + q.uvd_image);
       kp.uvd_model = {plan.u(kp.uvd_image.x()), plan.v(kp.uvd_image.y()), kp.uvd_image.z() * plan.scale};
       kp.xyz = camera.uvd_to_xyz(kp.uvd_model);
       if (kp.spread_px && q.spread_px) kp.spread_px = 0.5 * (*kp.spread_px + *q.spread_px);
     }
-    p.device_ms += flipped[i].device_ms;
+    p.mirror_averaged = true;
     add_pose(p, cad);
   }
-  return plain;
+  return std::move(two.plain);
 }
 
 Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc, const PredictRequest& req,

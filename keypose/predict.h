@@ -11,6 +11,7 @@
 
 #include "keypose/data/cad.h"
 #include "keypose/data/crop.h"
+#include "keypose/familiarity.h"
 #include "keypose/model.h"
 
 namespace kp {
@@ -35,8 +36,11 @@ struct Prediction {
   std::vector<KeypointPrediction> keypoints;
   tod::CropWindow crop;      // in the model image
   cv::Rect2d crop_in_image;  // the left crop in original pixels
-  double device_ms = 0;      // the forward pass on the device
+  double device_ms = 0;      // the forward pass on the device (both, with the mirror image)
   std::optional<Pose> pose;
+  // How like the model's training crops this crop is (keypose/familiarity.h); with a check only.
+  std::optional<FamiliarityScore> familiarity;
+  bool mirror_averaged = false;  // averaged with the mirror image's prediction (test-time mirroring)
 };
 
 // What the network saw and gave (keypose predict --save-tensors, to check an exported model
@@ -58,14 +62,32 @@ std::vector<Prediction> predict_batch(Context& ctx, KeyPoseModel& model, const t
                                       std::span<const PredictRequest> requests, const CadModel* cad = nullptr,
                                       NetworkTensors* tensors = nullptr);
 
-// Test-time mirroring (keypose eval --mirror-average): each request is predicted again on its
-// mirror image (the pair swapped and flipped, the crop at the mirror of its centre at the
-// object's predicted disparity) and the two are averaged in the image's (u, v, d), the mirrored
-// keypoints in the order of the symmetric keypoints `sym` (the config's) closest to the plain
-// ones. Twice the forward passes; device_ms is both.
-std::vector<Prediction> predict_batch_mirror_average(Context& ctx, KeyPoseModel& model,
-                                                     const tod::ModelCamera& model_camera,
-                                                     std::span<const PredictRequest> requests,
-                                                     const std::vector<int>& sym, const CadModel* cad = nullptr);
+// Whether the request's crop (and the right one, `crop_offset` further left) lies inside its
+// image taken to the model camera; predict throws for one that does not.
+bool crop_fits(const tod::ModelCamera& model_camera, const ModelSpec& spec, const PredictRequest& request);
+
+// Each request predicted on its pair and on its mirror image (the pair swapped and flipped, the
+// crop at the mirror of its centre at the object's predicted disparity).
+struct TwoWayPredictions {
+  std::vector<Prediction> plain;
+  // The mirror image's keypoints taken back to the original image, in the order of the
+  // symmetric keypoints `sym` (the config's) closest to the plain ones; empty where the mirror
+  // image's crop leaves the image (that request has the plain pass only).
+  std::vector<std::vector<KeypointPrediction>> mirrored;
+  std::vector<FamiliarityMeasure> measures;  // the plain pass's layer means, the mirror disagreement
+};
+TwoWayPredictions predict_two_ways(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& model_camera,
+                                   std::span<const PredictRequest> requests, const std::vector<int>& sym,
+                                   const CadModel* cad = nullptr);
+
+// predict_batch with what needs the mirror image: with `familiarity`, each prediction's score
+// against the training crops; with `mirror_average` (keypose predict --mirror-average),
+// test-time mirroring: the plain and the mirrored keypoints averaged in the image's (u, v, d),
+// the pose fitted to the mean. Twice the forward passes; device_ms is both. Without either, one
+// pass (predict_batch).
+std::vector<Prediction> predict_batch_checked(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& model_camera,
+                                              std::span<const PredictRequest> requests, const std::vector<int>& sym,
+                                              const CadModel* cad, const FamiliarityModel* familiarity,
+                                              bool mirror_average);
 
 }  // namespace kp

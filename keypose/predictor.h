@@ -38,9 +38,14 @@ struct PredictorOptions {
   // CAD keypoint file (.obj, the dataset's <object>.obj): each prediction then carries the 6D
   // pose. Its keypoint count must be the model's.
   std::filesystem::path cad;
-  // Test-time mirroring (predict_batch_mirror_average): each crop is also predicted on the
-  // mirror image and the two averaged; twice the forward passes for better keypoints.
+  // Test-time mirroring (predict_batch_checked): each crop is also predicted on the mirror
+  // image and the two averaged; twice the forward passes for better keypoints.
   bool mirror_average = false;
+  // The familiarity check (keypose/familiarity.h): each prediction says how like the training
+  // crops its crop is (Prediction::familiarity), from the model folder's familiarity.json (a
+  // model trained before the check has none: no score). It needs the mirror image's pass too:
+  // twice the forward passes, shared with mirror_average.
+  bool check_familiarity = true;
 };
 
 class Predictor {
@@ -66,12 +71,19 @@ class Predictor {
   const tod::ModelCamera& model_camera() const { return model_.info.config.model_camera; }
   const std::string& device_name() const;
   const std::optional<CadModel>& cad() const { return cad_; }
+  // The familiarity check in use; none when switched off or the model folder has no calibration.
+  const std::optional<FamiliarityModel>& familiarity() const { return familiarity_; }
+  // Why the folder's familiarity.json is not used (it belongs to another step's weights); empty
+  // when it is, or there is none.
+  const std::string& familiarity_note() const { return familiarity_note_; }
 
  private:
   std::mutex mutex_;
   std::unique_ptr<Context> ctx_;
   LoadedModel model_;
   std::optional<CadModel> cad_;
+  std::optional<FamiliarityModel> familiarity_;
+  std::string familiarity_note_;
   bool mirror_average_ = false;
 };
 

@@ -78,6 +78,10 @@ kp_cli_test(cli.train "\"steps\": 4" train --config ${CMAKE_CURRENT_SOURCE_DIR}/
          --val ${KP_SAMPLE} --out ${KP_CLI_MODEL} --overwrite --json)
 set_tests_properties(cli.train PROPERTIES FIXTURES_SETUP cli_model)
 # A model folder is never replaced without --overwrite, and a failed run leaves nothing behind.
+kp_checked_test(cli.familiarity "the familiarity check: calibrated by train, held-out frames familiar, blank pairs flagged"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/familiarity.sh $<TARGET_FILE:keypose>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/configs/familiarity.yaml ${CMAKE_CURRENT_BINARY_DIR}/cli_familiarity)
+set_tests_properties(cli.familiarity PROPERTIES TIMEOUT 300)
 kp_checked_test(cli.train_model_folder "train refuses a model folder and leaves nothing behind"
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_model_folder.sh $<TARGET_FILE:keypose>
                  ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${KP_SAMPLE} ${KP_CLI_MODEL}
@@ -285,11 +289,16 @@ set_tests_properties(cli.bench_model_profile PROPERTIES TIMEOUT 300)
 # baseline's): held-out MAE at most 60 mm and UV error at most 0.85 of the baseline's on both.
 # Mutation: a model five times worse than today's (about 160 mm, still under the baseline's
 # 184 mm) fails the MAE bounds; it passed when only the baseline was asked for.
+# The familiarity check (issue 33): the real frames of the dataset, where the demo's model is worse
+# than the mean, are all flagged unlike the training data, at most 5 % of the held-out frames are
+# (measured 1.6 % and 1.7 %). Mutation: without the mirror measurement the real frames pass as
+# familiar (features alone: 0.66-0.68 of their limit).
 add_test(NAME demo.beats_the_baseline
          COMMAND ${CMAKE_COMMAND}
                  "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${CMAKE_CURRENT_BINARY_DIR}/demo_full;--fresh;--json"
                  "-DTRUE=heldout_texture.beats_baseline_on.mae_mm;heldout_texture.beats_baseline_on.uv_px;heldout_texture.beats_baseline_on.disparity_px;heldout_instance.beats_baseline_on.mae_mm;heldout_instance.beats_baseline_on.uv_px;heldout_instance.beats_baseline_on.disparity_px;beats_baseline"
-                 "-DAT_MOST=heldout_texture.model.mae_mm<=60;heldout_instance.model.mae_mm<=60;heldout_texture.model.uv_px<=0.85*heldout_texture.baseline.uv_px;heldout_instance.model.uv_px<=0.85*heldout_instance.baseline.uv_px"
+                 "-DAT_MOST=heldout_texture.model.mae_mm<=60;heldout_instance.model.mae_mm<=60;heldout_texture.model.uv_px<=0.85*heldout_texture.baseline.uv_px;heldout_instance.model.uv_px<=0.85*heldout_instance.baseline.uv_px;heldout_texture.unfamiliar_share<=0.05;heldout_instance.unfamiliar_share<=0.05"
+                 "-DAT_LEAST=real_frames.unfamiliar_share>=1"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_json.cmake)
 set_tests_properties(demo.beats_the_baseline PROPERTIES TIMEOUT 2400 LABELS demo)
 

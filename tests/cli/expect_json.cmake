@@ -1,6 +1,8 @@
-# cmake -DCMD="prog;args" -DTRUE="a.b.c;x.y" [-DAT_MOST="a.b<=60;c.d<=0.85*e.f"] -P expect_json.cmake
+# cmake -DCMD="prog;args" -DTRUE="a.b.c;x.y" [-DAT_MOST="a.b<=60;c.d<=0.85*e.f"] [-DAT_LEAST="g>=1"]
+#       -P expect_json.cmake
 # Runs CMD, passes when it exits 0 and prints JSON on stdout in which every dotted path in TRUE
-# holds true and every AT_MOST bound holds (a number, or a factor times another path's value):
+# holds true and every AT_MOST and AT_LEAST bound holds (a number, or a factor times another
+# path's value):
 # the command finished and its own report says what the test asks, exit code included.
 execute_process(COMMAND ${CMD} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 message(STATUS "exit: ${rc}\nstdout: ${out}\nstderr (tail): ...")
@@ -26,9 +28,24 @@ foreach(path ${TRUE})
   message(STATUS "${path}: ${value}")
 endforeach()
 # CMake's math() is integer-only: the bounds are compared by a one-line awk program.
+set(bounds)
 foreach(bound ${AT_MOST})
+  list(APPEND bounds "${bound}")
+endforeach()
+foreach(bound ${AT_LEAST})
+  string(REPLACE ">=" "<=" reversed "${bound}")
+  list(APPEND bounds "LEAST:${reversed}")
+endforeach()
+foreach(bound ${bounds})
+  set(op "<=")
+  set(beyond "more than")
+  if(bound MATCHES "^LEAST:(.*)$")
+    set(bound "${CMAKE_MATCH_1}")
+    set(op ">=")
+    set(beyond "less than")
+  endif()
   if(NOT bound MATCHES "^([A-Za-z0-9_.]+)<=(([0-9.]+)\\*)?([A-Za-z0-9_.]+)$")
-    message(FATAL_ERROR "AT_MOST entry '${bound}' is not PATH<=NUMBER or PATH<=FACTOR*PATH")
+    message(FATAL_ERROR "bound '${bound}' is not PATH${op}NUMBER or PATH${op}FACTOR*PATH")
   endif()
   set(path "${CMAKE_MATCH_1}")
   set(factor "${CMAKE_MATCH_3}")
@@ -45,9 +62,9 @@ foreach(bound ${AT_MOST})
     set(limit "${factor}*${other}")
     set(what "${factor} x ${rhs} (${other})")
   endif()
-  execute_process(COMMAND awk "BEGIN { exit !((${value}) <= (${limit})) }" RESULT_VARIABLE within)
+  execute_process(COMMAND awk "BEGIN { exit !((${value}) ${op} (${limit})) }" RESULT_VARIABLE within)
   if(NOT within EQUAL 0)
-    message(FATAL_ERROR "${path} is ${value}, more than ${what}")
+    message(FATAL_ERROR "${path} is ${value}, ${beyond} ${what}")
   endif()
-  message(STATUS "${path}: ${value} <= ${what}")
+  message(STATUS "${path}: ${value} ${op} ${what}")
 endforeach()
