@@ -6,6 +6,7 @@ add_library(keypose_engine STATIC
   collective.cpp
   context.cpp
   device_info.cpp
+  fault_injection.cpp
   functional.cpp
   kernel.cpp
   layers.cpp

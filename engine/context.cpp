@@ -34,7 +34,8 @@ std::uint32_t pick_memory_type(const VkPhysicalDeviceMemoryProperties& mem, std:
     int score;
     if (for_staging) {
       if (!host) continue;
-      score = 10 + ((f & VK_MEMORY_PROPERTY_HOST_CACHED_BIT) ? 5 : 0);
+      // Host memory proper, not a small device-local window (a discrete GPU's BAR heap).
+      score = 10 + ((f & VK_MEMORY_PROPERTY_HOST_CACHED_BIT) ? 5 : 0) + (local ? 0 : 2);
     } else {
       if (!local) continue;
       score = static_cast<int>(heap_gib * 4) + (host == want_host ? 1 : 0);
@@ -58,9 +59,15 @@ std::string cache_dir() {
 
 }  // namespace
 
+namespace {
+bool env_on(const char* name) {
+  const char* v = std::getenv(name);
+  return v && std::string(v) == "1";
+}
+}  // namespace
+
 Context::Context(const ContextOptions& options) {
-  const char* poison_env = std::getenv("KEYPOSE_POISON");
-  poison_ = options.poison_new_tensors || (poison_env && std::string(poison_env) == "1");
+  poison_ = options.poison_new_tensors || env_on("KEYPOSE_POISON");
   instance_ = create_instance();
   try {
     auto pds = physical_devices(instance_);
@@ -90,8 +97,8 @@ Context::Context(const ContextOptions& options) {
     // Pipeline cache, persisted per device so a GPU driver's shader compiles happen once.
     std::vector<char> blob;
     if (auto dir = cache_dir(); !dir.empty()) {
-      pipeline_cache_path_ =
-          detail::concat(dir, "/pipelines-", std::hex, info_.vendor_id, "-", info_.device_id, ".bin");
+      pipeline_cache_path_ = detail::concat(dir, "/pipelines-", std::hex, info_.vendor_id, "-", info_.device_id, "-",
+                                            info_.driver_version, "-", info_.pipeline_cache_uuid, ".bin");
       std::ifstream in(pipeline_cache_path_, std::ios::binary);
       if (in) blob.assign(std::istreambuf_iterator<char>(in), {});
     }
@@ -119,7 +126,8 @@ Context::Context(const ContextOptions& options) {
     const std::uint32_t dev_type = pick_memory_type(mem, req.memoryTypeBits, !info_.discrete, false);
     const std::uint32_t stage_type = pick_memory_type(mem, req.memoryTypeBits, true, true);
     const auto host_flags = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
-    const bool dev_host = (mem.memoryTypes[dev_type].propertyFlags & host_flags) == host_flags;
+    const bool dev_host = (mem.memoryTypes[dev_type].propertyFlags & host_flags) == host_flags &&
+                          !options.unmapped_device_memory && !env_on("KEYPOSE_DISCRETE_MEMORY");
     const VkDeviceSize max_alloc = info_.max_allocation_bytes ? info_.max_allocation_bytes : (1ull << 30);
     device_pool_ =
         std::make_shared<MemoryPool>("device", device_, dev_type, dev_host, kBlockBytes, max_alloc, kAlignment);
@@ -131,9 +139,16 @@ Context::Context(const ContextOptions& options) {
     // The version names the kernel candidate set: a new set gets a fresh file, so choices made
     // among older candidates are not kept forever.
     tuning_ = std::make_unique<TuningCache>(
-        dir.empty() ? "" : detail::concat(dir, "/tuning-v2-", std::hex, info_.vendor_id, "-", info_.device_id, ".txt"));
+        dir.empty() ? ""
+                    : detail::concat(dir, "/tuning-v2-", std::hex, info_.vendor_id, "-", info_.device_id, "-",
+                                     info_.driver_version, "-", info_.pipeline_cache_uuid, ".txt"));
     stream_ = std::make_unique<Stream>(device_, queue_, info_, *kernels_);
     stream_->set_profiling(options.profile);
+    stream_->set_race_check(options.race_check || env_on("KEYPOSE_RACE_CHECK"));
+    // A GPU's submits stay within a watchdog's reach (Stream::set_submit_budget_ms); a CPU
+    // device has no watchdog. KEYPOSE_SUBMIT_MS sets the budget (0: none).
+    const char* budget = std::getenv("KEYPOSE_SUBMIT_MS");
+    stream_->set_submit_budget_ms(budget && *budget ? std::atof(budget) : info_.type == "CPU" ? 0.0 : 1000.0);
   } catch (...) {
     stream_.reset();
     kernels_.reset();
@@ -175,9 +190,29 @@ Context::~Context() {
   vkDestroyInstance(instance_, nullptr);
 }
 
+std::shared_ptr<Storage> Context::new_storage(const std::shared_ptr<MemoryPool>& pool, std::size_t bytes, bool device) {
+  KP_REQUIRE(stream_->dead().empty(), "no memory from a Vulkan device that is unusable since an earlier fault (",
+             stream_->dead(), ")");
+  auto make = [&] {
+    return device ? std::make_shared<Storage>(pool, bytes, this, next_storage_id(), stream_->recording())
+                  : std::make_shared<Storage>(pool, bytes, this, next_storage_id());
+  };
+  try {
+    return make();
+  } catch (const OutOfMemory&) {
+    // Empty blocks of earlier shapes (eval batches, tuning) may be what fills the device: the
+    // recorded work may still use freed memory, so it runs first, then the empty blocks go.
+    flush();
+    device_pool_->trim();
+    staging_pool_->trim();
+    return make();
+  }
+}
+
 std::shared_ptr<Storage> Context::allocate(std::size_t bytes) {
-  auto s = std::make_shared<Storage>(device_pool_, bytes, this, next_storage_id(), stream_->recording());
+  auto s = new_storage(device_pool_, bytes, true);
   stream_->adopt(*s);
+  if (stream_->race_check()) stream_->live()->live(s->id(), s->address(), bytes);
   return s;
 }
 
@@ -189,7 +224,7 @@ void Context::write(const std::shared_ptr<Storage>& dst, std::size_t offset, con
     std::memcpy(static_cast<char*>(dst->mapped()) + offset, src, bytes);
     return;
   }
-  auto staging = std::make_shared<Storage>(staging_pool_, bytes, this, next_storage_id());
+  auto staging = new_storage(staging_pool_, bytes, false);
   std::memcpy(staging->mapped(), src, bytes);
   stream_->copy(staging, 0, dst, offset, bytes);
 }
@@ -198,12 +233,13 @@ void Context::read(const std::shared_ptr<Storage>& src, std::size_t offset, void
   KP_REQUIRE(offset + bytes <= src->bytes(), "read of ", bytes, " bytes at offset ", offset, " overruns a storage of ",
              src->bytes(), " bytes");
   if (bytes == 0) return;
-  flush();
   if (src->mapped()) {
+    flush();
     std::memcpy(dst, static_cast<const char*>(src->mapped()) + offset, bytes);
     return;
   }
-  auto staging = std::make_shared<Storage>(staging_pool_, bytes, this, next_storage_id());
+  // Unmapped (a discrete GPU's memory): the copy out joins the recorded work, one submit for both.
+  auto staging = new_storage(staging_pool_, bytes, false);
   stream_->copy(src, offset, staging, 0, bytes);
   flush();
   std::memcpy(dst, staging->mapped(), bytes);

@@ -36,6 +36,13 @@ struct ContextOptions {
   // This process's rank among the data-parallel ranks on this machine: without `device` and
   // $KEYPOSE_DEVICE, picks its GPU round robin (see choose_device).
   int local_rank = 0;
+  // Race checking (Stream::set_race_check): barrier-free runs recorded in reverse, pushed
+  // addresses checked against the declared accesses. For tests; also KEYPOSE_RACE_CHECK=1.
+  bool race_check = false;
+  // Device memory treated as a discrete GPU's: never mapped, so every upload and download goes
+  // through a staging buffer and a copy, as it must where device-local memory is not host-visible
+  // (lavapipe's is). For tests; also KEYPOSE_DISCRETE_MEMORY=1.
+  bool unmapped_device_memory = false;
 };
 
 class Context {
@@ -56,12 +63,14 @@ class Context {
     return kernels_->get(shader, local, spec);
   }
 
-  // Device memory for tensors.
+  // Device memory for tensors. Out of device memory, it submits what was recorded, frees the
+  // pool's empty blocks and tries once more before the error (with the sizes) goes up.
   std::shared_ptr<Storage> allocate(std::size_t bytes);
   // Host -> device. Ordered after the work recorded so far (staged through a copy when the memory
   // is not host-visible or a recorded command still uses it).
   void write(const std::shared_ptr<Storage>& dst, std::size_t offset, const void* src, std::size_t bytes);
-  // Device -> host. Flushes recorded work first.
+  // Device -> host: submits the recorded work (with the copy out, where the memory is not mapped)
+  // and waits.
   void read(const std::shared_ptr<Storage>& src, std::size_t offset, void* dst, std::size_t bytes);
 
   // Measured kernel variant choices for this device (see ops::tune_conv2d).
@@ -78,6 +87,8 @@ class Context {
 
  private:
   std::uint64_t next_storage_id() { return ++storage_ids_; }
+  // A storage of `pool`, with one retry after freeing cached blocks when the memory runs out.
+  std::shared_ptr<Storage> new_storage(const std::shared_ptr<MemoryPool>& pool, std::size_t bytes, bool device);
 
   DeviceInfo info_;
   VkInstance instance_ = VK_NULL_HANDLE;

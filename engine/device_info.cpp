@@ -68,9 +68,13 @@ DeviceInfo describe_device(VkPhysicalDevice pd, std::uint32_t index) {
   DeviceInfo d;
   d.index = index;
 
+  // The 1.2 driver properties only where the device is 1.2 (chaining them on a 1.1 device is
+  // invalid); the 1.1 structures are core in the instance's 1.2.
+  VkPhysicalDeviceProperties base;
+  vkGetPhysicalDeviceProperties(pd, &base);
   VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
   VkPhysicalDeviceSubgroupProperties subgroup{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
-  subgroup.pNext = &driver;
+  if (base.apiVersion >= VK_API_VERSION_1_2) subgroup.pNext = &driver;
   VkPhysicalDeviceMaintenance3Properties m3{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MAINTENANCE_3_PROPERTIES};
   m3.pNext = &subgroup;
   VkPhysicalDeviceProperties2 props{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
@@ -111,6 +115,9 @@ DeviceInfo describe_device(VkPhysicalDevice pd, std::uint32_t index) {
   d.subgroup_shuffle = (subgroup.supportedOperations & VK_SUBGROUP_FEATURE_SHUFFLE_BIT) &&
                        (subgroup.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT);
   d.timestamp_period_ns = p.limits.timestampPeriod;
+  for (int i = 0; i < 3; ++i) d.max_workgroup_size[i] = p.limits.maxComputeWorkGroupSize[i];
+  d.driver_version = p.driverVersion;
+  for (std::uint8_t b : p.pipelineCacheUUID) d.pipeline_cache_uuid += detail::concat(std::hex, (b >> 4) & 15, b & 15);
 
   VkPhysicalDeviceMemoryProperties mem;
   vkGetPhysicalDeviceMemoryProperties(pd, &mem);
@@ -122,14 +129,23 @@ DeviceInfo describe_device(VkPhysicalDevice pd, std::uint32_t index) {
   vkGetPhysicalDeviceQueueFamilyProperties(pd, &nq, nullptr);
   std::vector<VkQueueFamilyProperties> qf(nq);
   vkGetPhysicalDeviceQueueFamilyProperties(pd, &nq, qf.data());
-  bool have_compute = false;
-  // Prefer a compute queue that also does graphics (the "main" queue: most reliable timestamps).
-  for (std::uint32_t i = 0; i < nq && !have_compute; ++i) {
-    if (qf[i].queueFlags & VK_QUEUE_COMPUTE_BIT) {
-      have_compute = true;
-      d.compute_queue_family = i;
-      d.timestamps = qf[i].timestampValidBits > 0 && p.limits.timestampPeriod > 0;
-    }
+  // A compute-only family (AMD's and NVIDIA's async compute queues) where there is one with
+  // timestamps: the graphics queue is where display watchdogs end long submits. Else the first
+  // family that computes (lavapipe has one for everything).
+  int chosen = -1;
+  for (std::uint32_t i = 0; i < nq; ++i) {
+    const bool compute = qf[i].queueFlags & VK_QUEUE_COMPUTE_BIT;
+    if (!compute) continue;
+    const bool compute_only = !(qf[i].queueFlags & VK_QUEUE_GRAPHICS_BIT) && qf[i].timestampValidBits > 0;
+    if (chosen < 0 || compute_only) chosen = static_cast<int>(i);
+    if (compute_only) break;
+  }
+  const bool have_compute = chosen >= 0;
+  if (have_compute) {
+    d.compute_queue_family = static_cast<std::uint32_t>(chosen);
+    d.compute_only_queue = !(qf[d.compute_queue_family].queueFlags & VK_QUEUE_GRAPHICS_BIT);
+    d.timestamp_bits = qf[d.compute_queue_family].timestampValidBits;
+    d.timestamps = d.timestamp_bits > 0 && p.limits.timestampPeriod > 0;
   }
 
   VkPhysicalDevice16BitStorageFeatures s16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_16BIT_STORAGE_FEATURES};
@@ -151,6 +167,9 @@ DeviceInfo describe_device(VkPhysicalDevice pd, std::uint32_t index) {
     d.unsupported_reason = "no bufferDeviceAddress feature";
   } else if (d.max_push_constants < 128) {
     d.unsupported_reason = "maxPushConstantsSize below 128 bytes";
+  } else if (d.max_workgroup_size[0] < 256 || d.max_workgroup_invocations < 256) {
+    // Elementwise kernels run 256-wide workgroups (ops::kLocal); the spec guarantees 128.
+    d.unsupported_reason = "maxComputeWorkGroupSize[0] or maxComputeWorkGroupInvocations below 256";
   } else {
     d.supported = true;
   }

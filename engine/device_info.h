@@ -24,15 +24,20 @@ struct DeviceInfo {
   std::uint32_t max_workgroup_count[3] = {0, 0, 0};
   std::uint32_t max_shared_memory = 0;
   std::uint32_t subgroup_size = 0;
-  bool subgroup_shuffle = false;    // compute shaders may use subgroupShuffle
-  bool timestamps = false;          // compute queue supports timestamp queries
-  double timestamp_period_ns = 0;   // ns per timestamp tick
+  bool subgroup_shuffle = false;     // compute shaders may use subgroupShuffle
+  bool timestamps = false;           // compute queue supports timestamp queries
+  double timestamp_period_ns = 0;    // ns per timestamp tick
+  std::uint32_t timestamp_bits = 0;  // timestampValidBits of the compute queue
+  std::uint32_t max_workgroup_size[3] = {0, 0, 0};
+  std::uint32_t driver_version = 0;
+  std::string pipeline_cache_uuid;  // hex: pipeline caches and tuning files are only valid for it
   bool float16 = false;             // shaderFloat16 + storageBuffer16BitAccess
   bool int64 = false;               // shaderInt64 (enabled when present: 64-bit paired loads)
   bool cooperative_matrix = false;  // VK_KHR_cooperative_matrix or VK_NV_cooperative_matrix
   std::uint32_t compute_queue_family = 0;
-  bool supported = false;          // usable by this engine
-  std::string unsupported_reason;  // why not, when !supported
+  bool compute_only_queue = false;  // the family has no graphics (no display watchdog on it)
+  bool supported = false;           // usable by this engine
+  std::string unsupported_reason;   // why not, when !supported
 };
 
 // Enumerates the Vulkan devices. Throws kp::Error with a fix when there is no Vulkan loader

@@ -1,6 +1,7 @@
 #include "engine/memory.h"
 
 #include "core/error.h"
+#include "engine/fault_injection.h"
 #include "engine/vk_check.h"
 
 namespace kp {
@@ -49,12 +50,16 @@ MemoryPool::Block* MemoryPool::new_block(VkDeviceSize size, bool dedicated) {
   mai.pNext = &flags;
   mai.allocationSize = req.size;
   mai.memoryTypeIndex = memory_type_;
-  VkResult r = vkAllocateMemory(device_, &mai, nullptr, &block->memory);
+  VkResult r = injected_result("vkAllocateMemory");
+  if (r == VK_SUCCESS) r = vkAllocateMemory(device_, &mai, nullptr, &block->memory);
   if (r != VK_SUCCESS) {
     vkDestroyBuffer(device_, block->buffer, nullptr);
-    throw Error(detail::concat("out of ", name_, " memory: could not allocate a block of ", mib(req.size), " (",
-                               vk_result_name(r), "); in use ", mib(stats_.in_use), " of ", mib(stats_.reserved),
-                               " reserved. Use a smaller batch or model, or a device with more memory"));
+    const std::string what =
+        detail::concat("out of ", name_, " memory: could not allocate a block of ", mib(req.size), " (",
+                       vk_result_name(r), "); in use ", mib(stats_.in_use), " of ", mib(stats_.reserved),
+                       " reserved. Use a smaller batch or model, or a device with more memory");
+    if (r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY) throw OutOfMemory(what);
+    throw Error(what);
   }
   vk_check(vkBindBufferMemory(device_, block->buffer, block->memory, 0), "vkBindBufferMemory");
   VkBufferDeviceAddressInfo ai{VK_STRUCTURE_TYPE_BUFFER_DEVICE_ADDRESS_INFO};

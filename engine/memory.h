@@ -13,7 +13,16 @@
 #include <string>
 #include <vector>
 
+#include "core/error.h"
+
 namespace kp {
+
+// The device (or host) had no memory for a new block: Context::allocate releases cached blocks
+// and retries once before it lets this through.
+class OutOfMemory : public Error {
+ public:
+  using Error::Error;
+};
 
 struct MemoryStats {
   std::uint64_t reserved = 0;  // bytes of VkDeviceMemory held

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <mutex>
 #include <unordered_set>
 #include <vector>
@@ -28,6 +29,11 @@ class Recording {
   // The command buffer was submitted and finished: nothing is in use any more.
   void clear();
 
+  // The race check's address book: storage `id` lives at device addresses [address, address +
+  // bytes) until it is retired. owner(): the live storage holding `address`, 0 for none.
+  void live(std::uint64_t id, std::uint64_t address, std::uint64_t bytes);
+  std::uint64_t owner(std::uint64_t address) const;
+
  private:
   struct Range {
     const MemoryPool::Block* block;
@@ -36,6 +42,10 @@ class Recording {
   mutable std::mutex mutex_;  // storages may die on any thread
   std::unordered_set<std::uint64_t> used_, aliased_;
   std::vector<Range> retired_;
+  struct Live {
+    std::uint64_t end, id;
+  };
+  std::map<std::uint64_t, Live> live_;  // by first address
 };
 
 }  // namespace kp

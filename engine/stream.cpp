@@ -1,9 +1,12 @@
 #include "engine/stream.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
+#include <cstring>
 
 #include "core/error.h"
+#include "engine/fault_injection.h"
 #include "engine/vk_check.h"
 
 namespace kp {
@@ -33,29 +36,84 @@ Stream::Stream(VkDevice device, VkQueue queue, const DeviceInfo& info, const Ker
 
 Stream::~Stream() {
   try {
-    submit_and_wait();
+    if (dead_.empty()) submit_and_wait();
   } catch (...) {
     // Destruction must not throw; the device is being torn down anyway.
   }
+  // After a fault the GPU may still hold the command buffer and the fence: wait before freeing.
+  vkDeviceWaitIdle(device_);
   if (queries_) vkDestroyQueryPool(device_, queries_, nullptr);
   vkDestroyFence(device_, fence_, nullptr);
   vkDestroyCommandPool(device_, pool_, nullptr);
 }
 
+void Stream::require_alive() const {
+  if (!dead_.empty())
+    throw Error(detail::concat("the Vulkan device is unusable since an earlier fault (", dead_,
+                               "); nothing more can run on it in this process: restart it"));
+}
+
+void Stream::fail(const std::string& what) {
+  dead_ = what;
+  throw Error(what);
+}
+
 void Stream::begin_if_needed() {
+  require_alive();
   if (recording_) return;
   VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   vk_check(vkBeginCommandBuffer(cmd_, &bi), "vkBeginCommandBuffer");
   recording_ = true;
   profile_labels_.clear();
-  if (queries_) {
+  if (queries_ && profiling_) {  // the queries this recording can use, only when profiling
     vkCmdResetQueryPool(cmd_, queries_, 0, query_capacity_);
     vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries_, 0);
+  }
+  profiled_recording_ = profiling_;
+}
+
+void Stream::set_profiling(bool on) {
+  profiling_ = on && info_.timestamps;
+  if (profiling_ && recording_ && !profiled_recording_) {  // switched on mid-recording: start the queries now
+    flush_reversed();
+    vkCmdResetQueryPool(cmd_, queries_, 0, query_capacity_);
+    vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries_, 0);
+    profile_labels_.clear();
+    profiled_recording_ = true;
+  }
+}
+
+void Stream::record(std::function<void(VkCommandBuffer)> command) {
+  if (race_check_)
+    pending_.push_back(std::move(command));
+  else
+    command(cmd_);
+}
+
+void Stream::flush_reversed() {
+  for (auto it = pending_.rbegin(); it != pending_.rend(); ++it) (*it)(cmd_);
+  pending_.clear();
+}
+
+void Stream::check_addresses(const void* push, std::uint32_t push_bytes, std::span<const Access> accesses,
+                             std::string_view label) const {
+  // Push-constant structs hold addresses as 8-byte-aligned 64-bit members.
+  for (std::uint32_t at = 0; at + 8 <= push_bytes; at += 8) {
+    std::uint64_t word;
+    std::memcpy(&word, static_cast<const char*>(push) + at, 8);
+    const std::uint64_t owner = word ? ledger_->owner(word) : 0;
+    if (!owner) continue;
+    bool declared = false;
+    for (const auto& a : accesses) declared = declared || a.storage->id() == owner;
+    KP_REQUIRE(declared, scope().empty() ? "" : scope() + "/", label, ": the push constants (bytes ", at, "-", at + 7,
+               ") hold the address of a tensor the launch does not declare in its accesses (storage ", owner,
+               "); the barrier tracking cannot order it. Add it to the launch's Accesses (read or write)");
   }
 }
 
 void Stream::barrier() {
+  flush_reversed();
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_READ_BIT |
@@ -67,6 +125,10 @@ void Stream::barrier() {
 }
 
 void Stream::track(std::span<const Access> accesses) {
+  if (split_after_ && recorded_ >= split_after_) {  // a submit boundary orders everything before it
+    submit_and_wait();
+    begin_if_needed();
+  }
   bool hazard = false;
   for (auto& a : accesses) {
     const auto id = a.storage->id();
@@ -93,7 +155,7 @@ void Stream::after_command(std::string_view label) {
   ++recorded_;
   if (!profiling_) return;
   const auto q = static_cast<std::uint32_t>(profile_labels_.size() + 1);
-  if (q >= query_capacity_) return;  // more commands than queries: the rest go unprofiled
+  if (q >= query_capacity_ || !profiled_recording_) return;  // more commands than queries: unprofiled
   barrier();
   vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries_, q);
   std::string full;
@@ -110,10 +172,15 @@ void Stream::dispatch(const Kernel& kernel, const void* push, std::uint32_t push
                " exceed the device limit ", info_.max_workgroup_count[i]);
   if (groups[0] == 0 || groups[1] == 0 || groups[2] == 0) return;  // empty tensor: nothing to do
   begin_if_needed();
+  if (race_check_) check_addresses(push, push_bytes, accesses, label);
   track(accesses);
-  vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, kernel.pipeline);
-  if (push_bytes) vkCmdPushConstants(cmd_, kernels_.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, push);
-  vkCmdDispatch(cmd_, groups[0], groups[1], groups[2]);
+  std::array<std::uint8_t, kPushConstantBytes> bytes{};
+  if (push_bytes) std::memcpy(bytes.data(), push, push_bytes);
+  record([pipeline = kernel.pipeline, layout = kernels_.layout(), bytes, push_bytes, groups](VkCommandBuffer cmd) {
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline);
+    if (push_bytes) vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, bytes.data());
+    vkCmdDispatch(cmd, groups[0], groups[1], groups[2]);
+  });
   after_command(label);
 }
 
@@ -123,8 +190,10 @@ void Stream::copy(const std::shared_ptr<Storage>& src, VkDeviceSize src_offset, 
   begin_if_needed();
   const Access acc[] = {{src, false}, {dst, true}};
   track(acc);
-  VkBufferCopy region{src->offset() + src_offset, dst->offset() + dst_offset, bytes};
-  vkCmdCopyBuffer(cmd_, src->buffer(), dst->buffer(), 1, &region);
+  const VkBufferCopy region{src->offset() + src_offset, dst->offset() + dst_offset, bytes};
+  record([from = src->buffer(), to = dst->buffer(), region](VkCommandBuffer cmd) {
+    vkCmdCopyBuffer(cmd, from, to, 1, &region);
+  });
   after_command("copy");
 }
 
@@ -134,7 +203,9 @@ void Stream::fill(const std::shared_ptr<Storage>& dst, VkDeviceSize offset, VkDe
   begin_if_needed();
   const Access acc[] = {{dst, true}};
   track(acc);
-  vkCmdFillBuffer(cmd_, dst->buffer(), dst->offset() + offset, bytes, pattern);
+  record([to = dst->buffer(), at = dst->offset() + offset, bytes, pattern](VkCommandBuffer cmd) {
+    vkCmdFillBuffer(cmd, to, at, bytes, pattern);
+  });
   after_command("fill");
 }
 
@@ -154,6 +225,14 @@ void Stream::adopt(const Storage& s) {
 
 void Stream::submit_and_wait() {
   if (!recording_) return;
+  require_alive();
+  flush_reversed();
+  // The fence makes the device's writes available, not visible to the host: this barrier does.
+  VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  to_host.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+  to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+  vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                       VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0, nullptr);
   recording_ = false;
   vk_check(vkEndCommandBuffer(cmd_), "vkEndCommandBuffer");
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
@@ -169,30 +248,50 @@ void Stream::submit_and_wait() {
     recorded_ = 0;
     vkResetCommandPool(device_, pool_, 0);
   };
-  VkResult r = vkQueueSubmit(queue_, 1, &si, fence_);
+  VkResult r = injected_result("vkQueueSubmit");
+  if (r == VK_SUCCESS) r = vkQueueSubmit(queue_, 1, &si, fence_);
   ++submits_;
-  if (r != VK_SUCCESS) {
+  if (r == VK_ERROR_DEVICE_LOST)
+    fail(
+        detail::concat("the GPU was lost (vkQueueSubmit: VK_ERROR_DEVICE_LOST): a driver reset, a watchdog that "
+                       "ended a long submit, or a hardware fault"));
+  if (r != VK_SUCCESS) {  // not submitted: the command buffer is free again
     cleanup();
     vk_check(r, "vkQueueSubmit");
   }
   const auto timeout_ns = static_cast<std::uint64_t>(timeout_s_ * 1e9);
-  r = vkWaitForFences(device_, 1, &fence_, VK_TRUE, timeout_ns);
+  r = injected_result("vkWaitForFences");
+  if (r == VK_SUCCESS) r = vkWaitForFences(device_, 1, &fence_, VK_TRUE, timeout_ns);
+  // Either way the GPU may still be running the command buffer: it, its fence and what it uses
+  // stay as they are (dead: never reused, never released) until teardown waits for the device.
   if (r == VK_TIMEOUT)
-    throw Error(detail::concat("the device did not finish the submitted work within ", timeout_s_,
-                               " s (KEYPOSE_GPU_TIMEOUT_S); the GPU may be hung or the step too large for it"));
-  vk_check(r, "vkWaitForFences");
+    fail(detail::concat("the device did not finish the submitted work within ", timeout_s_,
+                        " s (VK_TIMEOUT; KEYPOSE_GPU_TIMEOUT_S sets the limit): the GPU may be hung or the step too "
+                        "large for it"));
+  if (r == VK_ERROR_DEVICE_LOST)
+    fail(
+        detail::concat("the GPU was lost while running the submitted work (vkWaitForFences: VK_ERROR_DEVICE_LOST): "
+                       "a driver reset, a watchdog that ended a long submit, or a hardware fault"));
+  if (r != VK_SUCCESS) fail(detail::concat("vkWaitForFences failed: ", vk_result_name(r)));
   last_submit_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   vkResetFences(device_, 1, &fence_);
+  if (budget_ms_ > 0 && recorded_ > 0 && last_submit_ms_ > budget_ms_) {
+    const double per_command = last_submit_ms_ / static_cast<double>(recorded_);
+    split_after_ = std::max<std::size_t>(1, static_cast<std::size_t>(0.8 * budget_ms_ / per_command));
+  }
 
   last_profile_.clear();
-  if (queries_ && !profile_labels_.empty()) {
+  if (queries_ && profiled_recording_ && !profile_labels_.empty()) {
     const auto n = static_cast<std::uint32_t>(profile_labels_.size() + 1);
     std::vector<std::uint64_t> ticks(n);
     vk_check(vkGetQueryPoolResults(device_, queries_, 0, n, n * sizeof(std::uint64_t), ticks.data(),
                                    sizeof(std::uint64_t), VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
              "vkGetQueryPoolResults");
+    // Only timestampValidBits of a tick are meaningful (36 on some GPUs): differences modulo that.
+    const std::uint64_t mask = info_.timestamp_bits >= 64 ? ~0ull : (1ull << info_.timestamp_bits) - 1;
     for (std::uint32_t i = 1; i < n; ++i)
-      last_profile_.push_back({profile_labels_[i - 1], (ticks[i] - ticks[i - 1]) * info_.timestamp_period_ns * 1e-6});
+      last_profile_.push_back(
+          {profile_labels_[i - 1], ((ticks[i] - ticks[i - 1]) & mask) * info_.timestamp_period_ns * 1e-6});
   }
   cleanup();
 }

@@ -4,12 +4,26 @@
 // whole step at once and waits. The host may drop temporaries while the GPU still needs them: a
 // dropped device storage's memory is reused at once, behind a barrier (engine/recording.h), and
 // staging storages are kept alive until the submit.
+//
+// Race checking (set_race_check, ContextOptions::race_check, KEYPOSE_RACE_CHECK=1): what lavapipe
+// forgives and a GPU does not. Lavapipe runs a command buffer's commands one after another, so a
+// missing barrier never shows there; in this mode every run of commands between two barriers is
+// recorded in reverse order, so two commands the tracker let run unordered really run in the
+// other order, and a dependency it missed gives wrong results. And every push-constant word that
+// is the device address of a live storage must belong to a storage the launch declared in its
+// accesses, else the dispatch throws naming the op.
+//
+// A fault of the device (VK_ERROR_DEVICE_LOST, or a submit that does not finish within
+// KEYPOSE_GPU_TIMEOUT_S) leaves the stream dead: the command buffer may still be in the GPU's
+// hands, so it is never reused, nothing it used is released early, and every later call throws
+// naming the first fault.
 #pragma once
 
 #include <vulkan/vulkan.h>
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <initializer_list>
 #include <memory>
 #include <span>
@@ -64,7 +78,7 @@ class Stream {
 
   // With profiling on, every command is followed by a barrier and a timestamp, so the per-command
   // device times in last_profile() do not overlap.
-  void set_profiling(bool on) { profiling_ = on && info_.timestamps; }
+  void set_profiling(bool on);
   bool profiling() const { return profiling_; }
   const std::vector<DispatchTime>& last_profile() const { return last_profile_; }
   // Host wall time of the last submit_and_wait, in ms.
@@ -73,6 +87,23 @@ class Stream {
   double last_device_ms() const;
   // Queue submissions so far (tests check that a training step is one submit).
   std::uint64_t submits() const { return submits_; }
+
+  // Watchdogs: a GPU driver ends a submit that runs too long (amdgpu's graphics ring after about
+  // 10 s, NVIDIA's a few seconds on a GPU driving a display). With a budget, a submit that took
+  // longer than `ms` makes later recordings submit every so many commands (from its measured time
+  // per command), so each stays near the budget; 0: one submit per flush, whatever it takes.
+  void set_submit_budget_ms(double ms) { budget_ms_ = ms; }
+  // Submit (and wait) after every `commands` recorded commands; 0: never. Set by the budget, or
+  // directly (tests).
+  void set_split_after(std::size_t commands) { split_after_ = commands; }
+  std::size_t split_after() const { return split_after_; }
+
+  void set_race_check(bool on) { race_check_ = on; }
+  bool race_check() const { return race_check_; }
+  // The device fault that ended this stream; empty while it works.
+  const std::string& dead() const { return dead_; }
+  // Live device storages, for the race check's address test (Context::allocate registers them).
+  const std::shared_ptr<Recording>& live() const { return ledger_; }
 
   // Names prefixed to the labels of the commands recorded meanwhile ("trunk.3/conv2d"), for
   // per-layer profiles. Use through StreamScope.
@@ -86,6 +117,15 @@ class Stream {
   void track(std::span<const Access> accesses);
   void after_command(std::string_view label);
   void barrier();
+  // Records a command now, or (race checking) keeps it for flush_reversed() at the next barrier.
+  void record(std::function<void(VkCommandBuffer)> command);
+  void flush_reversed();
+  // Throws when a push-constant word addresses a live storage missing from `accesses`.
+  void check_addresses(const void* push, std::uint32_t push_bytes, std::span<const Access> accesses,
+                       std::string_view label) const;
+  // Marks the stream dead with `what` and throws it.
+  [[noreturn]] void fail(const std::string& what);
+  void require_alive() const;
 
   VkDevice device_;
   VkQueue queue_;
@@ -109,6 +149,12 @@ class Stream {
   std::uint64_t submits_ = 0;
   std::vector<std::string> scopes_;
   double timeout_s_ = 600;
+  double budget_ms_ = 0;
+  std::size_t split_after_ = 0;
+  bool race_check_ = false;
+  bool profiled_recording_ = false;                            // this recording reset the queries and writes timestamps
+  std::vector<std::function<void(VkCommandBuffer)>> pending_;  // race checking: since the last barrier
+  std::string dead_;
 };
 
 class StreamScope {

@@ -251,101 +251,105 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
     result.validation = std::move(r);
   };
 
-  for (std::int64_t step = start; step < total; ++step) {
-    const tod::HostBatch batch = *loader.next();
-    if (step == 0) {  // a fresh run starts its output biases at the first batch's mean target
-      std::vector<double> sum;
-      std::size_t count = 0;
-      accumulate_targets(batch, spec.crop_width, spec.crop_height, sum, count);
-      if (ranks > 1) {  // the mean over the whole batch of all ranks
-        std::vector<float> all(sum.begin(), sum.end());
-        all.push_back(static_cast<float>(count));
-        o.group->allreduce_sum(all);
-        for (std::size_t i = 0; i < sum.size(); ++i) sum[i] = all[i];
-        count = static_cast<std::size_t>(all.back());
+  // Whatever ends the run early (a diverged loss, a lost GPU, no memory) says where it can go on.
+  try {
+    for (std::int64_t step = start; step < total; ++step) {
+      const tod::HostBatch batch = *loader.next();
+      if (step == 0) {  // a fresh run starts its output biases at the first batch's mean target
+        std::vector<double> sum;
+        std::size_t count = 0;
+        accumulate_targets(batch, spec.crop_width, spec.crop_height, sum, count);
+        if (ranks > 1) {  // the mean over the whole batch of all ranks
+          std::vector<float> all(sum.begin(), sum.end());
+          all.push_back(static_cast<float>(count));
+          o.group->allreduce_sum(all);
+          for (std::size_t i = 0; i < sum.size(); ++i) sum[i] = all[i];
+          count = static_cast<std::size_t>(all.back());
+        }
+        std::vector<float> mean;
+        for (double v : sum) mean.push_back(static_cast<float>(v / static_cast<double>(count)));
+        model.init_output_bias(mean);
       }
-      std::vector<float> mean;
-      for (double v : sum) mean.push_back(static_cast<float>(v / static_cast<double>(count)));
-      model.init_output_bias(mean);
-    }
-    Tape tape;
-    const BatchTensors t = upload_batch(ctx, batch);
-    const LossTargets targets = loss_targets(ctx, batch, spec, perms, config.model.loss_disparity);
-    const auto out = model.forward(tape, make_var(t.images), true);
-    LossWeights weights = loss_weights(config.model, step);
-    const Loss loss = keypose_loss(tape, out, targets, weights);
-    if (!loss.prob) weights.prob = 0;  // the regression head has no locality term
-    tape.backward(loss.total);
-    if (averager) averager->average();  // a second submit: the ranks exchange gradients
-    const double lr = learning_rate_at(config, step);
-    adam.step(static_cast<float>(lr));
-    // The step's (last) submit; with ranks, the means over all of them.
-    std::vector<float> losses{loss.total->value.download()[0], static_cast<float>(mean(loss.kp->value.download())),
-                              static_cast<float>(mean(loss.proj->value.download())),
-                              loss.prob ? static_cast<float>(mean(loss.prob->value.download())) : 0.0f};
-    if (ranks > 1) {
-      o.group->allreduce_sum(losses);
-      for (float& v : losses) v /= static_cast<float>(ranks);
-    }
-    const float value = losses[0];
-    if (!std::isfinite(value))
-      throw Error(
-          detail::concat("training diverged at step ", step + 1, ": the loss is ", value, " (keypoints ", losses[1],
-                         ", projection ", losses[2], ", locality ", losses[3], "; learning rate ", lr, "). ",
-                         last_saved >= 0 ? detail::concat("The last checkpoint written is step ", last_saved, " in ",
-                                                          o.out.string(), " (--resume continues from it)")
-                                         : std::string("No checkpoint was written yet"),
-                         "; lower the learning rate or check the data"));
-    result.final_loss = value;
-    result.steps = step + 1;
+      Tape tape;
+      const BatchTensors t = upload_batch(ctx, batch);
+      const LossTargets targets = loss_targets(ctx, batch, spec, perms, config.model.loss_disparity);
+      const auto out = model.forward(tape, make_var(t.images), true);
+      LossWeights weights = loss_weights(config.model, step);
+      const Loss loss = keypose_loss(tape, out, targets, weights);
+      if (!loss.prob) weights.prob = 0;  // the regression head has no locality term
+      tape.backward(loss.total);
+      if (averager) averager->average();  // a second submit: the ranks exchange gradients
+      const double lr = learning_rate_at(config, step);
+      adam.step(static_cast<float>(lr));
+      // The step's (last) submit; with ranks, the means over all of them.
+      std::vector<float> losses{loss.total->value.download()[0], static_cast<float>(mean(loss.kp->value.download())),
+                                static_cast<float>(mean(loss.proj->value.download())),
+                                loss.prob ? static_cast<float>(mean(loss.prob->value.download())) : 0.0f};
+      if (ranks > 1) {
+        o.group->allreduce_sum(losses);
+        for (float& v : losses) v /= static_cast<float>(ranks);
+      }
+      const float value = losses[0];
+      if (!std::isfinite(value))
+        throw Error(detail::concat("training diverged at step ", step + 1, ": the loss is ", value, " (keypoints ",
+                                   losses[1], ", projection ", losses[2], ", locality ", losses[3], "; learning rate ",
+                                   lr, "); lower the learning rate or check the data"));
+      result.final_loss = value;
+      result.steps = step + 1;
 
-    const double now = std::chrono::duration<double>(clock::now() - t0).count();
-    ++window_steps;
-    if (now - window_start_s >= 2.0 || step + 1 == total || window_steps == 1) {
-      rate = window_steps * config.batch_size * ranks / std::max(1e-9, now - window_start_s);
-      window_start_s = now;
-      window_steps = 0;
+      const double now = std::chrono::duration<double>(clock::now() - t0).count();
+      ++window_steps;
+      if (now - window_start_s >= 2.0 || step + 1 == total || window_steps == 1) {
+        rate = window_steps * config.batch_size * ranks / std::max(1e-9, now - window_start_s);
+        window_start_s = now;
+        window_steps = 0;
+      }
+      TrainProgress p;
+      p.step = step + 1;
+      p.total = total;
+      p.loss = value;
+      p.kp = losses[1];
+      p.proj = losses[2];
+      p.prob = losses[3];
+      p.lr = lr;
+      p.weights = weights;
+      p.samples_per_s = rate;
+      // The run's own pace, validations and checkpoints included: a window's rate alone jumped
+      // after each validation (the ETA once read 7 minutes where 1.5 remained).
+      p.eta_s = now / static_cast<double>(step + 1 - start) * static_cast<double>(total - step - 1);
+      p.exchange_ms = averager ? averager->last_exchange_ms() : 0;
+      if (cb.step && lead) cb.step(p);
+      if (lead && ((step + 1) % std::max<std::int64_t>(1, o.log_every) == 0 || step + 1 == total))
+        log_line(o.out, {{"step", p.step},
+                         {"loss", p.loss},
+                         {"kp", p.kp},
+                         {"proj", p.proj},
+                         {"prob", p.prob},
+                         {"lr", lr},
+                         {"samples_per_s", rate}});
+      const bool last = step + 1 == total;
+      bool stopping = !last && o.stop && o.stop->load();
+      if (ranks > 1) {  // any rank's request stops all at this step
+        float vote[1] = {stopping ? 1.0f : 0.0f};
+        o.group->allreduce_sum(vote);
+        stopping = vote[0] > 0;
+      }
+      if ((step + 1) % val_every == 0 || last) validate(step + 1);
+      if ((step + 1) % ckpt_every == 0 || last || stopping) save(step + 1);
+      if ((step + 1) % val_every == 0 || (step + 1) % ckpt_every == 0) {  // samples/s counts training alone
+        window_start_s = std::chrono::duration<double>(clock::now() - t0).count();
+        window_steps = 0;
+      }
+      if (stopping) {
+        result.interrupted = true;
+        break;
+      }
     }
-    TrainProgress p;
-    p.step = step + 1;
-    p.total = total;
-    p.loss = value;
-    p.kp = losses[1];
-    p.proj = losses[2];
-    p.prob = losses[3];
-    p.lr = lr;
-    p.weights = weights;
-    p.samples_per_s = rate;
-    // The run's own pace, validations and checkpoints included: a window's rate alone jumped
-    // after each validation (the ETA once read 7 minutes where 1.5 remained).
-    p.eta_s = now / static_cast<double>(step + 1 - start) * static_cast<double>(total - step - 1);
-    p.exchange_ms = averager ? averager->last_exchange_ms() : 0;
-    if (cb.step && lead) cb.step(p);
-    if (lead && ((step + 1) % std::max<std::int64_t>(1, o.log_every) == 0 || step + 1 == total))
-      log_line(o.out, {{"step", p.step},
-                       {"loss", p.loss},
-                       {"kp", p.kp},
-                       {"proj", p.proj},
-                       {"prob", p.prob},
-                       {"lr", lr},
-                       {"samples_per_s", rate}});
-    const bool last = step + 1 == total;
-    bool stopping = !last && o.stop && o.stop->load();
-    if (ranks > 1) {  // any rank's request stops all at this step
-      float vote[1] = {stopping ? 1.0f : 0.0f};
-      o.group->allreduce_sum(vote);
-      stopping = vote[0] > 0;
-    }
-    if ((step + 1) % val_every == 0 || last) validate(step + 1);
-    if ((step + 1) % ckpt_every == 0 || last || stopping) save(step + 1);
-    if ((step + 1) % val_every == 0 || (step + 1) % ckpt_every == 0) {  // samples/s counts training alone
-      window_start_s = std::chrono::duration<double>(clock::now() - t0).count();
-      window_steps = 0;
-    }
-    if (stopping) {
-      result.interrupted = true;
-      break;
-    }
+  } catch (const Error& e) {
+    throw Error(detail::concat(e.what(), ". ",
+                               last_saved >= 0 ? detail::concat("The last checkpoint written is step ", last_saved,
+                                                                " in ", o.out.string(), " (--resume continues from it)")
+                                               : std::string("No checkpoint was written yet")));
   }
   if (start >= total) {  // nothing left to train: still report and keep a checkpoint
     validate(start);

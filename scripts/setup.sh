@@ -11,6 +11,8 @@ cd "$(dirname "$0")/.."
 PACKAGES=(
   build-essential cmake pkg-config
   libvulkan-dev mesa-vulkan-drivers vulkan-tools glslang-tools spirv-tools
+  # The Khronos validation layer (with synchronization validation) that engine.validation runs under.
+  vulkan-validationlayers
   libeigen3-dev libopencv-dev libopencv-contrib-dev libapriltag-dev libceres-dev
   libprotobuf-dev protobuf-compiler libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev clang-format

@@ -78,6 +78,11 @@ kp_cli_test(cli.train "\"steps\": 4" train --config ${CMAKE_CURRENT_SOURCE_DIR}/
          --val ${KP_SAMPLE} --out ${KP_CLI_MODEL} --overwrite --json)
 set_tests_properties(cli.train PROPERTIES FIXTURES_SETUP cli_model)
 # A model folder is never replaced without --overwrite, and a failed run leaves nothing behind.
+kp_checked_test(cli.gpu_paths "the GPU paths: race-checked and unmapped training and prediction, faults ended cleanly and resumed"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/gpu_paths.sh $<TARGET_FILE:keypose>
+                 ${PROJECT_SOURCE_DIR}/configs/small_cpu.yaml ${PROJECT_SOURCE_DIR}/tests/data/tod_sample
+                 ${CMAKE_CURRENT_BINARY_DIR}/cli_gpu_paths)
+set_tests_properties(cli.gpu_paths PROPERTIES TIMEOUT 300)
 kp_checked_test(cli.familiarity "the familiarity check: calibrated by train, held-out frames familiar, blank pairs flagged"
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/familiarity.sh $<TARGET_FILE:keypose>
                  ${CMAKE_CURRENT_SOURCE_DIR}/configs/familiarity.yaml ${CMAKE_CURRENT_BINARY_DIR}/cli_familiarity)

@@ -51,7 +51,7 @@ Tensor channel_sums(SumsMode mode, const Tensor& x, const Tensor& dy, const Batc
   SumsPush p{addr(x),
              uses_dy ? addr(dy) : 0,
              addr(per_plane),
-             act || mode == kMoments ? 0 : addr(s.mean),
+             mode == kSumSquares || mode == kSumGrads ? addr(s.mean) : 0,
              act ? addr(s.invstd) : 0,
              act ? addr(a.gamma) : 0,
              act ? addr(a.beta) : 0,
@@ -101,13 +101,17 @@ void check(const char* op, const Tensor& x, const BatchNormArgs& a, const Tensor
 void stats(Context& ctx, StatsMode mode, const Tensor& sums, const BatchNormSaved& s, const BatchNormArgs& a,
            float count, bool update_running, const Out& dgamma, const Out& dbeta, std::uint32_t planes = 0) {
   const std::int64_t c = s.mean.numel();
+  // Each mode pushes the addresses it uses and declares exactly those (the race check holds the
+  // two to each other); the others stay 0.
+  Accesses acc;
+  acc.read(sums);
   StatsPush p{addr(sums),
-              addr(s.mean),
-              addr(s.invstd),
-              addr(a.running_mean),
-              addr(a.running_var),
-              addr(dgamma.t),
-              addr(dbeta.t),
+              0,
+              0,
+              0,
+              0,
+              0,
+              0,
               static_cast<std::uint32_t>(c),
               count,
               a.eps,
@@ -117,8 +121,7 @@ void stats(Context& ctx, StatsMode mode, const Tensor& sums, const BatchNormSave
               dbeta.accumulate,
               dgamma.accumulate,
               planes};
-  Accesses acc;
-  acc.read(sums);
+  const bool running = (mode == kFinalize || mode == kMerge) && update_running;
   switch (mode) {
     case kMean:
       acc.write(s.mean);
@@ -128,7 +131,7 @@ void stats(Context& ctx, StatsMode mode, const Tensor& sums, const BatchNormSave
       if (mode == kFinalize) acc.read(s.mean);
       if (mode == kMerge) acc.write(s.mean);
       acc.write(s.invstd);
-      if (update_running) acc.write(a.running_mean).write(a.running_var);
+      if (running) acc.write(a.running_mean).write(a.running_var);
       break;
     case kEval:
       acc.read(a.running_mean).read(a.running_var).write(s.mean).write(s.invstd);
@@ -139,6 +142,16 @@ void stats(Context& ctx, StatsMode mode, const Tensor& sums, const BatchNormSave
     case kFold:
       KP_REQUIRE(false, "batch_norm_stats: fold runs through batch_norm_fold");
       break;
+  }
+  if (mode != kGrads) p.mean = addr(s.mean);
+  if (mode != kMean) p.invstd = addr(s.invstd);
+  if (running || mode == kEval) {
+    p.running_mean = addr(a.running_mean);
+    p.running_var = addr(a.running_var);
+  }
+  if (mode == kGrads) {
+    p.dgamma = addr(dgamma.t);
+    p.dbeta = addr(dbeta.t);
   }
   if (mode == kGrads && dbeta.accumulate) acc.read(dbeta.t);
   if (mode == kGrads && dgamma.accumulate) acc.read(dgamma.t);
