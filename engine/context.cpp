@@ -230,19 +230,28 @@ void Context::write(const std::shared_ptr<Storage>& dst, std::size_t offset, con
 }
 
 void Context::read(const std::shared_ptr<Storage>& src, std::size_t offset, void* dst, std::size_t bytes) {
-  KP_REQUIRE(offset + bytes <= src->bytes(), "read of ", bytes, " bytes at offset ", offset, " overruns a storage of ",
-             src->bytes(), " bytes");
-  if (bytes == 0) return;
-  if (src->mapped()) {
-    flush();
-    std::memcpy(dst, static_cast<const char*>(src->mapped()) + offset, bytes);
-    return;
-  }
-  // Unmapped (a discrete GPU's memory): the copy out joins the recorded work, one submit for both.
-  auto staging = new_storage(staging_pool_, bytes, false);
-  stream_->copy(src, offset, staging, 0, bytes);
+  const Read one{src, offset, dst, bytes};
+  read_all(std::span<const Read>(&one, 1));
+}
+
+void Context::read_all(std::span<const Read> reads) {
+  for (const Read& r : reads)
+    KP_REQUIRE(r.offset + r.bytes <= r.src->bytes(), "read of ", r.bytes, " bytes at offset ", r.offset,
+               " overruns a storage of ", r.src->bytes(), " bytes");
+  // Unmapped memory (a discrete GPU's): each copy out joins the recorded work, one submit for all.
+  std::vector<std::shared_ptr<Storage>> staging(reads.size());
+  for (std::size_t i = 0; i < reads.size(); ++i)
+    if (reads[i].bytes > 0 && !reads[i].src->mapped()) {
+      staging[i] = new_storage(staging_pool_, reads[i].bytes, false);
+      stream_->copy(reads[i].src, reads[i].offset, staging[i], 0, reads[i].bytes);
+    }
   flush();
-  std::memcpy(dst, staging->mapped(), bytes);
+  for (std::size_t i = 0; i < reads.size(); ++i) {
+    const Read& r = reads[i];
+    if (r.bytes == 0) continue;
+    const void* from = staging[i] ? staging[i]->mapped() : static_cast<const char*>(r.src->mapped()) + r.offset;
+    std::memcpy(r.dst, from, r.bytes);
+  }
 }
 
 void Context::trim_memory() {

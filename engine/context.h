@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <initializer_list>
 #include <memory>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -72,6 +73,14 @@ class Context {
   // Device -> host: submits the recorded work (with the copy out, where the memory is not mapped)
   // and waits.
   void read(const std::shared_ptr<Storage>& src, std::size_t offset, void* dst, std::size_t bytes);
+  // Several reads, one submit for all (a discrete GPU's copies out join the recorded work).
+  struct Read {
+    std::shared_ptr<Storage> src;
+    std::size_t offset = 0;
+    void* dst = nullptr;
+    std::size_t bytes = 0;
+  };
+  void read_all(std::span<const Read> reads);
 
   // Measured kernel variant choices for this device (see ops::tune_conv2d).
   TuningCache& tuning() { return *tuning_; }

@@ -109,6 +109,22 @@ std::vector<float> Tensor::download() const {
   return out;
 }
 
+std::vector<std::vector<float>> Tensor::download_all(std::span<const Tensor> tensors) {
+  std::vector<std::vector<float>> out(tensors.size());
+  if (tensors.empty()) return out;
+  std::vector<Context::Read> reads;
+  for (std::size_t i = 0; i < tensors.size(); ++i) {
+    const Tensor& t = tensors[i];
+    KP_REQUIRE(t.defined(), "download of an undefined tensor");
+    KP_REQUIRE(t.dtype_ == DType::f32, "download_all of an ", dtype_name(t.dtype_), " tensor");
+    KP_REQUIRE(&t.ctx() == &tensors[0].ctx(), "download_all: tensors of different contexts");
+    out[i].resize(static_cast<std::size_t>(t.numel()));
+    reads.push_back({t.storage_, t.byte_offset(), out[i].data(), t.bytes()});
+  }
+  tensors[0].ctx().read_all(reads);
+  return out;
+}
+
 std::vector<std::int32_t> Tensor::download_ints() const {
   KP_REQUIRE(defined(), "download of an undefined tensor");
   KP_REQUIRE(dtype_ == DType::i32, "download_ints() of a ", dtype_name(dtype_), " tensor; use download()");

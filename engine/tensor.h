@@ -67,6 +67,8 @@ class Tensor {
   void upload(std::span<const float> values) const;
   std::vector<float> download() const;
   std::vector<std::int32_t> download_ints() const;
+  // Several float tensors of one context, with one submit (a step's losses on a discrete GPU).
+  static std::vector<std::vector<float>> download_all(std::span<const Tensor> tensors);
 
   // Recorded fills.
   void fill(float value) const;

@@ -282,9 +282,11 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
       const double lr = learning_rate_at(config, step);
       adam.step(static_cast<float>(lr));
       // The step's (last) submit; with ranks, the means over all of them.
-      std::vector<float> losses{loss.total->value.download()[0], static_cast<float>(mean(loss.kp->value.download())),
-                                static_cast<float>(mean(loss.proj->value.download())),
-                                loss.prob ? static_cast<float>(mean(loss.prob->value.download())) : 0.0f};
+      std::vector<Tensor> terms{loss.total->value, loss.kp->value, loss.proj->value};
+      if (loss.prob) terms.push_back(loss.prob->value);
+      const auto got = Tensor::download_all(terms);  // one submit, also where memory is not mapped
+      std::vector<float> losses{got[0][0], static_cast<float>(mean(got[1])), static_cast<float>(mean(got[2])),
+                                loss.prob ? static_cast<float>(mean(got[3])) : 0.0f};
       if (ranks > 1) {
         o.group->allreduce_sum(losses);
         for (float& v : losses) v /= static_cast<float>(ranks);

@@ -2,7 +2,8 @@
 //  - the race check refuses a launch whose push constants address a live tensor its access list
 //    leaves out, naming the op; declared, the same launch runs and is right;
 //  - with device memory unmapped (a discrete GPU's path) every upload and download goes through
-//    staging and gives the same bytes, also while recorded commands still use the tensor;
+//    staging and gives the same bytes, also while recorded commands still use the tensor, and
+//    several downloads share one submit;
 //  - the fault hooks (KEYPOSE_INJECT_VK, set by the CTest entries engine.fault_*): a lost device or
 //    a timed-out submit leaves the context dead, every later call saying so; out of device
 //    memory is retried once after freeing the pool's empty blocks.
@@ -60,6 +61,16 @@ TEST(DiscreteMemory, UploadsAndDownloadsGoThroughStaging) {
   Tensor sum = ops::add(doubled, t);
   const std::vector<float> got = sum.download();
   for (std::size_t i = 0; i < got.size(); i += 997) ASSERT_NEAR(got[i], 2 * v[i] + w[i], 1e-5) << i;
+  // Several results of one step in one submit: the copies out join the recorded work.
+  Tensor a = ops::scale(t, 3.0f), b = ops::scale(t, -1.0f);
+  const auto before = c.stream().submits();
+  const std::vector<Tensor> both{a, b};
+  const auto all = Tensor::download_all(both);
+  EXPECT_EQ(c.stream().submits(), before + 1);
+  for (std::size_t i = 0; i < w.size(); i += 997) {
+    ASSERT_EQ(all[0][i], 3 * w[i]) << i;
+    ASSERT_EQ(all[1][i], -w[i]) << i;
+  }
 }
 
 // A recording split into submits every few commands (what the watchdog budget does on a GPU)
