@@ -83,7 +83,7 @@ kp_checked_test(cli.gpu_paths "the GPU paths: race-checked and unmapped training
                  ${PROJECT_SOURCE_DIR}/configs/small_cpu.yaml ${PROJECT_SOURCE_DIR}/tests/data/tod_sample
                  ${CMAKE_CURRENT_BINARY_DIR}/cli_gpu_paths)
 set_tests_properties(cli.gpu_paths PROPERTIES TIMEOUT 300)
-kp_checked_test(cli.familiarity "the familiarity check: calibrated by train, held-out frames familiar, blank pairs flagged"
+kp_checked_test(cli.familiarity "the familiarity check: calibrated by train, training frames familiar, blank pairs flagged"
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/familiarity.sh $<TARGET_FILE:keypose>
                  ${CMAKE_CURRENT_SOURCE_DIR}/configs/familiarity.yaml ${CMAKE_CURRENT_BINARY_DIR}/cli_familiarity)
 set_tests_properties(cli.familiarity PROPERTIES TIMEOUT 300)
