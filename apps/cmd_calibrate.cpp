@@ -37,9 +37,9 @@ void add_calibrate_command(CLI::App& app, const GlobalOptions& global) {
     for (const auto& p : training.problems) std::fprintf(stderr, "skipped: %s\n", p.c_str());
     Context ctx({global.device});
     Progress progress("calibrate", o->quiet);
-    calibrate_model_folder(ctx, o->model, training, o->batch, progress);
+    const bool calibrated = calibrate_model_folder(ctx, o->model, training, o->batch, progress);
     progress.finish(o->model);
-    KP_REQUIRE(FamiliarityModel::read(o->model).has_value(), "calibrate: ", o->model, " has no familiarity check now");
+    KP_REQUIRE(calibrated, "calibrate: ", o->model, " has no familiarity check now");
     std::printf("familiarity check: %s/%s\n", o->model.c_str(), FamiliarityModel::kFile);
   });
 }

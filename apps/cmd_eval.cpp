@@ -73,13 +73,9 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     nlohmann::json j = report_json(r);
     j["mirror_average"] = o->mirror_average;
     if (!o->no_familiarity_check) {
-      const auto f = FamiliarityModel::read(o->model);
-      if (!f || f->step() != m.info.step) {
-        std::fprintf(
-            stderr, "note: %s: no familiarity check (%s)\n", o->model.c_str(),
-            f ? detail::concat(FamiliarityModel::kFile, " is of step ", f->step(), "; keypose calibrate renews it")
-                    .c_str()
-              : detail::concat("no ", FamiliarityModel::kFile, "; keypose calibrate adds it").c_str());
+      const FamiliarityFile f = FamiliarityModel::load(o->model, m.info.step, m.info.spec.dilations.size());
+      if (!f.check) {
+        std::fprintf(stderr, "note: %s\n", f.note.c_str());
       } else {
         Progress checking("familiarity", o->quiet);
         const auto frames = measure_frames(ctx, *m.model, m.info.config.model_camera, m.info.config.model.sym, data, 0,
@@ -89,7 +85,7 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
                                            });
         nlohmann::json flagged = nlohmann::json::array();
         for (const auto& fr : frames)
-          if (f->score(fr.measure).unfamiliar()) flagged.push_back(fr.source);
+          if (f.check->score(fr.measure).unfamiliar()) flagged.push_back(fr.source);
         checking.finish(detail::concat(flagged.size(), " of ", frames.size(), " unlike the training data"));
         const double share =
             frames.empty() ? 0 : static_cast<double>(flagged.size()) / static_cast<double>(frames.size());

@@ -13,6 +13,7 @@
 #include "apps/prediction_overlay.h"
 #include "apps/progress.h"
 #include "core/atomic_file.h"
+#include "core/spread_evenly.h"
 #include "keypose/data/image_io.h"
 #include "keypose/predictor.h"
 
@@ -132,11 +133,8 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
                "predict: --save-tensors records one forward pass; leave out --mirror-average");
     Predictor predictor(
         o->model, {global.device, o->cad, o->mirror_average, !o->no_familiarity_check && o->save_tensors.empty()});
-    if (!predictor.familiarity_note().empty())
-      std::fprintf(stderr, "note: %s\n", predictor.familiarity_note().c_str());
-    else if (!predictor.familiarity() && !o->no_familiarity_check && !o->quiet)
-      std::fprintf(stderr, "note: %s has no %s: no familiarity check (keypose calibrate adds it)\n", o->model.c_str(),
-                   FamiliarityModel::kFile);
+    if (const FamiliarityFile& f = predictor.familiarity(); !f.note.empty() && (f.stale || !o->quiet))
+      std::fprintf(stderr, "note: %s\n", f.note.c_str());
     std::size_t unfamiliar = 0;
     const CadModel* cad = predictor.cad() ? &*predictor.cad() : nullptr;
     nlohmann::json all;
@@ -150,12 +148,7 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
       for (const auto& s : d.sequences)
         for (const auto& f : s.frames) chosen.emplace_back(&s, &f);
       KP_REQUIRE(!chosen.empty(), "predict: no frames in the --data folders");
-      if (o->frames > 0 && static_cast<std::size_t>(o->frames) < chosen.size()) {
-        std::vector<std::pair<const tod::Sequence*, const tod::Frame*>> picked;
-        for (int i = 0; i < o->frames; ++i)
-          picked.push_back(chosen[i * chosen.size() / static_cast<std::size_t>(o->frames)]);
-        chosen = std::move(picked);
-      }
+      chosen = spread_evenly(std::move(chosen), static_cast<std::size_t>(o->frames));
       NetworkTensors tensors;
       Progress progress("predict", o->quiet);
       std::size_t done = 0;
@@ -175,8 +168,7 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
             KP_REQUIRE(f->labelled, f->left_image.string(),
                        ": an unlabelled frame has no keypoints to centre the crop on; give the object's --center "
                        "U,V or --box X,Y,W,H in the left image (used for every frame)");
-            for (const auto& k : f->left.kp_target.keypoints) req.center += Eigen::Vector2d(k.u, k.v);
-            req.center /= static_cast<double>(f->left.kp_target.keypoints.size());
+            req.center = f->left.kp_target.centroid();
           }
           reqs.push_back(std::move(req));
         }
@@ -214,7 +206,7 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
       }
       progress.finish(detail::concat(ms / static_cast<double>(done), " ms device time per sample"));
       std::printf("%zu frame(s), %.2f ms device time per sample\n", done, ms / static_cast<double>(done));
-      if (predictor.familiarity())
+      if (predictor.familiarity().check)
         std::printf("%zu of %zu frame(s) unlike the training data (familiarity check)\n", unfamiliar, done);
       if (!o->save_tensors.empty()) save_tensors(o->save_tensors, tensors, predictor.spec());
     } else {

@@ -23,7 +23,7 @@ nlohmann::json familiarity_json(const FamiliarityScore& s) {
   return j;
 }
 
-void calibrate_model_folder(Context& ctx, const std::filesystem::path& dir, const tod::Dataset& training, int batch,
+bool calibrate_model_folder(Context& ctx, const std::filesystem::path& dir, const tod::Dataset& training, int batch,
                             Progress& progress) {
   LoadedModel m = load_model(ctx, dir);
   try {
@@ -36,9 +36,11 @@ void calibrate_model_folder(Context& ctx, const std::filesystem::path& dir, cons
     f.write(dir);
     progress.note(detail::concat("familiarity check of ", dir.string(), ": calibrated on ", f.samples(),
                                  " training frames (", FamiliarityModel::kFile, ")"));
+    return true;
   } catch (const Error& e) {
     progress.note(detail::concat("familiarity check of ", dir.string(), " not calibrated: ", e.what(),
                                  "; predictions will carry no familiarity score"));
+    return false;
   }
 }
 

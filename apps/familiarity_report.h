@@ -19,8 +19,8 @@ nlohmann::json familiarity_json(const FamiliarityScore& s);
 
 // Fits the check of the model in `model_dir` to `training`'s frames and writes its
 // familiarity.json; says so on `progress`. A dataset with too few usable frames is a note, not
-// an error (the model works without the check).
-void calibrate_model_folder(Context& ctx, const std::filesystem::path& model_dir, const tod::Dataset& training,
+// an error (the model works without the check): false then.
+bool calibrate_model_folder(Context& ctx, const std::filesystem::path& model_dir, const tod::Dataset& training,
                             int batch, Progress& progress);
 
 }  // namespace kp::app

@@ -57,13 +57,11 @@ std::string cache_dir() {
   return "";
 }
 
-}  // namespace
-
-namespace {
 bool env_on(const char* name) {
   const char* v = std::getenv(name);
   return v && std::string(v) == "1";
 }
+
 }  // namespace
 
 Context::Context(const ContextOptions& options) {
@@ -191,8 +189,7 @@ Context::~Context() {
 }
 
 std::shared_ptr<Storage> Context::new_storage(const std::shared_ptr<MemoryPool>& pool, std::size_t bytes, bool device) {
-  KP_REQUIRE(stream_->dead().empty(), "no memory from a Vulkan device that is unusable since an earlier fault (",
-             stream_->dead(), ")");
+  stream_->require_alive();  // after a fault the GPU may still use what looks free
   auto make = [&] {
     return device ? std::make_shared<Storage>(pool, bytes, this, next_storage_id(), stream_->recording())
                   : std::make_shared<Storage>(pool, bytes, this, next_storage_id());

@@ -102,6 +102,8 @@ class Stream {
   bool race_check() const { return race_check_; }
   // The device fault that ended this stream; empty while it works.
   const std::string& dead() const { return dead_; }
+  // Throws naming that fault, once there is one.
+  void require_alive() const;
   // Live device storages, for the race check's address test (Context::allocate registers them).
   const std::shared_ptr<Recording>& live() const { return ledger_; }
 
@@ -125,7 +127,6 @@ class Stream {
                        std::string_view label) const;
   // Marks the stream dead with `what` and throws it.
   [[noreturn]] void fail(const std::string& what);
-  void require_alive() const;
 
   VkDevice device_;
   VkQueue queue_;

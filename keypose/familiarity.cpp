@@ -158,6 +158,23 @@ std::optional<FamiliarityModel> FamiliarityModel::read(const std::filesystem::pa
   return from_json(read_json_file(file, "the familiarity check"), file.string());
 }
 
+FamiliarityFile FamiliarityModel::load(const std::filesystem::path& model_dir, std::int64_t step, std::size_t layers) {
+  const std::string file = (model_dir / kFile).string();
+  std::optional<FamiliarityModel> f = read(model_dir);
+  if (!f)
+    return {std::nullopt,
+            detail::concat(model_dir.string(), " has no ", kFile, ": no familiarity check (keypose calibrate adds it)"),
+            false};
+  KP_REQUIRE(f->layers() == layers, file, " has ", f->layers(), " trunk layers, the model ", layers,
+             " (calibrated for another model: keypose calibrate writes it again)");
+  if (f->step() != step)
+    return {std::nullopt,
+            detail::concat(file, " was calibrated at step ", f->step(), ", the model is at step ", step,
+                           ": no familiarity check (keypose calibrate renews it)"),
+            true};
+  return {std::move(f), "", false};
+}
+
 void FamiliarityModel::write(const std::filesystem::path& model_dir) const {
   const std::string text = to_json().dump() + "\n";
   write_atomically(model_dir / kFile, [&](std::ostream& os) { os << text; });

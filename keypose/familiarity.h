@@ -36,6 +36,8 @@ struct FamiliarityScore {
   bool unfamiliar() const { return features > 1 || (mirror && *mirror > 1); }
 };
 
+struct FamiliarityFile;
+
 class FamiliarityModel {
  public:
   static constexpr double kQuantile = 0.995, kFeatureMargin = 1.25, kMirrorMargin = 1.1, kShrink = 0.1;
@@ -54,6 +56,10 @@ class FamiliarityModel {
   static FamiliarityModel from_json(const nlohmann::json& j, const std::string& what);
   // The model folder's familiarity.json; none when it has none (a model from before the check).
   static std::optional<FamiliarityModel> read(const std::filesystem::path& model_dir);
+  // The check for the checkpoint of `step` with `layers` trunk layers in `model_dir` (predict,
+  // eval): a file of another step is not used, and the note says so; one of another model
+  // (another layer count) or a corrupt one throws.
+  static FamiliarityFile load(const std::filesystem::path& model_dir, std::int64_t step, std::size_t layers);
   void write(const std::filesystem::path& model_dir) const;
 
   int samples() const { return samples_; }
@@ -72,6 +78,13 @@ class FamiliarityModel {
   int samples_ = 0;
   std::int64_t step_ = 0;
   std::string source_;
+};
+
+// What a model folder's familiarity.json gives the checkpoint it sits beside.
+struct FamiliarityFile {
+  std::optional<FamiliarityModel> check;  // none: no file, or one of another step
+  std::string note;                       // why there is none (for a message); empty when there is a check
+  bool stale = false;                     // a file of other weights: worth saying even where a missing one is not
 };
 
 }  // namespace kp

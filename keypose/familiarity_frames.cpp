@@ -1,6 +1,7 @@
 #include "keypose/familiarity_frames.h"
 
 #include "core/error.h"
+#include "core/spread_evenly.h"
 
 namespace kp {
 
@@ -12,11 +13,7 @@ std::vector<FrameFamiliarity> measure_frames(Context& ctx, KeyPoseModel& model, 
   for (const auto& s : data.sequences)
     for (const auto& f : s.frames)
       if (f.labelled && !f.left.kp_target.keypoints.empty()) frames.emplace_back(&s, &f);
-  if (max_frames > 0 && frames.size() > max_frames) {
-    std::vector<std::pair<const tod::Sequence*, const tod::Frame*>> spread;
-    for (std::size_t i = 0; i < max_frames; ++i) spread.push_back(frames[i * frames.size() / max_frames]);
-    frames = std::move(spread);
-  }
+  frames = spread_evenly(std::move(frames), max_frames);
   std::vector<FrameFamiliarity> out;
   const std::size_t step = static_cast<std::size_t>(std::max(1, batch));
   for (std::size_t first = 0; first < frames.size(); first += step) {
@@ -25,9 +22,7 @@ std::vector<FrameFamiliarity> measure_frames(Context& ctx, KeyPoseModel& model, 
     for (std::size_t i = first; i < std::min(frames.size(), first + step); ++i) {
       const auto& [s, f] = frames[i];
       const tod::StereoImages im = tod::load_images(*s, *f);
-      PredictRequest r{im.left, im.right, s->params.camera, Eigen::Vector2d::Zero()};
-      for (const auto& k : f->left.kp_target.keypoints) r.center += Eigen::Vector2d(k.u, k.v);
-      r.center /= static_cast<double>(f->left.kp_target.keypoints.size());
+      PredictRequest r{im.left, im.right, s->params.camera, f->left.kp_target.centroid()};
       if (!crop_fits(mc, model.spec(), r)) continue;
       reqs.push_back(std::move(r));
       sources.push_back(s->object + "/" + s->name + "/" + f->id);

@@ -98,20 +98,26 @@ std::vector<Prediction> predict_pass(Context& ctx, KeyPoseModel& model, const to
   const bool was = ctx.stream().profiling();
   ctx.stream().set_profiling(true);
   const auto out = model.forward(tape, make_var(Tensor::from(ctx, {n, 6, h, w}, planes)), false, measures != nullptr);
-  const std::vector<float> uvd = out.uvd->value.download();
+  // Everything the pass gives in one submit (uvd, prob, the layer means): one copy out each where
+  // device memory is not mapped.
+  std::vector<Tensor> results{out.uvd->value};
+  if (out.prob) results.push_back(out.prob->value);
+  for (const Var& layer : out.layer_means) results.push_back(layer->value);
+  std::vector<std::vector<float>> got = Tensor::download_all(results);
+  const double device_ms = ctx.stream().last_device_ms();
+  ctx.stream().set_profiling(was);
+  const std::vector<float> uvd = std::move(got[0]);
+  const std::vector<float> prob = out.prob ? std::move(got[1]) : std::vector<float>();
   if (measures) {
     measures->assign(requests.size(), {});
-    for (const Var& layer : out.layer_means) {
-      const std::vector<float> m = layer->value.download();  // [n, C]
+    for (std::size_t l = out.prob ? 2 : 1; l < got.size(); ++l) {
+      const std::vector<float>& m = got[l];  // [n, C]
       const std::size_t c = m.size() / requests.size();
       for (std::size_t i = 0; i < requests.size(); ++i)
         (*measures)[i].layer_means.emplace_back(m.begin() + static_cast<std::ptrdiff_t>(i * c),
                                                 m.begin() + static_cast<std::ptrdiff_t>((i + 1) * c));
     }
   }
-  const double device_ms = ctx.stream().last_device_ms();
-  ctx.stream().set_profiling(was);
-  const std::vector<float> prob = out.prob ? out.prob->value.download() : std::vector<float>();
   if (tensors) {
     tensors->samples += n;
     tensors->input.insert(tensors->input.end(), planes.begin(), planes.end());

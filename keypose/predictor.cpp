@@ -13,18 +13,8 @@ Predictor::Predictor(const std::filesystem::path& model_dir, const PredictorOpti
     KP_REQUIRE(static_cast<int>(cad_->keypoints.size()) == num_keypoints(), options.cad.string(), " has ",
                cad_->keypoints.size(), " keypoints, the model in ", model_dir.string(), " predicts ", num_keypoints());
   }
-  if (options.check_familiarity) {
-    familiarity_ = FamiliarityModel::read(model_dir);
-    KP_REQUIRE(!familiarity_ || familiarity_->layers() == spec().dilations.size(), model_dir.string(), "/",
-               FamiliarityModel::kFile, " has ", familiarity_ ? familiarity_->layers() : 0, " trunk layers, the model ",
-               spec().dilations.size(), " (calibrated for another model: keypose calibrate writes it again)");
-    if (familiarity_ && familiarity_->step() != model_.info.step) {
-      familiarity_note_ = detail::concat(model_dir.string(), "/", FamiliarityModel::kFile, " was calibrated at step ",
-                                         familiarity_->step(), ", the model is at step ", model_.info.step,
-                                         ": no familiarity check (keypose calibrate renews it)");
-      familiarity_.reset();
-    }
-  }
+  if (options.check_familiarity)
+    familiarity_ = FamiliarityModel::load(model_dir, model_.info.step, spec().dilations.size());
 }
 
 Predictor::~Predictor() = default;
@@ -43,7 +33,7 @@ std::vector<Prediction> Predictor::predict(std::span<const PredictRequest> reque
     return predict_batch(*ctx_, *model_.model, model_camera(), requests, cad, tensors);
   }
   return predict_batch_checked(*ctx_, *model_.model, model_camera(), requests, model_.info.config.model.sym, cad,
-                               familiarity_ ? &*familiarity_ : nullptr, mirror_average_);
+                               familiarity_.check ? &*familiarity_.check : nullptr, mirror_average_);
 }
 
 }  // namespace kp

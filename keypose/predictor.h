@@ -71,19 +71,16 @@ class Predictor {
   const tod::ModelCamera& model_camera() const { return model_.info.config.model_camera; }
   const std::string& device_name() const;
   const std::optional<CadModel>& cad() const { return cad_; }
-  // The familiarity check in use; none when switched off or the model folder has no calibration.
-  const std::optional<FamiliarityModel>& familiarity() const { return familiarity_; }
-  // Why the folder's familiarity.json is not used (it belongs to another step's weights); empty
-  // when it is, or there is none.
-  const std::string& familiarity_note() const { return familiarity_note_; }
+  // The familiarity check in use (check: none when switched off, or the folder has none for this
+  // checkpoint; note: why not, when it was asked for).
+  const FamiliarityFile& familiarity() const { return familiarity_; }
 
  private:
   std::mutex mutex_;
   std::unique_ptr<Context> ctx_;
   LoadedModel model_;
   std::optional<CadModel> cad_;
-  std::optional<FamiliarityModel> familiarity_;
-  std::string familiarity_note_;
+  FamiliarityFile familiarity_;
   bool mirror_average_ = false;
 };
 

@@ -6,12 +6,6 @@ namespace kp::tod {
 
 namespace {
 
-Eigen::Vector2d centroid(const View& v) {
-  Eigen::Vector2d c = Eigen::Vector2d::Zero();
-  for (const auto& k : v.keypoints) c += Eigen::Vector2d(k.u, k.v);
-  return c / static_cast<double>(std::max<std::size_t>(v.keypoints.size(), 1));
-}
-
 std::vector<View> first_proj(const std::vector<View>& proj) {
   return {proj.begin(), proj.begin() + std::min<std::ptrdiff_t>(kProjViews, static_cast<std::ptrdiff_t>(proj.size()))};
 }
@@ -44,7 +38,7 @@ SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& 
   s.proj = first_proj(frame.proj);
   s.mirrored = frame.mirrored != a.mirror;
   const GeometricWarp g = augment_geometry(s.left_view, a.mirror, a.rot_x, frame.left.cols);
-  const Eigen::Vector2d c = centroid(s.left_view);
+  const Eigen::Vector2d c = s.left_view.centroid();
   s.crop = crop_window(c.x() + a.dither_u, c.y() + a.dither_v, spec);
   if (auto why = crop_problem(s.crop, frame.left.cols, frame.left.rows, spec.margin); !why.empty())
     return {std::nullopt, frame.source + ": " + why};
@@ -64,7 +58,7 @@ SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& spec, boo
   s.proj = first_proj(frame.proj);
   s.mirrored = frame.mirrored != mirror;
   const GeometricWarp g = augment_geometry(s.left_view, mirror, 0, frame.left.cols);
-  const Eigen::Vector2d c = centroid(s.left_view);
+  const Eigen::Vector2d c = s.left_view.centroid();
   s.crop = crop_window(c.x(), c.y(), spec);
   if (auto why = crop_problem(s.crop, frame.left.cols, frame.left.rows, spec.margin); !why.empty())
     return {std::nullopt, frame.source + (mirror ? " (mirrored): " : ": ") + why};

@@ -130,6 +130,12 @@ void check_keypoint_count(const View& v, int num_kp, const std::string& where) {
 
 }  // namespace
 
+Eigen::Vector2d View::centroid() const {
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  for (const auto& k : keypoints) c += Eigen::Vector2d(k.u, k.v);
+  return c / static_cast<double>(std::max<std::size_t>(keypoints.size(), 1));
+}
+
 Eigen::Vector3d View::camera_point(std::size_t i) const {
   const auto& k = keypoints.at(i);
   return camera.uvd_to_xyz({k.u, k.v, camera.disparity(k.z)});

@@ -32,6 +32,8 @@ struct View {
   // Keypoint i in this camera's frame (from u, v, z) and in the world.
   Eigen::Vector3d camera_point(std::size_t i) const;
   Eigen::Vector3d world_point(std::size_t i) const;
+  // The keypoints' mean image position, where eval and predict centre the crop ((0, 0) for none).
+  Eigen::Vector2d centroid() const;
 };
 
 // The contents of one NNNNNN_{L,R}.pbtxt.
