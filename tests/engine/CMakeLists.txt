@@ -1,5 +1,6 @@
 add_executable(engine_tests
   test_util.cpp
+  fp32_bound.cpp
   shader_log.cpp
   autograd_test.cpp
   batchnorm_test.cpp
@@ -24,7 +25,7 @@ gtest_discover_tests(engine_tests PROPERTIES
   ENVIRONMENT_MODIFICATION "${KP_TEST_CACHE}" FIXTURES_REQUIRED engine_shader_log TIMEOUT 600 DISCOVERY_TIMEOUT 120)
 # The convolution and batch-norm suites again without shaderInt64: the 32-bit kernels that
 # devices without 64-bit integers run (lavapipe and most GPUs take the *_wide ones).
-add_executable(engine_tests_32bit test_util.cpp shader_log.cpp batchnorm_test.cpp conv2d_test.cpp)
+add_executable(engine_tests_32bit test_util.cpp fp32_bound.cpp shader_log.cpp batchnorm_test.cpp conv2d_test.cpp)
 target_link_libraries(engine_tests_32bit PRIVATE keypose_engine_ref GTest::gtest GTest::gtest_main)
 target_compile_definitions(engine_tests_32bit PRIVATE KEYPOSE_SHADER_LOG="${KP_SHADER_LOG}" KEYPOSE_TEST_WITHOUT_INT64)
 gtest_discover_tests(engine_tests_32bit TEST_PREFIX "int32." PROPERTIES

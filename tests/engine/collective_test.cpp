@@ -79,13 +79,22 @@ TEST(SyncBatchNorm, ShardsNormalizeAndBackpropagateAsTheWholeBatch) {
   const int ranks = 2;
   const Shape whole{6, 5, 4, 6};
   const std::int64_t c = whole[1], per = whole[0] / ranks;
-  const double eps = 1e-5, momentum = 0.9;
+  const double eps = static_cast<float>(1e-5), momentum = static_cast<float>(0.9);
   auto x = random_array(whole, 2.0f);
   for (auto& v : x.v) v += 0.5;
+  x = float_exact(std::move(x));
   const auto beta = random_array({c}), dy = random_array(whole);
   auto rm = random_array({c}), rv = random_array({c});
   for (auto& v : rv.v) v = std::abs(v) + 0.5;
+  rv = float_exact(std::move(rv));
   const ref::Array rm0 = rm, rv0 = rv;
+  const auto bounds = batch_norm_train_bounds(x, nullptr, beta, eps, dy, &rm0, &rv0, momentum);
+  // A rank's part of a whole-batch bound; its dx is `ranks` times the whole's (an exact scaling).
+  auto part = [&](const Fp32Bound& b, std::int64_t at, double times) {
+    Fp32Bound r{b.terms, b.ulps, rows(b.magnitude, at, per)};
+    for (double& v : r.magnitude.v) v *= times;
+    return r;
+  };
   // The reference on the whole batch. Each rank's dy is d(its mean loss)/dy: with the loss the
   // mean over ranks, that is `ranks` times the whole batch's, and so are its dx and dbeta.
   const auto f = ref::batch_norm_train(x, nullptr, beta, eps);
@@ -116,21 +125,21 @@ TEST(SyncBatchNorm, ShardsNormalizeAndBackpropagateAsTheWholeBatch) {
     ops::batch_norm_backward(xs, upload(rc, dys), args, saved, true, {dx}, {Tensor()}, {db});
     EXPECT_EQ(rank.calls, 3) << "two reductions in the forward, one in the backward";
     SCOPED_TRACE(testing::Message() << "rank " << rank.rank());
-    EXPECT_CLOSE(y, rows(f.y, at, per));
-    EXPECT_CLOSE(saved.mean, f.mean);
-    EXPECT_CLOSE(saved.invstd, f.invstd);
-    EXPECT_CLOSE(args.running_mean, rm);
-    EXPECT_CLOSE(args.running_var, rv);
+    EXPECT_FP32(y, rows(f.y, at, per), part(bounds.y, at, 1));
+    EXPECT_FP32(saved.mean, f.mean, bounds.mean);
+    EXPECT_FP32(saved.invstd, f.invstd, bounds.invstd);
+    EXPECT_FP32(args.running_mean, rm, bounds.running_mean);
+    EXPECT_FP32(args.running_var, rv, bounds.running_var);
     ref::Array dx_whole = rows(g.dx, at, per);
     for (auto& v : dx_whole.v) v *= ranks;
-    EXPECT_CLOSE(dx, dx_whole);
+    EXPECT_FP32(dx, dx_whole, part(bounds.dx, at, ranks));
     dbeta[static_cast<std::size_t>(rank.rank())] = db.download();
   });
   // Each rank's dbeta is its own part; their mean (what the gradient averaging takes) is the whole's.
   std::vector<float> mean(static_cast<std::size_t>(c), 0.0f);
   for (const auto& d : dbeta)
     for (std::size_t i = 0; i < mean.size(); ++i) mean[i] += d[i] / ranks;
-  EXPECT_CLOSE(mean, g.dbeta);
+  EXPECT_FP32(mean, g.dbeta, (Fp32Bound{bounds.dbeta.terms + ranks + 2, fp32::kDivide, bounds.dbeta.magnitude}));
 }
 
 TEST(GradientAverager, EveryRankGetsTheMeanOfTheRanksGradients) {

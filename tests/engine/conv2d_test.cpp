@@ -23,6 +23,18 @@ std::string name(const ConvCase& c) {
 
 void PrintTo(const ConvCase& c, std::ostream* os) { *os << name(c); }
 
+// leaky(y * scale + shift, 0.1) from y's bound: the product, the sum, 0.1f's rounding and the
+// slope's product on top.
+Fp32Bound epilogue_bound(Fp32Bound yb, const ref::Array& scale, const ref::Array& shift) {
+  const std::int64_t per = yb.magnitude.numel() / (yb.magnitude.dim(0) * yb.magnitude.dim(1));
+  for (std::size_t i = 0; i < yb.magnitude.v.size(); ++i) {
+    const auto c = static_cast<std::size_t>((static_cast<std::int64_t>(i) / per) % yb.magnitude.dim(1));
+    yb.magnitude.v[i] = yb.magnitude.v[i] * std::abs(scale.v[c]) + std::abs(shift.v[c]);
+  }
+  yb.terms += 4;
+  return yb;
+}
+
 class Conv2d : public ::testing::TestWithParam<std::tuple<ConvCase, int>> {};
 
 TEST_P(Conv2d, ForwardAndBackwardMatchReference) {
@@ -45,10 +57,11 @@ TEST_P(Conv2d, ForwardAndBackwardMatchReference) {
 
   const auto ref_y = ref::conv2d(x, w, c.bias ? &b : nullptr, c.dilation);
   const auto g = ref::conv2d_backward(x, w, dy, c.dilation);
-  EXPECT_CLOSE(y, ref_y);
-  EXPECT_CLOSE(dx, g.dx);
-  EXPECT_CLOSE(dw, g.dw);
-  EXPECT_CLOSE(db, g.db);
+  const auto bounds = conv2d_backward_bounds(x, w, dy, c.dilation);
+  EXPECT_FP32(y, ref_y, conv2d_bound(x, w, c.bias ? &b : nullptr, c.dilation));
+  EXPECT_FP32(dx, g.dx, bounds.dx);
+  EXPECT_FP32(dw, g.dw, bounds.dw);
+  EXPECT_FP32(db, g.db, bounds.db);
 }
 
 const ConvCase kCases[] = {
@@ -112,13 +125,24 @@ TEST_P(Conv2dVariants, ForwardBackwardDataAndEpilogueMatchReference) {
   const auto ref_y = ref::conv2d(x, w, c.bias ? &b : nullptr, c.dilation);
   auto ref_dx = ref::conv2d_backward(x, w, dy, c.dilation).dx;
   for (std::size_t i = 0; i < ref_dx.v.size(); ++i) ref_dx.v[i] += dx0.v[i];
-  // Winograd rows at the bound Conv2dOp.WinogradErrorBound states for it (the direct and tile
-  // kernels at the op table's 1e-4). Mutation: the weight transform's first coefficient (G's
-  // 1/4) off by 1e-4 relative gives errors of 5-7e-5: every row fails here, all passed at 1e-4.
-  const double tol = t.wino ? 8e-6 : kTol;
-  EXPECT_LT(rel_l2(y, ref_y), tol) << "forward";
-  EXPECT_LT(rel_l2(dx, ref_dx), tol) << "backward data";
-  EXPECT_LT(rel_l2(fused, ref::leaky_relu(ref::channel_affine(ref_y, scale, shift), 0.1)), tol) << "fused epilogue";
+  const auto ref_fused = ref::leaky_relu(ref::channel_affine(ref_y, scale, shift), 0.1);
+  if (t.wino) {
+    // Winograd's transforms are not sums of the inputs' products, so the element-wise bound does
+    // not model them: its rows stay at the statistical bound Conv2dOp.WinogradErrorBound measures.
+    // Mutation: the weight transform's first coefficient (G's 1/4) off by 1e-4 relative gives
+    // errors of 5-7e-5: every row fails here.
+    EXPECT_LT(rel_l2(y, ref_y), 8e-6) << "forward";
+    EXPECT_LT(rel_l2(dx, ref_dx), 8e-6) << "backward data";
+    EXPECT_LT(rel_l2(fused, ref_fused), 8e-6) << "fused epilogue";
+    return;
+  }
+  const Fp32Bound yb = conv2d_bound(x, w, c.bias ? &b : nullptr, c.dilation);
+  Fp32Bound dxb = conv2d_backward_bounds(x, w, dy, c.dilation).dx;
+  for (std::size_t i = 0; i < dxb.magnitude.v.size(); ++i) dxb.magnitude.v[i] += std::abs(dx0.v[i]);
+  dxb.terms += 1;
+  EXPECT_FP32(y, ref_y, yb);
+  EXPECT_FP32(dx, ref_dx, dxb);
+  EXPECT_FP32(fused, ref_fused, epilogue_bound(yb, scale, shift));
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -147,8 +171,8 @@ TEST(Conv2dOp, MisalignedViewsFallBackToSingleLoads) {
     Tensor y = poisoned(ys), dw = poisoned(ws);
     ops::conv2d_forward(tx, tw, {}, 2, {y}, {16, 2, 32, sg, 0, 2});
     ops::conv2d_backward_weight(tx, tdy, 2, {dw}, {16, sg});
-    EXPECT_CLOSE(y, ref::conv2d(x, w, nullptr, 2));
-    EXPECT_CLOSE(dw, ref::conv2d_backward(x, w, dy, 2).dw);
+    EXPECT_FP32(y, ref::conv2d(x, w, nullptr, 2), conv2d_bound(x, w, nullptr, 2));
+    EXPECT_FP32(dw, ref::conv2d_backward(x, w, dy, 2).dw, conv2d_backward_bounds(x, w, dy, 2).dw);
   }
 }
 
@@ -159,16 +183,26 @@ TEST(Conv2dOp, AccumulateAddsIntoOutput) {
   Tensor y = to_device(base);
   ops::conv2d_forward(to_device(x), to_device(w), {}, 2, {y, true});
   auto expect = ref::conv2d(x, w, nullptr, 2);
-  for (std::size_t i = 0; i < expect.v.size(); ++i) expect.v[i] += base.v[i];
-  EXPECT_CLOSE(y, expect);
+  Fp32Bound yb = conv2d_bound(x, w, nullptr, 2);
+  for (std::size_t i = 0; i < expect.v.size(); ++i) {
+    expect.v[i] += base.v[i];
+    yb.magnitude.v[i] += std::abs(base.v[i]);
+  }
+  yb.terms += 1;
+  EXPECT_FP32(y, expect, yb);
 
   const auto dy = random_array({2, 4, 9, 11});
   const auto dw0 = random_array(w.shape);
   Tensor dw = to_device(dw0);
   ops::conv2d_backward_weight(to_device(x), to_device(dy), 2, {dw, true});
   auto g = ref::conv2d_backward(x, w, dy, 2);
-  for (std::size_t i = 0; i < g.dw.v.size(); ++i) g.dw.v[i] += dw0.v[i];
-  EXPECT_CLOSE(dw, g.dw);
+  Fp32Bound dwb = conv2d_backward_bounds(x, w, dy, 2).dw;
+  for (std::size_t i = 0; i < g.dw.v.size(); ++i) {
+    g.dw.v[i] += dw0.v[i];
+    dwb.magnitude.v[i] += std::abs(dw0.v[i]);
+  }
+  dwb.terms += 1;
+  EXPECT_FP32(dw, g.dw, dwb);
 }
 
 // The fp32 error Winograd F(4x4, 3x3) reaches, against the direct kernel's, on the paper
@@ -203,7 +237,7 @@ TEST(Conv2dOp, FusedEpilogueMatchesReference) {
     auto expect = ref::leaky_relu(ref::channel_affine(ref::conv2d(x, w, &b, 3), scale, shift), 0.1);
     const Tensor y = ops::conv2d_fused(to_device(x), to_device(w), to_device(b), 3,
                                        {to_device(scale), to_device(shift), 0.1f}, {0, 0, 0, sg});
-    EXPECT_CLOSE(y, expect);
+    EXPECT_FP32(y, expect, epilogue_bound(conv2d_bound(x, w, &b, 3), scale, shift));
   }
 }
 
@@ -218,8 +252,13 @@ TEST(BatchNormFold, MatchesTheInferenceMap) {
     scale.v[c] = gamma.v[c] / std::sqrt(rv.v[c] + 1e-3);
     shift.v[c] = beta.v[c] - rm.v[c] * scale.v[c];
   }
-  EXPECT_CLOSE(f.scale, scale);
-  EXPECT_CLOSE(f.shift, shift);
+  // scale = gamma inversesqrt(rv + eps): the add, the product and inversesqrt's 2 ULP (and 1e-3f
+  // is not 1e-3); shift = beta - rm scale on top of scale's error.
+  const Fp32Bound sb{3, fp32::kInverseSqrt, abs(scale)};
+  ref::Array shift_mag({6});
+  for (std::size_t c = 0; c < 6; ++c) shift_mag.v[c] = std::abs(beta.v[c]) + std::abs(rm.v[c] * scale.v[c]);
+  EXPECT_FP32(f.scale, scale, sb);
+  EXPECT_FP32(f.shift, shift, (Fp32Bound{5, fp32::kInverseSqrt, shift_mag}));
 }
 
 TEST(Conv2dReference, GradientsMatchFiniteDifferences) {

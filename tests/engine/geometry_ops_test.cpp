@@ -18,18 +18,18 @@ ref::Array random_maps(std::int64_t b, std::int64_t v) {
     m.v[static_cast<std::size_t>(i * 16 + 0)] += 1.0;
     m.v[static_cast<std::size_t>(i * 16 + 5)] += 1.0;
   }
-  return m;
+  return float_exact(std::move(m));
 }
 
 TEST(ProjectPoints, MatchesReferenceAndFiniteDifferences) {
   for (auto [b, v, k] : {std::tuple{1, 1, 1}, std::tuple{3, 5, 2}, std::tuple{32, 5, 4}}) {
     const auto m = random_maps(b, v), x = random_array({b, k, 3}, 0.5f), g = random_array({b, v, k, 2});
     const Tensor tm = to_device(m), tx = to_device(x);
-    EXPECT_CLOSE(ops::project_points(tm, tx), ref::project_points(m, x));
+    EXPECT_FP32(ops::project_points(tm, tx), ref::project_points(m, x), project_points_bound(m, x));
     Tensor dx = poisoned(x.shape);
     ops::project_points_backward(tm, tx, to_device(g), {dx});
     const auto rdx = ref::project_points_backward(m, x, g);
-    EXPECT_CLOSE(dx, rdx);
+    EXPECT_FP32(dx, rdx, project_points_backward_bound(m, x, g));
     EXPECT_LT(gradient_error([&](const ref::Array& p) { return ref::project_points(m, p); }, x, g, rdx), 1e-6);
   }
 }
@@ -38,21 +38,24 @@ TEST(RowMin, MatchesReferenceAndRoutesTheGradient) {
   const auto x = random_array({37, 4}), g = random_array({37});
   const Tensor tx = to_device(x);
   const ops::RowMin m = ops::row_min(tx);
-  EXPECT_CLOSE(m.value, ref::row_min(x));
+  const auto mins = ref::row_min(x);
+  EXPECT_FP32(m.value, mins, exact(mins));
   Tensor dx = poisoned(x.shape);
   ops::row_min_backward(m, to_device(g), {dx});
   const auto rdx = ref::row_min_backward(x, g);
-  EXPECT_CLOSE(dx, rdx);
+  EXPECT_FP32(dx, rdx, exact(rdx));
   EXPECT_LT(gradient_error([](const ref::Array& p) { return ref::row_min(p); }, x, g, rdx), 1e-6);
 }
 
 TEST(ChannelAffine, MatchesReference) {
   const auto x = random_array({3, 4, 5, 7}), s = random_array({4}), b = random_array({4}), dy = random_array(x.shape);
-  EXPECT_CLOSE(ops::channel_affine(to_device(x), to_device(s), to_device(b)), ref::channel_affine(x, s, b));
+  EXPECT_FP32(ops::channel_affine(to_device(x), to_device(s), to_device(b)), ref::channel_affine(x, s, b),
+              sums(2, ref::channel_affine(abs(x), abs(s), abs(b))));
   Tensor dx = poisoned(x.shape);
   ops::channel_affine_backward(to_device(dy), to_device(s), {dx});
   const ref::Array zero({4});
-  EXPECT_CLOSE(dx, ref::channel_affine(dy, s, zero));
+  const auto back = ref::channel_affine(dy, s, zero);
+  EXPECT_FP32(dx, back, rounded(back));
   EXPECT_LT(gradient_error([&](const ref::Array& p) { return ref::channel_affine(p, s, b); }, x, dy,
                            ref::channel_affine(dy, s, zero)),
             1e-6);

@@ -24,8 +24,9 @@ struct OpRow {
   std::function<std::vector<Shape>(const Shape&)> inputs;
   std::function<Var(Tape&, const std::vector<Var>&)> device;
   std::function<ref::Array(const Arrays&)> reference;
-  float scale = 1.0f;           // of the random inputs (logits want a wider spread)
-  bool away_from_zero = false;  // inputs kept off a kink at zero (finite differences straddle it)
+  std::function<Fp32Bound(const Arrays&)> bound;  // the forward's fp32 bound (fp32_bound.h)
+  float scale = 1.0f;                             // of the random inputs (logits want a wider spread)
+  bool away_from_zero = false;                    // inputs kept off a kink at zero (finite differences straddle it)
 };
 
 std::vector<Shape> same(const Shape& s, int count) { return std::vector<Shape>(static_cast<std::size_t>(count), s); }
@@ -37,6 +38,8 @@ std::vector<float> ramp(std::int64_t c, float start, float step) {
   return v;
 }
 
+constexpr float kBatchNormEps = 1e-5f;
+
 ref::Array as_array(const std::vector<float>& v) { return ref::Array::from({static_cast<std::int64_t>(v.size())}, v); }
 
 // A projection map per sample and view that keeps the homogeneous w well away from zero.
@@ -46,40 +49,55 @@ ref::Array projection_maps(std::int64_t n) {
     for (int e = 0; e < 16; ++e)
       m.v[static_cast<std::size_t>(i * 16 + e)] =
           (e % 5 == 0 ? 1.0 : 0.1 * ((e * 7 + i) % 5 - 2)) + (e == 15 ? 2.0 : 0.0);
-  return m;
+  return float_exact(std::move(m));
 }
+
+double plane(const ref::Array& a) { return static_cast<double>(a.dim(2) * a.dim(3)); }
 
 const std::vector<OpRow>& rows() {
   static const std::vector<OpRow> r = {
       {"add", [](const Shape& s) { return same(s, 2); }, [](Tape& t, const auto& v) { return fn::add(t, v[0], v[1]); },
-       [](const Arrays& a) { return ref::axpby(a[0], 1, a[1], 1); }},
+       [](const Arrays& a) { return ref::axpby(a[0], 1, a[1], 1); },
+       [](const Arrays& a) { return sums(2, ref::axpby(abs(a[0]), 1, abs(a[1]), 1)); }},
       {"sub", [](const Shape& s) { return same(s, 2); }, [](Tape& t, const auto& v) { return fn::sub(t, v[0], v[1]); },
-       [](const Arrays& a) { return ref::axpby(a[0], 1, a[1], -1); }},
+       [](const Arrays& a) { return ref::axpby(a[0], 1, a[1], -1); },
+       [](const Arrays& a) { return sums(2, ref::axpby(abs(a[0]), 1, abs(a[1]), 1)); }},
       {"mul", [](const Shape& s) { return same(s, 2); }, [](Tape& t, const auto& v) { return fn::mul(t, v[0], v[1]); },
-       [](const Arrays& a) { return ref::mul(a[0], a[1]); }},
+       [](const Arrays& a) { return ref::mul(a[0], a[1]); },
+       [](const Arrays& a) { return rounded(ref::mul(a[0], a[1])); }},
       {"scale", [](const Shape& s) { return same(s, 1); },
        [](Tape& t, const auto& v) { return fn::scale(t, v[0], -2.5f); },
-       [](const Arrays& a) { return ref::axpby(a[0], -2.5, a[0], 0); }},
+       [](const Arrays& a) { return ref::axpby(a[0], -2.5, a[0], 0); },
+       [](const Arrays& a) { return rounded(ref::axpby(a[0], -2.5, a[0], 0)); }},
       {"leaky_relu", [](const Shape& s) { return same(s, 1); },
        [](Tape& t, const auto& v) { return fn::leaky_relu(t, v[0], 0.1f); },
-       [](const Arrays& a) { return ref::leaky_relu(a[0], 0.1); }, 1.0f, true},
+       [](const Arrays& a) { return ref::leaky_relu(a[0], 0.1); },
+       [](const Arrays& a) { return rounded(ref::leaky_relu(a[0], 0.1), 2); }, 1.0f, true},
       {"sum", [](const Shape& s) { return same(s, 1); }, [](Tape& t, const auto& v) { return fn::sum(t, v[0]); },
-       [](const Arrays& a) { return ref::Array({1}, ref::sum(a[0])); }},
+       [](const Arrays& a) { return ref::Array({1}, ref::sum(a[0])); },
+       [](const Arrays& a) { return sums(static_cast<double>(a[0].numel()), ref::Array({1}, ref::sum(abs(a[0])))); }},
       {"sum_squares", [](const Shape& s) { return same(s, 1); },
        [](Tape& t, const auto& v) { return fn::sum_squares(t, v[0]); },
-       [](const Arrays& a) { return ref::Array({1}, ref::sum_squares(a[0])); }},
+       [](const Arrays& a) { return ref::Array({1}, ref::sum_squares(a[0])); },
+       [](const Arrays& a) {
+         return sums(static_cast<double>(a[0].numel()) + 1, ref::Array({1}, ref::sum_squares(a[0])));
+       }},
       {"spatial_mean", [](const Shape& s) { return same(s, 1); },
        [](Tape& t, const auto& v) { return fn::spatial_mean(t, v[0]); },
-       [](const Arrays& a) { return ref::spatial_mean(a[0]); }},
+       [](const Arrays& a) { return ref::spatial_mean(a[0]); },
+       [](const Arrays& a) { return sums(plane(a[0]) + 1, ref::spatial_mean(abs(a[0])), fp32::kDivide); }},
       {"spatial_softmax", [](const Shape& s) { return same(s, 1); },
        [](Tape& t, const auto& v) { return fn::spatial_softmax(t, v[0]); },
-       [](const Arrays& a) { return ref::spatial_softmax(a[0]); }, 3.0f},
+       [](const Arrays& a) { return ref::spatial_softmax(a[0]); },
+       [](const Arrays& a) { return spatial_softmax_bound(a[0]); }, 3.0f},
       {"expect_grid", [](const Shape& s) { return same(s, 1); },
        [](Tape& t, const auto& v) { return fn::expect_grid(t, v[0]); },
-       [](const Arrays& a) { return ref::expect_grid(a[0]); }},
+       [](const Arrays& a) { return ref::expect_grid(a[0]); },
+       [](const Arrays& a) { return sums(plane(a[0]), ref::expect_grid(abs(a[0]))); }},
       {"expect_map", [](const Shape& s) { return same(s, 2); },
        [](Tape& t, const auto& v) { return fn::expect_map(t, v[0], v[1]); },
-       [](const Arrays& a) { return ref::expect_map(a[0], a[1]); }},
+       [](const Arrays& a) { return ref::expect_map(a[0], a[1]); },
+       [](const Arrays& a) { return sums(plane(a[0]), ref::expect_map(abs(a[0]), abs(a[1]))); }},
       {"concat_channels",
        [](const Shape& s) {
          return std::vector<Shape>{s, {s[0], 3, s[2], s[3]}};
@@ -89,6 +107,9 @@ const std::vector<OpRow>& rows() {
        },
        [](const Arrays& a) {
          return ref::concat_channels({a[0], a[1]});
+       },
+       [](const Arrays& a) {
+         return exact(ref::concat_channels({a[0], a[1]}));
        }},
       {"channel_affine", [](const Shape& s) { return same(s, 1); },
        [](Tape& t, const auto& v) {
@@ -98,12 +119,18 @@ const std::vector<OpRow>& rows() {
        [](const Arrays& a) {
          const std::int64_t c = a[0].dim(1);
          return ref::channel_affine(a[0], as_array(ramp(c, 0.5f, 0.25f)), as_array(ramp(c, -1.0f, 0.5f)));
+       },
+       [](const Arrays& a) {
+         const std::int64_t c = a[0].dim(1);
+         return sums(2, ref::channel_affine(abs(a[0]), abs(as_array(ramp(c, 0.5f, 0.25f))),
+                                            abs(as_array(ramp(c, -1.0f, 0.5f)))));
        }},
       {"row_min",
        [](const Shape& s) {
          return std::vector<Shape>{{s[0] * s[2], s[1] + 1}};
        },
-       [](Tape& t, const auto& v) { return fn::row_min(t, v[0]); }, [](const Arrays& a) { return ref::row_min(a[0]); }},
+       [](Tape& t, const auto& v) { return fn::row_min(t, v[0]); }, [](const Arrays& a) { return ref::row_min(a[0]); },
+       [](const Arrays& a) { return exact(ref::row_min(a[0])); }},
       {"project_points",
        [](const Shape& s) {
          return std::vector<Shape>{{s[0], s[1], 3}};
@@ -111,29 +138,33 @@ const std::vector<OpRow>& rows() {
        [](Tape& t, const auto& v) {
          return fn::project_points(t, to_device(projection_maps(v[0]->value.dim(0))), v[0]);
        },
-       [](const Arrays& a) { return ref::project_points(projection_maps(a[0].dim(0)), a[0]); }, 0.5f},
+       [](const Arrays& a) { return ref::project_points(projection_maps(a[0].dim(0)), a[0]); },
+       [](const Arrays& a) { return project_points_bound(projection_maps(a[0].dim(0)), a[0]); }, 0.5f},
       {"conv2d_3x3_d2",
        [](const Shape& s) {
          return std::vector<Shape>{s, {4, s[1], 3, 3}, {4}};
        },
        [](Tape& t, const auto& v) { return fn::conv2d(t, v[0], v[1], v[2], 2); },
-       [](const Arrays& a) { return ref::conv2d(a[0], a[1], &a[2], 2); }},
+       [](const Arrays& a) { return ref::conv2d(a[0], a[1], &a[2], 2); },
+       [](const Arrays& a) { return conv2d_bound(a[0], a[1], &a[2], 2); }},
       {"conv2d_1x1",
        [](const Shape& s) {
          return std::vector<Shape>{s, {5, s[1], 1, 1}};
        },
        [](Tape& t, const auto& v) { return fn::conv2d(t, v[0], v[1], Var(), 1); },
-       [](const Arrays& a) { return ref::conv2d(a[0], a[1], nullptr, 1); }},
+       [](const Arrays& a) { return ref::conv2d(a[0], a[1], nullptr, 1); },
+       [](const Arrays& a) { return conv2d_bound(a[0], a[1], nullptr, 1); }},
       {"batch_norm_train",
        [](const Shape& s) {
          return std::vector<Shape>{s, {s[1]}, {s[1]}};
        },
        [](Tape& t, const auto& v) {
          const std::int64_t c = v[0]->value.dim(1);
-         fn::BatchNormState state{Tensor::zeros(ctx(), {c}), Tensor::full(ctx(), {c}, 1.0f), 0.9f, 1e-5f};
+         fn::BatchNormState state{Tensor::zeros(ctx(), {c}), Tensor::full(ctx(), {c}, 1.0f), 0.9f, kBatchNormEps};
          return fn::batch_norm(t, v[0], v[1], v[2], state, true);  // (running statistics not checked here)
        },
-       [](const Arrays& a) { return ref::batch_norm_train(a[0], &a[1], a[2], 1e-5).y; }},
+       [](const Arrays& a) { return ref::batch_norm_train(a[0], &a[1], a[2], kBatchNormEps).y; },
+       [](const Arrays& a) { return batch_norm_train_bounds(a[0], &a[1], a[2], kBatchNormEps, a[0]).y; }},
   };
   return r;
 }
@@ -158,7 +189,7 @@ TEST_P(OpTable, DeviceMatchesTheReferenceForwardAndBackward) {
     ref::Array a = random_array(s, row.scale);
     if (row.away_from_zero)
       for (auto& e : a.v) e = e < 0 ? e - 0.05 : e + 0.05;
-    x.push_back(std::move(a));
+    x.push_back(float_exact(std::move(a)));
   }
   Tape tape;
   std::vector<Var> vars;
@@ -166,7 +197,7 @@ TEST_P(OpTable, DeviceMatchesTheReferenceForwardAndBackward) {
   const Var y = row.device(tape, vars);
   const ref::Array want = row.reference(x);
   ASSERT_EQ(y->value.shape(), want.shape) << "output shape";
-  EXPECT_CLOSE(y->value, want);
+  EXPECT_FP32(y->value, want, row.bound(x));
 
   // L = sum(dy * f(x)): the tape's gradients against central differences of the reference.
   const ref::Array dy = random_array(want.shape);
@@ -181,6 +212,8 @@ TEST_P(OpTable, DeviceMatchesTheReferenceForwardAndBackward) {
           return row.reference(moved);
         },
         x[i], dy, analytic);
+    // The tape's wiring, where a wrong gradient is off by O(1): the backward kernels' own fp32
+    // bounds are checked in their tests (conv2d_test, batchnorm_test, pointwise_test, ...).
     EXPECT_LT(err, 2e-3) << "gradient of input " << i;
   }
 }

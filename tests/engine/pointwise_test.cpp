@@ -18,79 +18,94 @@ TEST_P(Pointwise, ElementwiseOpsMatchReference) {
   const Shape s = GetParam();
   const auto a = random_array(s), b = random_array(s), dy = random_array(s);
   const Tensor ta = to_device(a), tb = to_device(b);
-  EXPECT_CLOSE(ops::add(ta, tb), ref::axpby(a, 1, b, 1));
-  EXPECT_CLOSE(ops::sub(ta, tb), ref::axpby(a, 1, b, -1));
-  EXPECT_CLOSE(ops::mul(ta, tb), ref::mul(a, b));
-  EXPECT_CLOSE(ops::scale(ta, -2.5f), ref::axpby(a, -2.5, b, 0));
-  EXPECT_CLOSE(ops::leaky_relu(ta, 0.1f), ref::leaky_relu(a, 0.1));
+  // a x + b y: two products and a sum, within gamma(2) of |a x| + |b y|; one product alone (mul,
+  // scale, leaky ReLU) is correctly rounded.
+  const auto both = ref::axpby(abs(a), 1, abs(b), 1);
+  EXPECT_FP32(ops::add(ta, tb), ref::axpby(a, 1, b, 1), sums(2, both));
+  EXPECT_FP32(ops::sub(ta, tb), ref::axpby(a, 1, b, -1), sums(2, both));
+  const auto prod = ref::mul(a, b), scaled = ref::axpby(a, -2.5, b, 0), leaky = ref::leaky_relu(a, 0.1);
+  EXPECT_FP32(ops::mul(ta, tb), prod, rounded(prod));
+  EXPECT_FP32(ops::scale(ta, -2.5f), scaled, rounded(scaled));
+  // 0.1f is not 0.1: one more rounding.
+  EXPECT_FP32(ops::leaky_relu(ta, 0.1f), leaky, rounded(leaky, 2));
   Tensor dx = poisoned(s);
   ops::leaky_relu_backward(ta, to_device(dy), 0.1f, {dx});
-  EXPECT_CLOSE(dx, ref::leaky_relu_backward(a, dy, 0.1));
+  const auto dleaky = ref::leaky_relu_backward(a, dy, 0.1);
+  EXPECT_FP32(dx, dleaky, rounded(dleaky, 2));
   // axpby accumulating into an existing tensor.
   Tensor acc = to_device(b);
   ops::axpby(ta, 2.0f, {}, 0.0f, {acc, true});
-  EXPECT_CLOSE(acc, ref::axpby(a, 2, b, 1));
+  EXPECT_FP32(acc, ref::axpby(a, 2, b, 1), sums(2, ref::axpby(abs(a), 2, abs(b), 1)));
 }
 
 TEST_P(Pointwise, ReductionsMatchReference) {
   const Shape s = GetParam();
   const auto x = random_array(s);
   const Tensor tx = to_device(x);
-  EXPECT_CLOSE(ops::sum(tx), ref::Array::from({1}, std::vector<float>{static_cast<float>(ref::sum(x))}));
-  EXPECT_LT(std::abs(ops::sum_squares(tx).download()[0] - ref::sum_squares(x)) / ref::sum_squares(x), kTol);
-  EXPECT_CLOSE(ops::spatial_mean(tx), ref::spatial_mean(x));
-  ref::Array cs({s[1]});
-  for (std::int64_t n = 0; n < s[0]; ++n)
+  const double n = static_cast<double>(s.numel()), hw = static_cast<double>(s[2] * s[3]);
+  auto scalar = [](double v) { return ref::Array({1}, v); };
+  EXPECT_FP32(ops::sum(tx), scalar(ref::sum(x)), sums(n, scalar(ref::sum(abs(x)))));
+  EXPECT_FP32(ops::sum_squares(tx), scalar(ref::sum_squares(x)), sums(n + 1, scalar(ref::sum_squares(x))));
+  EXPECT_FP32(ops::spatial_mean(tx), ref::spatial_mean(x), sums(hw + 1, ref::spatial_mean(abs(x)), fp32::kDivide));
+  ref::Array cs({s[1]}), cs_abs({s[1]});
+  for (std::int64_t n0 = 0; n0 < s[0]; ++n0)
     for (std::int64_t c = 0; c < s[1]; ++c)
       for (std::int64_t y = 0; y < s[2]; ++y)
-        for (std::int64_t z = 0; z < s[3]; ++z) cs.v[static_cast<std::size_t>(c)] += x.at(n, c, y, z);
-  EXPECT_CLOSE(ops::channel_sum(tx), cs);
+        for (std::int64_t z = 0; z < s[3]; ++z) {
+          cs.v[static_cast<std::size_t>(c)] += x.at(n0, c, y, z);
+          cs_abs.v[static_cast<std::size_t>(c)] += std::abs(x.at(n0, c, y, z));
+        }
+  EXPECT_FP32(ops::channel_sum(tx), cs, sums(n / static_cast<double>(s[1]), cs_abs));
   const auto dy = random_array({s[0], s[1]});
   Tensor dx = poisoned(s);
   ops::spatial_mean_backward(to_device(dy), {dx});
-  EXPECT_CLOSE(dx, ref::spatial_mean_backward(dy, s));
+  const auto back = ref::spatial_mean_backward(dy, s);
+  EXPECT_FP32(dx, back, sums(2, abs(back), fp32::kDivide));
 }
 
 TEST_P(Pointwise, SpatialSoftmaxAndIntegralHeadMatchReference) {
   const Shape s = GetParam();
+  const double hw = static_cast<double>(s[2] * s[3]);
   const auto logits = random_array(s, 3.0f), m = random_array(s), dy = random_array(s);
-  const auto p = ref::spatial_softmax(logits);
   const Tensor tl = to_device(logits);
-  const Tensor tp = ops::spatial_softmax(tl);
-  EXPECT_CLOSE(tp, p);
-  Tensor dx = poisoned(s);
-  ops::spatial_softmax_backward(tp, to_device(dy), {dx});
-  EXPECT_CLOSE(dx, ref::spatial_softmax_backward(p, dy));
-
+  EXPECT_FP32(ops::spatial_softmax(tl), ref::spatial_softmax(logits), spatial_softmax_bound(logits));
+  // The kernels after the softmax take its output as their input: the float values the device
+  // holds, so that each is checked on exactly what it read.
+  const auto p = float_exact(ref::spatial_softmax(logits));
   const Tensor pd = to_device(p);
-  EXPECT_CLOSE(ops::expect_grid(pd), ref::expect_grid(p));
+  Tensor dx = poisoned(s);
+  ops::spatial_softmax_backward(pd, to_device(dy), {dx});
+  EXPECT_FP32(dx, ref::spatial_softmax_backward(p, dy), spatial_softmax_backward_bound(p, dy));
+
+  EXPECT_FP32(ops::expect_grid(pd), ref::expect_grid(p), sums(hw, ref::expect_grid(p)));
   const auto duv = random_array({s[0], s[1], 2});
   Tensor dp = poisoned(s);
   ops::expect_grid_backward(to_device(duv), {dp});
-  EXPECT_CLOSE(dp, ref::expect_grid_backward(duv, s));
+  EXPECT_FP32(dp, ref::expect_grid_backward(duv, s), sums(2, ref::expect_grid_backward(abs(duv), s)));
 
-  EXPECT_CLOSE(ops::expect_map(pd, to_device(m)), ref::expect_map(p, m));
+  EXPECT_FP32(ops::expect_map(pd, to_device(m)), ref::expect_map(p, m), sums(hw, ref::expect_map(p, abs(m))));
   const auto de = random_array({s[0], s[1]});
   Tensor dpm = poisoned(s), dmm = poisoned(s);
   ops::expect_map_backward(pd, to_device(m), to_device(de), {dpm}, {dmm});
   const auto [rdp, rdm] = ref::expect_map_backward(p, m, de);
-  EXPECT_CLOSE(dpm, rdp);
-  EXPECT_CLOSE(dmm, rdm);
+  EXPECT_FP32(dpm, rdp, rounded(rdp));
+  EXPECT_FP32(dmm, rdm, rounded(rdm));
 }
 
 TEST_P(Pointwise, ConcatAndItsBackwardMatchReference) {
   const Shape s = GetParam();
   const auto a = random_array(s), b = random_array({s[0], 5, s[2], s[3]});
   const Tensor out = ops::concat_channels({to_device(a), to_device(b)});
-  EXPECT_CLOSE(out, ref::concat_channels({a, b}));
+  const auto cat = ref::concat_channels({a, b});
+  EXPECT_FP32(out, cat, exact(cat));
   const auto dy = random_array(out.shape());
   const auto parts = ref::concat_channels_backward(dy, {s[1], 5});
   Tensor da = poisoned(s), db = poisoned(b.shape);
   const Tensor tdy = to_device(dy);
   ops::copy_channels(tdy, 0, {da}, 0, s[1]);
   ops::copy_channels(tdy, s[1], {db}, 0, 5);
-  EXPECT_CLOSE(da, parts[0]);
-  EXPECT_CLOSE(db, parts[1]);
+  EXPECT_FP32(da, parts[0], exact(parts[0]));
+  EXPECT_FP32(db, parts[1], exact(parts[1]));
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, Pointwise, ::testing::ValuesIn(kShapes), [](const auto& info) {

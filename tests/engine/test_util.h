@@ -12,6 +12,7 @@
 #include "engine/context.h"
 #include "engine/ref/reference.h"
 #include "engine/tensor.h"
+#include "tests/engine/fp32_bound.h"
 
 namespace kp {
 // Readable parameter names in test output.
@@ -40,17 +41,11 @@ Tensor to_device(const ref::Array& a);
 // A device tensor filled with NaN, for outputs: elements a kernel does not write fail the check.
 Tensor poisoned(const Shape& s);
 
-// ||gpu - ref|| / ||ref|| (or ||gpu|| when ref is zero); NaN when gpu has a NaN.
+// ||gpu - ref|| / ||ref|| (or ||gpu|| when ref is zero); NaN when gpu has a NaN. For statistical
+// error measures (Winograd's, a whole training step's); kernels are checked element by element
+// at their fp32 bound (fp32_bound.h).
 double rel_l2(const std::vector<float>& gpu, const ref::Array& ref);
 double rel_l2(const Tensor& gpu, const ref::Array& ref);
-
-constexpr double kTol = 1e-4;  // GPU fp32 against the double reference
-
-#define EXPECT_CLOSE(gpu, ref)                                         \
-  do {                                                                 \
-    const double err_ = ::kp::test::rel_l2((gpu), (ref));              \
-    EXPECT_LT(err_, ::kp::test::kTol) << "relative L2 error " << err_; \
-  } while (0)
 
 // Checks analytic gradients of L(x) = sum(dy * f(x)) against central differences in double
 // precision at up to `samples` entries of x (all when x is small). Returns the worst relative
