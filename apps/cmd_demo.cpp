@@ -19,6 +19,7 @@
 #include "core/error.h"
 #include "keypose/checkpoint.h"
 #include "keypose/data/split.h"
+#include "synth/trajectory.h"
 
 namespace kp::app {
 
@@ -35,6 +36,7 @@ struct DemoOptions {
   // The corpus: bottles only (one model per category), 480x270 renders (the recipe's model
   // camera is 378x212, so nothing is lost).
   int instances = 3, textures = 28, heldout_textures = 2, poses = 2, corpus_frames = 8, width = 480;
+  std::string camera_paths = "top-down";
   std::int64_t steps = -1;
   bool quiet = false, json = false, fresh = false;
 };
@@ -213,36 +215,38 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   std::fprintf(say, "      label error against the synthetic truth: mean %.2f mm, max %.2f mm\n",
                truth["mean_mm"].get<double>(), truth["max_mm"].get<double>());
 
+  std::vector<std::string> corpus_args{"synth",
+                                       "corpus",
+                                       "--out",
+                                       p(corpus),
+                                       "--objects",
+                                       "bottle",
+                                       "--instances",
+                                       std::to_string(o.instances),
+                                       "--heldout-instances",
+                                       "1",
+                                       "--textures",
+                                       std::to_string(o.textures),
+                                       "--test-textures",
+                                       std::to_string(o.heldout_textures),
+                                       "--val-textures",
+                                       std::to_string(o.heldout_textures),
+                                       "--poses",
+                                       std::to_string(o.poses),
+                                       "--frames",
+                                       std::to_string(o.corpus_frames),
+                                       "--width",
+                                       std::to_string(o.width),
+                                       "--seed",
+                                       "1"};
+  // Named only when not the default, so that a demo folder from before reuses its corpus and model.
+  if (o.camera_paths != "top-down") corpus_args.insert(corpus_args.end(), {"--camera-paths", o.camera_paths});
   steps.run("corpus",
             detail::concat("render a training corpus: ", o.instances, " bottle instances x ", o.textures,
                            " board textures x ", o.poses, " poses, ", o.corpus_frames, " frames each; ",
                            o.heldout_textures, " texture(s) and one instance held out for testing, ",
                            o.heldout_textures, " texture(s) for validation"),
-            {"synth",
-             "corpus",
-             "--out",
-             p(corpus),
-             "--objects",
-             "bottle",
-             "--instances",
-             std::to_string(o.instances),
-             "--heldout-instances",
-             "1",
-             "--textures",
-             std::to_string(o.textures),
-             "--test-textures",
-             std::to_string(o.heldout_textures),
-             "--val-textures",
-             std::to_string(o.heldout_textures),
-             "--poses",
-             std::to_string(o.poses),
-             "--frames",
-             std::to_string(o.corpus_frames),
-             "--width",
-             std::to_string(o.width),
-             "--seed",
-             "1"},
-            {corpus}, "", "", true);
+            corpus_args, {corpus}, "", "", true);
   std::vector<std::string> train{"train", "--config", o.config, "--split", p(split), "--data", p(labels / "sequence"),
                                  "--out", p(model)};
   const std::string same_training = joined(train);  // --steps may grow: the run goes on from its checkpoint
@@ -355,6 +359,9 @@ void add_demo_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--corpus-frames", o->corpus_frames, "Stereo frames per corpus scan")->check(CLI::Range(2, 10000));
   cmd->add_option("--width", o->width, "Corpus image width (the TOD camera's field of view)")
       ->check(CLI::Range(160, 1280));
+  cmd->add_option("--camera-paths", o->camera_paths,
+                  "The corpus's camera paths: capture or top-down (keypose synth corpus)")
+      ->check(CLI::IsMember(synth::camera_path_names()));
   cmd->add_option("--predict-frames", o->predict_frames, "Frames of each held-out set to draw predictions on")
       ->check(CLI::Range(1, 100));
   cmd->add_option("--steps", o->steps, "Training steps (default: the config's)")

@@ -12,6 +12,7 @@
 #include "synth/corpus.h"
 #include "synth/scan.h"
 #include "synth/texture.h"
+#include "synth/trajectory.h"
 
 namespace kp::app {
 
@@ -100,6 +101,10 @@ void add_corpus_command(CLI::App* synth) {
                   "Instances per object held out for testing (category level)");
   cmd->add_option("--max-distractors", c.max_distractors, "Most opaque clutter objects per scan")
       ->check(CLI::Range(0, 8));
+  cmd->add_option("--camera-paths", c.camera_paths,
+                  "capture: low around the table as the public dataset was captured; top-down: looking down at "
+                  "the whole board (default)")
+      ->check(CLI::IsMember(synth::camera_path_names()));
   cmd->add_option("--seed", c.seed, "Seed: the same seed and options give the same corpus");
   cmd->add_option("--width", o->width, "Image width (default 1280, the TOD camera; 640 renders 4x faster)");
   cmd->add_option("--image-height", o->height, "Image height (default: the TOD aspect)");

@@ -90,26 +90,30 @@ std::string texture_dir(int j, int k) { return "texture_" + std::to_string(j) + 
 
 nlohmann::json options_json(const CorpusOptions& o) {
   const auto& c = o.camera;
-  return {{"format", "keypose-corpus"},
-          {"version", 1},
-          {"objects", o.objects},
-          {"instances", o.instances},
-          {"textures", o.textures},
-          {"texture_images", o.texture_images},
-          {"poses", o.poses},
-          {"frames", o.frames},
-          {"test_textures", o.test_textures},
-          {"val_textures", o.val_textures},
-          {"heldout_instances", o.heldout_instances},
-          {"max_distractors", o.max_distractors},
-          {"seed", o.seed},
-          {"camera", {c.fx, c.fy, c.cx, c.cy, c.baseline, c.resx, c.resy}}};
+  nlohmann::json j = {{"format", "keypose-corpus"},
+                      {"version", 1},
+                      {"objects", o.objects},
+                      {"instances", o.instances},
+                      {"textures", o.textures},
+                      {"texture_images", o.texture_images},
+                      {"poses", o.poses},
+                      {"frames", o.frames},
+                      {"test_textures", o.test_textures},
+                      {"val_textures", o.val_textures},
+                      {"heldout_instances", o.heldout_instances},
+                      {"max_distractors", o.max_distractors},
+                      {"seed", o.seed},
+                      {"camera", {c.fx, c.fy, c.cx, c.cy, c.baseline, c.resx, c.resy}}};
+  // Named only when not the default, so that corpora made before the option continue.
+  if (o.camera_paths != "top-down") j["camera_paths"] = o.camera_paths;
+  return j;
 }
 
 void validate(const CorpusOptions& o) {
   KP_REQUIRE(!o.out.empty(), "synth corpus: no output folder");
   KP_REQUIRE(!o.objects.empty(), "synth corpus: no objects");
   for (const auto& name : o.objects) object_kind(name);  // throws listing the known ones
+  camera_paths(o.camera_paths, o.frames);                // throws naming the known ones
   KP_REQUIRE(o.instances >= 1 && o.instances <= 100, "synth corpus: instances ", o.instances, " must be 1..100");
   KP_REQUIRE(o.heldout_instances >= 0 && o.heldout_instances < o.instances, "synth corpus: held-out instances ",
              o.heldout_instances, " must leave at least one of the ", o.instances, " instances for training");
@@ -219,7 +223,7 @@ CorpusResult make_corpus(const CorpusOptions& o) {
               {o.seed, 0x5ca7, name_code(instance), static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(k)});
           s.camera = o.camera;
           s.board = board;
-          s.trajectory.frames = o.frames;
+          s.trajectory = camera_paths(o.camera_paths, o.frames);
           std::mt19937_64 rng(s.seed);
           draw_look(rng, o.max_distractors, s.look);
           instance_glass(object, i, o.seed, s.look);

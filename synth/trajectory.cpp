@@ -25,6 +25,27 @@ Eigen::Matrix4d look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& targe
   return t;
 }
 
+const std::vector<std::string>& camera_path_names() {
+  static const std::vector<std::string> names{"capture", "top-down"};
+  return names;
+}
+
+TrajectoryOptions camera_paths(const std::string& name, int frames) {
+  TrajectoryOptions o;
+  o.frames = frames;
+  if (name == "top-down") return o;
+  KP_REQUIRE(name == "capture", "camera paths '", name, "' unknown: use capture or top-down");
+  o.min_elevation = 15;
+  o.max_elevation = 50;
+  o.min_distance = 0.55;
+  o.max_distance = 1.0;
+  o.min_azimuth = -75;
+  o.max_azimuth = 75;
+  o.roll_deg = 4;
+  o.look_offset_m = 0.08;
+  return o;
+}
+
 std::vector<Eigen::Matrix4d> robot_trajectory(const TrajectoryOptions& o, std::uint64_t seed,
                                               const Eigen::Vector3d& target) {
   KP_REQUIRE(o.frames >= 1 && o.frames <= 100000, "trajectory: frames ", o.frames, " must be 1..100000");
@@ -38,6 +59,13 @@ std::vector<Eigen::Matrix4d> robot_trajectory(const TrajectoryOptions& o, std::u
   std::normal_distribution<double> n(0, 1);
   const double pe = 2 * M_PI * u(rng), pd = 2 * M_PI * u(rng);
   const bool reverse = u(rng) < 0.5;
+  // The scan's look-at offset from its own generator, so that paths without one stay as they were.
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  if (o.look_offset_m > 0) {
+    std::mt19937_64 r2(seed * 104729 + 11);
+    const double radius = o.look_offset_m * std::sqrt(u(r2)), angle = 2 * M_PI * u(r2);
+    offset = radius * Eigen::Vector3d(std::cos(angle), std::sin(angle), 0);
+  }
   std::vector<Eigen::Matrix4d> poses;
   for (int i = 0; i < o.frames; ++i) {
     const double t = o.frames > 1 ? static_cast<double>(i) / (o.frames - 1) : 0.5;
@@ -47,7 +75,7 @@ std::vector<Eigen::Matrix4d> robot_trajectory(const TrajectoryOptions& o, std::u
         (o.min_elevation + (o.max_elevation - o.min_elevation) * (0.5 + 0.5 * std::sin(3 * M_PI * t + pe))) * M_PI /
         180;
     const double dist = o.min_distance + (o.max_distance - o.min_distance) * (0.5 + 0.5 * std::sin(2 * M_PI * t + pd));
-    const Eigen::Vector3d look = target + o.jitter_m * Eigen::Vector3d(n(rng), n(rng), 0.3 * n(rng));
+    const Eigen::Vector3d look = target + offset + o.jitter_m * Eigen::Vector3d(n(rng), n(rng), 0.3 * n(rng));
     const Eigen::Vector3d eye =
         look + dist * Eigen::Vector3d(std::cos(el) * std::sin(az), -std::cos(el) * std::cos(az), std::sin(el));
     poses.push_back(look_at(eye, look, o.roll_deg * M_PI / 180 * n(rng)));

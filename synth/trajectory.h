@@ -5,6 +5,7 @@
 
 #include <Eigen/Dense>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace kp::synth {
@@ -15,7 +16,20 @@ struct TrajectoryOptions {
   double min_elevation = 30, max_elevation = 70;   // degrees above the board
   double min_azimuth = -60, max_azimuth = 60;      // degrees; 0: from the board's -y side
   double jitter_m = 0.01, roll_deg = 2;            // per-frame look-at jitter and roll
+  double look_offset_m = 0;                        // the look-at point this far (at most) off the object, per scan
 };
+
+// The camera paths a scan can take (`--camera-paths`):
+//   capture   as the public dataset was captured: low around the table (the real sample's frames
+//             are 0.77-0.82 m from the bottle at about 27 degrees above the board, the board at a
+//             grazing angle, walls behind), drawn wide enough to hold that and much else:
+//             15-50 degrees, 0.55-1.0 m, azimuth +-75 degrees, roll sd 4 degrees, the object up to
+//             8 cm off the line of sight (off the image centre);
+//   top-down  looking down at the whole board: 30-70 degrees, 0.45-1.0 m: the default (the single
+//             scan's, whose labeling needs 3 tags in view, and the corpus's until issue 35's
+//             measurements say which trains better for the real frames).
+TrajectoryOptions camera_paths(const std::string& name, int frames);
+const std::vector<std::string>& camera_path_names();
 
 std::vector<Eigen::Matrix4d> robot_trajectory(const TrajectoryOptions& o, std::uint64_t seed,
                                               const Eigen::Vector3d& target);
