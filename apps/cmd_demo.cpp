@@ -36,7 +36,7 @@ struct DemoOptions {
   // The corpus: bottles only (one model per category), 480x270 renders (the recipe's model
   // camera is 378x212, so nothing is lost).
   int instances = 3, textures = 28, heldout_textures = 2, poses = 2, corpus_frames = 8, width = 480;
-  std::string camera_paths = "top-down";
+  std::string camera_paths = synth::kDefaultCameraPaths;
   std::int64_t steps = -1;
   bool quiet = false, json = false, fresh = false;
 };
@@ -240,7 +240,8 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
                                        "--seed",
                                        "1"};
   // Named only when not the default, so that a demo folder from before reuses its corpus and model.
-  if (o.camera_paths != "top-down") corpus_args.insert(corpus_args.end(), {"--camera-paths", o.camera_paths});
+  if (o.camera_paths != synth::kDefaultCameraPaths)
+    corpus_args.insert(corpus_args.end(), {"--camera-paths", o.camera_paths});
   steps.run("corpus",
             detail::concat("render a training corpus: ", o.instances, " bottle instances x ", o.textures,
                            " board textures x ", o.poses, " poses, ", o.corpus_frames, " frames each; ",

@@ -105,7 +105,7 @@ nlohmann::json options_json(const CorpusOptions& o) {
                       {"seed", o.seed},
                       {"camera", {c.fx, c.fy, c.cx, c.cy, c.baseline, c.resx, c.resy}}};
   // Named only when not the default, so that corpora made before the option continue.
-  if (o.camera_paths != "top-down") j["camera_paths"] = o.camera_paths;
+  if (o.camera_paths != kDefaultCameraPaths) j["camera_paths"] = o.camera_paths;
   return j;
 }
 

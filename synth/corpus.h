@@ -34,7 +34,7 @@ struct CorpusOptions {
   int val_textures = 1;                     // held out for model selection
   int heldout_instances = 1;                // per object, held out for testing (category level)
   int max_distractors = 2;
-  std::string camera_paths = "top-down";  // trajectory.h: capture or top-down (issue 35 measures capture)
+  std::string camera_paths = kDefaultCameraPaths;  // trajectory.h: capture or top-down (issue 35 measures capture)
   std::uint64_t seed = 1;
   tod::CameraModel camera = tod_camera();
   bool overwrite = false;

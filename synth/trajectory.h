@@ -28,6 +28,7 @@ struct TrajectoryOptions {
 //   top-down  looking down at the whole board: 30-70 degrees, 0.45-1.0 m: the default (the single
 //             scan's, whose labeling needs 3 tags in view, and the corpus's until issue 35's
 //             measurements say which trains better for the real frames).
+inline constexpr const char* kDefaultCameraPaths = "top-down";
 TrajectoryOptions camera_paths(const std::string& name, int frames);
 const std::vector<std::string>& camera_path_names();
 
