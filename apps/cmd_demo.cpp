@@ -19,6 +19,7 @@
 #include "core/error.h"
 #include "keypose/checkpoint.h"
 #include "keypose/data/split.h"
+#include "synth/corpus.h"
 #include "synth/trajectory.h"
 
 namespace kp::app {
@@ -37,6 +38,7 @@ struct DemoOptions {
   // camera is 378x212, so nothing is lost).
   int instances = 3, textures = 28, heldout_textures = 2, poses = 2, corpus_frames = 8, width = 480;
   std::string camera_paths = synth::kDefaultCameraPaths;
+  std::string scene = synth::kDefaultScene;
   std::int64_t steps = -1;
   bool quiet = false, json = false, fresh = false;
 };
@@ -242,6 +244,7 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   // Named only when not the default, so that a demo folder from before reuses its corpus and model.
   if (o.camera_paths != synth::kDefaultCameraPaths)
     corpus_args.insert(corpus_args.end(), {"--camera-paths", o.camera_paths});
+  if (o.scene != synth::kDefaultScene) corpus_args.insert(corpus_args.end(), {"--scene", o.scene});
   steps.run("corpus",
             detail::concat("render a training corpus: ", o.instances, " bottle instances x ", o.textures,
                            " board textures x ", o.poses, " poses, ", o.corpus_frames, " frames each; ",
@@ -363,6 +366,8 @@ void add_demo_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--camera-paths", o->camera_paths,
                   "The corpus's camera paths: capture or top-down (keypose synth corpus)")
       ->check(CLI::IsMember(synth::camera_path_names()));
+  cmd->add_option("--scene", o->scene, "The corpus's scene: booth or room (keypose synth corpus)")
+      ->check(CLI::IsMember(synth::scene_names()));
   cmd->add_option("--predict-frames", o->predict_frames, "Frames of each held-out set to draw predictions on")
       ->check(CLI::Range(1, 100));
   cmd->add_option("--steps", o->steps, "Training steps (default: the config's)")

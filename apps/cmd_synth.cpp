@@ -105,6 +105,11 @@ void add_corpus_command(CLI::App* synth) {
                   "capture: low around the table as the public dataset was captured; top-down: looking down at "
                   "the whole board (default)")
       ->check(CLI::IsMember(synth::camera_path_names()));
+  cmd->add_option("--scene", c.scene,
+                  "booth: the board on a table against close walls with lamps glowing on them, and a real "
+                  "camera's white balance, vignetting and noise, as the public dataset was captured; room: an "
+                  "endless table in a wide room, an ideal camera (default)")
+      ->check(CLI::IsMember(synth::scene_names()));
   cmd->add_option("--seed", c.seed, "Seed: the same seed and options give the same corpus");
   cmd->add_option("--width", o->width, "Image width (default 1280, the TOD camera; 640 renders 4x faster)");
   cmd->add_option("--image-height", o->height, "Image height (default: the TOD aspect)");

@@ -86,6 +86,34 @@ void draw_look(std::mt19937_64& rng, int max_distractors, SceneLook& look) {
   look.distractors = std::uniform_int_distribution<int>(0, std::max(0, max_distractors))(rng);
 }
 
+// The capture booth (`--scene booth`), drawn after the rest of the look so that room corpora stay
+// as they were. Wide ranges: the real sample's booth (walls a hand behind the board, one lamp
+// glaring on the right wall) is one draw among many.
+void draw_booth(std::mt19937_64& rng, const Board& board, SceneLook& look) {
+  const double hx = board.size.x() / 2, hy = board.size.y() / 2;
+  Room& room = look.room;
+  room.wall_back = hy + uniform(rng, 0.02, 0.5);
+  room.wall_x = hx + uniform(rng, 0.05, 0.7);
+  room.wall_front = -hy - uniform(rng, 0.8, 1.6);
+  room.table = {-hx - uniform(rng, 0.0, 0.4), -hy - uniform(rng, 0.0, 0.35), hx + uniform(rng, 0.0, 0.4),
+                room.wall_back};
+  room.floor_depth = uniform(rng, 0.6, 0.9);
+  room.floor_level = uniform(rng, 15, 90);
+  const int lamps = std::uniform_int_distribution<int>(0, 2)(rng);
+  for (int i = 0; i < lamps; ++i) {
+    Lamp l;
+    l.wall = static_cast<Lamp::Wall>(std::uniform_int_distribution<int>(0, 2)(rng));
+    l.along = l.wall == Lamp::Wall::back ? uniform(rng, -hx - 0.3, hx + 0.3) : uniform(rng, -hy - 0.4, room.wall_back);
+    l.height = uniform(rng, 0.1, 0.8);
+    l.radius = uniform(rng, 0.06, 0.3);
+    l.strength = uniform(rng, 60, 400);
+    room.lamps.push_back(l);
+  }
+  look.white_balance = V3(uniform(rng, 0.85, 1.15), 1, uniform(rng, 0.85, 1.15));
+  look.vignette = uniform(rng, 0, 0.4);
+  look.dark_noise = uniform(rng, 0, 6);
+}
+
 std::string texture_dir(int j, int k) { return "texture_" + std::to_string(j) + "_pose_" + std::to_string(k); }
 
 nlohmann::json options_json(const CorpusOptions& o) {
@@ -106,6 +134,7 @@ nlohmann::json options_json(const CorpusOptions& o) {
                       {"camera", {c.fx, c.fy, c.cx, c.cy, c.baseline, c.resx, c.resy}}};
   // Named only when not the default, so that corpora made before the option continue.
   if (o.camera_paths != kDefaultCameraPaths) j["camera_paths"] = o.camera_paths;
+  if (o.scene != kDefaultScene) j["scene"] = o.scene;
   return j;
 }
 
@@ -114,6 +143,9 @@ void validate(const CorpusOptions& o) {
   KP_REQUIRE(!o.objects.empty(), "synth corpus: no objects");
   for (const auto& name : o.objects) object_kind(name);  // throws listing the known ones
   camera_paths(o.camera_paths, o.frames);                // throws naming the known ones
+  const auto& scenes = scene_names();
+  KP_REQUIRE(std::find(scenes.begin(), scenes.end(), o.scene) != scenes.end(), "synth corpus: scene '", o.scene,
+             "' unknown: use booth or room");
   KP_REQUIRE(o.instances >= 1 && o.instances <= 100, "synth corpus: instances ", o.instances, " must be 1..100");
   KP_REQUIRE(o.heldout_instances >= 0 && o.heldout_instances < o.instances, "synth corpus: held-out instances ",
              o.heldout_instances, " must leave at least one of the ", o.instances, " instances for training");
@@ -130,6 +162,11 @@ void validate(const CorpusOptions& o) {
 }
 
 }  // namespace
+
+const std::vector<std::string>& scene_names() {
+  static const std::vector<std::string> names{"booth", "room"};
+  return names;
+}
 
 ObjectParams instance_params(const std::string& object, int index, std::uint64_t seed) {
   const Shape base(object_kind(object), {});
@@ -228,6 +265,7 @@ CorpusResult make_corpus(const CorpusOptions& o) {
           draw_look(rng, o.max_distractors, s.look);
           instance_glass(object, i, o.seed, s.look);
           s.noise = uniform(rng, 1.0, 4.0);
+          if (o.scene == "booth") draw_booth(rng, board, s.look);
           s.click_views = 0;
           s.require_tags = false;  // training scans; a short path may see fewer than 3 tags
           s.depth = false;

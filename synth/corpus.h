@@ -22,6 +22,15 @@
 
 namespace kp::synth {
 
+// The scenes a corpus draws (`--scene`):
+//   booth  as the public dataset was captured: the board on a table against walls close behind
+//          and beside it (the table's edge and the floor below in view), 0-2 lamps glowing on the
+//          walls (their reflections on the glass and the board), and the camera's own look: white
+//          balance, vignetting, noise that grows in the dark;
+//   room   the board on an endless table in a wide room, no lamps in view, an ideal camera.
+inline constexpr const char* kDefaultScene = "room";
+const std::vector<std::string>& scene_names();
+
 struct CorpusOptions {
   std::filesystem::path out;
   std::vector<std::string> objects{"bottle", "cup", "mug", "ball"};
@@ -35,6 +44,7 @@ struct CorpusOptions {
   int heldout_instances = 1;                // per object, held out for testing (category level)
   int max_distractors = 2;
   std::string camera_paths = kDefaultCameraPaths;  // trajectory.h: capture or top-down (issue 35 measures capture)
+  std::string scene = kDefaultScene;               // booth or room (above)
   std::uint64_t seed = 1;
   tod::CameraModel camera = tod_camera();
   bool overwrite = false;

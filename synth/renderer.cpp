@@ -137,25 +137,54 @@ struct Tracer {
     return best;
   }
 
-  // The room around the table: walls at x = +-1.0 m, y = +0.45 m (behind the board as first seen)
-  // and y = -1.2 m; what a ray meets past them is the ceiling light.
-  static constexpr double kWallX = 1.0, kWallBack = 0.45, kWallFront = -1.2;
+  // The room's walls (Scene::Room), from the floor up; what a ray meets past them is the ceiling
+  // light. Lamps glow on the walls they hang on.
   double hit_wall(const Ray& r, V3& albedo) const {
+    const Room& room = s.room;
     double best = 1e9;
     auto consider = [&](double t, const V3& colour) {
       if (t > 1e-6 && t < best) {
         const V3 p = r.o + t * r.d;
-        if (p.z() >= -1e-6) {
+        if (p.z() >= -room.floor_depth - 1e-6) {
           best = t;
-          albedo = colour.cwiseProduct(s.wall_tint) * (0.78 + 0.22 * std::exp(-p.z()));  // darker towards the ceiling
+          albedo = colour.cwiseProduct(s.wall_tint) *
+                   (0.78 + 0.22 * std::exp(-std::max(0.0, p.z())));  // darker towards the ceiling
+          for (const Lamp& l : room.lamps) albedo += V3::Constant(glow(l, p));
         }
       }
     };
-    if (r.d.x() > 1e-9) consider((kWallX - r.o.x()) / r.d.x(), V3(214, 218, 222));
-    if (r.d.x() < -1e-9) consider((-kWallX - r.o.x()) / r.d.x(), V3(206, 212, 216));
-    if (r.d.y() > 1e-9) consider((kWallBack - r.o.y()) / r.d.y(), V3(224, 226, 228));
-    if (r.d.y() < -1e-9) consider((kWallFront - r.o.y()) / r.d.y(), V3(200, 204, 208));
+    if (r.d.x() > 1e-9) consider((room.wall_x - r.o.x()) / r.d.x(), V3(214, 218, 222));
+    if (r.d.x() < -1e-9) consider((-room.wall_x - r.o.x()) / r.d.x(), V3(206, 212, 216));
+    if (r.d.y() > 1e-9) consider((room.wall_back - r.o.y()) / r.d.y(), V3(224, 226, 228));
+    if (r.d.y() < -1e-9) consider((room.wall_front - r.o.y()) / r.d.y(), V3(200, 204, 208));
     return best;
+  }
+
+  // A lamp's glow at wall point p (the lamp sits on its wall wherever the wall ended up).
+  double glow(const Lamp& l, const V3& p) const {
+    const Room& room = s.room;
+    const V3 c = l.wall == Lamp::Wall::back   ? V3(l.along, room.wall_back, l.height)
+                 : l.wall == Lamp::Wall::left ? V3(-room.wall_x, l.along, l.height)
+                                              : V3(room.wall_x, l.along, l.height);
+    return l.strength * std::exp(-(p - c).squaredNorm() / (l.radius * l.radius));
+  }
+
+  // The table top (z = 0) or, past its edge, the floor below: the ray's parameter (1e9: neither)
+  // and which it is.
+  double hit_ground(const Ray& r, bool& on_table) const {
+    on_table = false;
+    if (r.d.z() > -1e-9) return 1e9;
+    const double t = -r.o.z() / r.d.z();
+    if (t > 0) {
+      const V3 p = r.o + t * r.d;
+      const Eigen::Vector4d& b = s.room.table;
+      if (p.x() >= b[0] && p.x() <= b[2] && p.y() >= b[1] && p.y() <= b[3]) {
+        on_table = true;
+        return t;
+      }
+    }
+    const double t_floor = (-s.room.floor_depth - r.o.z()) / r.d.z();
+    return t_floor > 0 ? t_floor : 1e9;
   }
 
   V3 environment(const V3& d) const {
@@ -219,8 +248,8 @@ struct Tracer {
     double t_obj = 1e9;
     V3 p_obj;
     const bool obj = depth < 10 && hit_object(r, t_obj, p_obj);
-    double t_plane = r.d.z() < -1e-9 ? -r.o.z() / r.d.z() : 1e9;
-    if (t_plane < 0) t_plane = 1e9;
+    bool on_table = false;
+    const double t_plane = hit_ground(r, on_table);
     V3 dn, dalbedo;
     const double t_dis = s.distractors.empty() ? 1e9 : hit_distractor(r, dn, dalbedo);
     V3 c;
@@ -254,10 +283,10 @@ struct Tracer {
         if (entering && depth == 0) c += V3::Constant(700 * std::pow(std::max(0.0, refl.normalized().dot(light)), 400));
       }
     } else {
-      V3 wall;
+      V3 wall = V3::Zero();
       const double t_wall = hit_wall(r, wall);
       if (t_plane < t_wall && t_plane < 1e9)
-        c = plane(r.o + t_plane * r.d);
+        c = on_table ? plane(r.o + t_plane * r.d) : V3::Constant(s.room.floor_level * s.ambient);
       else if (t_wall < 1e9)
         c = wall;
       else
@@ -274,11 +303,11 @@ struct Tracer {
   // First-surface depth along the ray (world distance), ignoring the object for `through`.
   double first_depth(const Ray& r, bool through, double& cos_obj, bool& object) const {
     double t_obj = 1e9;
-    V3 p_obj, wall;
+    V3 p_obj, wall = V3::Zero();
     object = !through && hit_object(r, t_obj, p_obj);
     if (object) cos_obj = std::abs(r.d.dot(s.object_to_world.topLeftCorner<3, 3>() * s.shape.normal(p_obj)));
-    double t_plane = r.d.z() < -1e-9 ? -r.o.z() / r.d.z() : 1e9;
-    if (t_plane < 0) t_plane = 1e9;
+    bool on_table = false;
+    const double t_plane = hit_ground(r, on_table);
     V3 dn, dalbedo;
     const double t_dis = s.distractors.empty() ? 1e9 : hit_distractor(r, dn, dalbedo);
     if (object && t_dis < t_obj) object = false;
@@ -308,7 +337,8 @@ RenderResult render(const Scene& scene, const View& view, const RenderOptions& o
       double t_obj;
       V3 p_obj;
       if (tr.hit_object(ray, t_obj, p_obj)) {
-        double t_plane = dir.z() < 0 ? -origin.z() / dir.z() : 1e9;
+        bool on_table = false;
+        double t_plane = tr.hit_ground(ray, on_table);
         V3 dn, dalbedo;
         if (!scene.distractors.empty()) t_plane = std::min(t_plane, tr.hit_distractor(ray, dn, dalbedo));
         if (t_obj < t_plane) out.mask.at<uchar>(y, x) = 255;

@@ -98,6 +98,17 @@ void place_distractors(Scene& scene, int count, std::uint64_t seed) {
   }
 }
 
+// A wall between the camera and the board would hide everything: each wall goes back past the
+// path's camera centres (a booth drawn small for a path that swings wide opens up).
+void keep_walls_behind(const std::vector<Eigen::Matrix4d>& poses, Room& room) {
+  for (const auto& p : poses) {
+    const V3 c = camera_centre(p);
+    room.wall_x = std::max(room.wall_x, std::abs(c.x()) + 0.05);
+    room.wall_back = std::max(room.wall_back, c.y() + 0.05);
+    room.wall_front = std::min(room.wall_front, c.y() - 0.05);
+  }
+}
+
 Setup prepare(const ScanOptions& o) {
   validate_board(o.board, "board");
   Setup s;
@@ -117,6 +128,7 @@ Setup prepare(const ScanOptions& o) {
   s.scene.ior = look.ior;
   s.scene.absorption = look.absorption;
   s.scene.wall_tint = look.wall_tint;
+  s.scene.room = look.room;
   std::mt19937_64 rng(o.seed * 31 + 7);
   std::uniform_real_distribution<double> u(0, 1);
   const auto& r = o.board.texture_region;
@@ -131,6 +143,7 @@ Setup prepare(const ScanOptions& o) {
   for (const auto& k : s.scene.shape.keypoints()) s.keypoints.push_back(tod::apply(t, k));
   const V3 centre = tod::apply(t, V3::Zero());
   s.poses = robot_trajectory(o.trajectory, o.seed, V3(centre.x(), centre.y(), 0.02));
+  keep_walls_behind(s.poses, s.scene.room);
   int best = 0;
   for (const auto& p : s.poses) {
     s.tags_seen.push_back(tags_visible(o.board, o.camera, p));
@@ -172,12 +185,32 @@ std::string frame_id(std::size_t i) {
   return b;
 }
 
-cv::Mat add_noise(const cv::Mat& img, double sd, std::uint64_t seed) {
-  if (sd <= 0) return img;
-  cv::Mat f, n(img.size(), CV_32FC3);
-  img.convertTo(f, CV_32FC3);
-  cv::RNG(seed).fill(n, cv::RNG::NORMAL, 0.0, sd);
-  f += n;
+// The camera on the rendered image (float BGR, 0..255): white balance, vignetting, then sensor
+// noise of sd `sd` plus `look.dark_noise` at black fading to none at white.
+cv::Mat expose(const cv::Mat& radiance, const SceneLook& look, double sd, std::uint64_t seed) {
+  cv::Mat f = radiance.clone();
+  const double cx = (f.cols - 1) / 2.0, cy = (f.rows - 1) / 2.0, r2 = cx * cx + cy * cy;
+  const bool tinted = look.white_balance != V3(1, 1, 1);
+  if (tinted || look.vignette > 0)
+    for (int y = 0; y < f.rows; ++y)
+      for (int x = 0; x < f.cols; ++x) {
+        const double q = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / r2;  // 0 centre, 1 corner
+        const double v = 1 - look.vignette * q * q;
+        cv::Vec3f& p = f.at<cv::Vec3f>(y, x);
+        for (int c = 0; c < 3; ++c) p[c] = static_cast<float>(p[c] * v * look.white_balance[c]);
+      }
+  if (sd > 0 || look.dark_noise > 0) {
+    cv::Mat n(f.size(), CV_32FC3);
+    cv::RNG(seed).fill(n, cv::RNG::NORMAL, 0.0, 1.0);
+    for (int y = 0; y < f.rows; ++y)
+      for (int x = 0; x < f.cols; ++x) {
+        cv::Vec3f& p = f.at<cv::Vec3f>(y, x);
+        const cv::Vec3f& e = n.at<cv::Vec3f>(y, x);
+        const double dark = 1 - std::clamp((p[0] + p[1] + p[2]) / (3 * 255.0), 0.0, 1.0);
+        const double s = sd + look.dark_noise * dark;
+        for (int c = 0; c < 3; ++c) p[c] = static_cast<float>(p[c] + s * e[c]);
+      }
+  }
   cv::Mat out;
   f.convertTo(out, CV_8UC3);
   return out;
@@ -218,10 +251,8 @@ StereoRender render_stereo(const ScanOptions& o, const Setup& s, std::size_t i, 
     acc_r += fr / sub;
     if (k == sub / 2) out.mask = l.mask;
   }
-  acc_l.convertTo(out.left, CV_8UC3);
-  acc_r.convertTo(out.right, CV_8UC3);
-  out.left = add_noise(out.left, o.noise, o.seed * 1000003 + i * 2);
-  out.right = add_noise(out.right, o.noise, o.seed * 1000003 + i * 2 + 1);
+  out.left = expose(acc_l, o.look, o.noise, o.seed * 1000003 + i * 2);
+  out.right = expose(acc_r, o.look, o.noise, o.seed * 1000003 + i * 2 + 1);
   return out;
 }
 

@@ -19,6 +19,7 @@
 #include <string>
 
 #include "keypose/data/geometry.h"
+#include "synth/scene.h"
 #include "synth/shapes.h"
 #include "synth/trajectory.h"
 #include "tags/board.h"
@@ -47,6 +48,11 @@ struct SceneLook {
   double table_contrast = 0.08, table_level = 196;  // the table texture blended towards a grey level
   double lens_blur = 0.6;                           // px sigma
   int distractors = 0;                              // opaque clutter objects on the board, away from the object
+  Room room;  // walls, the table's edge, the floor and lamps (scene.h); walls are kept behind the camera's path
+  // The camera, on the rendered pair before its sensor noise:
+  Eigen::Vector3d white_balance{1, 1, 1};  // per-channel gain, B G R
+  double vignette = 0;                     // brightness lost in the image corners, 0..1 (cos^4-like falloff)
+  double dark_noise = 0;                   // extra noise sd at black, fading to none at white (shot noise)
 };
 
 struct ScanOptions {

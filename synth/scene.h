@@ -20,6 +20,26 @@ struct Distractor {
   Eigen::Vector3d colour{120, 120, 120};   // BGR albedo, 0..255
 };
 
+// A lamp in view: a soft bright spot on one of the room's walls (a lamp shining on the capture
+// booth's wall), which the glass and the board reflect.
+struct Lamp {
+  enum class Wall { back, left, right } wall = Wall::back;
+  double along = 0, height = 0.5;  // m: along the wall (x on the back wall, y on the sides) and above the board
+  double radius = 0.15;            // m, where the glow falls to 1/e
+  double strength = 0;             // radiance added at the centre (0..255 scale; more saturates)
+};
+
+// The room around the board (world frame, the board at z = 0): walls at x = +-wall_x, y = wall_back
+// (behind the board as first seen) and y = wall_front; the table top spans `table` (x0, y0, x1,
+// y1), past its edge the floor lies floor_depth below. The defaults are the room `keypose synth`
+// has always rendered (a table without edges); a capture booth has walls close to the board.
+struct Room {
+  double wall_x = 1.0, wall_back = 0.45, wall_front = -1.2;
+  Eigen::Vector4d table{-1e3, -1e3, 1e3, 1e3};
+  double floor_depth = 0.75, floor_level = 50;  // floor albedo, grey 0..255
+  std::vector<Lamp> lamps;
+};
+
 struct Scene {
   Board board;
   cv::Mat board_image;  // BGR, covering board.size, row 0 at +y
@@ -34,6 +54,7 @@ struct Scene {
   double ambient = 0.62, light_strength = 0.38;  // plane shading: ambient + strength * cos * shadow
   double exposure = 1.0;                         // scales the traced radiance (camera exposure)
   Eigen::Vector3d wall_tint{1, 1, 1};            // per-channel factor on the room's walls
+  Room room;
   std::vector<Distractor> distractors;
 
   // Board printed from its tags and texture, `texture` a name or image path (see texture.h).
