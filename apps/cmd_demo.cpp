@@ -244,7 +244,8 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   // Named only when not the default, so that a demo folder from before reuses its corpus and model.
   if (o.camera_paths != synth::kDefaultCameraPaths)
     corpus_args.insert(corpus_args.end(), {"--camera-paths", o.camera_paths});
-  if (o.scene != synth::kDefaultScene) corpus_args.insert(corpus_args.end(), {"--scene", o.scene});
+  // Named unless room, the scene of demo folders from before the option: theirs render again.
+  if (o.scene != synth::kEarlierScene) corpus_args.insert(corpus_args.end(), {"--scene", o.scene});
   steps.run("corpus",
             detail::concat("render a training corpus: ", o.instances, " bottle instances x ", o.textures,
                            " board textures x ", o.poses, " poses, ", o.corpus_frames, " frames each; ",

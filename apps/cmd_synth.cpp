@@ -99,6 +99,10 @@ void add_corpus_command(CLI::App* synth) {
   cmd->add_option("--val-textures", c.val_textures, "Textures held out for choosing the checkpoint");
   cmd->add_option("--heldout-instances", c.heldout_instances,
                   "Instances per object held out for testing (category level)");
+  cmd->add_option("--glass-haze", c.max_haze,
+                  "Most haze on an instance's glass: the share of the room's light each glass surface scatters "
+                  "(drawn per instance from 0 to this; default 0, clean glass; BENCHMARKS.md measures 0.1)")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--max-distractors", c.max_distractors, "Most opaque clutter objects per scan")
       ->check(CLI::Range(0, 8));
   cmd->add_option("--camera-paths", c.camera_paths,
@@ -107,8 +111,8 @@ void add_corpus_command(CLI::App* synth) {
       ->check(CLI::IsMember(synth::camera_path_names()));
   cmd->add_option("--scene", c.scene,
                   "booth: the board on a table against close walls with lamps glowing on them, and a real "
-                  "camera's white balance, vignetting and noise, as the public dataset was captured; room: an "
-                  "endless table in a wide room, an ideal camera (default)")
+                  "camera's white balance, vignetting and noise, as the public dataset was captured (default); "
+                  "room: an endless table in a wide room, an ideal camera (corpora made before this option)")
       ->check(CLI::IsMember(synth::scene_names()));
   cmd->add_option("--seed", c.seed, "Seed: the same seed and options give the same corpus");
   cmd->add_option("--width", o->width, "Image width (default 1280, the TOD camera; 640 renders 4x faster)");

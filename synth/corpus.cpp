@@ -63,11 +63,12 @@ std::vector<TextureSpec> corpus_textures(const CorpusOptions& o) {
 }
 
 // The glass of an instance: index of refraction and a faint tint.
-void instance_glass(const std::string& object, int index, std::uint64_t seed, SceneLook& look) {
+void instance_glass(const std::string& object, int index, std::uint64_t seed, double max_haze, SceneLook& look) {
   std::mt19937_64 rng(seed_of({seed, 0x91a5, name_code(object), static_cast<std::uint64_t>(index)}));
   look.ior = uniform(rng, 1.44, 1.6);
   const double strength = uniform(rng, 0.2, 1.6);
   look.absorption = V3(uniform(rng, 0.3, 2.0), uniform(rng, 0.3, 2.0), uniform(rng, 0.3, 2.0)) * strength;
+  look.haze = max_haze * uniform(rng, 0.0, 1.0);  // clean glass to a worn bottle that shows pale on a dark mat
 }
 
 // Everything a real capture varies from session to session.
@@ -132,9 +133,10 @@ nlohmann::json options_json(const CorpusOptions& o) {
                       {"max_distractors", o.max_distractors},
                       {"seed", o.seed},
                       {"camera", {c.fx, c.fy, c.cx, c.cy, c.baseline, c.resx, c.resy}}};
-  // Named only when not the default, so that corpora made before the option continue.
+  // Named only when not what corpora made before the option were, so that those continue.
   if (o.camera_paths != kDefaultCameraPaths) j["camera_paths"] = o.camera_paths;
-  if (o.scene != kDefaultScene) j["scene"] = o.scene;
+  if (o.scene != kEarlierScene) j["scene"] = o.scene;  // earlier corpora are room corpora
+  if (o.max_haze > 0) j["max_haze"] = o.max_haze;
   return j;
 }
 
@@ -155,6 +157,7 @@ void validate(const CorpusOptions& o) {
   KP_REQUIRE(o.test_textures >= 0 && o.val_textures >= 0 && o.test_textures + o.val_textures < textures,
              "synth corpus: ", o.test_textures, " test and ", o.val_textures, " validation textures leave none of the ",
              textures, " for training");
+  KP_REQUIRE(o.max_haze >= 0 && o.max_haze <= 1, "synth corpus: max haze ", o.max_haze, " must be 0..1");
   KP_REQUIRE(o.poses >= 1 && o.poses <= 20, "synth corpus: poses ", o.poses, " must be 1..20");
   KP_REQUIRE(o.frames >= 2 && o.frames <= 10000, "synth corpus: frames ", o.frames, " must be 2..10000");
   for (const auto& img : o.texture_images)
@@ -263,7 +266,7 @@ CorpusResult make_corpus(const CorpusOptions& o) {
           s.trajectory = camera_paths(o.camera_paths, o.frames);
           std::mt19937_64 rng(s.seed);
           draw_look(rng, o.max_distractors, s.look);
-          instance_glass(object, i, o.seed, s.look);
+          instance_glass(object, i, o.seed, o.max_haze, s.look);
           s.noise = uniform(rng, 1.0, 4.0);
           if (o.scene == "booth") draw_booth(rng, board, s.look);
           s.click_views = 0;

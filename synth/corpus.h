@@ -27,8 +27,12 @@ namespace kp::synth {
 //          and beside it (the table's edge and the floor below in view), 0-2 lamps glowing on the
 //          walls (their reflections on the glass and the board), and the camera's own look: white
 //          balance, vignetting, noise that grows in the dark;
-//   room   the board on an endless table in a wide room, no lamps in view, an ideal camera.
-inline constexpr const char* kDefaultScene = "room";
+//   room   the board on an endless table in a wide room, no lamps in view, an ideal camera: the
+//          scene of every corpus made before the option (their corpus.json does not name it).
+// The booth is the default: it trains better for the synthetic held-out sets and the real frames
+// alike (BENCHMARKS.md, "Synthetic to real").
+inline constexpr const char* kDefaultScene = "booth";
+inline constexpr const char* kEarlierScene = "room";
 const std::vector<std::string>& scene_names();
 
 struct CorpusOptions {
@@ -43,7 +47,8 @@ struct CorpusOptions {
   int val_textures = 1;                     // held out for model selection
   int heldout_instances = 1;                // per object, held out for testing (category level)
   int max_distractors = 2;
-  std::string camera_paths = kDefaultCameraPaths;  // trajectory.h: capture or top-down (issue 35 measures capture)
+  double max_haze = 0;  // each instance's glass scatters U(0, max_haze) of the room's light (scene.h); 0: clean
+  std::string camera_paths = kDefaultCameraPaths;  // trajectory.h: capture or top-down
   std::string scene = kDefaultScene;               // booth or room (above)
   std::uint64_t seed = 1;
   tod::CameraModel camera = tod_camera();

@@ -281,6 +281,8 @@ struct Tracer {
         }
         if (k < 0 || depth < 2) c += fres * trace({p + nn * 2e-5, refl.normalized()}, depth + 1, !entering && k < 0);
         if (entering && depth == 0) c += V3::Constant(700 * std::pow(std::max(0.0, refl.normalized().dot(light)), 400));
+        // A real glass's surfaces scatter some of the bright room's light (front and back wall).
+        if (s.haze > 0 && depth < 3) c += s.haze * V3(212, 216, 220).cwiseProduct(s.wall_tint);
       }
     } else {
       V3 wall = V3::Zero();

@@ -126,6 +126,7 @@ Setup prepare(const ScanOptions& o) {
   s.scene.light_strength = look.light_strength;
   s.scene.exposure = look.exposure;
   s.scene.ior = look.ior;
+  s.scene.haze = look.haze;
   s.scene.absorption = look.absorption;
   s.scene.wall_tint = look.wall_tint;
   s.scene.room = look.room;
@@ -336,7 +337,7 @@ nlohmann::json scan_key(const ScanOptions& o) {
             tr.max_azimuth, tr.jitter_m, tr.roll_deg}},
           {"look",
            {v3(l.light), l.ambient, l.light_strength, l.exposure, l.ior, v3(l.absorption), v3(l.wall_tint),
-            l.table_texture, l.table_contrast, l.table_level, l.lens_blur, l.distractors}},
+            l.table_texture, l.table_contrast, l.table_level, l.lens_blur, l.distractors, l.haze}},
           {"noise", o.noise},
           {"motion_blur", o.motion_blur},
           {"require_tags", o.require_tags},

@@ -49,7 +49,8 @@ struct Scene {
   Eigen::Matrix4d object_to_world = Eigen::Matrix4d::Identity();
   bool glass = true;  // false: the opaque twin (diffuse)
   double ior = 1.5;
-  Eigen::Vector3d absorption{1.5, 0.6, 1.2};     // per metre inside the glass, B G R: a faint tint
+  Eigen::Vector3d absorption{1.5, 0.6, 1.2};  // per metre inside the glass, B G R: a faint tint
+  double haze = 0;  // the room's light each glass surface scatters to the eye (dust, wear, fingerprints), 0..1
   Eigen::Vector3d light{0.35, -0.45, 0.82};      // towards the light (normalised on use)
   double ambient = 0.62, light_strength = 0.38;  // plane shading: ambient + strength * cos * shadow
   double exposure = 1.0;                         // scales the traced radiance (camera exposure)

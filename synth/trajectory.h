@@ -26,8 +26,8 @@ struct TrajectoryOptions {
 //             15-50 degrees, 0.55-1.0 m, azimuth +-75 degrees, roll sd 4 degrees, the object up to
 //             8 cm off the line of sight (off the image centre);
 //   top-down  looking down at the whole board: 30-70 degrees, 0.45-1.0 m: the default (the single
-//             scan's, whose labeling needs 3 tags in view, and the corpus's until issue 35's
-//             measurements say which trains better for the real frames).
+//             scan's, whose labeling needs 3 tags in view, and the corpus's: capture paths train
+//             worse models for the synthetic held-out sets and the real frames, BENCHMARKS.md).
 inline constexpr const char* kDefaultCameraPaths = "top-down";
 TrajectoryOptions camera_paths(const std::string& name, int frames);
 const std::vector<std::string>& camera_path_names();

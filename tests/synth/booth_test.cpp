@@ -1,5 +1,6 @@
-// The capture booth (corpus.h, `--scene booth`): past the table's edge the camera sees the floor
-// at its depth; a lamp glows on its wall by its strength and fades with its radius.
+// The capture's look (corpus.h: `--scene booth`, and each instance's glass): past the table's edge
+// the camera sees the floor at its depth; a lamp glows on its wall by its strength and fades with
+// its radius; a hazy glass shows paler by its haze on the glass and nowhere else.
 #include <gtest/gtest.h>
 
 #include "synth/renderer.h"
@@ -73,6 +74,37 @@ TEST(Booth, ALampGlowsOnItsWallByItsStrength) {
   EXPECT_NEAR(gain(79, 59), 0.5 * 120 * std::exp(-(0.005 * 0.005 * 2) / 0.01), 1.5);  // half a pixel off centre
   EXPECT_LT(std::abs(gain(109, 59)), 1.0);
   EXPECT_GT(gain(84, 59), gain(94, 59));  // falling off outwards
+}
+
+TEST(Booth, HazeBrightensTheGlassAndNothingElse) {
+  Scene s = empty_scene();
+  s.board_image.setTo(cv::Scalar(30, 30, 30));  // a dark mat under the glass
+  s.object_to_world = Eigen::Matrix4d::Identity();
+  s.object_to_world(2, 3) = -s.shape.box_min().z();  // standing on the board at the origin
+  s.exposure = 0.5;                                  // no pixel saturates
+  View v{small_camera(), look_at(V3(0, -0.35, 0.2), V3(0, 0, 0.04), 0)};
+  RenderOptions ro;
+  ro.lens_blur = 0;
+  const RenderResult clean = render(s, v, ro);
+  s.haze = 0.1;
+  const RenderResult hazy = render(s, v, ro);
+  int glass = 0;
+  for (int y = 0; y < clean.image.rows; ++y)
+    for (int x = 0; x < clean.image.cols; ++x) {
+      const cv::Vec3b a = clean.image.at<cv::Vec3b>(y, x), b = hazy.image.at<cv::Vec3b>(y, x);
+      const double gain = (b[0] + b[1] + b[2] - a[0] - a[1] - a[2]) / 3.0;
+      if (clean.mask.at<uchar>(y, x)) {
+        ++glass;
+        // At least the front surface's scatter (0.5 x 0.1 x 216), at most that of the three
+        // surfaces a ray crosses before it leaves (reflections share the same budget).
+        EXPECT_GE(gain, 0.5 * 0.1 * 216 - 1.5) << "pixel " << x << ", " << y;
+        EXPECT_LE(gain, 3 * 0.5 * 0.1 * 216 + 1.5) << "pixel " << x << ", " << y;
+      } else {
+        EXPECT_EQ(gain, 0) << "pixel " << x << ", " << y;
+      }
+      if (HasFailure()) return;
+    }
+  EXPECT_GT(glass, 200);
 }
 
 }  // namespace

@@ -231,6 +231,12 @@ TEST(CorpusRun, BadOptionsGiveClearErrors) {
   o = tiny(dir);
   o.texture_images = {"/nonexistent/texture.png"};
   test::expect_error([&] { make_corpus(o); }, {"/nonexistent/texture.png"});
+  o = tiny(dir);
+  o.scene = "studio";
+  test::expect_error([&] { make_corpus(o); }, {"scene 'studio' unknown: use booth or room"});
+  o = tiny(dir);
+  o.max_haze = 1.5;
+  test::expect_error([&] { make_corpus(o); }, {"max haze 1.5 must be 0..1"});
   EXPECT_FALSE(fs::exists(dir)) << "a refused corpus writes nothing";
 }
 
