@@ -19,12 +19,18 @@ struct Tracer {
   Eigen::Matrix4d world_to_object;
   V3 light;
   V3 box_lo, box_hi;
+  std::vector<V3> lamp_centres;  // each lamp on its wall, wherever the wall ended up
 
   explicit Tracer(const Scene& scene) : s(scene) {
     world_to_object = tod::invert_transform(scene.object_to_world);
     light = scene.light.normalized();
     box_lo = scene.shape.box_min();
     box_hi = scene.shape.box_max();
+    const Room& room = scene.room;
+    for (const Lamp& l : room.lamps)
+      lamp_centres.push_back(l.wall == Lamp::Wall::back   ? V3(l.along, room.wall_back, l.height)
+                             : l.wall == Lamp::Wall::left ? V3(-room.wall_x, l.along, l.height)
+                                                          : V3(room.wall_x, l.along, l.height));
   }
 
   Ray to_object(const Ray& r) const {
@@ -142,31 +148,26 @@ struct Tracer {
   double hit_wall(const Ray& r, V3& albedo) const {
     const Room& room = s.room;
     double best = 1e9;
-    auto consider = [&](double t, const V3& colour) {
-      if (t > 1e-6 && t < best) {
-        const V3 p = r.o + t * r.d;
-        if (p.z() >= -room.floor_depth - 1e-6) {
-          best = t;
-          albedo = colour.cwiseProduct(s.wall_tint) *
-                   (0.78 + 0.22 * std::exp(-std::max(0.0, p.z())));  // darker towards the ceiling
-          for (const Lamp& l : room.lamps) albedo += V3::Constant(glow(l, p));
-        }
+    V3 colour;
+    auto consider = [&](double t, const V3& c) {
+      if (t > 1e-6 && t < best && r.o.z() + t * r.d.z() >= -room.floor_depth - 1e-6) {
+        best = t;
+        colour = c;
       }
     };
     if (r.d.x() > 1e-9) consider((room.wall_x - r.o.x()) / r.d.x(), V3(214, 218, 222));
     if (r.d.x() < -1e-9) consider((-room.wall_x - r.o.x()) / r.d.x(), V3(206, 212, 216));
     if (r.d.y() > 1e-9) consider((room.wall_back - r.o.y()) / r.d.y(), V3(224, 226, 228));
     if (r.d.y() < -1e-9) consider((room.wall_front - r.o.y()) / r.d.y(), V3(200, 204, 208));
+    if (best < 1e9) {  // the shading of the wall hit only
+      const V3 p = r.o + best * r.d;
+      albedo = colour.cwiseProduct(s.wall_tint) * (0.78 + 0.22 * std::exp(-std::max(0.0, p.z())));  // darker up
+      for (std::size_t i = 0; i < room.lamps.size(); ++i) {
+        const Lamp& l = room.lamps[i];
+        albedo += V3::Constant(l.strength * std::exp(-(p - lamp_centres[i]).squaredNorm() / (l.radius * l.radius)));
+      }
+    }
     return best;
-  }
-
-  // A lamp's glow at wall point p (the lamp sits on its wall wherever the wall ended up).
-  double glow(const Lamp& l, const V3& p) const {
-    const Room& room = s.room;
-    const V3 c = l.wall == Lamp::Wall::back   ? V3(l.along, room.wall_back, l.height)
-                 : l.wall == Lamp::Wall::left ? V3(-room.wall_x, l.along, l.height)
-                                              : V3(room.wall_x, l.along, l.height);
-    return l.strength * std::exp(-(p - c).squaredNorm() / (l.radius * l.radius));
   }
 
   // The table top (z = 0) or, past its edge, the floor below: the ray's parameter (1e9: neither)
