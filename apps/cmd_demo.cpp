@@ -252,12 +252,17 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
                            o.heldout_textures, " texture(s) and one instance held out for testing, ",
                            o.heldout_textures, " texture(s) for validation"),
             corpus_args, {corpus}, "", "", true);
-  std::vector<std::string> train{"train", "--config", o.config, "--split", p(split), "--data", p(labels / "sequence"),
-                                 "--out", p(model)};
+  // The real frames of the public dataset the tool ships, scored beside validation at every
+  // validation (the learning curve's red line) and at the end; never trained on nor choosing the
+  // checkpoint: another domain.
+  const fs::path sample = resource_path("tod_sample"), real_eval = out / "eval_real.json";
+  std::vector<std::string> train{"train",   "--config", o.config, "--split", p(split), "--data", p(labels / "sequence"),
+                                 "--watch", p(sample),  "--out",  p(model)};
   const std::string same_training = joined(train);  // --steps may grow: the run goes on from its checkpoint
   if (o.steps >= 0) train.insert(train.end(), {"--steps", std::to_string(o.steps)});
   steps.run("train",
-            "train the CPU recipe on the corpus and the labels, keeping the checkpoint best on the validation texture",
+            "train the CPU recipe on the corpus and the labels, keeping the checkpoint best on the validation texture "
+            "(the real frames scored beside it)",
             train, {model}, "--resume", same_training);
   const tod::Split sets = tod::read_split(split);
   nlohmann::json heldout;
@@ -283,8 +288,6 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
               {shots, preds});
   }
 
-  // The real frames of the public dataset the tool ships (never trained on: another domain).
-  const fs::path sample = resource_path("tod_sample"), real_eval = out / "eval_real.json";
   steps.run("eval-real",
             "evaluate the best checkpoint on the real frames of the public dataset (never trained on), against the "
             "predict-the-mean baseline",

@@ -103,6 +103,11 @@ void add_corpus_command(CLI::App* synth) {
                   "Most haze on an instance's glass: the share of the room's light each glass surface scatters "
                   "(drawn per instance from 0 to this; default 0, clean glass; BENCHMARKS.md measures 0.1)")
       ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--faded-mats", c.faded_mats,
+                  "Share of the procedural mats drawn faded or dark: their pattern at 10-60 % of its contrast over "
+                  "a flat colour from near black to pale (default 0: every mat at full contrast, as corpora "
+                  "made before this option)")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--max-distractors", c.max_distractors, "Most opaque clutter objects per scan")
       ->check(CLI::Range(0, 8));
   cmd->add_option("--camera-paths", c.camera_paths,

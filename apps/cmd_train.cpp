@@ -63,7 +63,7 @@ std::string progress_line(const TrainProgress& p, const Job* job) {
 void add_train_command(CLI::App& app, const GlobalOptions& global) {
   struct Options {
     std::string config;
-    std::vector<std::string> data, val;
+    std::vector<std::string> data, val, watch;
     std::string out, split;
     bool resume = false, overwrite = false, keep_schedule = false, quiet = false, json = false, no_tune = false,
          sync_bn = false;
@@ -83,6 +83,10 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--out", o->out, "Model folder (checkpoints, model.json, train_log.jsonl)")->required();
   cmd->add_option("--val", o->val, "Validation TOD folders (a held-out texture, say)")->check(CLI::ExistingDirectory);
+  cmd->add_option("--watch", o->watch,
+                  "TOD folders scored at every validation beside it (labelled crops; the real frames, say): logged "
+                  "as 'watch' in train_log.jsonl and drawn on the learning curve, never used to choose the checkpoint")
+      ->check(CLI::ExistingDirectory);
   cmd->add_flag("--resume", o->resume, "Continue from the checkpoint in --out");
   cmd->add_flag("--overwrite", o->overwrite,
                 "Replace the model --out holds (its checkpoint, best/ and log); without it or --resume such a "
@@ -125,6 +129,7 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
     TrainOptions t;
     t.data.assign(o->data.begin(), o->data.end());
     t.val.assign(o->val.begin(), o->val.end());
+    t.watch.assign(o->watch.begin(), o->watch.end());
     if (!o->split.empty()) {
       const tod::Split split = tod::read_split(o->split);
       const auto train = tod::split_set(split, "train", o->split);

@@ -21,6 +21,8 @@ bool plot_learning_curve(const std::filesystem::path& log, const std::filesystem
       disp{{}, {0, 120, 230}, "disparity (validation)"};
   Series base_mae{{}, {160, 160, 160}, "predict-the-mean", 1}, base_uv{{}, {230, 180, 140}, "UV, mean", 1},
       base_disp{{}, {140, 190, 240}, "disparity, mean", 1};
+  // Watched data (keypose train --watch): its 3D MAE beside validation's; it picks no checkpoint.
+  Series watch{{}, {40, 40, 220}, "watched"}, watch_base{{}, {170, 170, 240}, "watched: predict-the-mean", 1};
   double max_step = 1, best_step = -1, best = 1e300;
   std::string line;
   while (std::getline(in, line)) {
@@ -33,6 +35,8 @@ bool plot_learning_curve(const std::filesystem::path& log, const std::filesystem
     const double step = j.value("step", 0.0);
     max_step = std::max(max_step, step);
     if (j.contains("loss")) loss.points.emplace_back(step, j["loss"].get<double>());
+    for (auto [key, s] : {std::pair{"watch", &watch}, std::pair{"watch_baseline", &watch_base}})
+      if (j.contains(key)) s->points.emplace_back(step, j[key]["overall"].value("mae_mm", NAN));
     for (auto [key, m, u, d] :
          {std::tuple{"validation", &mae, &uv, &disp}, std::tuple{"baseline", &base_mae, &base_uv, &base_disp}}) {
       if (!j.contains(key)) continue;
@@ -63,8 +67,13 @@ bool plot_learning_curve(const std::filesystem::path& log, const std::filesystem
     mae.label = best_step >= 0 ? "validation (best " + tick_label(best) + " mm at " + tick_label(best_step) + ")"
                                : "validation";
     p.frame += cv::Point(0, ph + gap);
-    p.title = "validation 3D MAE (mm); dashes: the best checkpoint";
-    draw_panel(img, p, {mae}, {base_mae});
+    if (watch.points.empty()) {
+      p.title = "validation 3D MAE (mm); dashes: the best checkpoint";
+      draw_panel(img, p, {mae}, {base_mae});
+    } else {
+      p.title = "3D MAE (mm) of validation and of the watched data; dashes: the best checkpoint (by validation)";
+      draw_panel(img, p, {mae, watch}, {base_mae, watch_base});
+    }
     p.frame += cv::Point(0, ph + gap);
     p.title = "validation image (UV) and disparity error (px)";
     draw_panel(img, p, {uv, disp}, {base_uv, base_disp});

@@ -1,6 +1,7 @@
 // The learning curve of a training run, drawn from its train_log.jsonl: training loss, and on
 // the validation data the 3D MAE, the image (UV) error and the disparity error against the step,
-// each with the predict-the-mean baseline as a grey line and the best checkpoint marked.
+// each with the predict-the-mean baseline as a grey line and the best checkpoint marked; data
+// watched with --watch (real frames, say) as a red line beside validation's 3D MAE.
 #pragma once
 
 #include <filesystem>

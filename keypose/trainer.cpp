@@ -161,6 +161,15 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
                dataset_keypoints(*val, "validation"), " keypoints, the training data ", num_kp);
   }
 
+  std::optional<tod::Dataset> watch;
+  if (!o.watch.empty()) {
+    KP_REQUIRE(!o.val.empty(), "train: --watch data is scored at each validation; give validation data too");
+    watch = tod::read_dataset(o.watch);
+    for (const auto& p : watch->problems) say("skipped (watched): " + p);
+    KP_REQUIRE(dataset_keypoints(*watch, "watched") == num_kp, "train: the watched data has ",
+               dataset_keypoints(*watch, "watched"), " keypoints, the training data ", num_kp);
+  }
+
   const ModelSpec spec = model_spec(config, num_kp);
   KeyPoseModel model(ctx, spec, o.seed);  // the same seed on every rank: the same weights
   Adam adam(model.parameters(kernel_decay(config)), {0.9f, 0.999f, 1e-8f, 5.0f});
@@ -229,11 +238,17 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   if (val && !resumed && lead) {
     const EvalReport base = evaluate_mean_baseline(data, *val, config, num_kp, o.val_crops);
     log_line(o.out, {{"step", 0}, {"baseline", report_json(base)}});
+    if (watch)
+      log_line(o.out,
+               {{"step", 0}, {"watch_baseline", report_json(evaluate_mean_baseline(data, *watch, config, num_kp))}});
   }
   auto validate = [&](std::int64_t step) {
     if (!val || !lead) return;
     EvalReport r = evaluate(ctx, model, *val, config, config.batch_size, {}, o.val_crops);
     log_line(o.out, {{"step", step}, {"validation", report_json(r)}});
+    if (watch)
+      log_line(o.out,
+               {{"step", step}, {"watch", report_json(evaluate(ctx, model, *watch, config, config.batch_size))}});
     if (cb.validation) cb.validation(step, r);
     if (result.best_step < 0 || r.overall.mae_mm < result.best_mae_mm) {
       result.best_step = step;

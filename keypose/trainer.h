@@ -8,7 +8,8 @@
 // gradients averaged before each Adam step (engine/collective.h).
 // With validation data the run also keeps the checkpoint of the best validation MAE in
 // <out>/best/ (best.json says which step), and logs the predict-the-mean baseline on the
-// validation data once, so the learning curve can show the line a model must get under.
+// validation data once, so the learning curve can show the line a model must get under; watched
+// data (real frames, say) is scored beside it at every validation and never picks a checkpoint.
 #pragma once
 
 #include <atomic>
@@ -29,6 +30,10 @@ float kernel_decay(const TrainConfig& config);
 
 struct TrainOptions {
   std::vector<std::filesystem::path> data, val;
+  // Data evaluated beside validation at every validation step (labelled crops), logged as
+  // "watch" with its own predict-the-mean baseline ("watch_baseline", at step 0) and drawn on the
+  // learning curve; it never chooses the checkpoint (real frames the model must not be fitted to).
+  std::vector<std::filesystem::path> watch;
   std::filesystem::path out;
   bool resume = false;
   // A folder that already holds a model (a checkpoint, best/ or a training log) is refused unless

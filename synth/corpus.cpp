@@ -48,7 +48,20 @@ const std::vector<std::string>& board_families() {
 struct TextureSpec {
   std::string name;  // a family or an image file
   std::uint64_t seed = 0;
+  MatTone tone;
 };
+
+// A faded or dark mat (`faded_mats` of the procedural ones): the pattern kept at 10-60 % of its
+// contrast over a flat colour from near black to pale, as cloths and worn prints show theirs.
+MatTone draw_tone(std::uint64_t seed, double faded_share) {
+  std::mt19937_64 rng(seed);
+  MatTone t;
+  if (uniform(rng, 0, 1) >= faded_share) return t;
+  t.contrast = uniform(rng, 0.1, 0.6);
+  const double grey = uniform(rng, 25, 200);
+  t.level = {std::min(255.0, grey * uniform(rng, 0.85, 1.15)), grey, std::min(255.0, grey * uniform(rng, 0.85, 1.15))};
+  return t;
+}
 
 std::vector<TextureSpec> corpus_textures(const CorpusOptions& o) {
   std::vector<TextureSpec> t;
@@ -56,9 +69,10 @@ std::vector<TextureSpec> corpus_textures(const CorpusOptions& o) {
   for (int j = 0; j < o.textures; ++j) {
     // Cycle through the families in a seeded order so a few textures already span several.
     const std::uint64_t s = seed_of({o.seed, 0x7e47, static_cast<std::uint64_t>(j)});
-    t.push_back({fam[(static_cast<std::size_t>(j) + o.seed) % fam.size()], s});
+    t.push_back({fam[(static_cast<std::size_t>(j) + o.seed) % fam.size()], s,
+                 draw_tone(seed_of({o.seed, 0x70e5, static_cast<std::uint64_t>(j)}), o.faded_mats)});
   }
-  for (const auto& img : o.texture_images) t.push_back({img, 1});
+  for (const auto& img : o.texture_images) t.push_back({img, 1, {}});  // the user's mats, as they are
   return t;
 }
 
@@ -137,6 +151,7 @@ nlohmann::json options_json(const CorpusOptions& o) {
   if (o.camera_paths != kDefaultCameraPaths) j["camera_paths"] = o.camera_paths;
   if (o.scene != kEarlierScene) j["scene"] = o.scene;  // earlier corpora are room corpora
   if (o.max_haze > 0) j["max_haze"] = o.max_haze;
+  if (o.faded_mats > 0) j["faded_mats"] = o.faded_mats;
   return j;
 }
 
@@ -158,6 +173,8 @@ void validate(const CorpusOptions& o) {
              "synth corpus: ", o.test_textures, " test and ", o.val_textures, " validation textures leave none of the ",
              textures, " for training");
   KP_REQUIRE(o.max_haze >= 0 && o.max_haze <= 1, "synth corpus: max haze ", o.max_haze, " must be 0..1");
+  KP_REQUIRE(o.faded_mats >= 0 && o.faded_mats <= 1, "synth corpus: faded mats ", o.faded_mats,
+             " must be a share, 0..1");
   KP_REQUIRE(o.poses >= 1 && o.poses <= 20, "synth corpus: poses ", o.poses, " must be 1..20");
   KP_REQUIRE(o.frames >= 2 && o.frames <= 10000, "synth corpus: frames ", o.frames, " must be 2..10000");
   for (const auto& img : o.texture_images)
@@ -232,9 +249,8 @@ CorpusResult make_corpus(const CorpusOptions& o) {
             th = static_cast<int>(std::lround((region[3] - region[1]) / 0.0005));
   for (int j = 0; j < T; ++j) {
     const fs::path png = o.out / "textures" / ("texture_" + std::to_string(j) + ".png");
-    if (!fs::exists(png))
-      tod::write_image(png, make_texture(textures[static_cast<std::size_t>(j)].name, tw, th,
-                                         textures[static_cast<std::size_t>(j)].seed));
+    const TextureSpec& t = textures[static_cast<std::size_t>(j)];
+    if (!fs::exists(png)) tod::write_image(png, make_texture(t.name, tw, th, t.seed, t.tone));
   }
 
   struct Job {
@@ -257,8 +273,10 @@ CorpusResult make_corpus(const CorpusOptions& o) {
           ScanOptions& s = job.scan;
           s.object = object;
           s.params = params;
-          s.texture = textures[static_cast<std::size_t>(j)].name;
-          s.texture_seed = textures[static_cast<std::size_t>(j)].seed;
+          const TextureSpec& t = textures[static_cast<std::size_t>(j)];
+          s.texture = t.name;
+          s.texture_seed = t.seed;
+          s.look.mat = t.tone;
           s.seed = seed_of(
               {o.seed, 0x5ca7, name_code(instance), static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(k)});
           s.camera = o.camera;

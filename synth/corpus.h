@@ -48,6 +48,9 @@ struct CorpusOptions {
   int heldout_instances = 1;                // per object, held out for testing (category level)
   int max_distractors = 2;
   double max_haze = 0;  // each instance's glass scatters U(0, max_haze) of the room's light (scene.h); 0: clean
+  // The share of procedural board textures drawn faded or dark (texture.h MatTone): the pattern at
+  // 10-60 % of its contrast over a flat colour. 0: every mat at full contrast, as corpora were before.
+  double faded_mats = 0;
   std::string camera_paths = kDefaultCameraPaths;  // trajectory.h: capture or top-down
   std::string scene = kDefaultScene;               // booth or room (above)
   std::uint64_t seed = 1;

@@ -114,8 +114,8 @@ Setup prepare(const ScanOptions& o) {
   Setup s;
   s.scene.board = o.board;
   s.scene.metres_per_pixel = 0.0005;
-  s.scene.board_image =
-      Scene::print_board(o.board, o.texture, o.texture_seed ? o.texture_seed : o.seed, s.scene.metres_per_pixel);
+  s.scene.board_image = Scene::print_board(o.board, o.texture, o.texture_seed ? o.texture_seed : o.seed,
+                                           s.scene.metres_per_pixel, o.look.mat);
   const SceneLook& look = o.look;
   s.scene.table = make_texture(look.table_texture, 512, 512, o.seed + 101);
   // A pale table: blend the texture towards a grey level.
@@ -323,6 +323,9 @@ nlohmann::json scan_key(const ScanOptions& o) {
   for (const auto& t : o.board.tags) tags.push_back({t.id, t.center.x(), t.center.y(), t.rotation_deg});
   const auto& tr = o.trajectory;
   const auto& l = o.look;
+  const Room& room = l.room;
+  nlohmann::json lamps = nlohmann::json::array();
+  for (const Lamp& m : room.lamps) lamps.push_back({static_cast<int>(m.wall), m.along, m.height, m.radius, m.strength});
   return {{"object", o.object},
           {"params", {o.params.radius, o.params.height, o.params.wall}},
           {"texture", o.texture},
@@ -338,6 +341,11 @@ nlohmann::json scan_key(const ScanOptions& o) {
           {"look",
            {v3(l.light), l.ambient, l.light_strength, l.exposure, l.ior, v3(l.absorption), v3(l.wall_tint),
             l.table_texture, l.table_contrast, l.table_level, l.lens_blur, l.distractors, l.haze}},
+          {"mat", {l.mat.contrast, l.mat.level[0], l.mat.level[1], l.mat.level[2]}},
+          {"room",
+           {room.wall_x, room.wall_back, room.wall_front, room.table.x(), room.table.y(), room.table.z(),
+            room.table.w(), room.floor_depth, room.floor_level, lamps}},
+          {"camera_look", {v3(l.white_balance), l.vignette, l.dark_noise}},
           {"noise", o.noise},
           {"motion_blur", o.motion_blur},
           {"require_tags", o.require_tags},
@@ -438,17 +446,20 @@ ScanResult make_scan(const ScanOptions& o) {
   }
   write_text(dir / "clicks.json", clicks.dump(2) + "\n");
 
-  nlohmann::json truth{{"format", "keypose-synth-truth"},
-                       {"object", o.object},
-                       {"texture", o.texture},
-                       {"seed", o.seed},
-                       {"texture_seed", o.texture_seed ? o.texture_seed : o.seed},
-                       {"object_params",
-                        {{"radius", s.scene.shape.params().radius},
-                         {"height", s.scene.shape.params().height},
-                         {"wall", s.scene.shape.params().wall}}},
-                       {"object_to_world", flat(s.scene.object_to_world)},
-                       {"frames", nlohmann::json::array()}};
+  nlohmann::json truth{
+      {"format", "keypose-synth-truth"},
+      {"object", o.object},
+      {"texture", o.texture},
+      {"seed", o.seed},
+      {"texture_seed", o.texture_seed ? o.texture_seed : o.seed},
+      {"mat_tone",
+       {{"contrast", o.look.mat.contrast}, {"level", {o.look.mat.level[0], o.look.mat.level[1], o.look.mat.level[2]}}}},
+      {"object_params",
+       {{"radius", s.scene.shape.params().radius},
+        {"height", s.scene.shape.params().height},
+        {"wall", s.scene.shape.params().wall}}},
+      {"object_to_world", flat(s.scene.object_to_world)},
+      {"frames", nlohmann::json::array()}};
   for (const auto& k : s.keypoints) truth["keypoints_world"].push_back({k.x(), k.y(), k.z()});
   for (std::size_t i = 0; i < n; ++i)
     truth["frames"].push_back(

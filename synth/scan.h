@@ -45,6 +45,7 @@ struct SceneLook {
   Eigen::Vector3d absorption{1.5, 0.6, 1.2};  // per metre, B G R: the glass tint
   double haze = 0;                            // the glass's scatter of the room's light (scene.h)
   Eigen::Vector3d wall_tint{1, 1, 1};
+  MatTone mat;                                      // the board texture's tone (texture.h): faded or dark
   std::string table_texture = "noise";              // the table around the board (texture.h names)
   double table_contrast = 0.08, table_level = 196;  // the table texture blended towards a grey level
   double lens_blur = 0.6;                           // px sigma

@@ -8,7 +8,8 @@
 
 namespace kp::synth {
 
-cv::Mat Scene::print_board(const Board& b, const std::string& texture, std::uint64_t seed, double mpp) {
+cv::Mat Scene::print_board(const Board& b, const std::string& texture, std::uint64_t seed, double mpp,
+                           const MatTone& tone) {
   const int w = static_cast<int>(std::lround(b.size.x() / mpp)), h = static_cast<int>(std::lround(b.size.y() / mpp));
   cv::Mat img(h, w, CV_8UC3, cv::Scalar(236, 238, 240));  // white board
   auto to_px = [&](double x, double y) {
@@ -20,7 +21,7 @@ cv::Mat Scene::print_board(const Board& b, const std::string& texture, std::uint
   const cv::Point2f a = to_px(r[0], r[3]), c = to_px(r[2], r[1]);
   const cv::Rect region(cv::Point(static_cast<int>(std::lround(a.x)), static_cast<int>(std::lround(a.y))),
                         cv::Point(static_cast<int>(std::lround(c.x)), static_cast<int>(std::lround(c.y))));
-  make_texture(texture, region.width, region.height, seed).copyTo(img(region));
+  make_texture(texture, region.width, region.height, seed, tone).copyTo(img(region));
   // Tags: the family's pattern warped onto its printed square (tag image up = tag +y).
   const TagFamily family(b.family);
   const double printed = b.tag_size * b.printed_scale();

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "synth/shapes.h"
+#include "synth/texture.h"
 #include "tags/board.h"
 
 namespace kp::synth {
@@ -59,7 +60,8 @@ struct Scene {
   std::vector<Distractor> distractors;
 
   // Board printed from its tags and texture, `texture` a name or image path (see texture.h).
-  static cv::Mat print_board(const Board& b, const std::string& texture, std::uint64_t seed, double metres_per_pixel);
+  static cv::Mat print_board(const Board& b, const std::string& texture, std::uint64_t seed, double metres_per_pixel,
+                             const MatTone& tone = {});
 };
 
 }  // namespace kp::synth

@@ -178,15 +178,12 @@ cv::Mat checker(int w, int h, cv::RNG& rng) {
   return out;
 }
 
-}  // namespace
-
-const std::vector<std::string>& texture_names() {
-  static const std::vector<std::string> names{"pebbles", "wood", "fabric", "noise", "checker", "stripes", "blobs"};
-  return names;
+const std::vector<std::string>& names() {
+  static const std::vector<std::string> n{"pebbles", "wood", "fabric", "noise", "checker", "stripes", "blobs"};
+  return n;
 }
 
-cv::Mat make_texture(const std::string& name, int w, int h, std::uint64_t seed) {
-  KP_REQUIRE(w > 0 && h > 0, "texture: size ", w, "x", h, " must be positive");
+cv::Mat make_pattern(const std::string& name, int w, int h, std::uint64_t seed) {
   cv::RNG rng(seed * 0x9e3779b97f4a7c15ull + 17);
   if (name == "pebbles") return pebbles(w, h, rng);
   if (name == "wood") return wood(w, h, rng);
@@ -206,8 +203,26 @@ cv::Mat make_texture(const std::string& name, int w, int h, std::uint64_t seed) 
     return out;
   }
   std::string known;
-  for (const auto& n : texture_names()) known += (known.empty() ? "" : ", ") + n;
+  for (const auto& n : names()) known += (known.empty() ? "" : ", ") + n;
   throw Error(detail::concat("unknown texture '", name, "': use one of ", known, ", or the path of an image file"));
+}
+
+}  // namespace
+
+const std::vector<std::string>& texture_names() { return names(); }
+
+cv::Mat make_texture(const std::string& name, int w, int h, std::uint64_t seed, const MatTone& tone) {
+  KP_REQUIRE(w > 0 && h > 0, "texture: size ", w, "x", h, " must be positive");
+  KP_REQUIRE(tone.contrast >= 0 && tone.contrast <= 1, "texture: contrast ", tone.contrast, " must be 0..1");
+  for (int c = 0; c < 3; ++c)
+    KP_REQUIRE(tone.level[c] >= 0 && tone.level[c] <= 255, "texture: level ", tone.level[c], " must be 0..255");
+  cv::Mat t = make_pattern(name, w, h, seed);
+  if (tone.contrast == 1) return t;
+  cv::Mat f;
+  t.convertTo(f, CV_32FC3, tone.contrast);
+  f += cv::Scalar(tone.level[0], tone.level[1], tone.level[2]) * (1 - tone.contrast);
+  f.convertTo(t, CV_8UC3);
+  return t;
 }
 
 }  // namespace kp::synth

@@ -75,7 +75,7 @@ set(KP_CLI_MODEL ${CMAKE_CURRENT_BINARY_DIR}/cli_model)
 set(KP_SAMPLE ${PROJECT_SOURCE_DIR}/tests/data/tod_sample)
 set(KP_FRAME ${KP_SAMPLE}/bottle_0/texture_5_pose_0)
 kp_cli_test(cli.train "\"steps\": 4" train --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --data ${KP_SAMPLE}
-         --val ${KP_SAMPLE} --out ${KP_CLI_MODEL} --overwrite --json)
+         --val ${KP_SAMPLE} --watch ${KP_SAMPLE} --out ${KP_CLI_MODEL} --overwrite --json)
 set_tests_properties(cli.train PROPERTIES FIXTURES_SETUP cli_model)
 # A model folder is never replaced without --overwrite, and a failed run leaves nothing behind.
 kp_checked_test(cli.gpu_paths "the GPU paths: race-checked and unmapped training and prediction, faults ended cleanly and resumed"

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <thread>
 
@@ -386,6 +387,56 @@ TEST(Training, ResumingContinuesExactly) {
   expect_same_weights(c, a, b);
   fs::remove_all(a);
   fs::remove_all(b);
+}
+
+// Watched data (--watch) is scored at every validation with its own baseline and never picks the
+// checkpoint: the last step's watched MAE is what the saved checkpoint evaluates to on it, the
+// baseline what the mean of the training targets scores there, and best/ is the step of least
+// validation MAE. Validation uses jittered crops and watching the centroid crops, so the two
+// differ. Mutations: best chosen by the watched MAE, or the watched data scored with validation's
+// crops, fail here.
+TEST(Training, WatchedDataIsScoredAtEachValidationAndPicksNoCheckpoint) {
+  TrainConfig c = tiny_config();
+  const fs::path out = fs::temp_directory_path() / "keypose_watch";
+  TrainOptions o = fresh_run(out, 8);
+  o.val = {kData};
+  o.val_crops = kValCrops;
+  o.val_every = 2;
+  o.watch = {kData};
+  train(ctx(), c, o);
+  std::ifstream in(out / "train_log.jsonl");
+  std::vector<std::int64_t> val_steps, watch_steps;
+  double watch_base = NAN, last_watch = NAN, least = 1e300;
+  std::int64_t least_step = -1;
+  for (std::string line; std::getline(in, line);) {
+    const auto j = nlohmann::json::parse(line);
+    const std::int64_t step = j["step"].get<std::int64_t>();
+    if (j.contains("validation")) {
+      val_steps.push_back(step);
+      const double v = j["validation"]["overall"]["mae_mm"].get<double>();
+      if (v < least) std::tie(least, least_step) = std::pair{v, step};
+    }
+    if (j.contains("watch")) {
+      watch_steps.push_back(step);
+      last_watch = j["watch"]["overall"]["mae_mm"].get<double>();
+      EXPECT_EQ(j["watch"]["overall"]["samples"].get<int>(), 3) << "one centroid crop per frame";
+    }
+    if (j.contains("watch_baseline")) watch_base = j["watch_baseline"]["overall"]["mae_mm"].get<double>();
+  }
+  EXPECT_EQ(val_steps, (std::vector<std::int64_t>{2, 4, 6, 8}));
+  EXPECT_EQ(watch_steps, val_steps);
+  const tod::Dataset d = tod::read_dataset({kData});
+  EXPECT_NEAR(watch_base, evaluate_mean_baseline(d, d, c, 2).overall.mae_mm, 1e-9);
+  LoadedModel m = load_model(ctx(), out);
+  ASSERT_EQ(m.info.step, 8);
+  EXPECT_NEAR(last_watch, evaluate(ctx(), *m.model, d, m.info.config, c.batch_size).overall.mae_mm, 1e-6 * last_watch);
+  std::ifstream best(out / "best" / "best.json");
+  EXPECT_EQ(nlohmann::json::parse(best)["step"].get<std::int64_t>(), least_step);
+  // Without validation there is no step to score it at.
+  TrainOptions bad = fresh_run(out, 2);
+  bad.watch = {kData};
+  expect_error([&] { train(ctx(), c, bad); }, {"--watch", "validation data"});
+  fs::remove_all(out);
 }
 
 // A learning rate of 1e30 blows the weights up at the first update: the run stops at the next

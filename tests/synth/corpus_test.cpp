@@ -16,6 +16,7 @@
 #include "keypose/data/split.h"
 #include "keypose/data/tod_io.h"
 #include "synth/corpus.h"
+#include "synth/texture.h"
 #include "tests/expect_error.h"
 
 namespace kp::synth {
@@ -167,6 +168,49 @@ TEST_F(Corpus, HeldOutTexturesDifferFromEveryTrainingTextureOnPixels) {
     }
 }
 
+// --faded-mats: the share of procedural mats drawn faded; 0 is every mat at full contrast, as
+// corpora were before the option (their corpus.json does not name it), 1 every one faded. Each
+// mat is printed (textures/texture_<j>.png) in the tone its scan is rendered in (truth.json): the
+// file's statistics against the untoned pattern's under that tone. Mutations: the scans rendered
+// without the tone (s.look.mat left as default), or the file printed without it, fail here.
+TEST(CorpusRun, FadedMatsFollowTheirShareOneTonePerMat) {
+  for (const double share : {0.0, 1.0}) {
+    const fs::path dir = fs::temp_directory_path() / ("keypose_corpus_mats_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    CorpusOptions o = tiny(dir);
+    o.objects = {"bottle"};
+    o.instances = 1;
+    o.heldout_instances = 0;
+    o.textures = 6;
+    o.poses = 1;
+    o.faded_mats = share;
+    make_corpus(o);
+    std::ifstream in(dir / "corpus.json");
+    EXPECT_EQ(nlohmann::json::parse(in).contains("faded_mats"), share > 0) << share;
+    for (int j = 0; j < 6; ++j) {
+      const std::string tex = "texture_" + std::to_string(j);
+      const auto t = truth_of(dir / "bottle_0" / (tex + "_pose_0"));
+      const double c = t["mat_tone"]["contrast"].get<double>();
+      if (share == 0)
+        EXPECT_EQ(c, 1.0) << tex;
+      else
+        EXPECT_TRUE(c >= 0.1 && c <= 0.6) << tex << ": contrast " << c;
+      const cv::Mat printed = cv::imread((dir / "textures" / (tex + ".png")).string(), cv::IMREAD_COLOR);
+      ASSERT_FALSE(printed.empty()) << tex;
+      const cv::Mat plain = make_texture(t["texture"].get<std::string>(), printed.cols, printed.rows,
+                                         t["texture_seed"].get<std::uint64_t>());
+      cv::Scalar m0, s0, m, s;
+      cv::meanStdDev(plain, m0, s0);
+      cv::meanStdDev(printed, m, s);
+      for (int ch = 0; ch < 3; ++ch) {
+        EXPECT_NEAR(m[ch], c * m0[ch] + (1 - c) * t["mat_tone"]["level"][ch].get<double>(), 0.51) << tex;
+        EXPECT_NEAR(s[ch], c * s0[ch], 0.5 + 0.02 * s0[ch]) << tex;
+      }
+    }
+    fs::remove_all(dir);
+  }
+}
+
 TEST(CorpusRun, AKilledRunContinuesToTheSameCorpus) {
   const fs::path dir = fs::temp_directory_path() / ("keypose_corpus_resume_" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -237,6 +281,9 @@ TEST(CorpusRun, BadOptionsGiveClearErrors) {
   o = tiny(dir);
   o.max_haze = 1.5;
   test::expect_error([&] { make_corpus(o); }, {"max haze 1.5 must be 0..1"});
+  o = tiny(dir);
+  o.faded_mats = -0.5;
+  test::expect_error([&] { make_corpus(o); }, {"faded mats -0.5 must be a share, 0..1"});
   EXPECT_FALSE(fs::exists(dir)) << "a refused corpus writes nothing";
 }
 
