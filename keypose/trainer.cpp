@@ -153,22 +153,19 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   const tod::Dataset data = tod::read_dataset(o.data);
   for (const auto& p : data.problems) say("skipped: " + p);
   const int num_kp = dataset_keypoints(data, "train");
-  std::optional<tod::Dataset> val;
-  if (!o.val.empty()) {
-    val = tod::read_dataset(o.val);
-    for (const auto& p : val->problems) say("skipped (validation): " + p);
-    KP_REQUIRE(dataset_keypoints(*val, "validation") == num_kp, "train: the validation data has ",
-               dataset_keypoints(*val, "validation"), " keypoints, the training data ", num_kp);
-  }
-
-  std::optional<tod::Dataset> watch;
-  if (!o.watch.empty()) {
-    KP_REQUIRE(!o.val.empty(), "train: --watch data is scored at each validation; give validation data too");
-    watch = tod::read_dataset(o.watch);
-    for (const auto& p : watch->problems) say("skipped (watched): " + p);
-    KP_REQUIRE(dataset_keypoints(*watch, "watched") == num_kp, "train: the watched data has ",
-               dataset_keypoints(*watch, "watched"), " keypoints, the training data ", num_kp);
-  }
+  // Data scored while training (validation, watched): its skipped folders said, its keypoints
+  // those of the training data.
+  auto read_scored = [&](const std::vector<fs::path>& dirs, const char* what) -> std::optional<tod::Dataset> {
+    if (dirs.empty()) return std::nullopt;
+    tod::Dataset d = tod::read_dataset(dirs);
+    for (const auto& p : d.problems) say(detail::concat("skipped (", what, "): ", p));
+    const int k = dataset_keypoints(d, what);
+    KP_REQUIRE(k == num_kp, "train: the ", what, " data has ", k, " keypoints, the training data ", num_kp);
+    return d;
+  };
+  const std::optional<tod::Dataset> val = read_scored(o.val, "validation");
+  KP_REQUIRE(o.watch.empty() || val, "train: --watch data is scored at each validation; give validation data too");
+  const std::optional<tod::Dataset> watch = read_scored(o.watch, "watched");
 
   const ModelSpec spec = model_spec(config, num_kp);
   KeyPoseModel model(ctx, spec, o.seed);  // the same seed on every rank: the same weights

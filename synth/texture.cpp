@@ -178,11 +178,16 @@ cv::Mat checker(int w, int h, cv::RNG& rng) {
   return out;
 }
 
-const std::vector<std::string>& names() {
-  static const std::vector<std::string> n{"pebbles", "wood", "fabric", "noise", "checker", "stripes", "blobs"};
-  return n;
+}  // namespace
+
+const std::vector<std::string>& texture_names() {
+  static const std::vector<std::string> names{"pebbles", "wood", "fabric", "noise", "checker", "stripes", "blobs"};
+  return names;
 }
 
+namespace {
+
+// The pattern of a family (or an image file), before its tone.
 cv::Mat make_pattern(const std::string& name, int w, int h, std::uint64_t seed) {
   cv::RNG rng(seed * 0x9e3779b97f4a7c15ull + 17);
   if (name == "pebbles") return pebbles(w, h, rng);
@@ -203,13 +208,11 @@ cv::Mat make_pattern(const std::string& name, int w, int h, std::uint64_t seed) 
     return out;
   }
   std::string known;
-  for (const auto& n : names()) known += (known.empty() ? "" : ", ") + n;
+  for (const auto& n : texture_names()) known += (known.empty() ? "" : ", ") + n;
   throw Error(detail::concat("unknown texture '", name, "': use one of ", known, ", or the path of an image file"));
 }
 
 }  // namespace
-
-const std::vector<std::string>& texture_names() { return names(); }
 
 cv::Mat make_texture(const std::string& name, int w, int h, std::uint64_t seed, const MatTone& tone) {
   KP_REQUIRE(w > 0 && h > 0, "texture: size ", w, "x", h, " must be positive");
