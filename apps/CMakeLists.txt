@@ -5,6 +5,7 @@ add_executable(keypose
   board_file.cpp
   cmd_bench.cpp
   cmd_bench_data.cpp
+  cmd_bench_find.cpp
   cmd_bench_model.cpp
   cmd_calibrate.cpp
   child_process.cpp
@@ -19,6 +20,7 @@ add_executable(keypose
   learning_curve.cpp
   plot.cpp
   prediction_overlay.cpp
+  search_overlay.cpp
   cmd_devices.cpp
   cmd_eval.cpp
   cmd_export_onnx.cpp

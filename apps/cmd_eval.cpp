@@ -11,6 +11,7 @@
 #include "keypose/checkpoint.h"
 #include "keypose/data/split.h"
 #include "keypose/evaluate.h"
+#include "keypose/evaluate_find.h"
 #include "keypose/familiarity_frames.h"
 
 namespace kp::app {
@@ -20,7 +21,8 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     std::string model, json, plot, split, set = "test_texture";
     std::vector<std::string> data, baseline;
     int batch = 16;
-    bool quiet = false, mirror_average = false, no_familiarity_check = false;
+    bool quiet = false, mirror_average = false, no_familiarity_check = false, find = false;
+    FindOptions finder;
   };
   auto o = std::make_shared<Options>();
   auto* cmd = app.add_subcommand("eval", "Evaluate a model: 3D MAE, <2 cm, AUC, UV and disparity errors");
@@ -41,6 +43,13 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
                 "training mirrors) and average the two predictions; twice the forward passes");
   cmd->add_flag("--no-familiarity-check", o->no_familiarity_check,
                 "Skip counting the frames unlike the training data (the check predicts each frame's mirror image too)");
+  cmd->add_flag("--find", o->find,
+                "Also score crops placed by the finder (no labels: keypose predict without a box) and the finder "
+                "itself: frames found, found centre against the labelled centroid, false finds on the sequences' "
+                "object-free frames (object_free/)");
+  cmd->add_option("--min-score", o->finder.min_score,
+                  "With --find: the share of the keypoints' probability a found object's crop must hold")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, &global] {
     KP_REQUIRE(!o->data.empty() || !o->split.empty(), "eval: give the data with --data or --split");
@@ -96,6 +105,18 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
                             {"share", share},
                             {"unfamiliar_frames", flagged}};
       }
+    }
+    if (o->find) {
+      Progress finding("find", o->quiet);
+      const std::set<std::string> skip(r.dropped.begin(), r.dropped.end());
+      const FindReport fr = evaluate_found(
+          ctx, *m.model, data, m.info.config, o->batch, o->finder, skip, [&](std::size_t done, std::size_t total) {
+            finding.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(total), "pairs searched");
+          });
+      finding.finish(detail::concat(fr.ms_per_frame, " ms search per frame"));
+      print_find_report(fr, o->finder.min_score);
+      j["found_crops"] = find_report_json(fr);
+      j["found_crops"]["finder"]["min_score"] = o->finder.min_score;
     }
     std::optional<EvalReport> b;
     if (!baseline.empty()) {

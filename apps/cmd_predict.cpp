@@ -1,7 +1,9 @@
 // keypose predict: keypoints (UVD in the image, camera-frame XYZ) of the object in a stereo pair,
-// around a given centre or box; with a CAD keypoint file also its 6D pose, drawn on an overlay.
-// With --data, every frame of TOD folders, cropped at its labelled centroid, or at the --center or
-// --box given (for a folder of raw pairs: NNNNNN_L.png, NNNNNN_R.png and data_params.pbtxt).
+// around a given centre or box, or where the finder finds it (keypose/find.h) when neither is
+// given; with a CAD keypoint file also its 6D pose, drawn on an overlay. With --data, every frame
+// of TOD folders, cropped at its labelled centroid (found with --find), at the --center or --box
+// given, or found (a folder of raw pairs: NNNNNN_L.png, NNNNNN_R.png and data_params.pbtxt).
+// A single pair where nothing is found exits with status 3 (kExitNotFound), its JSON saying so.
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -12,6 +14,7 @@
 #include "apps/json_file.h"
 #include "apps/prediction_overlay.h"
 #include "apps/progress.h"
+#include "apps/search_overlay.h"
 #include "core/atomic_file.h"
 #include "core/spread_evenly.h"
 #include "keypose/data/image_io.h"
@@ -41,6 +44,27 @@ nlohmann::json prediction_json(const Prediction& p) {
   if (p.familiarity) j["familiarity"] = familiarity_json(*p.familiarity);
   j["mirror_averaged"] = p.mirror_averaged;
   return j;
+}
+
+// A search's outcome: found or not, the best place, and each found object's prediction with its
+// found centre and score.
+nlohmann::json finding_json(const PairFinding& f, double min_score) {
+  const FoundObject& b = f.search.best;
+  nlohmann::json objects = nlohmann::json::array();
+  for (std::size_t i = 0; i < f.predictions.size(); ++i) {
+    nlohmann::json j = prediction_json(f.predictions[i]);
+    const FoundObject& o = f.search.found[i];
+    j["found_center"] = {o.center.x(), o.center.y()};
+    j["score"] = o.score;
+    objects.push_back(j);
+  }
+  return {{"found", !f.predictions.empty()},
+          {"search",
+           {{"best_center", {b.center.x(), b.center.y()}},
+            {"best_score", b.score},
+            {"min_score", min_score},
+            {"device_ms", f.search.device_ms}}},
+          {"objects", objects}};
 }
 
 void print_prediction(const Prediction& p) {
@@ -96,7 +120,8 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
     std::vector<double> center, box;
     std::vector<std::string> data;
     int frames = 0, batch = 8;
-    bool quiet = false, mirror_average = false, no_familiarity_check = false;
+    bool quiet = false, mirror_average = false, no_familiarity_check = false, find = false;
+    FindOptions finder;
   };
   auto o = std::make_shared<Options>();
   auto* cmd = app.add_subcommand("predict", "Keypoints (and the 6D pose) of an object in a stereo pair");
@@ -113,6 +138,14 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
                   "Batch mode: every frame of these TOD folders, labelled or raw pairs (NNNNNN_L.png, NNNNNN_R.png, "
                   "data_params.pbtxt); the crop at each frame's labelled centroid, or at --center / --box for all")
       ->check(CLI::ExistingDirectory);
+  cmd->add_flag("--find", o->find,
+                "Batch mode: crops placed by the finder for labelled frames too (without --center or --box the "
+                "finder places them for unlabelled frames, and for a single pair)");
+  cmd->add_flag("--all", o->finder.all, "Finder: every object found at or above --min-score, not only the best");
+  cmd->add_option("--min-score", o->finder.min_score,
+                  "Finder: the share of the keypoints' probability a found object's crop must hold (below it: not "
+                  "found, exit status 3 for a single pair)")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--cad", o->cad, "CAD keypoint file (.obj): adds the 6D pose")->check(CLI::ExistingFile);
   cmd->add_option("--out", o->out, "Write the predictions as JSON");
   cmd->add_option("--overlay", o->overlay, "Overlay PNG (batch mode: a folder of them)");
@@ -129,13 +162,15 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
                 "the forward passes, shared with --mirror-average)");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, &global] {
+    KP_REQUIRE(!o->find || (o->center.empty() && o->box.empty()),
+               "predict: --find places the crops itself; leave out --center and --box");
     KP_REQUIRE(!o->mirror_average || o->save_tensors.empty(),
                "predict: --save-tensors records one forward pass; leave out --mirror-average");
     Predictor predictor(
         o->model, {global.device, o->cad, o->mirror_average, !o->no_familiarity_check && o->save_tensors.empty()});
     if (const FamiliarityFile& f = predictor.familiarity(); !f.note.empty() && (f.stale || !o->quiet))
       std::fprintf(stderr, "note: %s\n", f.note.c_str());
-    std::size_t unfamiliar = 0;
+    std::size_t unfamiliar = 0, not_found = 0;
     const CadModel* cad = predictor.cad() ? &*predictor.cad() : nullptr;
     nlohmann::json all;
     if (!o->data.empty()) {
@@ -157,55 +192,73 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
       // --batch crops per forward pass; the images of one batch only are held at a time.
       for (std::size_t first = 0; first < chosen.size(); first += static_cast<std::size_t>(o->batch)) {
         const std::size_t count = std::min(chosen.size() - first, static_cast<std::size_t>(o->batch));
+        // Each frame cropped at the given centre, at its labels, or where the finder finds the object.
         std::vector<PredictRequest> reqs;
+        std::vector<bool> searched;
         for (std::size_t i = first; i < first + count; ++i) {
           const auto& [s, f] = chosen[i];
           const tod::StereoImages im = tod::load_images(*s, *f);
           PredictRequest req{im.left, im.right, s->params.camera, Eigen::Vector2d::Zero()};
-          if (given) {
+          searched.push_back(o->find || (!given && !f->labelled));
+          if (given)
             req.center = *given;
-          } else {
-            KP_REQUIRE(f->labelled, f->left_image.string(),
-                       ": an unlabelled frame has no keypoints to centre the crop on; give the object's --center "
-                       "U,V or --box X,Y,W,H in the left image (used for every frame)");
+          else if (!searched.back())
             req.center = f->left.kp_target.centroid();
-          }
           reqs.push_back(std::move(req));
         }
-        const std::vector<Prediction> ps = predictor.predict(reqs, o->save_tensors.empty() ? nullptr : &tensors);
-        for (std::size_t b = 0; b < count; ++b) {
+        std::vector<PredictRequest> at_centre, to_find;
+        for (std::size_t b = 0; b < count; ++b) (searched[b] ? to_find : at_centre).push_back(reqs[b]);
+        const std::vector<Prediction> centred =
+            at_centre.empty() ? std::vector<Prediction>()
+                              : predictor.predict(at_centre, o->save_tensors.empty() ? nullptr : &tensors);
+        const std::vector<PairFinding> finds =
+            to_find.empty() ? std::vector<PairFinding>() : predictor.find(to_find, o->finder);
+        // The crops' pass, the search pass, and the found objects' crops (one pass for all of them).
+        double batch_ms = centred.empty() ? 0 : centred.front().device_ms;
+        for (const PairFinding& f : finds) batch_ms += f.search.device_ms;
+        for (const PairFinding& f : finds)
+          if (!f.predictions.empty()) {
+            batch_ms += f.predictions.front().device_ms;
+            break;
+          }
+        for (std::size_t b = 0, next_centred = 0, next_found = 0; b < count; ++b) {
           const auto& [s, f] = chosen[first + b];
-          const Prediction& p = ps[b];
-          nlohmann::json j = prediction_json(p);
-          j["source"] = s->object + "/" + s->name + "/" + f->id;
-          j["device_ms"] = p.device_ms / static_cast<double>(count);  // the pass's time, shared by its crops
-          if (f->labelled) {
+          const std::string source = s->object + "/" + s->name + "/" + f->id;
+          const PairFinding* finding = searched[b] ? &finds[next_found++] : nullptr;
+          const Prediction* found = finding && !finding->predictions.empty() ? &finding->predictions.front() : nullptr;
+          const Prediction* p = finding ? found : &centred[next_centred++];
+          nlohmann::json j = finding ? finding_json(*finding, o->finder.min_score) : prediction_json(*p);
+          j["source"] = source;
+          if (!finding) j["device_ms"] = p->device_ms / static_cast<double>(at_centre.size());  // shared by the pass
+          if (finding && !found) ++not_found;
+          if (f->labelled && p) {
             double err = 0;
-            for (std::size_t i = 0; i < p.keypoints.size(); ++i)
-              err += (p.keypoints[i].xyz - f->left.kp_target.camera_point(i)).norm();
-            j["mean_error_mm"] = 1000 * err / static_cast<double>(p.keypoints.size());
+            for (std::size_t i = 0; i < p->keypoints.size(); ++i)
+              err += (p->keypoints[i].xyz - f->left.kp_target.camera_point(i)).norm();
+            j["mean_error_mm"] = 1000 * err / static_cast<double>(p->keypoints.size());
           }
           all.push_back(j);
-          if (p.familiarity && p.familiarity->unfamiliar()) {
+          if (p && p->familiarity && p->familiarity->unfamiliar()) {
             ++unfamiliar;
-            progress.note(
-                detail::concat("warning: ", j["source"].get<std::string>(), ": ", familiarity_warning(*p.familiarity)));
+            progress.note(detail::concat("warning: ", source, ": ", familiarity_warning(*p->familiarity)));
           }
           if (!o->overlay.empty()) {
             std::vector<Eigen::Vector2d> labelled;
             for (const auto& k : f->left.kp_target.keypoints) labelled.emplace_back(k.u, k.v);
+            PredictRequest shown = reqs[b];
+            if (finding) shown.left = draw_search(reqs[b], finding->search, predictor.spec(), o->finder.min_score);
             tod::write_image(std::filesystem::path(o->overlay) / (s->object + "_" + s->name + "_" + f->id + ".png"),
-                             draw_prediction(reqs[b], p, cad, labelled, given_box(o->box)));
+                             p ? draw_prediction(shown, *p, cad, labelled, given_box(o->box)) : shown.left);
           }
         }
-        ms += ps.front().device_ms;
+        ms += batch_ms;
         done += count;
-        progress.update(
-            static_cast<std::int64_t>(done), static_cast<std::int64_t>(chosen.size()),
-            detail::concat(ps.front().device_ms / static_cast<double>(count), " ms device time per sample"));
+        progress.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(chosen.size()),
+                        detail::concat(batch_ms / static_cast<double>(count), " ms device time per sample"));
       }
       progress.finish(detail::concat(ms / static_cast<double>(done), " ms device time per sample"));
       std::printf("%zu frame(s), %.2f ms device time per sample\n", done, ms / static_cast<double>(done));
+      if (not_found > 0) std::printf("%zu frame(s): object not found (no crop scored --min-score)\n", not_found);
       if (predictor.familiarity().check)
         std::printf("%zu of %zu frame(s) unlike the training data (familiarity check)\n", unfamiliar, done);
       if (!o->save_tensors.empty()) save_tensors(o->save_tensors, tensors, predictor.spec());
@@ -213,10 +266,34 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
       KP_REQUIRE(!o->left.empty() && !o->right.empty() && !o->camera.empty(),
                  "predict: give --left, --right and --camera (or --data for a TOD folder)");
       const std::optional<Eigen::Vector2d> given = given_center(o->center, o->box);
-      KP_REQUIRE(given, "predict: give the object's --center U,V or --box X,Y,W,H");
       PredictRequest req{read_image(o->left, ImageMode::color, "the left image"),
                          read_image(o->right, ImageMode::color, "the right image"),
-                         tod::read_data_params(o->camera).camera, *given};
+                         tod::read_data_params(o->camera).camera, given.value_or(Eigen::Vector2d::Zero())};
+      if (!given) {
+        const PairFinding f = predictor.find(req, o->finder);
+        std::printf("%s:\n", o->left.c_str());
+        if (f.predictions.empty())
+          std::printf(
+              "  not found: the best place, (%.1f, %.1f), scores %.3f, under %.3f (--min-score); give the "
+              "object's --center U,V or --box X,Y,W,H to crop there\n",
+              f.search.best.center.x(), f.search.best.center.y(), f.search.best.score, o->finder.min_score);
+        for (std::size_t i = 0; i < f.predictions.size(); ++i) {
+          std::printf("  found at (%.1f, %.1f), score %.3f:\n", f.search.found[i].center.x(),
+                      f.search.found[i].center.y(), f.search.found[i].score);
+          print_prediction(f.predictions[i]);
+        }
+        std::printf("  search: %.2f ms device time\n", f.search.device_ms);
+        if (!o->overlay.empty()) {
+          PredictRequest shown = req;
+          shown.left = draw_search(req, f.search, predictor.spec(), o->finder.min_score);
+          tod::write_image(o->overlay,
+                           f.predictions.empty() ? shown.left : draw_prediction(shown, f.predictions.front(), cad));
+          std::printf("overlay: %s\n", o->overlay.c_str());
+        }
+        if (!o->out.empty()) write_json_file(o->out, finding_json(f, o->finder.min_score));
+        if (f.predictions.empty()) throw ExitStatus{kExitNotFound};
+        return;
+      }
       const Prediction p = predictor.predict(req);
       std::printf("%s:\n", o->left.c_str());
       print_prediction(p);

@@ -119,6 +119,10 @@ void add_corpus_command(CLI::App* synth) {
                   "camera's white balance, vignetting and noise, as the public dataset was captured (default); "
                   "room: an endless table in a wide room, an ideal camera (corpora made before this option)")
       ->check(CLI::IsMember(synth::scene_names()));
+  cmd->add_option("--object-free-frames", c.object_free_frames,
+                  "Frames of each test scan rendered again without the object (<scan>/object_free/), where a "
+                  "finder must find nothing (keypose eval --find); a finished corpus gains them (default 0)")
+      ->check(CLI::Range(0, 10000));
   cmd->add_option("--seed", c.seed, "Seed: the same seed and options give the same corpus");
   cmd->add_option("--width", o->width, "Image width (default 1280, the TOD camera; 640 renders 4x faster)");
   cmd->add_option("--image-height", o->height, "Image height (default: the TOD aspect)");
@@ -146,6 +150,7 @@ void add_corpus_command(CLI::App* synth) {
                                          {"rendered", r.rendered},
                                          {"reused", r.reused},
                                          {"frames", r.frames},
+                                         {"object_free_frames", r.object_free},
                                          {"seconds", r.seconds},
                                          {"split", r.split.string()}}
                               .dump(2)
@@ -170,6 +175,9 @@ void add_synth_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--clicks", o->scan.click_views, "Views with simulated keypoint clicks (clicks.json)");
   cmd->add_option("--click-noise", o->scan.click_noise, "Pixel noise of the simulated clicks (sd)");
   cmd->add_flag("--opaque", o->scan.opaque_twin, "Also render the opaque twin (opaque/)");
+  cmd->add_option("--object-free-frames", o->scan.object_free_frames,
+                  "Frames rendered again without the object (object_free/: the same board, room and clutter)")
+      ->check(CLI::Range(0, 100000));
   cmd->add_flag("--no-depth", o->no_depth, "Skip the RGB-D camera's depth images");
   cmd->add_flag("--overwrite", o->scan.overwrite, "Replace an existing output folder");
   cmd->add_flag("--quiet", o->quiet, "No progress output");

@@ -52,6 +52,7 @@ std::string progress_line(const TrainProgress& p, const Job* job) {
   term("kp", p.kp, p.weights.kp);
   term("proj", p.proj, p.weights.proj);
   term("prob", p.prob, p.weights.prob);
+  term("find", p.find, p.weights.find);
   char d[300];
   std::snprintf(d, sizeof d, "loss %.4f (%s) lr %.2g, %.0f samples/s%s", p.loss, terms.c_str(), p.lr, p.samples_per_s,
                 job ? detail::concat(", exchange ", static_cast<int>(p.exchange_ms + 0.5), " ms").c_str() : "");

@@ -25,6 +25,7 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global);
 void add_export_onnx_command(CLI::App& app, const GlobalOptions& global);
 void add_bench_data_command(CLI::App& bench, const GlobalOptions& global);
 void add_bench_synth_command(CLI::App& bench, const GlobalOptions& global);
+void add_bench_find_command(CLI::App& bench, const GlobalOptions& global);
 void add_bench_model_command(CLI::App& bench, const GlobalOptions& global);
 void add_synth_command(CLI::App& app, const GlobalOptions& global);
 void add_label_command(CLI::App& app, const GlobalOptions& global);
@@ -35,6 +36,13 @@ void add_board_command(CLI::App& app, const GlobalOptions& global);
 // Both executables: one subcommand required, --device, devices, bench (returned, for the
 // data-side bench subcommands).
 CLI::App* add_engine_commands(CLI::App& app, GlobalOptions& global);
+// Thrown by a command whose outcome is an exit status other than 0 without an error (keypose
+// predict: nothing found in the pair, kExitNotFound); what it had to say is already written.
+struct ExitStatus {
+  int code;
+};
+inline constexpr int kExitNotFound = 3;
+
 // Runs the parsed app and turns errors into one line on stderr: the exit code of main.
 int run_app(CLI::App& app, int argc, char** argv);
 

@@ -7,6 +7,7 @@ int main(int argc, char** argv) {
   CLI::App* bench = kp::app::add_engine_commands(app, global);
   kp::app::add_bench_data_command(*bench, global);
   kp::app::add_bench_synth_command(*bench, global);
+  kp::app::add_bench_find_command(*bench, global);
   kp::app::add_data_command(app, global);
   kp::app::add_synth_command(app, global);
   kp::app::add_board_command(app, global);

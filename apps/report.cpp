@@ -17,4 +17,19 @@ void print_report(const EvalReport& r, const char* title) {
   if (!r.dropped.empty()) std::printf("(%zu frame(s) left out by the crop edge rule)\n", r.dropped.size());
 }
 
+void print_find_report(const FindReport& r, double min_score) {
+  print_report(r.eval, "\ncrops placed by the finder (no labels):");
+  std::printf(
+      "finder (score >= %.2f): found in %d of %d frames (%.1f %%); found centre to the labelled centroid "
+      "median %.1f px, 95th percentile %.1f px, %.1f %% within 10 px (model camera)\n",
+      min_score, r.frames - static_cast<int>(r.missed.size()), r.frames, 100 * r.found_share(), r.center_median_px,
+      r.center_p95_px, 100 * r.within_10px);
+  if (r.object_free > 0)
+    std::printf("object-free frames: %zu false find(s) in %d (%.1f %%)\n", r.false_finds.size(), r.object_free,
+                100 * r.false_find_share());
+  else
+    std::printf("object-free frames: none in these sequences (keypose synth corpus --object-free-frames)\n");
+  std::printf("search: %.2f ms device time per frame\n", r.ms_per_frame);
+}
+
 }  // namespace kp::app

@@ -35,6 +35,9 @@ int run_app(CLI::App& app, int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     leave_job();  // every rank stops alike (an interrupted run exits 130 on each)
     return app.exit(e);
+  } catch (const ExitStatus& e) {
+    leave_job();
+    return e.code;
   } catch (const kp::Error& e) { return fail(app, "error", e.what(), 1); } catch (const std::exception& e) {
     return fail(app, "unexpected error", e.what(), 2);
   }

@@ -63,39 +63,47 @@ void score_batch(const tod::HostBatch& b, const std::vector<float>& pred, const 
              b.size, " samples of ", k, " keypoints");
   for (int s = 0; s < b.size; ++s) {
     const auto us = static_cast<std::size_t>(s);
-    const int sample = out.empty() ? 0 : out.back().sample + 1;
-    std::vector<KeypointResult> best;
-    double best_sum = INFINITY;
-    for (const auto& perm : perms) {
-      std::vector<KeypointResult> rs;
-      double sum = 0;
-      for (int j = 0; j < k; ++j) {
-        const std::size_t pj = us * k + static_cast<std::size_t>(j), lj = us * k + static_cast<std::size_t>(perm[j]);
-        KeypointResult r;
-        r.source = b.sources[us];
-        r.sample = sample;
-        r.keypoint = perm[j];
-        const Eigen::Vector3d p = pixel_uvd({pred[pj * 3], pred[pj * 3 + 1], pred[pj * 3 + 2]}, w, h);
-        const Eigen::Vector3d t(b.uvd[lj * 3], b.uvd[lj * 3 + 1], b.uvd[lj * 3 + 2]);
-        const Eigen::Vector3d origin(b.crop_origin[us * 3], b.crop_origin[us * 3 + 2], 0);
-        r.predicted_uvd = p + origin;
-        r.true_uvd = t + origin;
-        r.predicted_xyz = to_xyz(b, us, p);
-        r.true_xyz = to_xyz(b, us, t);
-        r.error_mm = (r.predicted_xyz - r.true_xyz).norm() * 1000.0;
-        r.uv_px = (p - t).head<2>().norm();
-        r.disparity_px = std::abs(p.z() - t.z());
-        sum += r.error_mm;
-        rs.push_back(r);
-      }
-      if (sum < best_sum) {
-        best_sum = sum;
-        best = rs;
-      }
-    }
-    std::sort(best.begin(), best.end(), [](const auto& a, const auto& c) { return a.keypoint < c.keypoint; });
-    out.insert(out.end(), best.begin(), best.end());
+    add_best_order(perms, k, out, [&](int j, int label) {
+      const std::size_t pj = us * k + static_cast<std::size_t>(j), lj = us * k + static_cast<std::size_t>(label);
+      KeypointResult r;
+      r.source = b.sources[us];
+      const Eigen::Vector3d p = pixel_uvd({pred[pj * 3], pred[pj * 3 + 1], pred[pj * 3 + 2]}, w, h);
+      const Eigen::Vector3d t(b.uvd[lj * 3], b.uvd[lj * 3 + 1], b.uvd[lj * 3 + 2]);
+      const Eigen::Vector3d origin(b.crop_origin[us * 3], b.crop_origin[us * 3 + 2], 0);
+      r.predicted_uvd = p + origin;
+      r.true_uvd = t + origin;
+      r.predicted_xyz = to_xyz(b, us, p);
+      r.true_xyz = to_xyz(b, us, t);
+      return r;
+    });
   }
+}
+
+void add_best_order(const std::vector<std::vector<int>>& perms, int k, std::vector<KeypointResult>& out,
+                    const std::function<KeypointResult(int j, int label)>& result) {
+  const int sample = out.empty() ? 0 : out.back().sample + 1;
+  std::vector<KeypointResult> best;
+  double best_sum = INFINITY;
+  for (const auto& perm : perms) {
+    std::vector<KeypointResult> rs;
+    double sum = 0;
+    for (int j = 0; j < k; ++j) {
+      KeypointResult r = result(j, perm[static_cast<std::size_t>(j)]);
+      r.sample = sample;
+      r.keypoint = perm[static_cast<std::size_t>(j)];
+      r.error_mm = (r.predicted_xyz - r.true_xyz).norm() * 1000.0;
+      r.uv_px = (r.predicted_uvd - r.true_uvd).head<2>().norm();
+      r.disparity_px = std::abs(r.predicted_uvd.z() - r.true_uvd.z());
+      sum += r.error_mm;
+      rs.push_back(r);
+    }
+    if (sum < best_sum) {
+      best_sum = sum;
+      best = rs;
+    }
+  }
+  std::sort(best.begin(), best.end(), [](const auto& a, const auto& c) { return a.keypoint < c.keypoint; });
+  out.insert(out.end(), best.begin(), best.end());
 }
 
 void finish_report(EvalReport& r) {

@@ -50,6 +50,11 @@ MetricSummary summarize(const std::vector<KeypointResult>& r);
 // Scores normalised predictions pred [n, K, 3] of a batch (best permutation per sample).
 void score_batch(const tod::HostBatch& b, const std::vector<float>& pred, const ModelSpec& spec,
                  const std::vector<std::vector<int>>& perms, std::vector<KeypointResult>& out);
+// One sample's keypoints in the order of the object's symmetries (perms) whose summed 3D error
+// is least, appended to out as the next sample: result(j, label) gives predicted keypoint j
+// against labelled keypoint `label` (source, uvd and xyz); the errors are computed here.
+void add_best_order(const std::vector<std::vector<int>>& perms, int k, std::vector<KeypointResult>& out,
+                    const std::function<KeypointResult(int j, int label)>& result);
 void finish_report(EvalReport& r);
 
 // Which crops to score. The paper's protocol (default): every frame once, at its labelled

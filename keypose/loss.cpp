@@ -21,11 +21,30 @@ Eigen::Matrix4d mat(const std::vector<float>& v, std::size_t at) {
   return m;
 }
 
+// Per sample and keypoint j (labelled keypoint perm[j]), a crop-sized map of f(r^2, visibility),
+// r the pixel's distance from the keypoint: [n, K, h, w].
+template <class F>
+std::vector<float> keypoint_maps(const tod::HostBatch& b, const std::vector<int>& perm, int w, int h, F f) {
+  const std::int64_t n = b.size, k = b.num_kp;
+  std::vector<float> maps(static_cast<std::size_t>(n * k * h * w));
+  for (std::int64_t s = 0; s < n; ++s)
+    for (std::int64_t j = 0; j < k; ++j) {
+      const auto src = static_cast<std::size_t>(s * k + perm[static_cast<std::size_t>(j)]);
+      const double u0 = b.uvd[src * 3], v0 = b.uvd[src * 3 + 1], vis = b.visible[src];
+      float* out = maps.data() + static_cast<std::size_t>((s * k + j) * h * w);
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          out[y * w + x] = static_cast<float>(f((x - u0) * (x - u0) + (y - v0) * (y - v0), vis));
+    }
+  return maps;
+}
+
 }  // namespace
 
 LossWeights loss_weights(const ModelConfig& m, std::int64_t step) {
   return {static_cast<float>(m.loss_kp * ramp(m.loss_kp_step, step)),
-          static_cast<float>(m.loss_proj * ramp(m.loss_proj_step, step)), static_cast<float>(m.loss_prob)};
+          static_cast<float>(m.loss_proj * ramp(m.loss_proj_step, step)), static_cast<float>(m.loss_prob),
+          static_cast<float>(m.loss_find)};
 }
 
 Eigen::Vector3d normalise_uvd(const Eigen::Vector3d& p, int w, int h) {
@@ -38,13 +57,15 @@ Eigen::Vector3d pixel_uvd(const Eigen::Vector3d& n, int w, int h) {
 
 void accumulate_targets(const tod::HostBatch& b, int w, int h, std::vector<double>& sum, std::size_t& count) {
   sum.resize(static_cast<std::size_t>(b.num_kp * 3), 0.0);
-  for (int s = 0; s < b.size; ++s)
+  for (int s = 0; s < b.size; ++s) {
+    if (!b.negative.empty() && b.negative[static_cast<std::size_t>(s)] > 0) continue;  // no object in it
     for (int j = 0; j < b.num_kp; ++j) {
       const std::size_t at = static_cast<std::size_t>(s * b.num_kp + j) * 3;
       const Eigen::Vector3d n = normalise_uvd({b.uvd[at], b.uvd[at + 1], b.uvd[at + 2]}, w, h);
       for (int c = 0; c < 3; ++c) sum[static_cast<std::size_t>(j * 3 + c)] += n[c];
     }
-  count += static_cast<std::size_t>(b.size);
+    ++count;
+  }
 }
 
 LossTargets loss_targets(Context& ctx, const tod::HostBatch& b, const ModelSpec& spec,
@@ -107,20 +128,17 @@ LossTargets loss_targets(Context& ctx, const tod::HostBatch& b, const ModelSpec&
   t.proj_weight = Tensor::from(ctx, {n * p, v * k * 2}, pw);
   if (!spec.regression) {
     for (const auto& perm : perms) {
-      std::vector<float> loc(static_cast<std::size_t>(n * k * h * w));
-      for (std::int64_t s = 0; s < n; ++s)
-        for (std::int64_t j = 0; j < k; ++j) {
-          const auto src = static_cast<std::size_t>(s * k + perm[static_cast<std::size_t>(j)]);
-          const double u0 = b.uvd[src * 3], v0 = b.uvd[src * 3 + 1], vis = b.visible[src];
-          float* out = loc.data() + static_cast<std::size_t>((s * k + j) * h * w);
-          for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x) {
-              const double r2 = (x - u0) * (x - u0) + (y - v0) * (y - v0);
-              out[y * w + x] = static_cast<float>(vis * (1.0 - std::exp(-r2 / (2 * kLocalitySigma * kLocalitySigma))));
-            }
-        }
-      t.locality.push_back(Tensor::from(ctx, {n, k, h, w}, loc));
+      t.locality.push_back(Tensor::from(ctx, {n, k, h, w}, keypoint_maps(b, perm, w, h, [](double r2, double vis) {
+                                          return vis * (1.0 - std::exp(-r2 / (2 * kLocalitySigma * kLocalitySigma)));
+                                        })));
+      // The finder's level targets: a peak of kFindLevel at each visible keypoint, zero elsewhere
+      // (a crop away from the object is all zero), each pixel weighing 1 / (H W).
+      t.level.push_back(Tensor::from(ctx, {n, k * h * w}, keypoint_maps(b, perm, w, h, [](double r2, double vis) {
+                                       return vis * kFindLevel * std::exp(-r2 / (2 * kFindSigma * kFindSigma));
+                                     })));
     }
+    t.level_weight =
+        Tensor::from(ctx, {n, k * h * w}, std::vector<float>(static_cast<std::size_t>(n * k * h * w), 1.0f / (h * w)));
   }
   return t;
 }
@@ -155,6 +173,15 @@ Loss keypose_loss(Tape& tape, const KeyPoseModel::Output& out, const LossTargets
           fn::reshape(tape, fn::row_sum(tape, fn::expect_map(tape, out.prob, make_var(map)), k), {n, 1, 1, 1}));
     l.prob = fn::reshape(tape, p == 1 ? per_perm[0] : fn::concat_channels(tape, per_perm), {n * p});
     l.per_sample = fn::add(tape, l.per_sample, fn::scale(tape, l.prob, w.prob));
+  }
+  if (out.logits && w.find > 0) {
+    KP_REQUIRE(!t.level.empty(), "loss: no level targets for the finder's loss (the targets of a regression head)");
+    const Var flat_logits = fn::reshape(tape, out.logits, {n, t.level_weight.dim(1)});
+    std::vector<Var> per_perm;
+    for (const auto& level : t.level)
+      per_perm.push_back(fn::reshape(tape, weighted_squares(tape, flat_logits, level, t.level_weight), {n, 1, 1, 1}));
+    l.find = fn::reshape(tape, p == 1 ? per_perm[0] : fn::concat_channels(tape, per_perm), {n * p});
+    l.per_sample = fn::add(tape, l.per_sample, fn::scale(tape, l.find, w.find));
   }
   Var best = p == 1 ? l.per_sample : fn::row_min(tape, fn::reshape(tape, l.per_sample, {n, p}));
   l.total = fn::scale(tape, fn::sum(tape, best), 1.0f / static_cast<float>(n));

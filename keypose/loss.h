@@ -8,7 +8,14 @@
 //    proj_targets views, squared error of (u, v) with the same scaling, mean over the real views;
 //  - locality (integral head): sum over pixels of p * (1 - exp(-r^2 / 2 sigma^2)), sigma 20 px,
 //    r the distance to the labelled keypoint;
-// weighted by loss_kp, loss_proj, loss_prob, each ramped in linearly over its [start, end] steps.
+//  - the finder's level (integral head, loss_find > 0): mean over pixels of the squared
+//    difference between each keypoint's logits and a peak of kFindLevel at the labelled keypoint
+//    (Gaussian, sigma kFindSigma px) that is zero elsewhere, summed over keypoints; crops away
+//    from the object (negative_crops) have every keypoint invisible, so only this term, towards
+//    zero everywhere. The softmax leaves the logits' level free; this fixes it, so that one
+//    image's logits compare across places (keypose/find.h);
+// weighted by loss_kp, loss_proj, loss_prob (and loss_find), the first two ramped in linearly over
+// their [start, end] steps.
 // (The L2 on conv kernels is the optimizer's weight decay.)
 #pragma once
 
@@ -20,11 +27,12 @@
 namespace kp {
 
 struct LossWeights {
-  float kp = 1, proj = 0, prob = 0;
+  float kp = 1, proj = 0, prob = 0, find = 0;
 };
 LossWeights loss_weights(const ModelConfig& m, std::int64_t step);
 
 inline constexpr double kLocalitySigma = 20.0;
+inline constexpr double kFindLevel = 12.0, kFindSigma = 3.0;  // the level loss's peak: height, px
 
 struct LossTargets {
   std::int64_t n = 0, perms = 1;
@@ -32,6 +40,8 @@ struct LossTargets {
   Tensor proj_maps;              // [n, 5, 4, 4]: normalised crop uvd -> scaled view (u, v) (homogeneous)
   Tensor proj_uv, proj_weight;   // [n*P, 5*K*2]
   std::vector<Tensor> locality;  // per permutation [n, K, H, W] (integral head only)
+  std::vector<Tensor> level;     // per permutation [n, K*H*W]: the level loss's targets (integral head only)
+  Tensor level_weight;           // [n, K*H*W]: 1 / (H W)
 };
 LossTargets loss_targets(Context& ctx, const tod::HostBatch& batch, const ModelSpec& spec,
                          const std::vector<std::vector<int>>& perms, double disparity_weight = 1.0);
@@ -39,6 +49,7 @@ LossTargets loss_targets(Context& ctx, const tod::HostBatch& batch, const ModelS
 struct Loss {
   Var total;           // [1]: mean over samples of the per-sample minimum
   Var kp, proj, prob;  // [n*P] unweighted terms (prob null without an integral head)
+  Var find;            // [n*P] the level term (null unless weighted)
   Var per_sample;      // [n*P] weighted sums
 };
 Loss keypose_loss(Tape& tape, const KeyPoseModel::Output& out, const LossTargets& t, const LossWeights& w);

@@ -102,7 +102,8 @@ KeyPoseModel::HeadOut KeyPoseModel::head(Tape& tape, const Var& f, bool training
     return h;
   }
   Var maps = head_.size() > 1 ? integral_maps(tape, f) : Var();
-  h.prob = fn::spatial_softmax(tape, maps ? fn::slice_channels(tape, maps, 0, k) : block(tape, head_[0], f, training));
+  h.logits = maps ? fn::slice_channels(tape, maps, 0, k) : block(tape, head_[0], f, training);
+  h.prob = fn::spatial_softmax(tape, h.logits);
   const float w = static_cast<float>(spec_.crop_width), hh = static_cast<float>(spec_.crop_height);
   h.uv = fn::channel_affine(tape, fn::reshape(tape, fn::expect_grid(tape, h.prob), {n * k, 2, 1, 1}), {2 / w, 2 / hh},
                             {-1, -1});
@@ -150,13 +151,29 @@ KeyPoseModel::Output KeyPoseModel::forward(Tape& tape, const Var& images, bool t
     Var d = fn::channel_affine(tape, du, {0.5f}, {static_cast<float>(spec_.crop_offset) / spec_.crop_width});
     out.uvd = fn::reshape(tape, fn::concat_channels(tape, {l.uv, d}), {n, k, 3});
     out.prob = l.prob;
+    out.logits = l.logits;
     return out;
   }
   Var x = spec_.fusion == Fusion::mono ? fn::slice_channels(tape, images, 0, 3) : images;
   HeadOut h = head(tape, trunk(tape, x, training, layer_means ? &out.layer_means : nullptr), training);
   out.uvd = fn::reshape(tape, fn::concat_channels(tape, {h.uv, h.d}), {n, k, 3});
   out.prob = h.prob;
+  out.logits = h.logits;
   return out;
+}
+
+Var KeyPoseModel::search_logits(Tape& tape, const Var& images) {
+  const Tensor& im = images->value;
+  KP_REQUIRE(!spec_.regression,
+             "find: the finder searches the integral head's probability maps; this model has the "
+             "regression head (use_regress), which gives none: give a box or a centre");
+  KP_REQUIRE(
+      im.shape().rank() == 4 && im.dim(1) == 6 && im.dim(2) >= spec_.crop_height && im.dim(3) >= spec_.crop_width,
+      "model: search input of shape ", im.shape().str(), "; need [n, 6, H, W] at least as large as a crop (",
+      spec_.crop_height, "x", spec_.crop_width, ")");
+  Var x = spec_.fusion == Fusion::early ? images : fn::slice_channels(tape, images, 0, 3);
+  // The probability convolution alone (head_[0]): the search needs no disparity maps.
+  return block(tape, head_[0], trunk(tape, x, false), false);
 }
 
 void KeyPoseModel::init_output_bias(const std::vector<float>& mean) {
@@ -226,9 +243,13 @@ std::vector<KeyPoseModel::LayerView> KeyPoseModel::views(const std::vector<ConvB
 
 int KeyPoseModel::tune(Context& ctx, std::int64_t n, bool training,
                        const std::function<void(int done, int layers, int tuned)>& after_layer) const {
+  return tune_at(ctx, n, spec_.crop_height, spec_.crop_width, training, after_layer);
+}
+
+int KeyPoseModel::tune_at(Context& ctx, std::int64_t n, std::int64_t h, std::int64_t w, bool training,
+                          const std::function<void(int done, int layers, int tuned)>& after_layer) const {
   int tuned = 0, done = 0;
   const int layers = static_cast<int>(trunk_.size() + head_.size());
-  const std::int64_t h = spec_.crop_height, w = spec_.crop_width;
   for (const auto* group : {&trunk_, &head_})
     for (const auto& l : *group) {
       ++done;

@@ -53,8 +53,9 @@ class KeyPoseModel {
   KeyPoseModel(Context& ctx, const ModelSpec& spec, std::uint64_t seed);
 
   struct Output {
-    Var uvd;   // [n, K, 3] normalised (see above)
-    Var prob;  // [n, K, H, W] the integral head's left-image probabilities; null for regression
+    Var uvd;     // [n, K, 3] normalised (see above)
+    Var prob;    // [n, K, H, W] the integral head's left-image probabilities; null for regression
+    Var logits;  // [n, K, H, W] their logits (before the softmax); null for regression
     // With `layer_means` asked for: each trunk layer's output averaged over the crop, [n, C] per
     // layer (late fusion: the left image's trunk), what the familiarity check compares.
     std::vector<Var> layer_means;
@@ -62,6 +63,13 @@ class KeyPoseModel {
   // images [n, 6, H, W]: left RGB then right RGB, normalised. Inference (training false) on a
   // disabled tape takes the fused path: batch norm folded into each convolution.
   Output forward(Tape& tape, const Var& images, bool training, bool layer_means = false);
+
+  // The integral head's probability logits over a whole image, [n, K, H, W], for images
+  // [n, 6, H, W] of any size (left RGB then the right image moved `crop_offset` px, as in a crop):
+  // the network is convolutional, so each pixel's logit is the one a crop around it would give
+  // (but near the crop's borders). What the finder (keypose/find.h) searches. Integral heads only;
+  // late fusion: the left image's.
+  Var search_logits(Tape& tape, const Var& images);
 
   const ModelSpec& spec() const { return spec_; }
   // Starts the output biases at the mean target, mean_uvd [K * 3] normalised (u, v, d per
@@ -84,6 +92,9 @@ class KeyPoseModel {
   // each layer (tuned: shapes timed so far), so a caller can show progress of a long first tuning.
   int tune(Context& ctx, std::int64_t n, bool training,
            const std::function<void(int done, int layers, int tuned)>& after_layer = {}) const;
+  // The same for inputs of h x w (the finder's search over a whole model image).
+  int tune_at(Context& ctx, std::int64_t n, std::int64_t h, std::int64_t w, bool training,
+              const std::function<void(int done, int layers, int tuned)>& after_layer = {}) const;
 
   // One convolution (with its batch norm and leaky ReLU 0.1, or an output conv with a bias), for
   // exporters (keypose export-onnx): the network is the trunk's layers in order, then the head's.
@@ -110,7 +121,7 @@ class KeyPoseModel {
   Var integral_maps(Tape& tape, const Var& features) const;
   // One image's head outputs: uv_n [n*K, 2, 1, 1] and (early/mono) d_n [n*K, 1, 1, 1], prob.
   struct HeadOut {
-    Var uv, d, prob;
+    Var uv, d, prob, logits;
   };
   HeadOut head(Tape& tape, const Var& features, bool training);
   static std::vector<LayerView> views(const std::vector<ConvBn>& layers);

@@ -18,6 +18,18 @@ Eigen::Vector2d box_center(double x, double y, double w, double h) {
   return {x + w / 2, y + h / 2};
 }
 
+void check_pair_images(const PredictRequest& req) {
+  const auto& cam = req.camera;
+  KP_REQUIRE(!req.left.empty() && !req.right.empty(), "predict: missing left or right image");
+  KP_REQUIRE(req.left.type() == CV_8UC3 && req.right.type() == CV_8UC3,
+             "predict: the images must be 8-bit colour (BGR, 3 channels)");
+  KP_REQUIRE(req.left.size() == req.right.size(), "predict: the left image is ", req.left.cols, "x", req.left.rows,
+             ", the right ", req.right.cols, "x", req.right.rows);
+  KP_REQUIRE(req.left.cols == cam.resx && req.left.rows == cam.resy, "predict: the camera file describes ", cam.resx,
+             "x", cam.resy, " images but the images are ", req.left.cols, "x", req.left.rows,
+             "; give the data_params.pbtxt of the camera that took them");
+}
+
 namespace {
 
 // One request taken to the model camera and cropped: what the network sees and what maps its
@@ -30,12 +42,7 @@ struct PreparedCrop {
 
 PreparedCrop prepare(const tod::ModelCamera& mc, const ModelSpec& spec, const PredictRequest& req, float* planes) {
   const auto& cam = req.camera;
-  KP_REQUIRE(!req.left.empty() && !req.right.empty(), "predict: missing left or right image");
-  KP_REQUIRE(req.left.size() == req.right.size(), "predict: the left image is ", req.left.cols, "x", req.left.rows,
-             ", the right ", req.right.cols, "x", req.right.rows);
-  KP_REQUIRE(req.left.cols == cam.resx && req.left.rows == cam.resy, "predict: the camera file describes ", cam.resx,
-             "x", cam.resy, " images but the images are ", req.left.cols, "x", req.left.rows,
-             "; give the data_params.pbtxt of the camera that took them");
+  check_pair_images(req);
   PreparedCrop c{tod::plan_resize(cam, mc), {}, {}};
   const cv::Mat left = tod::resize_image(req.left, c.plan), right = tod::resize_image(req.right, c.plan);
   c.model_camera = tod::resize_camera(cam, c.plan);

@@ -51,6 +51,10 @@ struct NetworkTensors {
   std::vector<float> input, uvd;
 };
 
+// Throws naming the problem when the pair's images are missing, not 8-bit colour, of two sizes,
+// or not the size its camera describes.
+void check_pair_images(const PredictRequest& request);
+
 // Box x, y, w, h (original pixels) -> its centre.
 Eigen::Vector2d box_center(double x, double y, double w, double h);
 

@@ -36,4 +36,15 @@ std::vector<Prediction> Predictor::predict(std::span<const PredictRequest> reque
                                familiarity_.check ? &*familiarity_.check : nullptr, mirror_average_);
 }
 
+PairFinding Predictor::find(const PredictRequest& pair, const FindOptions& options) {
+  return std::move(find(std::span<const PredictRequest>(&pair, 1), options).front());
+}
+
+std::vector<PairFinding> Predictor::find(std::span<const PredictRequest> pairs, const FindOptions& options) {
+  const std::lock_guard lock(mutex_);
+  return find_and_predict(*ctx_, *model_.model, model_camera(), pairs, options, model_.info.config.model.sym,
+                          cad_ ? &*cad_ : nullptr, familiarity_.check ? &*familiarity_.check : nullptr,
+                          mirror_average_);
+}
+
 }  // namespace kp

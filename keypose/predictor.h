@@ -4,6 +4,7 @@
 //   kp::Predictor predictor("runs/bottle", {.cad = "bottle_0.obj"});
 //   kp::PredictRequest req{left, right, kp::tod::read_data_params("data_params.pbtxt").camera, {u, v}};
 //   kp::Prediction p = predictor.predict(req);   // p.keypoints[k].xyz, p.pose->object_to_camera
+//   kp::PairFinding f = predictor.find(req);      // no centre: found first; f.predictions empty if not
 //
 // Images are cv::Mat (8-bit BGR, as cv::imread gives); raw buffers need no copy:
 // cv::Mat(height, width, CV_8UC3, pointer, row_bytes) wraps them. A detector's box gives the
@@ -27,6 +28,7 @@
 
 #include "keypose/checkpoint.h"
 #include "keypose/data/tod_io.h"
+#include "keypose/find.h"
 #include "keypose/predict.h"
 
 namespace kp {
@@ -64,6 +66,12 @@ class Predictor {
   // Several crops in one forward pass (the same results as one call each); `tensors` receives
   // what the network saw and gave.
   std::vector<Prediction> predict(std::span<const PredictRequest> requests, NetworkTensors* tensors = nullptr);
+
+  // Without a centre or a box: the object found in the pair first (keypose/find.h: one pass of
+  // the network over the whole pair), then predicted as at a given centre (request.center is
+  // ignored). PairFinding::predictions empty: not found (PairSearch::best says how near it came).
+  PairFinding find(const PredictRequest& pair, const FindOptions& options = {});
+  std::vector<PairFinding> find(std::span<const PredictRequest> pairs, const FindOptions& options = {});
 
   int num_keypoints() const { return model_.info.spec.num_kp; }
   const ModelSpec& spec() const { return model_.info.spec; }

@@ -296,9 +296,11 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
       // The step's (last) submit; with ranks, the means over all of them.
       std::vector<Tensor> terms{loss.total->value, loss.kp->value, loss.proj->value};
       if (loss.prob) terms.push_back(loss.prob->value);
+      if (loss.find) terms.push_back(loss.find->value);
       const auto got = Tensor::download_all(terms);  // one submit, also where memory is not mapped
       std::vector<float> losses{got[0][0], static_cast<float>(mean(got[1])), static_cast<float>(mean(got[2])),
-                                loss.prob ? static_cast<float>(mean(got[3])) : 0.0f};
+                                loss.prob ? static_cast<float>(mean(got[3])) : 0.0f,
+                                loss.find ? static_cast<float>(mean(got.back())) : 0.0f};
       if (ranks > 1) {
         o.group->allreduce_sum(losses);
         for (float& v : losses) v /= static_cast<float>(ranks);
@@ -325,6 +327,7 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
       p.kp = losses[1];
       p.proj = losses[2];
       p.prob = losses[3];
+      p.find = losses[4];
       p.lr = lr;
       p.weights = weights;
       p.samples_per_s = rate;
@@ -334,13 +337,12 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
       p.exchange_ms = averager ? averager->last_exchange_ms() : 0;
       if (cb.step && lead) cb.step(p);
       if (lead && ((step + 1) % std::max<std::int64_t>(1, o.log_every) == 0 || step + 1 == total))
-        log_line(o.out, {{"step", p.step},
-                         {"loss", p.loss},
-                         {"kp", p.kp},
-                         {"proj", p.proj},
-                         {"prob", p.prob},
-                         {"lr", lr},
-                         {"samples_per_s", rate}});
+        log_line(o.out, [&] {
+          nlohmann::json j{{"step", p.step}, {"loss", p.loss}, {"kp", p.kp},           {"proj", p.proj},
+                           {"prob", p.prob}, {"lr", lr},       {"samples_per_s", rate}};
+          if (loss.find) j["find"] = p.find;
+          return j;
+        }());
       const bool last = step + 1 == total;
       bool stopping = !last && o.stop && o.stop->load();
       if (ranks > 1) {  // any rank's request stops all at this step

@@ -177,6 +177,8 @@ void validate(const CorpusOptions& o) {
              " must be a share, 0..1");
   KP_REQUIRE(o.poses >= 1 && o.poses <= 20, "synth corpus: poses ", o.poses, " must be 1..20");
   KP_REQUIRE(o.frames >= 2 && o.frames <= 10000, "synth corpus: frames ", o.frames, " must be 2..10000");
+  KP_REQUIRE(o.object_free_frames >= 0 && o.object_free_frames <= o.frames, "synth corpus: object-free frames ",
+             o.object_free_frames, " must be 0..", o.frames, " (the frames of a scan)");
   for (const auto& img : o.texture_images)
     KP_REQUIRE(fs::is_regular_file(img), "synth corpus: texture image ", img, " does not exist");
 }
@@ -298,6 +300,7 @@ CorpusResult make_corpus(const CorpusOptions& o) {
                             : (tset == "train" ? "train"
                                : tset == "val" ? "val"
                                                : "test_texture");
+          if (job.set == "test_texture" || job.set == "test_instance") s.object_free_frames = o.object_free_frames;
           jobs.push_back(std::move(job));
         }
     }
@@ -310,6 +313,7 @@ CorpusResult make_corpus(const CorpusOptions& o) {
     ++r.scans;
     r.frames += o.frames;
     if (fs::exists(job.scan.out / "data_params.pbtxt")) {  // finished by an earlier run
+      r.object_free += add_object_free_frames(job.scan);
       ++r.reused;
       done += o.frames;
       if (o.progress) o.progress(done, total, job.rel);
@@ -319,6 +323,7 @@ CorpusResult make_corpus(const CorpusOptions& o) {
     s.overwrite = fs::exists(s.out);  // a scan folder without data_params.pbtxt is a leftover; a .partial continues
     if (o.progress) s.progress = [&](int d, int) { o.progress(done + d, total, job.rel); };
     make_scan(s);
+    if (s.object_free_frames > 0) r.object_free += std::min(s.object_free_frames, o.frames);
     done += o.frames;
     ++r.rendered;
   }

@@ -53,6 +53,10 @@ struct CorpusOptions {
   double faded_mats = 0;
   std::string camera_paths = kDefaultCameraPaths;  // trajectory.h: capture or top-down
   std::string scene = kDefaultScene;               // booth or room (above)
+  // Frames of each test scan (test_texture, test_instance) rendered again without the object
+  // (scan.h object_free/), where a finder must find nothing. Not one of the corpus's options
+  // (corpus.json): a finished corpus gains them when asked.
+  int object_free_frames = 0;
   std::uint64_t seed = 1;
   tod::CameraModel camera = tod_camera();
   bool overwrite = false;
@@ -62,6 +66,7 @@ struct CorpusOptions {
 
 struct CorpusResult {
   int scans = 0, rendered = 0, reused = 0, frames = 0;
+  int object_free = 0;  // object-free frames rendered by this run
   double seconds = 0;
   std::filesystem::path split;
 };

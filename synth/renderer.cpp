@@ -55,6 +55,7 @@ struct Tracer {
 
   // Sphere tracing in the object frame: the first crossing of the surface after t = 0.
   bool hit_object(const Ray& wr, double& t, V3& p_obj) const {
+    if (!s.object) return false;
     const Ray r = to_object(wr);
     double t0, t1;
     if (!box(r, t0, t1)) return false;
@@ -212,6 +213,7 @@ struct Tracer {
 
   // Soft shadow of the object at plane point p, 1 = lit.
   double shadow(const V3& p) const {
+    if (!s.object) return 1.0;
     Ray r = to_object({p + light * 1e-4, light});
     double t0, t1;
     if (!box(r, t0, t1)) return 1.0;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -11,6 +12,7 @@
 #include "core/error.h"
 #include "core/geometry.h"
 #include "core/parallel.h"
+#include "core/spread_evenly.h"
 #include "keypose/data/tod_io.h"
 #include "synth/renderer.h"
 #include "synth/texture.h"
@@ -485,11 +487,36 @@ ScanResult make_scan(const ScanOptions& o) {
   if (fs::exists(o.out)) fs::remove_all(o.out);
   fs::create_directories(fs::absolute(o.out).parent_path());
   fs::rename(dir, o.out);
+  add_object_free_frames(o);
   ScanResult r;
   r.frames = static_cast<int>(n);
   r.tags_seen = s.tags_seen;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
+}
+
+int add_object_free_frames(const ScanOptions& o) {
+  const fs::path done = o.out / kObjectFreeFolder;
+  if (o.object_free_frames <= 0 || fs::exists(done)) return 0;
+  KP_REQUIRE(fs::exists(o.out / "data_params.pbtxt"), "synth: ", o.out.string(),
+             " holds no finished scan to render object-free frames of");
+  const Setup s = prepare(o);
+  std::vector<std::size_t> all(s.poses.size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  const std::vector<std::size_t> frames = spread_evenly(all, static_cast<std::size_t>(o.object_free_frames));
+  Scene empty = s.scene;
+  empty.object = false;
+  const fs::path dir = o.out / (std::string(kObjectFreeFolder) + ".partial");
+  fs::create_directories(dir);
+  parallel_for(frames.size(), o.threads, [&](std::size_t k) {
+    const std::string id = frame_id(frames[k]);
+    if (fs::exists(dir / (id + "_R.png"))) return;  // an interrupted run's (each image is written atomically)
+    const StereoRender st = render_stereo(o, s, frames[k], empty);
+    tod::write_image(dir / (id + "_L.png"), st.left);
+    tod::write_image(dir / (id + "_R.png"), st.right);
+  });
+  fs::rename(dir, done);
+  return static_cast<int>(frames.size());
 }
 
 double time_stereo_frame(const ScanOptions& o, int frames) {

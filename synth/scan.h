@@ -10,6 +10,9 @@
 //   depth/              RGB-D camera: camera.json, NNNNNN_true.png (the opaque twin) and
 //                       NNNNNN_tof.png (time-of-flight-like on the glass), 16-bit millimetres
 //   opaque/             (with opaque_twin) the same views with the object opaque
+//   object_free/        (with object_free_frames) some views again with the object taken away:
+//                       NNNNNN_{L,R}.png of the same board, room, clutter and noise, for a finder's
+//                       false finds (a pair where nothing is to be found)
 // The folder is built under <out>.partial and renamed when complete.
 #pragma once
 
@@ -76,6 +79,9 @@ struct ScanOptions {
   bool depth = true;
   DepthCamera depth_camera;
   bool opaque_twin = false;
+  // Frames (spread evenly over the path) rendered again without the object into object_free/;
+  // written after the scan, so a finished scan can gain them (add_object_free_frames).
+  int object_free_frames = 0;
   bool overwrite = false;
   int threads = 0;  // 0: one per core
   std::function<void(int done, int total)> progress;
@@ -88,6 +94,12 @@ struct ScanResult {
 };
 
 ScanResult make_scan(const ScanOptions& options);
+
+// Renders options.object_free_frames of the finished scan in options.out again without the
+// object, into object_free/ (built under object_free.partial and renamed when complete). Nothing
+// to do when the folder exists. Returns the frames rendered.
+int add_object_free_frames(const ScanOptions& options);
+inline constexpr const char* kObjectFreeFolder = "object_free";
 
 // Rendering only (no files): seconds per stereo frame, for `keypose bench synth`.
 double time_stereo_frame(const ScanOptions& options, int frames);

@@ -48,7 +48,8 @@ struct Scene {
   cv::Mat table;  // BGR, tiled on the plane around the board
   Shape shape{ObjectKind::bottle, {}};
   Eigen::Matrix4d object_to_world = Eigen::Matrix4d::Identity();
-  bool glass = true;  // false: the opaque twin (diffuse)
+  bool glass = true;   // false: the opaque twin (diffuse)
+  bool object = true;  // false: the object taken away (object-free frames: the same board, room and clutter)
   double ior = 1.5;
   Eigen::Vector3d absorption{1.5, 0.6, 1.2};  // per metre inside the glass, B G R: a faint tint
   double haze = 0;  // the room's light each glass surface scatters to the eye (dust, wear, fingerprints), 0..1

@@ -121,6 +121,10 @@ set_tests_properties(cli.predict PROPERTIES FIXTURES_REQUIRED cli_model)
 kp_cli_test(cli.predict_batch "3 frame" predict --model ${KP_CLI_MODEL} --data ${KP_SAMPLE} --quiet
          --out ${CMAKE_CURRENT_BINARY_DIR}/preds.json --overlay ${CMAKE_CURRENT_BINARY_DIR}/overlays)
 set_tests_properties(cli.predict_batch PROPERTIES FIXTURES_REQUIRED cli_model)
+kp_checked_test(cli.predict_find "predict and eval without a box"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/predict_find.sh $<TARGET_FILE:keypose> ${KP_CLI_MODEL} ${KP_SAMPLE}
+                 ${CMAKE_CURRENT_BINARY_DIR}/predict_find)
+set_tests_properties(cli.predict_find PROPERTIES FIXTURES_REQUIRED cli_model TIMEOUT 300)
 add_test(NAME cli.predict_crop_outside
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;predict;--model;${KP_CLI_MODEL};--left;${KP_FRAME}/000001_L.png;--right;${KP_FRAME}/000001_R.png;--camera;${KP_FRAME}/data_params.pbtxt;--center;5,5"
                  "-DENV=KEYPOSE_X=1" "-DEXPECT=lies outside the 1280x720 image's range where this model's crops fit: u from [0-9]+ to [0-9]+ and v from"

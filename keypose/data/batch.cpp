@@ -63,6 +63,7 @@ HostBatch assemble_batch(const std::vector<Sample>& samples) {
     b.crop_origin.push_back(static_cast<float>(s.crop.right_x));
     b.crop_origin.push_back(static_cast<float>(s.crop.top));
     b.sources.push_back(s.source);
+    b.negative.push_back(s.negative ? 1.0f : 0.0f);
   }
   return b;
 }

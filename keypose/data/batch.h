@@ -21,6 +21,7 @@ struct HostBatch {
   std::vector<float> proj_visible;    // [n, 5, K]
   std::vector<float> crop_origin;     // [n, 3]: left crop x, right crop x, top y (model image px)
   std::vector<std::string> sources;   // "<object>/<sequence>/<frame>" per sample
+  std::vector<float> negative;        // [n]: 1 for a crop away from the object (Sample::negative)
 };
 
 // ImageNet statistics (RGB) the reference normalises with.

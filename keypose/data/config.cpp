@@ -122,6 +122,10 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   r.get("loss_reg", m.loss_reg);
   r.get("loss_disparity", m.loss_disparity);
   if (!(m.loss_disparity > 0)) throw r.bad("loss_disparity", "must be positive");
+  r.get("loss_find", m.loss_find);
+  if (!(m.loss_find >= 0)) throw r.bad("loss_find", "must be >= 0");
+  if (m.loss_find > 0 && m.use_regress)
+    throw r.bad("loss_find", "the finder's level loss is on the integral head's logits; set use_regress: False");
   r.get("loss_onscreen", m.loss_onscreen);
   if (m.loss_onscreen != 0) throw r.bad("loss_onscreen", "the on-screen loss is not implemented; set it to 0");
   r.get("loss_kp_step", m.loss_kp_step);
@@ -168,6 +172,10 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   }
   r.get("mirror", a.mirror);
   r.get("dither", a.dither);
+  r.get("negative_crops", a.negative_crops);
+  if (!(a.negative_crops >= 0 && a.negative_crops <= 0.9)) throw r.bad("negative_crops", "must be in [0, 0.9]");
+  if (a.negative_crops > 0 && m.loss_find == 0)
+    throw r.bad("negative_crops", "crops away from the object train only the finder's level loss; set loss_find");
   r.get("hue", a.hue);
   read_range(r, "saturation", a.saturation_min, a.saturation_max, 1.0);
   read_range(r, "contrast", a.contrast_min, a.contrast_max, 1.0);
@@ -178,7 +186,7 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
                  "gamma",     "motion",         "blur",        "occ_fraction",   "rot",         "shear",
                  "scale",     "max_dilation",   "sym",         "use_regress",    "use_stereo",  "dilation_rep",
                  "crop",      "dilations",      "mirror",      "dither",         "hue",         "saturation",
-                 "contrast",  "brightness",     "late_fusion", "head_init"},
+                 "contrast",  "brightness",     "late_fusion", "head_init",      "loss_find",   "negative_crops"},
                 lenient, warnings);
 }
 
@@ -312,6 +320,7 @@ std::string to_yaml(const TrainConfig& c) {
   e << YAML::Key << "loss_reg" << YAML::Value << m.loss_reg;
   e << YAML::Key << "loss_onscreen" << YAML::Value << m.loss_onscreen;
   e << YAML::Key << "loss_disparity" << YAML::Value << m.loss_disparity;
+  if (m.loss_find > 0) e << YAML::Key << "loss_find" << YAML::Value << m.loss_find;
   e << YAML::Key << "sym" << YAML::Value;
   flow(m.sym);
   e << YAML::Key << "head_init" << YAML::Value << m.head_init;
@@ -333,6 +342,7 @@ std::string to_yaml(const TrainConfig& c) {
   e << YAML::Key << "brightness" << YAML::Value << a.brightness;
   e << YAML::Key << "mirror" << YAML::Value << a.mirror;
   e << YAML::Key << "dither" << YAML::Value << a.dither;
+  if (a.negative_crops > 0) e << YAML::Key << "negative_crops" << YAML::Value << a.negative_crops;
   e << YAML::EndMap << YAML::EndMap;
   return std::string(e.c_str()) + "\n";
 }

@@ -28,6 +28,23 @@ ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const Model
   return f;
 }
 
+std::optional<CropWindow> crop_away_from(const View& view, const CropSpec& spec, int width, int height,
+                                         std::mt19937_64& rng) {
+  const CentreRange r = crop_centre_range(spec, width, height, spec.margin);
+  if (r.u_min > r.u_max || r.v_min > r.v_max) return std::nullopt;
+  constexpr int kClear = 4;  // px between the crop's edge and the nearest keypoint
+  for (int attempt = 0; attempt < 32; ++attempt) {
+    const CropWindow w = crop_window(std::uniform_real_distribution<double>(r.u_min, r.u_max)(rng),
+                                     std::uniform_real_distribution<double>(r.v_min, r.v_max)(rng), spec);
+    bool clear = true;
+    for (const Keypoint& k : view.keypoints)
+      clear = clear && (k.u < w.left_x - kClear || k.u > w.left_x + w.width + kClear || k.v < w.top - kClear ||
+                        k.v > w.top + w.height + kClear);
+    if (clear) return w;
+  }
+  return std::nullopt;  // the object fills the image: an ordinary crop instead
+}
+
 SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& cfg, const CropSpec& spec,
                                   std::uint64_t seed) {
   std::mt19937_64 rng(seed);
@@ -40,6 +57,13 @@ SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& 
   const GeometricWarp g = augment_geometry(s.left_view, a.mirror, a.rot_x, frame.left.cols);
   const Eigen::Vector2d c = s.left_view.centroid();
   s.crop = crop_window(c.x() + a.dither_u, c.y() + a.dither_v, spec);
+  // Drawn only when asked for, so that configs without negative crops draw as they always have.
+  if (cfg.negative_crops > 0 && std::uniform_real_distribution<double>(0, 1)(rng) < cfg.negative_crops) {
+    if (auto away = crop_away_from(s.left_view, spec, frame.left.cols, frame.left.rows, rng)) {
+      s.crop = *away;
+      s.negative = true;
+    }
+  }
   if (auto why = crop_problem(s.crop, frame.left.cols, frame.left.rows, spec.margin); !why.empty())
     return {std::nullopt, frame.source + ": " + why};
   const cv::Mat& left_src = g.swapped ? frame.right : frame.left;
@@ -48,6 +72,10 @@ SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& 
   s.right = warp_crop(right_src, g.right_from, s.crop.right_x, s.crop.top, s.crop.width, s.crop.height);
   photometric(s.left, s.right, a);
   s.targets = make_targets(s.left_view, s.proj, s.crop);
+  if (s.negative) {
+    std::fill(s.targets.visible.begin(), s.targets.visible.end(), 0.0f);
+    for (auto& v : s.targets.proj_visible) std::fill(v.begin(), v.end(), 0.0f);
+  }
   return {std::move(s), {}};
 }
 

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <random>
 #include <string>
 
 #include "keypose/data/augment.h"
@@ -35,6 +36,9 @@ struct Sample {
   View left_view;  // after augmentation
   std::vector<View> proj;
   bool mirrored = false;
+  // Placed away from the object (AugmentConfig::negative_crops): no keypoint in the crop, every
+  // keypoint marked invisible (only the finder's level loss sees it).
+  bool negative = false;
   SampleTargets targets;
 };
 
@@ -42,6 +46,11 @@ struct SampleResult {
   std::optional<Sample> sample;
   std::string dropped;  // why there is no sample (the edge rule)
 };
+
+// A crop window of `spec` inside a width x height image whose left crop holds none of the view's
+// keypoints (4 px clear of them), drawn uniformly; none when 32 draws find none.
+std::optional<CropWindow> crop_away_from(const View& view, const CropSpec& spec, int width, int height,
+                                         std::mt19937_64& rng);
 
 SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& aug, const CropSpec& crop,
                                   std::uint64_t seed);

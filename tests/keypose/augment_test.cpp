@@ -110,6 +110,42 @@ TEST(Augment, RotationMovesLabelsWithTheImagesAndKeepsRowsEpipolar) {
   EXPECT_GE(rotated, 6) << "the rotations drawn should move the keypoints";
 }
 
+// Crops away from the object (negative_crops): about their share of the samples, each inside
+// the image with no dot (no keypoint) in it and every keypoint marked invisible; the others hold
+// the dots at their labels.
+TEST(Augment, NegativeCropsHoldNoKeypointAndAreMarkedSo) {
+  const ModelFrame f = dot_frame();
+  AugmentConfig a = geometric_only(5, true);
+  a.negative_crops = 0.5;
+  int negatives = 0;
+  for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+    const auto r = make_training_sample(f, a, {}, seed);
+    ASSERT_TRUE(r.sample) << r.dropped;
+    const Sample& s = *r.sample;
+    if (!s.negative) {
+      expect_dots_at_labels(s);
+      continue;
+    }
+    ++negatives;
+    for (std::size_t i = 0; i < s.targets.uvd.size(); ++i) {
+      EXPECT_EQ(s.targets.visible[i], 0.0f);
+      const auto& t = s.targets.uvd[i];
+      EXPECT_TRUE(t.x() < -4 || t.x() > s.crop.width + 4 || t.y() < -4 || t.y() > s.crop.height + 4)
+          << "seed " << seed << ": keypoint " << i << " at " << t.transpose() << " inside the crop";
+    }
+    for (const auto& v : s.targets.proj_visible)
+      for (float x : v) EXPECT_EQ(x, 0.0f);
+    double top = 0;
+    cv::Mat gray;
+    cv::cvtColor(s.left, gray, cv::COLOR_BGR2GRAY);
+    cv::minMaxLoc(gray, nullptr, &top);
+    EXPECT_LT(top, 120) << "seed " << seed << ": a dot in a crop away from the object";
+    EXPECT_TRUE(crop_problem(s.crop, f.left.cols, f.left.rows, CropSpec{}.margin).empty());
+  }
+  EXPECT_GE(negatives, 12);
+  EXPECT_LE(negatives, 28);
+}
+
 TEST(Augment, MirroringSwapsAndFlipsConsistently) {
   const ModelFrame f = dot_frame();
   int mirrored = 0;

@@ -242,6 +242,40 @@ TEST(Synth, AKilledScanContinuesWhereItStopped) {
   fs::remove_all(o.out);
 }
 
+// Object-free frames are the views they name with the object taken away: its pixels change (the
+// board shows where the glass was), the rest of the frame is the same pixels (the same noise) but
+// for the object's faint shadow; a finished scan gains them when asked, once.
+TEST(Synth, ObjectFreeFramesAreTheSameViewsWithoutTheObject) {
+  ScanOptions o = small_scan(4);
+  o.out = fs::temp_directory_path() / "keypose_synth_object_free";
+  fs::remove_all(o.out);
+  make_scan(o);
+  EXPECT_FALSE(fs::exists(o.out / kObjectFreeFolder)) << "none asked for";
+  o.object_free_frames = 2;
+  EXPECT_EQ(add_object_free_frames(o), 2);
+  EXPECT_EQ(add_object_free_frames(o), 0) << "rendered once";
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(o.out / kObjectFreeFolder)) files.push_back(e.path().filename());
+  std::sort(files.begin(), files.end());
+  EXPECT_EQ(files, (std::vector<std::string>{"000001_L.png", "000001_R.png", "000003_L.png", "000003_R.png"}));
+  EXPECT_FALSE(fs::exists(o.out / (std::string(kObjectFreeFolder) + ".partial")));
+  for (const char* id : {"000001", "000003"}) {
+    const cv::Mat with = cv::imread((o.out / (std::string(id) + "_L.png")).string());
+    const cv::Mat without = cv::imread((o.out / kObjectFreeFolder / (std::string(id) + "_L.png")).string());
+    const cv::Mat mask = cv::imread((o.out / (std::string(id) + "_mask.png")).string(), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(without.empty());
+    ASSERT_GT(cv::countNonZero(mask), 200) << id << ": the object is in view";
+    cv::Mat diff, grey, near;
+    cv::absdiff(with, without, diff);
+    cv::cvtColor(diff, grey, cv::COLOR_BGR2GRAY);
+    cv::dilate(mask, near, cv::getStructuringElement(cv::MORPH_ELLIPSE, {61, 61}));
+    EXPECT_GT(cv::mean(grey, mask)[0], 6.0) << id << ": the object's pixels change";
+    EXPECT_LT(cv::mean(grey, ~near)[0], 0.5) << id << ": away from the object the frame is the same";
+    EXPECT_LT(cv::countNonZero(grey > 3), cv::countNonZero(near)) << id << ": what changes lies about the object";
+  }
+  fs::remove_all(o.out);
+}
+
 TEST(Synth, BadOptionsGiveClearErrors) {
   ScanOptions o;
   o.out = fs::temp_directory_path() / "keypose_synth_bad";

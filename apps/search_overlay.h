@@ -1,0 +1,16 @@
+// The picture of a search (keypose predict without a box): the finder's heat map, the keypoints'
+// probability over the whole pair, drawn faintly over the left image, and every crop it chose.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include "keypose/find.h"
+
+namespace kp::app {
+
+// The left image with the heat map blended in (brighter where the keypoints' probability is)
+// and each found object's crop (green), or the best place's crop in red with "not found" when
+// nothing reached min_score. draw_prediction draws the keypoints over it.
+cv::Mat draw_search(const PredictRequest& pair, const PairSearch& search, const ModelSpec& spec, double min_score);
+
+}  // namespace kp::app

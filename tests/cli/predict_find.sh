@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# keypose predict and eval without a box (issue 36), on the 4-step tiny model of cli.train, whose
+# probability maps are flat (nothing in the pair scores the default --min-score):
+#  1. a single pair: "not found", exit status 3, the JSON saying so, the overlay (heat map and
+#     the best place in red) still written;
+#  2. the same with --min-score 0: found (exit 0), one object with its keypoints and crop;
+#  3. batch mode with --find: every frame searched and in the JSON;
+#  4. eval --find prints the finder's numbers and writes them in the JSON;
+#  5. --find with --center is refused.
+#   predict_find.sh KEYPOSE MODEL SAMPLE WORK
+set -uo pipefail
+keypose=$1 model=$2 sample=$3 work=$4
+frame=$sample/bottle_0/texture_5_pose_0
+rm -rf "$work" && mkdir -p "$work"
+fail() { echo "FAILED: $*"; exit 1; }
+pair=(--left "$frame/000001_L.png" --right "$frame/000001_R.png" --camera "$frame/data_params.pbtxt")
+
+"$keypose" predict --model "$model" "${pair[@]}" --out "$work/none.json" --overlay "$work/none.png" >"$work/out" 2>&1
+status=$?
+[ $status -eq 3 ] || fail "not found: exit status $status, not 3: $(cat "$work/out")"
+grep -q "not found: the best place.*give the object.s --center" "$work/out" || fail "the message: $(cat "$work/out")"
+grep -q '"found": false' "$work/none.json" || fail "the JSON: $(cat "$work/none.json")"
+grep -q '"objects": \[\]' "$work/none.json" || fail "the JSON lists objects: $(cat "$work/none.json")"
+[ -s "$work/none.png" ] || fail "no overlay for the pair not found"
+
+"$keypose" predict --model "$model" "${pair[@]}" --min-score 0 --out "$work/found.json" --overlay "$work/found.png" \
+  >"$work/out" 2>&1 || fail "found with --min-score 0: $(cat "$work/out")"
+grep -q "found at (" "$work/out" || fail "the message: $(cat "$work/out")"
+python3 - "$work/found.json" <<'PY' || fail "the found JSON"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["found"] is True, j
+assert len(j["objects"]) == 1 and len(j["objects"][0]["keypoints"]) == 2, j
+assert len(j["objects"][0]["crop"]) == 4 and 0 <= j["objects"][0]["score"] <= 1, j
+assert j["search"]["min_score"] == 0, j
+PY
+[ -s "$work/found.png" ] || fail "no overlay for the found pair"
+
+"$keypose" predict --model "$model" --data "$sample" --find --min-score 0 --quiet --out "$work/batch.json" \
+  >"$work/out" 2>&1 || fail "batch --find: $(cat "$work/out")"
+python3 - "$work/batch.json" <<'PY' || fail "the batch JSON"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert len(j) == 3 and all(f["found"] and "mean_error_mm" in f and f["source"] for f in j), j
+PY
+
+"$keypose" eval --model "$model" --data "$sample" --find --no-familiarity-check --quiet --json "$work/eval.json" \
+  >"$work/out" 2>&1 || fail "eval --find: $(cat "$work/out")"
+grep -q "finder (score >= 0.50): found in 0 of 3 frames" "$work/out" || fail "eval --find's report: $(cat "$work/out")"
+grep -q '"found_share": 0.0' "$work/eval.json" || fail "eval --find's JSON: $(grep -o '"finder".*' "$work/eval.json")"
+
+"$keypose" predict --model "$model" --data "$sample" --find --center 600,400 --quiet >"$work/out" 2>&1 &&
+  fail "--find with --center was not refused"
+grep -q "leave out --center and --box" "$work/out" || fail "the message: $(cat "$work/out")"
+echo "predict and eval without a box: not found (exit 3), found, batch, eval --find, refusal"
