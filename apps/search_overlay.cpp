@@ -1,7 +1,10 @@
 #include "apps/search_overlay.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "apps/keypoint_marks.h"
 #include "keypose/data/crop.h"
@@ -28,12 +31,18 @@ cv::Mat draw_search(const PredictRequest& pair, const PairSearch& s, const Model
     const cv::Matx23d to_model(p.scale, 0, 0.5 * p.scale - 0.5 - p.crop_x, 0, p.scale, 0.5 * p.scale - 0.5 - p.crop_y);
     cv::Mat heat, level, colour;
     cv::warpAffine(s.heat, heat, to_model, out.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
-    double low = 0, top = 0;
-    cv::minMaxLoc(heat, &low, &top);
-    if (top > low) {  // from the least to the most probable pixel: a flat map draws nothing
-      // The square root: a peaked map's surroundings stay visible.
-      cv::Mat share = (heat - low) / (top - low);
-      cv::sqrt(share, share);
+    // On a log scale from the image's median to its most probable pixel: a peak and the
+    // ridges around it show, what is no likelier than the typical pixel stays untinted.
+    std::vector<float> values(heat.begin<float>(), heat.end<float>());
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    const double typical = std::max<double>(values[values.size() / 2], 1e-30);
+    double top = 0;
+    cv::minMaxLoc(heat, nullptr, &top);
+    if (top > typical * 1.0001) {
+      cv::Mat share;
+      cv::max(heat, typical, share);
+      cv::log(share, share);
+      share = (share - std::log(typical)) / (std::log(top) - std::log(typical));
       share.convertTo(level, CV_8U, 255.0);
       cv::applyColorMap(level, colour, cv::COLORMAP_INFERNO);
       // Faint: at most half the colour map where the probability is highest, none where it is nil.
