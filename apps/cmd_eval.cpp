@@ -108,7 +108,8 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     }
     if (o->find) {
       Progress finding("find", o->quiet);
-      const std::set<std::string> skip(r.dropped.begin(), r.dropped.end());
+      std::set<std::string> skip;  // the frames the edge rule left out ("<source>: why")
+      for (const std::string& d : r.dropped) skip.insert(d.substr(0, d.find(": ")));
       const FindReport fr = evaluate_found(
           ctx, *m.model, data, m.info.config, o->batch, o->finder, skip, [&](std::size_t done, std::size_t total) {
             finding.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(total), "pairs searched");

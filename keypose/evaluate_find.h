@@ -32,9 +32,9 @@ struct FindReport {
   double false_find_share() const { return object_free ? static_cast<double>(false_finds.size()) / object_free : 0; }
 };
 
-// Searches every labelled frame of `data` but those in `skip` (the edge rule's dropped frames of
-// the labelled-crop evaluation, so that both score the same frames), predicts at the best find,
-// and searches the object-free frames beside them.
+// Searches every labelled frame of `data` but those in `skip` (sources "<object>/<sequence>/<frame>":
+// the frames the edge rule left out of the labelled-crop evaluation, so that both score the same
+// frames), predicts at the best find, and searches the object-free frames beside them.
 FindReport evaluate_found(Context& ctx, KeyPoseModel& model, const tod::Dataset& data, const TrainConfig& config,
                           int batch_size, const FindOptions& options, const std::set<std::string>& skip,
                           const BatchCallback& progress = {});
