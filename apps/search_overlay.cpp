@@ -14,11 +14,10 @@ namespace kp::app {
 namespace {
 
 // The crop a centre in the model image gives, in the original image's pixels.
-cv::Rect2d crop_in_image(const Eigen::Vector2d& center_model, const ModelSpec& spec, const tod::ResizePlan& plan) {
-  const tod::CropWindow c =
-      tod::crop_window(center_model.x(), center_model.y(), {spec.crop_width, spec.crop_height, spec.crop_offset, 0});
-  return {(c.left_x + 0.5 + plan.crop_x) / plan.scale - 0.5, (c.top + 0.5 + plan.crop_y) / plan.scale - 0.5,
-          c.width / plan.scale, c.height / plan.scale};
+cv::Rect2d crop_at(const Eigen::Vector2d& center_model, const ModelSpec& spec, const tod::ResizePlan& plan) {
+  return crop_in_image(
+      tod::crop_window(center_model.x(), center_model.y(), {spec.crop_width, spec.crop_height, spec.crop_offset, 0}),
+      plan);
 }
 
 }  // namespace
@@ -57,13 +56,13 @@ cv::Mat draw_search(const PredictRequest& pair, const PairSearch& s, const Model
   }
   char text[160];
   if (s.found.empty()) {
-    const cv::Rect2d r = crop_in_image(s.best.center_model, spec, s.plan);
+    const cv::Rect2d r = crop_at(s.best.center_model, spec, s.plan);
     cv::rectangle(out, r, cv::Scalar(60, 60, 255), 2, cv::LINE_AA);
     std::snprintf(text, sizeof text, "not found: best score %.2f < %.2f", s.best.score, min_score);
     put_text_inside(out, text, cv::Point2d(r.x, r.y - 6), cv::Scalar(60, 60, 255));
   }
   for (std::size_t i = 0; i < s.found.size(); ++i) {
-    const cv::Rect2d r = crop_in_image(s.found[i].center_model, spec, s.plan);
+    const cv::Rect2d r = crop_at(s.found[i].center_model, spec, s.plan);
     cv::rectangle(out, r, cv::Scalar(0, 220, 0), 2, cv::LINE_AA);
     std::snprintf(text, sizeof text, "found, score %.2f", s.found[i].score);
     put_text_inside(out, text, cv::Point2d(r.x, r.y - 6), cv::Scalar(0, 220, 0));

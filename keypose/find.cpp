@@ -197,8 +197,7 @@ std::vector<PairSearch> search_pairs(Context& ctx, KeyPoseModel& model, const to
         PairSearch s = search_logits(got.data() + b * std::size_t(k) * sw * h, k, sw, h, spec, w, options);
         const tod::ResizePlan& plan = plans[i];
         auto to_image = [&](FoundObject& f) {
-          f.center = {(f.center_model.x() + 0.5 + plan.crop_x) / plan.scale - 0.5,
-                      (f.center_model.y() + 0.5 + plan.crop_y) / plan.scale - 0.5};
+          f.center = {plan.u_image(f.center_model.x()), plan.v_image(f.center_model.y())};
         };
         for (FoundObject& f : s.found) to_image(f);
         to_image(s.best);

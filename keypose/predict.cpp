@@ -13,6 +13,10 @@
 
 namespace kp {
 
+cv::Rect2d crop_in_image(const tod::CropWindow& crop, const tod::ResizePlan& plan) {
+  return {plan.u_image(crop.left_x), plan.v_image(crop.top), crop.width / plan.scale, crop.height / plan.scale};
+}
+
 Eigen::Vector2d box_center(double x, double y, double w, double h) {
   KP_REQUIRE(w > 0 && h > 0, "box ", x, ",", y, ",", w, ",", h, ": width and height must be positive");
   return {x + w / 2, y + h / 2};
@@ -52,11 +56,9 @@ PreparedCrop prepare(const tod::ModelCamera& mc, const ModelSpec& spec, const Pr
     // Said in the user's image pixels: the centres whose crops fit (both crops inside the model
     // image, the right one `offset` px further left), mapped back from the model camera.
     const tod::CentreRange r = tod::crop_centre_range(cs, left.cols, left.rows, 0);
-    auto image_u = [&](double u) { return (u + c.plan.crop_x + 0.5) / c.plan.scale - 0.5; };
-    auto image_v = [&](double v) { return (v + c.plan.crop_y + 0.5) / c.plan.scale - 0.5; };
     char range[240];
-    std::snprintf(range, sizeof range, "u from %.0f to %.0f and v from %.0f to %.0f", image_u(r.u_min),
-                  image_u(r.u_max), image_v(r.v_min), image_v(r.v_max));
+    std::snprintf(range, sizeof range, "u from %.0f to %.0f and v from %.0f to %.0f", c.plan.u_image(r.u_min),
+                  c.plan.u_image(r.u_max), c.plan.v_image(r.v_min), c.plan.v_image(r.v_max));
     throw Error(detail::concat("predict: the crop centre (", req.center.x(), ", ", req.center.y(),
                                ") lies outside the ", cam.resx, "x", cam.resy,
                                " image's range where this model's crops fit: ", range, " (image px; the model's ",
@@ -144,18 +146,15 @@ std::vector<Prediction> predict_pass(Context& ctx, KeyPoseModel& model, const to
       KeypointPrediction kp;
       kp.uvd_model = crop_px + Eigen::Vector3d(p.crop.left_x, p.crop.top, 0);
       kp.xyz = c.model_camera.uvd_to_xyz(kp.uvd_model);
-      // Back through the resize: u = (u' + 0.5 + crop_x) / s - 0.5; disparity scales with fx.
-      kp.uvd_image = {(kp.uvd_model.x() + 0.5 + plan.crop_x) / plan.scale - 0.5,
-                      (kp.uvd_model.y() + 0.5 + plan.crop_y) / plan.scale - 0.5, kp.uvd_model.z() / plan.scale};
+      // Back through the resize; disparity scales with fx.
+      kp.uvd_image = {plan.u_image(kp.uvd_model.x()), plan.v_image(kp.uvd_model.y()), kp.uvd_model.z() / plan.scale};
       if (!prob.empty())
         kp.spread_px = map_spread(prob.data() + (at / 3) * static_cast<std::size_t>(w * h), spec.crop_width,
                                   spec.crop_height, crop_px.x(), crop_px.y()) /
                        plan.scale;
       p.keypoints.push_back(kp);
     }
-    p.crop_in_image = cv::Rect2d((p.crop.left_x + 0.5 + plan.crop_x) / plan.scale - 0.5,
-                                 (p.crop.top + 0.5 + plan.crop_y) / plan.scale - 0.5, p.crop.width / plan.scale,
-                                 p.crop.height / plan.scale);
+    p.crop_in_image = crop_in_image(p.crop, plan);
     add_pose(p, cad);
     all.push_back(std::move(p));
   }

@@ -11,6 +11,7 @@
 
 #include "keypose/data/cad.h"
 #include "keypose/data/crop.h"
+#include "keypose/data/model_camera.h"
 #include "keypose/familiarity.h"
 #include "keypose/model.h"
 
@@ -54,6 +55,9 @@ struct NetworkTensors {
 // Throws naming the problem when the pair's images are missing, not 8-bit colour, of two sizes,
 // or not the size its camera describes.
 void check_pair_images(const PredictRequest& request);
+
+// A left crop of the model image, in the original image's pixels (Prediction::crop_in_image).
+cv::Rect2d crop_in_image(const tod::CropWindow& crop, const tod::ResizePlan& plan);
 
 // Box x, y, w, h (original pixels) -> its centre.
 Eigen::Vector2d box_center(double x, double y, double w, double h);

@@ -27,6 +27,9 @@ struct ResizePlan {
 
   double u(double u_orig) const { return (u_orig + 0.5) * scale - 0.5 - crop_x; }
   double v(double v_orig) const { return (v_orig + 0.5) * scale - 0.5 - crop_y; }
+  // Back to the original image: the inverses of u() and v().
+  double u_image(double u_model) const { return (u_model + 0.5 + crop_x) / scale - 0.5; }
+  double v_image(double v_model) const { return (v_model + 0.5 + crop_y) / scale - 0.5; }
 };
 
 // How an image from `camera` maps to the model camera. Throws when the camera cannot fill the
