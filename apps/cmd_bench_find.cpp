@@ -10,6 +10,7 @@
 
 #include "apps/commands.h"
 #include "apps/config_file.h"
+#include "core/order_statistics.h"
 #include "keypose/find.h"
 
 namespace kp::app {
@@ -22,24 +23,18 @@ struct BenchFindOptions {
   bool json = false, no_tune = false;
 };
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
 void run_bench_find(const BenchFindOptions& o, const GlobalOptions& g) {
   Context ctx({g.device});
   TrainConfig cfg = read_config(o.config, g).config;
   const ModelSpec spec = model_spec(cfg, 2);
   KeyPoseModel model(ctx, spec, 1);
-  const tod::ModelCamera& mc0 = cfg.model_camera;
-  if (!o.no_tune) {  // both shapes' fastest kernels, as keypose train and predict use theirs
-    model.tune(ctx, o.batch, false);
-    model.tune_at(ctx, o.batch, mc0.height, mc0.width - spec.crop_offset, false);
-  }
-  ctx.tuning().set_enabled(!o.no_tune);
   const tod::ModelCamera& mc = cfg.model_camera;
   const int w = mc.width, h = mc.height, sw = w - spec.crop_offset, n = o.batch;
+  if (!o.no_tune) {  // both shapes' fastest kernels, as keypose train and predict use theirs
+    model.tune(ctx, n, false);
+    model.tune_at(ctx, n, h, sw, false);
+  }
+  ctx.tuning().set_enabled(!o.no_tune);
   std::mt19937 rng(3);
   std::normal_distribution<float> nd;
   auto random = [&](std::size_t count) {

@@ -13,6 +13,7 @@
 #include "apps/commands.h"
 #include "apps/config_file.h"
 #include "apps/mpi_job.h"
+#include "core/order_statistics.h"
 #include "engine/ops/conv2d.h"
 #include "engine/peak.h"
 #include "keypose/model.h"
@@ -52,11 +53,6 @@ std::vector<StepProfileRow> profile_by(const std::vector<DispatchTime>& times, b
   for (auto& [k, r] : rows) out.push_back(r);
   std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.ms > b.ms; });
   return out;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
 }
 
 void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {

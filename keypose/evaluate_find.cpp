@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "core/error.h"
+#include "core/order_statistics.h"
 #include "keypose/data/image_io.h"
 #include "keypose/data/model_camera.h"
 #include "keypose/data/targets.h"
@@ -32,14 +33,6 @@ void score_found(const std::string& source, const Prediction& p, const tod::Fram
     r.true_xyz = labels.kp_target.camera_point(static_cast<std::size_t>(label));
     return r;
   });
-}
-
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const double at = q * static_cast<double>(v.size() - 1);
-  const std::size_t i = static_cast<std::size_t>(at);
-  return i + 1 < v.size() ? v[i] + (at - i) * (v[i + 1] - v[i]) : v.back();
 }
 
 // A pair the finder searches: a labelled frame (labels set) or an object-free one.

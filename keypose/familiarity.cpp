@@ -7,18 +7,11 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_yaml.h"
+#include "core/order_statistics.h"
 
 namespace kp {
 
 namespace {
-
-// The q-quantile of `v` (linear between order statistics, as numpy's default).
-double quantile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  const double at = q * static_cast<double>(v.size() - 1);
-  const std::size_t lo = static_cast<std::size_t>(std::floor(at)), hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (at - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
 
 Eigen::VectorXd as_vector(const std::vector<float>& x) {
   Eigen::VectorXd v(static_cast<Eigen::Index>(x.size()));
