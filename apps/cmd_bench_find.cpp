@@ -1,7 +1,8 @@
 // keypose bench find: what finding the object costs against cropping at a given centre, per
 // frame, for a batch of frames: the crop's forward pass, the search pass over the whole model
-// image (keypose/find.h) with the search on the host, and the finder's total (search, then one
-// crop at the found centre). Random weights and images: the cost does not depend on them.
+// image (keypose/find.h) with the search on the host, and the finder's total (search, then a crop
+// at the found centre and FindOptions::refine more at the keypoints' centroid). Random weights
+// and images: the cost does not depend on them.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -20,19 +21,21 @@ namespace {
 struct BenchFindOptions {
   std::string config;
   int batch = 8, reps = 5;
-  bool json = false, no_tune = false;
+  bool json = false, no_tune = false, profile = false;
 };
 
 void run_bench_find(const BenchFindOptions& o, const GlobalOptions& g) {
   Context ctx({g.device});
   TrainConfig cfg = read_config(o.config, g).config;
+  cfg.model.loss_find = std::max(cfg.model.loss_find, 1.0);  // a model with the finder's head
   const ModelSpec spec = model_spec(cfg, 2);
   KeyPoseModel model(ctx, spec, 1);
   const tod::ModelCamera& mc = cfg.model_camera;
   const int w = mc.width, h = mc.height, sw = w - spec.crop_offset, n = o.batch;
   if (!o.no_tune) {  // both shapes' fastest kernels, as keypose train and predict use theirs
     model.tune(ctx, n, false);
-    model.tune_at(ctx, n, h, sw, false);
+    model.tune_search(ctx, n, h, sw, search_window(spec, w, h));
+    model.tune_search(ctx, n, h, sw, {0, 0, h, sw});
   }
   ctx.tuning().set_enabled(!o.no_tune);
   std::mt19937 rng(3);
@@ -54,27 +57,47 @@ void run_bench_find(const BenchFindOptions& o, const GlobalOptions& g) {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   };
   std::vector<double> host_ms;
-  auto search_pass = [&] {
+  const ops::Window where = search_window(spec, w, h), whole{0, 0, h, sw};
+  auto search_pass = [&](const ops::Window& window, bool host) {
     const auto t0 = std::chrono::steady_clock::now();
     Tape tape;
     tape.set_enabled(false);
-    const std::vector<float> l = model.search_logits(tape, images)->value.download();
+    const std::vector<float> m = model.search_map(tape, images, window)->value.download();
     const auto t1 = std::chrono::steady_clock::now();
-    for (int b = 0; b < n; ++b)
-      search_logits(l.data() + std::size_t(b) * spec.num_kp * sw * h, spec.num_kp, sw, h, spec, w, {});
-    const auto t2 = std::chrono::steady_clock::now();
-    host_ms.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
-    return std::chrono::duration<double, std::milli>(t2 - t0).count();
+    if (host) {  // the map pasted into the search image and searched, as search_pairs does
+      std::vector<float> full(std::size_t(sw) * h, 0.0f);
+      for (int b = 0; b < n; ++b) {
+        for (std::int64_t y = 0; y < window.h; ++y)
+          std::copy_n(m.data() + (std::size_t(b) * window.h + y) * window.w, window.w,
+                      full.data() + (window.top + y) * sw + window.left);
+        search_map(full.data(), sw, h, spec, w, {});
+      }
+      host_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count());
+    }
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   };
   crop_pass();
-  search_pass();  // first runs: pipelines built, memory allocated
-  std::vector<double> crop_ms, search_ms;
+  search_pass(where, true);  // first runs: pipelines built, memory allocated
+  search_pass(whole, false);
+  std::vector<double> crop_ms, search_ms, whole_ms;
   for (int r = 0; r < o.reps; ++r) {
     crop_ms.push_back(crop_pass());
-    search_ms.push_back(search_pass());
+    search_ms.push_back(search_pass(where, true));
+    whole_ms.push_back(search_pass(whole, false));
   }
-  const double crop = median(crop_ms) / n, search = median(search_ms) / n, finder = search + crop,
-               host = median(host_ms) / n;
+  const int crops_per_frame = 1 + FindOptions{}.refine;
+  if (o.profile) {  // one profiled pass of each: device time per dispatch
+    for (const ops::Window& window : {where, whole}) {
+      ctx.stream().set_profiling(true);
+      search_pass(window, false);
+      std::printf("profiled search, map %lldx%lld:\n", static_cast<long long>(window.w),
+                  static_cast<long long>(window.h));
+      for (const auto& t : ctx.stream().last_profile()) std::printf("  %-40s %8.3f ms\n", t.label.c_str(), t.ms);
+      ctx.stream().set_profiling(false);
+    }
+  }
+  const double crop = median(crop_ms) / n, search = median(search_ms) / n, finder = search + crops_per_frame * crop,
+               host = median(host_ms) / n, every_pixel = median(whole_ms) / n;
   if (o.json) {
     std::printf("%s\n", nlohmann::json{{"device", ctx.info().name},
                                        {"model_image", {w, h}},
@@ -83,6 +106,8 @@ void run_bench_find(const BenchFindOptions& o, const GlobalOptions& g) {
                                        {"crop_ms_per_frame", crop},
                                        {"search_ms_per_frame", search},
                                        {"host_search_ms_per_frame", host},
+                                       {"whole_image_search_ms_per_frame", every_pixel},
+                                       {"crops_per_frame", crops_per_frame},
                                        {"finder_ms_per_frame", finder},
                                        {"finder_over_crop", finder / crop}}
                             .dump(2)
@@ -92,9 +117,13 @@ void run_bench_find(const BenchFindOptions& o, const GlobalOptions& g) {
   std::printf("device: %s; model image %dx%d, crop %dx%d, batch %d, median of %d\n", ctx.info().name.c_str(), w, h,
               spec.crop_width, spec.crop_height, n, o.reps);
   std::printf("one crop:           %8.2f ms per frame\n", crop);
-  std::printf("search:             %8.2f ms per frame (the whole pair; the host's search %.2f ms of it)\n", search,
-              host);
-  std::printf("finder (+ 1 crop):  %8.2f ms per frame: %.1fx one crop\n", finder, finder / crop);
+  std::printf(
+      "search:             %8.2f ms per frame (each layer on the window the next reads; the host's search "
+      "%.2f ms of it)\n",
+      search, host);
+  std::printf("  every layer on the whole image: %.2f ms per frame (%.2fx the windowed search)\n", every_pixel,
+              every_pixel / search);
+  std::printf("finder (+ %d crops): %7.2f ms per frame: %.1fx one crop\n", crops_per_frame, finder, finder / crop);
 }
 
 }  // namespace
@@ -108,6 +137,7 @@ void add_bench_find_command(CLI::App& bench, const GlobalOptions& global) {
   cmd->add_option("--batch", o->batch, "Frames per pass")->check(CLI::Range(1, 256));
   cmd->add_option("--reps", o->reps, "Timed repetitions (median reported)")->check(CLI::Range(1, 1000));
   cmd->add_flag("--no-tune", o->no_tune, "Use the default kernel variants (no autotuning)");
+  cmd->add_flag("--profile", o->profile, "Also print the device time of each dispatch of one search pass");
   cmd->add_flag("--json", o->json, "Print JSON");
   cmd->callback([o, &global] { run_bench_find(*o, global); });
 }

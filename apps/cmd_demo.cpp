@@ -13,6 +13,7 @@
 
 #include "apps/child_process.h"
 #include "apps/commands.h"
+#include "apps/config_file.h"
 #include "apps/json_file.h"
 #include "apps/resources.h"
 #include "core/atomic_file.h"
@@ -37,6 +38,9 @@ struct DemoOptions {
   // The corpus: bottles only (one model per category), 480x270 renders (the recipe's model
   // camera is 378x212, so nothing is lost).
   int instances = 3, textures = 28, heldout_textures = 2, poses = 2, corpus_frames = 8, width = 480;
+  // Frames of each test scan rendered again without the object, for the finder's false finds
+  // (a config with the finder's head only).
+  int object_free_frames = 10;
   std::string camera_paths = synth::kDefaultCameraPaths;
   std::string scene = synth::kDefaultScene;
   std::int64_t steps = -1;
@@ -169,6 +173,18 @@ nlohmann::json heldout_summary(const nlohmann::json& ev) {
   }
   j["beats_baseline"] = all;
   if (ev.contains("familiarity")) j["unfamiliar_share"] = ev["familiarity"]["share"];
+  if (ev.contains("found_crops")) {  // keypose eval --find: the crops placed by the finder
+    const auto& f = ev["found_crops"];
+    const auto& fi = f["finder"];
+    j["found_crops"] = {{"mae_mm", f["overall"]["mae_mm"]},
+                        {"frames", fi["frames"]},
+                        {"found_share", fi["found_share"]},
+                        {"center_median_px", fi["center_median_px"]},
+                        {"center_p95_px", fi["center_p95_px"]},
+                        {"within_10px", fi["within_10px"]},
+                        {"object_free_frames", fi["object_free_frames"]},
+                        {"false_find_share", fi["false_find_share"]}};
+  }
   return j;
 }
 
@@ -190,6 +206,18 @@ void print_heldout(const char* title, const nlohmann::json& h) {
   if (h.contains("unfamiliar_share"))
     std::printf("  familiarity check: %.0f %% of the frames unlike the training data\n",
                 100 * h["unfamiliar_share"].get<double>());
+  if (h.contains("found_crops")) {
+    const auto& f = h["found_crops"];
+    std::printf(
+        "  without a box (the finder): found in %.1f %% of %d frames, centre %.1f px from the labelled one "
+        "(median; %.0f %% within 10 px), MAE %.1f mm",
+        100 * f["found_share"].get<double>(), f["frames"].get<int>(), f["center_median_px"].get<double>(),
+        100 * f["within_10px"].get<double>(), f["mae_mm"].is_number() ? f["mae_mm"].get<double>() : NAN);
+    if (f["object_free_frames"].get<int>() > 0)
+      std::printf("; false finds on %.1f %% of %d object-free frames", 100 * f["false_find_share"].get<double>(),
+                  f["object_free_frames"].get<int>());
+    std::printf("\n");
+  }
 }
 
 void run_demo(const DemoOptions& o, const GlobalOptions& g) {
@@ -202,6 +230,14 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   const auto p = [](const fs::path& x) { return x.string(); };
   std::FILE* say = o.json ? stderr : stdout;
   Steps steps(out, g.device, g.lenient, o.quiet || o.json, 10, say);
+  // A recipe with the finder's head: the corpus gets object-free frames and every evaluation
+  // scores the finder's crops beside the labelled ones.
+  // A config that does not load is the train step's to report, with its log.
+  const bool finder = [&] {
+    try {
+      return read_config(o.config, g).config.model.loss_find > 0;
+    } catch (const Error&) { return false; }
+  }();
 
   steps.run("synth-scan",
             detail::concat("render a synthetic scan to label: a glass bottle on a wood-textured AprilTag board, ",
@@ -246,6 +282,7 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
     corpus_args.insert(corpus_args.end(), {"--camera-paths", o.camera_paths});
   // Named unless room, the scene of demo folders from before the option: theirs render again.
   if (o.scene != synth::kEarlierScene) corpus_args.insert(corpus_args.end(), {"--scene", o.scene});
+  if (finder) corpus_args.insert(corpus_args.end(), {"--object-free-frames", std::to_string(o.object_free_frames)});
   steps.run("corpus",
             detail::concat("render a training corpus: ", o.instances, " bottle instances x ", o.textures,
                            " board textures x ", o.poses, " poses, ", o.corpus_frames, " frames each; ",
@@ -269,12 +306,15 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   for (const auto& [set, what] : {std::pair{"test_texture", "texture"}, std::pair{"test_instance", "instance"}}) {
     const fs::path ev = out / ("eval_" + std::string(what) + ".json"),
                    curve = out / ("error_curve_" + std::string(what) + ".png");
+    std::vector<std::string> eval{"eval", "--model", p(best), "--split", p(split), "--set",
+                                  set,    "--json",  p(ev),   "--plot",  p(curve)};
+    if (finder) eval.push_back("--find");
     steps.run(
         std::string("eval-") + what,
         detail::concat("evaluate the best checkpoint on the held-out ", what, " (",
-                       tod::split_set(sets, set, p(split)).size(), " scans), against the predict-the-mean baseline"),
-        {"eval", "--model", p(best), "--split", p(split), "--set", set, "--json", p(ev), "--plot", p(curve)},
-        {ev, curve});
+                       tod::split_set(sets, set, p(split)).size(), " scans), against the predict-the-mean baseline",
+                       finder ? ", with labelled crops and with the finder's" : ""),
+        eval, {ev, curve});
     heldout[what] = heldout_summary(read_json_file(ev, kStepUnfinished));
   }
   for (const auto& [set, what] : {std::pair{"test_texture", "texture"}, std::pair{"test_instance", "instance"}}) {
@@ -288,11 +328,13 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
               {shots, preds});
   }
 
+  std::vector<std::string> eval_real{"eval",    "--model", p(best),  "--data",    p(sample),
+                                     "--split", p(split),  "--json", p(real_eval)};
+  if (finder) eval_real.push_back("--find");
   steps.run("eval-real",
             "evaluate the best checkpoint on the real frames of the public dataset (never trained on), against the "
             "predict-the-mean baseline",
-            {"eval", "--model", p(best), "--data", p(sample), "--split", p(split), "--json", p(real_eval)},
-            {real_eval});
+            eval_real, {real_eval});
   nlohmann::json real = heldout_summary(read_json_file(real_eval, kStepUnfinished));
   real["frames"] = read_json_file(real_eval, kStepUnfinished)["overall"]["samples"];
   steps.run("predict-real", "predict the real frames: keypoints drawn on each",
@@ -365,6 +407,10 @@ void add_demo_command(CLI::App& app, const GlobalOptions& global) {
       ->check(CLI::Range(1, 100));
   cmd->add_option("--poses", o->poses, "Object placements per texture")->check(CLI::Range(1, 20));
   cmd->add_option("--corpus-frames", o->corpus_frames, "Stereo frames per corpus scan")->check(CLI::Range(2, 10000));
+  cmd->add_option("--object-free-frames", o->object_free_frames,
+                  "Frames of each test scan rendered again without the object (the finder's false finds; a config "
+                  "with loss_find only)")
+      ->check(CLI::Range(1, 1000));
   cmd->add_option("--width", o->width, "Corpus image width (the TOD camera's field of view)")
       ->check(CLI::Range(160, 1280));
   cmd->add_option("--camera-paths", o->camera_paths,

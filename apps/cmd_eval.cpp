@@ -48,7 +48,7 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
                 "itself: frames found, found centre against the labelled centroid, false finds on the sequences' "
                 "object-free frames (object_free/)");
   cmd->add_option("--min-score", o->finder.min_score,
-                  "With --find: the share of the keypoints' probability a found object's crop must hold")
+                  "With --find: the peak of the finder's map a found object needs (0..1)")
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o, &global] {
@@ -62,6 +62,9 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     }
     Context ctx({global.device});
     LoadedModel m = load_model(ctx, o->model);
+    KP_REQUIRE(!o->find || m.info.spec.find_head, "eval --find: the model in ", o->model,
+               " has no finder's head (it was trained without loss_find); train one with loss_find and "
+               "negative_crops (README, 'Without a box')");
     const tod::Dataset data = tod::read_dataset(folders);
     for (const auto& p : data.problems) std::fprintf(stderr, "skipped: %s\n", p.c_str());
     Progress progress("eval", o->quiet);

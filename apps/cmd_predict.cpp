@@ -143,8 +143,8 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
                 "finder places them for unlabelled frames, and for a single pair)");
   cmd->add_flag("--all", o->finder.all, "Finder: every object found at or above --min-score, not only the best");
   cmd->add_option("--min-score", o->finder.min_score,
-                  "Finder: the share of the keypoints' probability a found object's crop must hold (below it: not "
-                  "found, exit status 3 for a single pair)")
+                  "Finder: the peak of the finder's map a found object needs (1 at a trained object's centre, 0 "
+                  "away from objects; below it: not found, exit status 3 for a single pair)")
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--cad", o->cad, "CAD keypoint file (.obj): adds the 6D pose")->check(CLI::ExistingFile);
   cmd->add_option("--out", o->out, "Write the predictions as JSON");
@@ -184,6 +184,10 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
         for (const auto& f : s.frames) chosen.emplace_back(&s, &f);
       KP_REQUIRE(!chosen.empty(), "predict: no frames in the --data folders");
       chosen = spread_evenly(std::move(chosen), static_cast<std::size_t>(o->frames));
+      // A model that cannot search is refused before any frame, if any frame would be searched.
+      if (o->find ||
+          (!given && std::any_of(chosen.begin(), chosen.end(), [](const auto& c) { return !c.second->labelled; })))
+        predictor.require_finder();
       NetworkTensors tensors;
       Progress progress("predict", o->quiet);
       std::size_t done = 0;

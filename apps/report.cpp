@@ -24,6 +24,9 @@ void print_find_report(const FindReport& r, double min_score) {
       "median %.1f px, 95th percentile %.1f px, %.1f %% within 10 px (model camera)\n",
       min_score, r.frames - static_cast<int>(r.missed.size()), r.frames, 100 * r.found_share(), r.center_median_px,
       r.center_p95_px, 100 * r.within_10px);
+  std::printf(
+      "  (the map's peak, before the crop moved to the predicted keypoints: median %.1f px, %.1f %% within 10 px)\n",
+      r.peak_median_px, 100 * r.peak_within_10px);
   if (r.object_free > 0)
     std::printf("object-free frames: %zu false find(s) in %d (%.1f %%)\n", r.false_finds.size(), r.object_free,
                 100 * r.false_find_share());

@@ -30,29 +30,17 @@ cv::Mat draw_search(const PredictRequest& pair, const PairSearch& s, const Model
     const cv::Matx23d to_model(p.scale, 0, 0.5 * p.scale - 0.5 - p.crop_x, 0, p.scale, 0.5 * p.scale - 0.5 - p.crop_y);
     cv::Mat heat, level, colour;
     cv::warpAffine(s.heat, heat, to_model, out.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
-    // On a log scale from the image's median to its most probable pixel: a peak and the
-    // ridges around it show, what is no likelier than the typical pixel stays untinted.
-    std::vector<float> values(heat.begin<float>(), heat.end<float>());
-    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-    const double typical = std::max<double>(values[values.size() / 2], 1e-30);
-    double top = 0;
-    cv::minMaxLoc(heat, nullptr, &top);
-    if (top > typical * 1.0001) {
-      cv::Mat share;
-      cv::max(heat, typical, share);
-      cv::log(share, share);
-      share = (share - std::log(typical)) / (std::log(top) - std::log(typical));
-      share.convertTo(level, CV_8U, 255.0);
-      cv::applyColorMap(level, colour, cv::COLORMAP_INFERNO);
-      // Faint: at most half the colour map where the probability is highest, none where it is nil.
-      for (int y = 0; y < out.rows; ++y)
-        for (int x = 0; x < out.cols; ++x) {
-          const double a = 0.5 * level.at<uchar>(y, x) / 255.0;
-          cv::Vec3b& o = out.at<cv::Vec3b>(y, x);
-          const cv::Vec3b& c = colour.at<cv::Vec3b>(y, x);
-          for (int ch = 0; ch < 3; ++ch) o[ch] = cv::saturate_cast<uchar>((1 - a) * o[ch] + a * c[ch]);
-        }
-    }
+    // The map's own scale (1 at a trained object's centre, 0 away from objects), clamped.
+    heat.convertTo(level, CV_8U, 255.0);
+    cv::applyColorMap(level, colour, cv::COLORMAP_INFERNO);
+    // Faint: at most half the colour map where the map is 1, none where it is 0.
+    for (int y = 0; y < out.rows; ++y)
+      for (int x = 0; x < out.cols; ++x) {
+        const double a = 0.5 * level.at<uchar>(y, x) / 255.0;
+        cv::Vec3b& o = out.at<cv::Vec3b>(y, x);
+        const cv::Vec3b& c = colour.at<cv::Vec3b>(y, x);
+        for (int ch = 0; ch < 3; ++ch) o[ch] = cv::saturate_cast<uchar>((1 - a) * o[ch] + a * c[ch]);
+      }
   }
   char text[160];
   if (s.found.empty()) {

@@ -1,5 +1,5 @@
-// The picture of a search (keypose predict without a box): the finder's heat map, the keypoints'
-// probability over the whole pair, drawn faintly over the left image, and every crop it chose.
+// The picture of a search (keypose predict without a box): the finder's map over the whole pair,
+// drawn faintly over the left image, and every crop it chose.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -8,7 +8,7 @@
 
 namespace kp::app {
 
-// The left image with the heat map blended in (brighter where the keypoints' probability is)
+// The left image with the finder's map blended in (brighter towards 1, the trained peak)
 // and each found object's crop (green), or the best place's crop in red with "not found" when
 // nothing reached min_score. draw_prediction draws the keypoints over it.
 cv::Mat draw_search(const PredictRequest& pair, const PairSearch& search, const ModelSpec& spec, double min_score);

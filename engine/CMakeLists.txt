@@ -28,6 +28,7 @@ add_library(keypose_engine STATIC
   ops/pointwise.cpp
   ops/reduce.cpp
   ops/spatial.cpp
+  ops/window.cpp
 )
 kp_include_root(keypose_engine engine)
 target_link_libraries(keypose_engine PUBLIC keypose_core Vulkan::Vulkan Threads::Threads PRIVATE keypose_shaders)

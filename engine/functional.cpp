@@ -9,6 +9,7 @@
 #include "engine/ops/pointwise.h"
 #include "engine/ops/reduce.h"
 #include "engine/ops/spatial.h"
+#include "engine/ops/window.h"
 
 namespace kp::fn {
 
@@ -193,6 +194,17 @@ Var slice_channels(Tape& tape, const Var& x, std::int64_t c0, std::int64_t count
       ops::Out dx = Tape::grad_of(x);
       if (!dx.accumulate) dx.t.fill(0.0f);  // the channels outside the slice get no gradient
       ops::copy_channels(y->grad, 0, {dx.t, true}, c0, count);
+    });
+  return y;
+}
+
+Var crop_spatial(Tape& tape, const Var& x, const ops::Window& window) {
+  Var y = make_var(ops::crop_spatial(x->value, window));
+  if (needs_grad(tape, {&x}))
+    tape.record("crop_spatial", {x}, y, [x, y, window] {
+      ops::Out dx = Tape::grad_of(x);
+      if (!dx.accumulate) dx.t.fill(0.0f);  // the pixels outside the window get no gradient
+      ops::copy_window(y->grad, {0, 0, window.h, window.w}, {dx.t, true}, window.top, window.left);
     });
   return y;
 }

@@ -7,6 +7,7 @@
 
 #include "engine/autograd.h"
 #include "engine/ops/batchnorm.h"
+#include "engine/ops/window.h"
 
 namespace kp::fn {
 
@@ -49,6 +50,8 @@ Var row_sum(Tape& tape, const Var& x, std::int64_t len);
 Var channel_affine(Tape& tape, const Var& x, const std::vector<float>& scale, const std::vector<float>& shift);
 // Channels [c0, c0 + count) of [N, C, H, W].
 Var slice_channels(Tape& tape, const Var& x, std::int64_t c0, std::int64_t count);
+// Rows [top, top + h) and columns [left, left + w) of [N, C, H, W].
+Var crop_spatial(Tape& tape, const Var& x, const ops::Window& window);
 // [A, B] -> [A, copies, B]: every row repeated.
 Var tile(Tape& tape, const Var& x, std::int64_t copies);
 // The same tensor with another shape (a view; the gradient is reshaped back).

@@ -197,6 +197,22 @@ void Stream::copy(const std::shared_ptr<Storage>& src, VkDeviceSize src_offset, 
   after_command("copy");
 }
 
+void Stream::copy(const std::shared_ptr<Storage>& src, const std::shared_ptr<Storage>& dst,
+                  std::vector<VkBufferCopy> regions) {
+  if (regions.empty()) return;
+  begin_if_needed();
+  const Access acc[] = {{src, false}, {dst, true}};
+  track(acc);
+  for (VkBufferCopy& r : regions) {
+    r.srcOffset += src->offset();
+    r.dstOffset += dst->offset();
+  }
+  record([from = src->buffer(), to = dst->buffer(), regions = std::move(regions)](VkCommandBuffer cmd) {
+    vkCmdCopyBuffer(cmd, from, to, static_cast<std::uint32_t>(regions.size()), regions.data());
+  });
+  after_command("copy");
+}
+
 void Stream::fill(const std::shared_ptr<Storage>& dst, VkDeviceSize offset, VkDeviceSize bytes, std::uint32_t pattern) {
   if (bytes == 0) return;
   KP_REQUIRE(bytes % 4 == 0 && offset % 4 == 0, "fill: offset and size must be multiples of 4 bytes");

@@ -60,6 +60,10 @@ class Stream {
                 std::span<const Access> accesses, std::string_view label);
   void copy(const std::shared_ptr<Storage>& src, VkDeviceSize src_offset, const std::shared_ptr<Storage>& dst,
             VkDeviceSize dst_offset, VkDeviceSize bytes);
+  // Many copies between two storages in one command (offsets within each storage): a window of
+  // an image, row by row.
+  void copy(const std::shared_ptr<Storage>& src, const std::shared_ptr<Storage>& dst,
+            std::vector<VkBufferCopy> regions);
   // Fills bytes (a multiple of 4) with the 32-bit pattern.
   void fill(const std::shared_ptr<Storage>& dst, VkDeviceSize offset, VkDeviceSize bytes, std::uint32_t pattern);
 

@@ -29,7 +29,8 @@ nlohmann::json spec_json(const ModelSpec& s) {
           {"bn_eps", s.bn_eps},
           {"bn_scale", s.bn_scale},
           {"crop", {s.crop_width, s.crop_height, s.crop_offset}},
-          {"head_channels", s.head_channels}};
+          {"head_channels", s.head_channels},
+          {"find_head", s.find_head}};
 }
 
 ModelSpec spec_from(const nlohmann::json& j, const std::string& where) {
@@ -49,6 +50,10 @@ ModelSpec spec_from(const nlohmann::json& j, const std::string& where) {
   s.crop_height = crop.at(1);
   s.crop_offset = crop.at(2);
   s.head_channels = static_cast<int>(json_int(j, "head_channels", where, 1, 4096));
+  if (j.contains("find_head")) {  // checkpoints from before the finder have none
+    KP_REQUIRE(j["find_head"].is_boolean(), where, ": 'find_head' must be true or false");
+    s.find_head = j["find_head"];
+  }
   return s;
 }
 

@@ -100,19 +100,24 @@ FindReport evaluate_found(Context& ctx, KeyPoseModel& model, const tod::Dataset&
       }
       const Eigen::Vector2d c = s.frame->left.kp_target.centroid();
       const tod::ResizePlan& plan = f.search.plan;
-      r.center_px.push_back(
-          (f.search.found.front().center_model - Eigen::Vector2d(plan.u(c.x()), plan.v(c.y()))).norm());
+      const Eigen::Vector2d labelled(plan.u(c.x()), plan.v(c.y()));
+      r.center_px.push_back((f.search.found.front().center_model - labelled).norm());
+      r.peak_px.push_back((f.search.found.front().peak_model - labelled).norm());
       score_found(s.source, f.predictions.front(), s.frame->left, mc, perms, r.eval.keypoints);
     }
     if (progress) progress(first + n, all.size());
   }
   finish_report(r.eval);
+  const auto within_10px = [](const std::vector<double>& d) {
+    return d.empty() ? 0.0
+                     : static_cast<double>(std::count_if(d.begin(), d.end(), [](double x) { return x <= 10; })) /
+                           static_cast<double>(d.size());
+  };
   r.center_median_px = quantile(r.center_px, 0.5);
   r.center_p95_px = quantile(r.center_px, 0.95);
-  if (!r.center_px.empty())
-    r.within_10px =
-        static_cast<double>(std::count_if(r.center_px.begin(), r.center_px.end(), [](double d) { return d <= 10; })) /
-        static_cast<double>(r.center_px.size());
+  r.within_10px = within_10px(r.center_px);
+  r.peak_median_px = quantile(r.peak_px, 0.5);
+  r.peak_within_10px = within_10px(r.peak_px);
   r.ms_per_frame = ms / static_cast<double>(all.size());
   r.eval.ms_per_sample = r.ms_per_frame;
   return r;
@@ -127,6 +132,8 @@ nlohmann::json find_report_json(const FindReport& r) {
                  {"center_median_px", r.center_median_px},
                  {"center_p95_px", r.center_p95_px},
                  {"within_10px", r.within_10px},
+                 {"peak_median_px", r.peak_median_px},
+                 {"peak_within_10px", r.peak_within_10px},
                  {"object_free_frames", r.object_free},
                  {"false_finds", r.false_finds.size()},
                  {"false_find_share", r.false_find_share()},

@@ -22,8 +22,11 @@ struct FindReport {
   // Per frame found: the found centre's distance from the labelled centroid (model image px).
   std::vector<double> center_px;
   double center_median_px = 0, center_p95_px = 0, within_10px = 0;  // share of found frames within 10 px
-  int object_free = 0;                                              // object-free frames searched
-  std::vector<std::string> false_finds;                             // of them, where something was found
+  // The same for the map's peak, before the crop is moved to the predicted keypoints (FindOptions::refine).
+  std::vector<double> peak_px;
+  double peak_median_px = 0, peak_within_10px = 0;
+  int object_free = 0;                   // object-free frames searched
+  std::vector<std::string> false_finds;  // of them, where something was found
   // The best place's score (found or not) per labelled and per object-free frame: what separates
   // the two, to choose FindOptions::min_score by.
   std::vector<double> scores, object_free_scores;

@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 #include "keypose/data/batch.h"
 #include "keypose/data/crop.h"
+#include "keypose/loss.h"
 
 namespace kp {
 
@@ -16,135 +18,72 @@ namespace {
 // search pass holds two feature maps of the whole image per pair.
 constexpr std::size_t kSearchBatch = 8;
 
-// Per keypoint, the softmax over the search image and its summed-area tables (mass, mass * x,
-// mass * y), so that any crop's share and centroid are four lookups.
-class ProbabilityTables {
- public:
-  ProbabilityTables(const float* logits, int k, int w, int h) : k_(k), w_(w), h_(h), p_(std::size_t(k) * w * h) {
-    for (int j = 0; j < k; ++j) {
-      const float* l = logits + std::size_t(j) * w * h;
-      double* p = p_.data() + std::size_t(j) * w * h;
-      const float top = *std::max_element(l, l + std::size_t(w) * h);
-      double sum = 0;
-      for (std::size_t i = 0; i < std::size_t(w) * h; ++i) sum += p[i] = std::exp(double(l[i]) - top);
-      for (std::size_t i = 0; i < std::size_t(w) * h; ++i) p[i] /= sum;
-    }
-    rebuild();
-  }
-
-  double probability(int j, int x, int y) const { return p_[(std::size_t(j) * h_ + y) * w_ + x]; }
-  // Keypoint j's probability in the rectangle [x0, x1) x [y0, y1) (clipped), and its centroid.
-  double mass(int j, int x0, int y0, int x1, int y1, double* cx = nullptr, double* cy = nullptr) const {
-    x0 = std::clamp(x0, 0, w_), x1 = std::clamp(x1, 0, w_), y0 = std::clamp(y0, 0, h_), y1 = std::clamp(y1, 0, h_);
-    auto box = [&](int table) {
-      const double* t = sat_.data() + (std::size_t(j) * 3 + table) * (w_ + 1) * (h_ + 1);
-      auto at = [&](int x, int y) { return t[std::size_t(y) * (w_ + 1) + x]; };
-      return at(x1, y1) - at(x0, y1) - at(x1, y0) + at(x0, y0);
-    };
-    const double m = box(0);
-    if (cx && m > 0) *cx = box(1) / m;
-    if (cy && m > 0) *cy = box(2) / m;
-    return m;
-  }
-  // Takes a found object's probability away (FindOptions::all).
-  void clear(int x0, int y0, int x1, int y1) {
-    for (int j = 0; j < k_; ++j)
-      for (int y = std::max(y0, 0); y < std::min(y1, h_); ++y)
-        for (int x = std::max(x0, 0); x < std::min(x1, w_); ++x) p_[(std::size_t(j) * h_ + y) * w_ + x] = 0;
-    rebuild();
-  }
-
- private:
-  void rebuild() {
-    sat_.assign(std::size_t(k_) * 3 * (w_ + 1) * (h_ + 1), 0.0);
-    for (int j = 0; j < k_; ++j)
-      for (int table = 0; table < 3; ++table) {
-        double* t = sat_.data() + (std::size_t(j) * 3 + table) * (w_ + 1) * (h_ + 1);
-        for (int y = 0; y < h_; ++y)
-          for (int x = 0; x < w_; ++x) {
-            const double p = probability(j, x, y), v = table == 0 ? p : table == 1 ? p * x : p * y;
-            t[std::size_t(y + 1) * (w_ + 1) + x + 1] = v + t[std::size_t(y) * (w_ + 1) + x + 1] +
-                                                       t[std::size_t(y + 1) * (w_ + 1) + x] -
-                                                       t[std::size_t(y) * (w_ + 1) + x];
-          }
-      }
-  }
-
-  int k_, w_, h_;
-  std::vector<double> p_, sat_;
-};
+// Where a crop of `spec` can be centred in a model image of width x height: whole-pixel centres
+// only, so that no rounding takes a found crop over the image's edge.
+tod::CentreRange centre_range(const ModelSpec& spec, int width, int height) {
+  const tod::CropSpec cs{spec.crop_width, spec.crop_height, spec.crop_offset, 0};
+  tod::CentreRange r = tod::crop_centre_range(cs, width, height, 0);
+  r = {std::ceil(r.u_min), std::floor(r.u_max), std::ceil(r.v_min), std::floor(r.v_max)};
+  KP_REQUIRE(r.u_min <= r.u_max && r.v_min <= r.v_max, "find: the ", width, "x", height, " model image holds no ",
+             spec.crop_width, "x", spec.crop_height, " crop");
+  return r;
+}
 
 }  // namespace
 
-PairSearch search_logits(const float* logits, int k, int sw, int sh, const ModelSpec& spec, int image_width,
-                         const FindOptions& options) {
+ops::Window search_window(const ModelSpec& spec, int width, int height) {
+  const tod::CentreRange r = centre_range(spec, width, height);
+  return {static_cast<std::int64_t>(r.v_min), static_cast<std::int64_t>(r.u_min) - spec.crop_offset,
+          static_cast<std::int64_t>(r.v_max - r.v_min) + 1, static_cast<std::int64_t>(r.u_max - r.u_min) + 1};
+}
+
+PairSearch search_map(const float* map, int sw, int sh, const ModelSpec& spec, int image_width,
+                      const FindOptions& options) {
   KP_REQUIRE(options.min_score >= 0 && options.min_score <= 1, "find: the minimum score ", options.min_score,
-             " must be a share, 0..1");
+             " must be in 0..1 (the finder's map is 1 at an object's centre)");
   KP_REQUIRE(options.max_objects >= 1, "find: at most ", options.max_objects, " objects: need 1 or more");
+  KP_REQUIRE(options.refine >= 0 && options.refine <= 8, "find: ", options.refine, " refinement steps: need 0..8");
   const int offset = spec.crop_offset;
   KP_REQUIRE(sw == image_width - offset, "find: a search image ", sw, " px wide for a ", image_width,
              " px model image with a ", offset, " px crop offset");
-  ProbabilityTables tables(logits, k, sw, sh);
   PairSearch out;
   out.heat = cv::Mat::zeros(sh, image_width, CV_32F);
-  for (int y = 0; y < sh; ++y)
-    for (int x = 0; x < sw; ++x) {
-      double s = 0;
-      for (int j = 0; j < k; ++j) s += tables.probability(j, x, y);
-      out.heat.at<float>(y, x + offset) = static_cast<float>(s);
-    }
+  cv::Mat(sh, sw, CV_32F, const_cast<float*>(map)).copyTo(out.heat(cv::Rect(offset, 0, sw, sh)));
 
-  const tod::CropSpec cs{spec.crop_width, spec.crop_height, offset, 0};
-  // Whole-pixel centres only, so that no rounding takes a found crop over the image's edge.
-  tod::CentreRange range = tod::crop_centre_range(cs, image_width, sh, 0);
-  range = {std::ceil(range.u_min), std::floor(range.u_max), std::ceil(range.v_min), std::floor(range.v_max)};
-  KP_REQUIRE(range.u_min <= range.u_max && range.v_min <= range.v_max, "find: the ", image_width, "x", sh,
-             " model image holds no ", spec.crop_width, "x", spec.crop_height, " crop");
-  // The search image's rectangle of the crop centred (as predict centres) at u, v of the model image.
-  auto window = [&](double u, double v, int& x0, int& y0, int& x1, int& y1) {
-    const tod::CropWindow c = tod::crop_window(u, v, cs);
-    x0 = c.left_x - offset, y0 = c.top, x1 = x0 + c.width, y1 = y0 + c.height;
-  };
-  auto score_at = [&](double u, double v) {
-    int x0, y0, x1, y1;
-    window(u, v, x0, y0, x1, y1);
-    double s = 0;
-    for (int j = 0; j < k; ++j) s += tables.mass(j, x0, y0, x1, y1);
-    return s / k;
-  };
+  const tod::CentreRange range = centre_range(spec, image_width, sh);
+  // Where a crop can be centred, as search-image pixels (x = u - offset); the rest is masked.
+  cv::Mat left = out.heat(cv::Rect(offset, 0, sw, sh)).clone();
+  const cv::Rect centres(static_cast<int>(range.u_min) - offset, static_cast<int>(range.v_min),
+                         static_cast<int>(range.u_max - range.u_min) + 1,
+                         static_cast<int>(range.v_max - range.v_min) + 1);
+  cv::Mat mask = cv::Mat::zeros(sh, sw, CV_8U);
+  mask(centres).setTo(255);
+  const double peak_radius = 2 * kFindSigma;  // the trained peak's shoulders, where its centre is measured
+  const int clear_radius = std::max(static_cast<int>(3 * kFindSigma), std::min(spec.crop_width, spec.crop_height) / 4);
   for (int n = 0; n < options.max_objects; ++n) {
-    // The best crop on the whole-pixel grid of centres, then mean-shift to the keypoints' centroid.
-    double best = -1, bu = range.u_min, bv = range.v_min;
-    for (int v = static_cast<int>(range.v_min); v <= static_cast<int>(range.v_max); ++v)
-      for (int u = static_cast<int>(range.u_min); u <= static_cast<int>(range.u_max); ++u)
-        if (const double s = score_at(u, v); s > best) best = s, bu = u, bv = v;
-    for (int step = 0; step < 10; ++step) {
-      int x0, y0, x1, y1;
-      window(bu, bv, x0, y0, x1, y1);
-      double su = 0, sv = 0, weight = 0;
-      for (int j = 0; j < k; ++j) {
-        double cx = 0, cy = 0;
-        const double m = tables.mass(j, x0, y0, x1, y1, &cx, &cy);
-        if (m <= 0) continue;
-        su += (cx + offset) / k, sv += cy / k, weight += 1.0 / k;
+    double top = 0;
+    cv::Point at;
+    cv::minMaxLoc(left, nullptr, &top, nullptr, &at, mask);
+    // The centre to sub-pixel: the centroid of the peak's upper half around the best pixel.
+    double su = 0, sv = 0, weight = 0;
+    const int r = static_cast<int>(std::ceil(peak_radius));
+    for (int y = std::max(0, at.y - r); y <= std::min(sh - 1, at.y + r); ++y)
+      for (int x = std::max(0, at.x - r); x <= std::min(sw - 1, at.x + r); ++x) {
+        const double w = left.at<float>(y, x) - top / 2;
+        if (w <= 0 || std::hypot(x - at.x, y - at.y) > peak_radius) continue;
+        su += w * x, sv += w * y, weight += w;
       }
-      if (weight <= 0) break;
-      const double nu = std::clamp(su / weight, range.u_min, range.u_max),
-                   nv = std::clamp(sv / weight, range.v_min, range.v_max);
-      const bool still = std::hypot(nu - bu, nv - bv) < 0.25;
-      bu = nu, bv = nv;
-      if (still) break;
-    }
     FoundObject f;
-    f.center_model = {bu, bv};
-    f.score = score_at(bu, bv);
+    const double u = weight > 0 ? su / weight : at.x, v = weight > 0 ? sv / weight : at.y;
+    f.center_model = {std::clamp(u + offset, range.u_min, range.u_max), std::clamp(v, range.v_min, range.v_max)};
+    f.peak_model = f.center_model;
+    f.score = top;
     if (n == 0) out.best = f;
     if (f.score < options.min_score) break;
     out.found.push_back(f);
     if (!options.all) break;
-    int x0, y0, x1, y1;
-    window(bu, bv, x0, y0, x1, y1);
-    tables.clear(x0, y0, x1, y1);
+    cv::circle(mask, at, clear_radius, cv::Scalar(0), cv::FILLED);
+    if (cv::countNonZero(mask) == 0) break;
   }
   return out;
 }
@@ -152,7 +91,7 @@ PairSearch search_logits(const float* logits, int k, int sw, int sh, const Model
 std::vector<PairSearch> search_pairs(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
                                      std::span<const PredictRequest> pairs, const FindOptions& options) {
   const ModelSpec& spec = model.spec();
-  const int offset = spec.crop_offset, k = spec.num_kp;
+  const int offset = spec.crop_offset;
   std::vector<PairSearch> out(pairs.size());
   std::vector<tod::ResizePlan> plans;
   for (const PredictRequest& p : pairs) {
@@ -179,22 +118,29 @@ std::vector<PairSearch> search_pairs(Context& ctx, KeyPoseModel& model, const to
         tod::write_input_planes(left(cv::Rect(offset, 0, sw, h)), right(cv::Rect(0, 0, sw, h)),
                                 planes.data() + b * plane);
       }
-      // The search shape's fastest kernels, timed once and kept in the tuning cache (the
-      // trainer tunes the crops' shapes only; bench find measures both).
-      model.tune_at(ctx, static_cast<std::int64_t>(n), h, sw, false);
+      // The map where a crop can be centred, pasted into the whole search image.
+      const ops::Window where = search_window(spec, w, h);
+      // The search shapes' fastest kernels, timed once and kept in the tuning cache (the trainer
+      // tunes the crops' shapes only; bench find measures both).
+      model.tune_search(ctx, static_cast<std::int64_t>(n), h, sw, where);
       Tape tape;
       tape.set_enabled(false);
       ctx.flush();
       const bool was = ctx.stream().profiling();
       ctx.stream().set_profiling(true);
-      const Var logits =
-          model.search_logits(tape, make_var(Tensor::from(ctx, {static_cast<std::int64_t>(n), 6, h, sw}, planes)));
-      const std::vector<float> got = logits->value.download();
+      const Var map =
+          model.search_map(tape, make_var(Tensor::from(ctx, {static_cast<std::int64_t>(n), 6, h, sw}, planes)), where);
+      const std::vector<float> window = map->value.download();
       const double device_ms = ctx.stream().last_device_ms();
       ctx.stream().set_profiling(was);
+      std::vector<float> got(n * std::size_t(sw) * h, 0.0f);
+      for (std::size_t b = 0; b < n; ++b)
+        for (std::int64_t y = 0; y < where.h; ++y)
+          std::copy_n(window.data() + (b * where.h + y) * where.w, where.w,
+                      got.data() + (b * h + where.top + y) * sw + where.left);
       for (std::size_t b = 0; b < n; ++b) {
         const std::size_t i = members[first + b];
-        PairSearch s = search_logits(got.data() + b * std::size_t(k) * sw * h, k, sw, h, spec, w, options);
+        PairSearch s = search_map(got.data() + b * std::size_t(sw) * h, sw, h, spec, w, options);
         const tod::ResizePlan& plan = plans[i];
         auto to_image = [&](FoundObject& f) {
           f.center = {plan.u_image(f.center_model.x()), plan.v_image(f.center_model.y())};
@@ -217,19 +163,36 @@ std::vector<PairFinding> find_and_predict(Context& ctx, KeyPoseModel& model, con
   std::vector<PairFinding> out(pairs.size());
   std::vector<PairSearch> searches = search_pairs(ctx, model, mc, pairs, options);
   std::vector<PredictRequest> crops;
-  std::vector<std::size_t> of;  // the pair each crop belongs to
+  std::vector<std::pair<std::size_t, std::size_t>> of;  // the pair and found object of each crop
   for (std::size_t i = 0; i < pairs.size(); ++i) {
-    for (const FoundObject& f : searches[i].found) {
-      PredictRequest r{pairs[i].left, pairs[i].right, pairs[i].camera, f.center};
-      crops.push_back(std::move(r));
-      of.push_back(i);
+    for (std::size_t o = 0; o < searches[i].found.size(); ++o) {
+      crops.push_back({pairs[i].left, pairs[i].right, pairs[i].camera, searches[i].found[o].center});
+      of.emplace_back(i, o);
     }
     out[i].search = std::move(searches[i]);
   }
   if (crops.empty()) return out;
-  std::vector<Prediction> predictions =
-      predict_batch_checked(ctx, model, mc, crops, sym, cad, familiarity, mirror_average);
-  for (std::size_t c = 0; c < crops.size(); ++c) out[of[c]].predictions.push_back(std::move(predictions[c]));
+  std::vector<Prediction> predictions;
+  for (int step = 0; step <= options.refine; ++step) {
+    if (step > 0)  // the crop moved to the keypoints' centroid (the map's peak is coarser than they are)
+      for (std::size_t c = 0; c < crops.size(); ++c) {
+        Eigen::Vector2d m{0, 0};  // in the model image, where the crop must stay inside
+        for (const KeypointPrediction& k : predictions[c].keypoints) m += k.uvd_model.head<2>();
+        m /= static_cast<double>(predictions[c].keypoints.size());
+        const tod::ResizePlan& plan = out[of[c].first].search.plan;
+        const tod::CentreRange r = centre_range(model.spec(), plan.width, plan.height);
+        crops[c].center = {plan.u_image(std::clamp(m.x(), r.u_min, r.u_max)),
+                           plan.v_image(std::clamp(m.y(), r.v_min, r.v_max))};
+      }
+    predictions = predict_batch_checked(ctx, model, mc, crops, sym, cad, familiarity, mirror_average);
+  }
+  for (std::size_t c = 0; c < crops.size(); ++c) {
+    PairFinding& f = out[of[c].first];
+    FoundObject& found = f.search.found[of[c].second];
+    found.center = crops[c].center;
+    found.center_model = {f.search.plan.u(found.center.x()), f.search.plan.v(found.center.y())};
+    f.predictions.push_back(std::move(predictions[c]));
+  }
   return out;
 }
 

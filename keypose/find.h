@@ -1,24 +1,19 @@
-// Finding the object in a stereo pair without a box, as the paper suggests ("the UV heatmap" of
-// the early-fusion network itself): one pass of the network over the whole model-camera pair (the
-// right image moved by the crop offset, as in a crop), each keypoint's probability logits taken
-// to a softmax over the whole image, and the object placed where a crop would hold the most of
-// every keypoint's probability. The found centre is then the keypoints' expected centroid inside
-// that crop (a few mean-shift steps), where keypose predict crops as it does for a given centre.
+// Finding the object in a stereo pair without a box: one pass of the network over the whole
+// model-camera pair (the right image moved by the crop offset, as in a crop) gives the finder's
+// map (KeyPoseModel::search_map: a head of its own beside the keypoints', trained with the crops
+// to peak at the keypoints' centroid and to stay at zero in crops away from the object, loss_find
+// and negative_crops). The object is where the map peaks; the crop is placed there, the keypoints
+// predicted, and the crop moved to their centroid and predicted again (FindOptions::refine), so
+// that the found centre is as good as the keypoints, not as the map.
 //
-// Why this and not a grid of crops: one pass over the image is the grid's work without its
-// overlaps (a crop-sized grid with the 2 x 20 px dither the network was trained for would be
-// 40-80 crops), and the logits are the ones those crops' own heads give (bar the crop borders).
+// Why this and not a grid of crops scored by the keypoint head's own confidence: one pass over the
+// image is the grid's work without its overlaps (a crop-sized grid with the 2 x 20 px dither the
+// network was trained for would be 40-80 crops); and the keypoint head cannot say "not here" (its
+// softmax leaves the logits' level free, and no training crop shows it a place without the
+// object), measured in BENCHMARKS.md "Finding the object without a box".
 //
-// "Not found": a pair is found where the best crop's share of the probability (score, 0..1, the
-// mean over keypoints) reaches FindOptions::min_score; a flat map (nothing keypoint-like) gives
-// the crop's share of the pixels.
-//
-// What it does with the CPU recipe's models, measured (BENCHMARKS.md, "Finding the object without
-// a box"): it does not find the object yet. Their whole-image maps peak on content no training
-// crop holds (every crop has the object at one place), and the softmax leaves the logits' level
-// free, so object-free pairs score as high as others: the search needs a model trained for it
-// (crops away from the object, a loss on the logits' level). The search itself is tested on maps
-// and on a model whose logits are set by hand.
+// "Not found": the map's peak (1 at a trained object's centre, 0 away from objects) under
+// FindOptions::min_score.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -32,19 +27,23 @@
 namespace kp {
 
 struct FindOptions {
-  // The score a found object needs: the share of each keypoint's probability (mean over the
-  // keypoints) inside its crop. BENCHMARKS.md "Finding the object" measures what it separates.
+  // The peak a found object needs: the finder's map is trained to 1 at an object's centre and 0
+  // away from objects. BENCHMARKS.md "Finding the object" measures what it separates.
   double min_score = 0.5;
-  // Every object at or above min_score (each crop's probability taken away before the next is
-  // looked for), not only the best; at most max_objects.
+  // Every peak at or above min_score, not only the best (each found one's surroundings, a disc of
+  // a quarter of the crop's smaller side or 3 sigma of the trained peak, taken away before the
+  // next is looked for); at most max_objects.
   bool all = false;
   int max_objects = 8;
+  // Times the crop is moved to the predicted keypoints' centroid and predicted again (find_and_predict).
+  int refine = 1;
 };
 
 struct FoundObject {
   Eigen::Vector2d center{0, 0};        // left image, original px: where predict crops
   Eigen::Vector2d center_model{0, 0};  // the model image
-  double score = 0;                    // 0..1, above
+  Eigen::Vector2d peak_model{0, 0};    // the map's peak there: the centre before FindOptions::refine
+  double score = 0;                    // the map's peak (min_score)
 };
 
 struct PairSearch {
@@ -52,26 +51,33 @@ struct PairSearch {
   std::vector<FoundObject> found;
   // The best place even when it is under min_score (what "not found" turned down).
   FoundObject best;
-  // The keypoints' probability summed over the keypoints, on the left model image (CV_32F,
-  // zero where the search does not reach: the crop offset's strip on the left): the overlay's heat map.
+  // The finder's map on the left model image (CV_32F, zero where the search does not reach: the
+  // crop offset's strip on the left): the overlay's heat map.
   cv::Mat heat;
   tod::ResizePlan plan;
   double device_ms = 0;  // this pair's share of the search pass
 };
 
+// Where a crop of `spec` can be centred in a model image of width x height, as a window of the
+// search image (x = u - crop_offset): what KeyPoseModel::search_map computes.
+ops::Window search_window(const ModelSpec& spec, int width, int height);
+
 // Searches each pair (PredictRequest::center is ignored). Pairs whose model images have one size
-// go through the network together. Throws for a model without the integral head.
+// go through the network together. Throws for a model without the finder's head. The found
+// centres are the map's peaks (find_and_predict refines them).
 std::vector<PairSearch> search_pairs(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& model_camera,
                                      std::span<const PredictRequest> pairs, const FindOptions& options);
 
-// The search on probability maps already computed (what search_pairs does after the network):
-// logits [K, H, W] of the search image (model image columns offset.. for the left one), scored
-// for crops of `spec` in a model image of width x height. Exposed for its tests.
-PairSearch search_logits(const float* logits, int num_kp, int search_width, int search_height, const ModelSpec& spec,
-                         int image_width, const FindOptions& options);
+// The search on a finder's map already computed (what search_pairs does after the network): map
+// [H, W] of the search image (model image columns offset.. for the left one), for crops of `spec`
+// in a model image of width x height. Exposed for its tests.
+PairSearch search_map(const float* map, int search_width, int search_height, const ModelSpec& spec, int image_width,
+                      const FindOptions& options);
 
 // The pairs searched, then each found object predicted as keypose predict does at a given centre
-// (predict_batch_checked): the library's and the command line's stereo-only prediction.
+// (predict_batch_checked), the crop moved to the predicted keypoints' centroid and predicted
+// again options.refine times (FoundObject::center is where the last crop was): the library's and
+// the command line's stereo-only prediction.
 struct PairFinding {
   PairSearch search;
   std::vector<Prediction> predictions;  // one per found object, in its order

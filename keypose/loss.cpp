@@ -131,14 +131,28 @@ LossTargets loss_targets(Context& ctx, const tod::HostBatch& b, const ModelSpec&
       t.locality.push_back(Tensor::from(ctx, {n, k, h, w}, keypoint_maps(b, perm, w, h, [](double r2, double vis) {
                                           return vis * (1.0 - std::exp(-r2 / (2 * kLocalitySigma * kLocalitySigma)));
                                         })));
-      // The finder's level targets: a peak of kFindLevel at each visible keypoint, zero elsewhere
-      // (a crop away from the object is all zero), each pixel weighing 1 / (H W).
-      t.level.push_back(Tensor::from(ctx, {n, k * h * w}, keypoint_maps(b, perm, w, h, [](double r2, double vis) {
-                                       return vis * kFindLevel * std::exp(-r2 / (2 * kFindSigma * kFindSigma));
-                                     })));
     }
-    t.level_weight =
-        Tensor::from(ctx, {n, k * h * w}, std::vector<float>(static_cast<std::size_t>(n * k * h * w), 1.0f / (h * w)));
+  }
+  if (spec.find_head) {
+    // The finder's target: a unit peak at the keypoints' centroid, nothing in a crop away from the object.
+    std::vector<float> target(static_cast<std::size_t>(n * h * w), 0.0f);
+    for (std::int64_t s = 0; s < n; ++s) {
+      if (!b.negative.empty() && b.negative[static_cast<std::size_t>(s)] > 0) continue;
+      double cu = 0, cv = 0;
+      for (std::int64_t j = 0; j < k; ++j) {
+        cu += b.uvd[static_cast<std::size_t>(s * k + j) * 3] / static_cast<double>(k);
+        cv += b.uvd[static_cast<std::size_t>(s * k + j) * 3 + 1] / static_cast<double>(k);
+      }
+      float* out = target.data() + static_cast<std::size_t>(s * h * w);
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          out[y * w + x] = static_cast<float>(
+              std::exp(-((x - cu) * (x - cu) + (y - cv) * (y - cv)) / (2 * kFindSigma * kFindSigma)));
+    }
+    t.find = Tensor::from(ctx, {n, h * w}, target);
+    t.find_weight =
+        Tensor::from(ctx, {n, h * w},
+                     std::vector<float>(target.size(), static_cast<float>(1.0 / (2 * M_PI * kFindSigma * kFindSigma))));
   }
   return t;
 }
@@ -174,13 +188,11 @@ Loss keypose_loss(Tape& tape, const KeyPoseModel::Output& out, const LossTargets
     l.prob = fn::reshape(tape, p == 1 ? per_perm[0] : fn::concat_channels(tape, per_perm), {n * p});
     l.per_sample = fn::add(tape, l.per_sample, fn::scale(tape, l.prob, w.prob));
   }
-  if (out.logits && w.find > 0) {
-    KP_REQUIRE(!t.level.empty(), "loss: no level targets for the finder's loss (the targets of a regression head)");
-    const Var flat_logits = fn::reshape(tape, out.logits, {n, t.level_weight.dim(1)});
-    std::vector<Var> per_perm;
-    for (const auto& level : t.level)
-      per_perm.push_back(fn::reshape(tape, weighted_squares(tape, flat_logits, level, t.level_weight), {n, 1, 1, 1}));
-    l.find = fn::reshape(tape, p == 1 ? per_perm[0] : fn::concat_channels(tape, per_perm), {n * p});
+  if (out.find) {
+    KP_REQUIRE(t.find.defined(),
+               "loss: the model gives the finder's map, the targets have none (a spec without find_head)");
+    const Var term = weighted_squares(tape, fn::reshape(tape, out.find, {n, t.find.dim(1)}), t.find, t.find_weight);
+    l.find = p == 1 ? term : fn::reshape(tape, fn::tile(tape, fn::reshape(tape, term, {n, 1}), p), {n * p});
     l.per_sample = fn::add(tape, l.per_sample, fn::scale(tape, l.find, w.find));
   }
   Var best = p == 1 ? l.per_sample : fn::row_min(tape, fn::reshape(tape, l.per_sample, {n, p}));

@@ -8,13 +8,13 @@
 //    proj_targets views, squared error of (u, v) with the same scaling, mean over the real views;
 //  - locality (integral head): sum over pixels of p * (1 - exp(-r^2 / 2 sigma^2)), sigma 20 px,
 //    r the distance to the labelled keypoint;
-//  - the finder's level (integral head, loss_find > 0): mean over pixels of the squared
-//    difference between each keypoint's logits and a peak of kFindLevel at the labelled keypoint
-//    (Gaussian, sigma kFindSigma px) that is zero elsewhere, summed over keypoints; crops away
-//    from the object (negative_crops) have every keypoint invisible, so only this term, towards
-//    zero everywhere. The softmax leaves the logits' level free; this fixes it, so that one
-//    image's logits compare across places (keypose/find.h);
-// weighted by loss_kp, loss_proj, loss_prob (and loss_find), the first two ramped in linearly over
+//  - the finder's (a model with the finder's head, loss_find > 0): sum over pixels of the squared
+//    difference between the finder's map and a Gaussian of height 1 and sigma kFindSigma px at
+//    the keypoints' centroid (where a crop is centred), each pixel weighing 1 / (2 pi sigma^2),
+//    so that the peak counts as much as the rest of the crop; a crop away from the object
+//    (negative_crops, every keypoint invisible) has it zero everywhere. The same for every
+//    permutation (a centroid has no order);
+// weighted by loss_kp, loss_proj, loss_prob and loss_find, the first two ramped in linearly over
 // their [start, end] steps.
 // (The L2 on conv kernels is the optimizer's weight decay.)
 #pragma once
@@ -32,7 +32,7 @@ struct LossWeights {
 LossWeights loss_weights(const ModelConfig& m, std::int64_t step);
 
 inline constexpr double kLocalitySigma = 20.0;
-inline constexpr double kFindLevel = 12.0, kFindSigma = 3.0;  // the level loss's peak: height, px
+inline constexpr double kFindSigma = 8.0;  // the finder's peak, crop px
 
 struct LossTargets {
   std::int64_t n = 0, perms = 1;
@@ -40,8 +40,7 @@ struct LossTargets {
   Tensor proj_maps;              // [n, 5, 4, 4]: normalised crop uvd -> scaled view (u, v) (homogeneous)
   Tensor proj_uv, proj_weight;   // [n*P, 5*K*2]
   std::vector<Tensor> locality;  // per permutation [n, K, H, W] (integral head only)
-  std::vector<Tensor> level;     // per permutation [n, K*H*W]: the level loss's targets (integral head only)
-  Tensor level_weight;           // [n, K*H*W]: 1 / (H W)
+  Tensor find, find_weight;      // [n, H*W]: the finder's map's target and pixel weights (finder's head only)
 };
 LossTargets loss_targets(Context& ctx, const tod::HostBatch& batch, const ModelSpec& spec,
                          const std::vector<std::vector<int>>& perms, double disparity_weight = 1.0);
@@ -49,7 +48,7 @@ LossTargets loss_targets(Context& ctx, const tod::HostBatch& batch, const ModelS
 struct Loss {
   Var total;           // [1]: mean over samples of the per-sample minimum
   Var kp, proj, prob;  // [n*P] unweighted terms (prob null without an integral head)
-  Var find;            // [n*P] the level term (null unless weighted)
+  Var find;            // [n*P] the finder's term (null without the finder's map)
   Var per_sample;      // [n*P] weighted sums
 };
 Loss keypose_loss(Tape& tape, const KeyPoseModel::Output& out, const LossTargets& t, const LossWeights& w);

@@ -9,6 +9,10 @@
 
 namespace kp {
 
+namespace {
+constexpr int kFindHiddenDilation = 2;  // the finder's first layer: a little more context than the trunk's last
+}  // namespace
+
 const char* fusion_name(Fusion f) { return f == Fusion::early ? "early" : f == Fusion::late ? "late" : "mono"; }
 
 ModelSpec model_spec(const TrainConfig& c, int num_kp) {
@@ -27,6 +31,7 @@ ModelSpec model_spec(const TrainConfig& c, int num_kp) {
   s.crop_height = m.crop_height;
   s.crop_offset = m.crop_offset;
   s.head_init = static_cast<float>(m.head_init);
+  s.find_head = m.loss_find > 0;
   return s;
 }
 
@@ -60,6 +65,20 @@ KeyPoseModel::KeyPoseModel(Context& ctx, const ModelSpec& spec, std::uint64_t se
     head_.push_back(out_conv("head.prob", spec.channels, k, 3));
     if (spec.fusion != Fusion::late) head_.push_back(out_conv("head.disp", spec.channels, k, 3));
   }
+  KP_REQUIRE(!spec.find_head || !spec.regression,
+             "model: the finder's head (loss_find) is for the integral head; this model has the regression head");
+  if (spec.find_head) {
+    find_.push_back(conv_bn("head.find.1", spec.channels, spec.channels, 3, kFindHiddenDilation));
+    find_.push_back(out_conv("head.find.2", spec.channels, 1, 3));
+  }
+}
+
+std::vector<const KeyPoseModel::ConvBn*> KeyPoseModel::layers() const {
+  std::vector<const ConvBn*> all;
+  for (const auto* group : {&trunk_, &head_})
+    for (const auto& l : *group) all.push_back(&l);
+  for (const auto& l : find_) all.push_back(&l);
+  return all;
 }
 
 Var KeyPoseModel::block(Tape& tape, ConvBn& l, const Var& x, bool training) const {
@@ -112,6 +131,12 @@ KeyPoseModel::HeadOut KeyPoseModel::head(Tape& tape, const Var& f, bool training
   return h;
 }
 
+Var KeyPoseModel::find_map(Tape& tape, const Var& features, bool training) {
+  Var y = features;
+  for (auto& l : find_) y = block(tape, l, y, training);
+  return y;
+}
+
 Var KeyPoseModel::integral_maps(Tape& tape, const Var& f) const {
   // Two 3x3 convolutions of the same features with K outputs each, run as one with 2K: one pass
   // over the features instead of two in the forward and in both backward kernels, and a K-output
@@ -143,37 +168,85 @@ KeyPoseModel::Output KeyPoseModel::forward(Tape& tape, const Var& images, bool t
   if (spec_.fusion == Fusion::late) {
     // One trunk and head, run on each image; disparity from the u difference:
     // d = u_left - u_right + offset (crop px), i.e. d_n = (uL_n - uR_n)/2 + offset/W.
-    HeadOut l = head(
-        tape, trunk(tape, fn::slice_channels(tape, images, 0, 3), training, layer_means ? &out.layer_means : nullptr),
-        training);
+    const Var left =
+        trunk(tape, fn::slice_channels(tape, images, 0, 3), training, layer_means ? &out.layer_means : nullptr);
+    HeadOut l = head(tape, left, training);
+    if (!find_.empty() && training) out.find = find_map(tape, left, training);
     HeadOut r = head(tape, trunk(tape, fn::slice_channels(tape, images, 3, 3), training), training);
     Var du = fn::sub(tape, fn::slice_channels(tape, l.uv, 0, 1), fn::slice_channels(tape, r.uv, 0, 1));
     Var d = fn::channel_affine(tape, du, {0.5f}, {static_cast<float>(spec_.crop_offset) / spec_.crop_width});
     out.uvd = fn::reshape(tape, fn::concat_channels(tape, {l.uv, d}), {n, k, 3});
     out.prob = l.prob;
-    out.logits = l.logits;
     return out;
   }
   Var x = spec_.fusion == Fusion::mono ? fn::slice_channels(tape, images, 0, 3) : images;
-  HeadOut h = head(tape, trunk(tape, x, training, layer_means ? &out.layer_means : nullptr), training);
+  const Var features = trunk(tape, x, training, layer_means ? &out.layer_means : nullptr);
+  HeadOut h = head(tape, features, training);
+  // The finder's map is trained with the crops; a crop's prediction has no use for it.
+  if (!find_.empty() && training) out.find = find_map(tape, features, training);
   out.uvd = fn::reshape(tape, fn::concat_channels(tape, {h.uv, h.d}), {n, k, 3});
   out.prob = h.prob;
-  out.logits = h.logits;
   return out;
 }
 
-Var KeyPoseModel::search_logits(Tape& tape, const Var& images) {
+std::vector<ops::Window> KeyPoseModel::search_windows(std::int64_t h, std::int64_t w, const ops::Window& where) const {
+  KP_REQUIRE(where.top >= 0 && where.left >= 0 && where.h >= 1 && where.w >= 1 && where.top + where.h <= h &&
+                 where.left + where.w <= w,
+             "model: the search window ", where.h, "x", where.w, " at (", where.top, ", ", where.left,
+             ") is not inside the ", h, "x", w, " image");
+  // Backwards from the map: a 3x3 convolution of dilation d reads d pixels around each output
+  // (clipped at the image, where the whole image's pass pads with zeros too).
+  // Each window is then widened to a multiple of 8 columns and 4 rows where the image allows (the
+  // convolutions' fast kernels read rows in pairs; odd widths cost more than the pixels saved).
+  std::vector<ops::Window> windows{where};
+  auto round_up = [](std::int64_t start, std::int64_t size, std::int64_t multiple, std::int64_t limit) {
+    const std::int64_t rounded = std::min(limit, (size + multiple - 1) / multiple * multiple);
+    return std::pair{std::min(start, limit - rounded), rounded};
+  };
+  auto grow = [&](const ops::Window& a, std::int64_t d) {
+    const std::int64_t top = std::max<std::int64_t>(0, a.top - d), left = std::max<std::int64_t>(0, a.left - d);
+    const auto [t, rows] = round_up(top, std::min(h, a.top + a.h + d) - top, 4, h);
+    const auto [l, cols] = round_up(left, std::min(w, a.left + a.w + d) - left, 8, w);
+    return ops::Window{t, l, rows, cols};
+  };
+  for (auto l = find_.rbegin(); l != find_.rend(); ++l)
+    windows.insert(windows.begin(), grow(windows.front(), l->conv.dilation));
+  for (auto l = trunk_.rbegin(); l != trunk_.rend(); ++l)
+    windows.insert(windows.begin(), grow(windows.front(), l->conv.dilation));
+  // A layer runs on more than it must read unless the window is well under what the layer before
+  // gave: a cut copies the whole tensor, and a layer run on more is exact on its window still.
+  constexpr double kWorthCutting = 0.8;
+  ops::Window have{0, 0, h, w};
+  for (std::size_t i = 0; i + 1 < windows.size(); ++i) {
+    if (static_cast<double>(windows[i].h * windows[i].w) <= kWorthCutting * static_cast<double>(have.h * have.w))
+      have = windows[i];
+    windows[i] = have;
+  }
+  return windows;
+}
+
+Var KeyPoseModel::search_map(Tape& tape, const Var& images, const ops::Window& where) {
   const Tensor& im = images->value;
-  KP_REQUIRE(!spec_.regression,
-             "find: the finder searches the integral head's probability maps; this model has the "
-             "regression head (use_regress), which gives none: give a box or a centre");
+  KP_REQUIRE(!find_.empty(),
+             "find: this model has no finder's head (it was trained without loss_find): give a box or a "
+             "centre, or train a model with loss_find and negative_crops (README, 'Without a box')");
   KP_REQUIRE(
       im.shape().rank() == 4 && im.dim(1) == 6 && im.dim(2) >= spec_.crop_height && im.dim(3) >= spec_.crop_width,
       "model: search input of shape ", im.shape().str(), "; need [n, 6, H, W] at least as large as a crop (",
       spec_.crop_height, "x", spec_.crop_width, ")");
+  const std::vector<ops::Window> windows = search_windows(im.dim(2), im.dim(3), where);
+  // x holds the window `have` of the image, cut before a layer to the window it runs on.
+  ops::Window have{0, 0, im.dim(2), im.dim(3)};
+  auto cut = [&](const Var& v, const ops::Window& want) {
+    if (want.top == have.top && want.left == have.left && want.h == have.h && want.w == have.w) return v;
+    const Var c = fn::crop_spatial(tape, v, {want.top - have.top, want.left - have.left, want.h, want.w});
+    have = want;
+    return c;
+  };
   Var x = spec_.fusion == Fusion::early ? images : fn::slice_channels(tape, images, 0, 3);
-  // The probability convolution alone (head_[0]): the search needs no disparity maps.
-  return block(tape, head_[0], trunk(tape, x, false), false);
+  for (std::size_t i = 0; i < trunk_.size() + find_.size(); ++i)
+    x = block(tape, i < trunk_.size() ? trunk_[i] : find_[i - trunk_.size()], cut(x, windows[i]), false);
+  return cut(x, windows.back());
 }
 
 void KeyPoseModel::init_output_bias(const std::vector<float>& mean) {
@@ -193,36 +266,36 @@ void KeyPoseModel::init_output_bias(const std::vector<float>& mean) {
 void KeyPoseModel::sync_batch_norm(Collective* group) {
   for (auto* layers : {&trunk_, &head_})
     for (auto& l : *layers)
-      if (l.bn) l.bn->state.sync = group;
+      if (l.bn) l.bn->state.sync = group;  // (the finder's head has no batch norm)
 }
 
 std::vector<Parameter> KeyPoseModel::parameters(float decay) const {
   std::vector<Parameter> p;
-  for (const auto* group : {&trunk_, &head_})
-    for (const auto& l : *group) {
-      p.push_back({l.conv.weight, decay});
-      if (l.conv.bias) p.push_back({l.conv.bias, 0});
-      if (l.bn) {
-        if (l.bn->gamma) p.push_back({l.bn->gamma, 0});
-        p.push_back({l.bn->beta, 0});
-      }
+  for (const ConvBn* layer : layers()) {
+    const ConvBn& l = *layer;
+    p.push_back({l.conv.weight, decay});
+    if (l.conv.bias) p.push_back({l.conv.bias, 0});
+    if (l.bn) {
+      if (l.bn->gamma) p.push_back({l.bn->gamma, 0});
+      p.push_back({l.bn->beta, 0});
     }
+  }
   return p;
 }
 
 std::vector<std::pair<std::string, Tensor>> KeyPoseModel::state() const {
   std::vector<std::pair<std::string, Tensor>> s;
-  for (const auto* group : {&trunk_, &head_})
-    for (const auto& l : *group) {
-      s.emplace_back(l.conv.weight->name, l.conv.weight->value);
-      if (l.conv.bias) s.emplace_back(l.conv.bias->name, l.conv.bias->value);
-      if (l.bn) {
-        if (l.bn->gamma) s.emplace_back(l.bn->gamma->name, l.bn->gamma->value);
-        s.emplace_back(l.bn->beta->name, l.bn->beta->value);
-        s.emplace_back(l.name + ".bn.running_mean", l.bn->state.running_mean);
-        s.emplace_back(l.name + ".bn.running_var", l.bn->state.running_var);
-      }
+  for (const ConvBn* layer : layers()) {
+    const ConvBn& l = *layer;
+    s.emplace_back(l.conv.weight->name, l.conv.weight->value);
+    if (l.conv.bias) s.emplace_back(l.conv.bias->name, l.conv.bias->value);
+    if (l.bn) {
+      if (l.bn->gamma) s.emplace_back(l.bn->gamma->name, l.bn->gamma->value);
+      s.emplace_back(l.bn->beta->name, l.bn->beta->value);
+      s.emplace_back(l.name + ".bn.running_mean", l.bn->state.running_mean);
+      s.emplace_back(l.name + ".bn.running_var", l.bn->state.running_var);
     }
+  }
   return s;
 }
 
@@ -243,30 +316,41 @@ std::vector<KeyPoseModel::LayerView> KeyPoseModel::views(const std::vector<ConvB
 
 int KeyPoseModel::tune(Context& ctx, std::int64_t n, bool training,
                        const std::function<void(int done, int layers, int tuned)>& after_layer) const {
-  return tune_at(ctx, n, spec_.crop_height, spec_.crop_width, training, after_layer);
+  const std::int64_t h = spec_.crop_height, w = spec_.crop_width;
+  int tuned = 0, done = 0;
+  const std::vector<const ConvBn*> all = layers();
+  const int count = static_cast<int>(all.size());
+  for (const ConvBn* layer : all) {
+    const ConvBn& l = *layer;
+    ++done;
+    std::vector<std::int64_t> ws(l.conv.weight->value.shape().dims().begin(),
+                                 l.conv.weight->value.shape().dims().end());
+    if (!spec_.regression && head_.size() > 1 && (&l == &head_[0] || &l == &head_[1])) {
+      if (&l != &head_[0]) {  // the two maps run as one (integral_maps)
+        if (after_layer) after_layer(done, count, tuned);
+        continue;
+      }
+      ws[0] *= 2;
+    }
+    tuned += static_cast<int>(ops::tune_conv2d(ctx, {n, ws[1], h, w}, Shape(std::span<const std::int64_t>(ws)),
+                                               l.conv.dilation, l.bn.has_value(), training)
+                                  .size());
+    if (after_layer) after_layer(done, count, tuned);
+  }
+  return tuned;
 }
 
-int KeyPoseModel::tune_at(Context& ctx, std::int64_t n, std::int64_t h, std::int64_t w, bool training,
-                          const std::function<void(int done, int layers, int tuned)>& after_layer) const {
-  int tuned = 0, done = 0;
-  const int layers = static_cast<int>(trunk_.size() + head_.size());
-  for (const auto* group : {&trunk_, &head_})
-    for (const auto& l : *group) {
-      ++done;
-      std::vector<std::int64_t> ws(l.conv.weight->value.shape().dims().begin(),
-                                   l.conv.weight->value.shape().dims().end());
-      if (!spec_.regression && head_.size() > 1 && group == &head_) {  // the two maps run as one (integral_maps)
-        if (&l != &head_[0]) {
-          if (after_layer) after_layer(done, layers, tuned);
-          continue;
-        }
-        ws[0] *= 2;
-      }
-      tuned += static_cast<int>(ops::tune_conv2d(ctx, {n, ws[1], h, w}, Shape(std::span<const std::int64_t>(ws)),
-                                                 l.conv.dilation, l.bn.has_value(), training)
-                                    .size());
-      if (after_layer) after_layer(done, layers, tuned);
-    }
+int KeyPoseModel::tune_search(Context& ctx, std::int64_t n, std::int64_t h, std::int64_t w,
+                              const ops::Window& where) const {
+  KP_REQUIRE(!find_.empty(), "tune: this model has no finder's head to search with");
+  const std::vector<ops::Window> windows = search_windows(h, w, where);
+  int tuned = 0;
+  for (std::size_t i = 0; i < trunk_.size() + find_.size(); ++i) {
+    const ConvBn& l = i < trunk_.size() ? trunk_[i] : find_[i - trunk_.size()];
+    tuned += static_cast<int>(ops::tune_conv2d(ctx, {n, l.conv.weight->value.dim(1), windows[i].h, windows[i].w},
+                                               l.conv.weight->value.shape(), l.conv.dilation, l.bn.has_value(), false)
+                                  .size());
+  }
   return tuned;
 }
 
@@ -296,6 +380,10 @@ std::vector<LayerInfo> KeyPoseModel::summary(std::int64_t n) const {
     if (head_.size() > 1) {
       add(head_[1], {n, k, h, w}, "");
       rows.push_back({"head.expected disparity", Shape{n, k}, 0, 0});
+    }
+    if (!find_.empty()) {
+      add(find_[0], {n, spec_.channels, h, w}, "");
+      add(find_[1], {n, 1, h, w}, "");
     }
   }
   rows.push_back({"output uvd", Shape{n, k, 3}, 0, 0});

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "engine/layers.h"
+#include "engine/ops/window.h"
 #include "keypose/data/config.h"
 
 namespace kp {
@@ -38,6 +39,10 @@ struct ModelSpec {
   int crop_width = 180, crop_height = 120, crop_offset = 30;
   int head_channels = 64;
   float head_init = 1;  // scale of the output convolutions' initial weights (training from scratch only)
+  // The finder's head (loss_find > 0): a 3x3 convolution of the trunk's features (batch norm,
+  // leaky ReLU), then one to a map that peaks at the object's centre (keypose/find.h); integral
+  // heads only.
+  bool find_head = false;
 };
 
 ModelSpec model_spec(const TrainConfig& config, int num_kp);
@@ -53,9 +58,9 @@ class KeyPoseModel {
   KeyPoseModel(Context& ctx, const ModelSpec& spec, std::uint64_t seed);
 
   struct Output {
-    Var uvd;     // [n, K, 3] normalised (see above)
-    Var prob;    // [n, K, H, W] the integral head's left-image probabilities; null for regression
-    Var logits;  // [n, K, H, W] their logits (before the softmax); null for regression
+    Var uvd;   // [n, K, 3] normalised (see above)
+    Var prob;  // [n, K, H, W] the integral head's left-image probabilities; null for regression
+    Var find;  // [n, 1, H, W] the finder's map (training a model with the finder's head); else null
     // With `layer_means` asked for: each trunk layer's output averaged over the crop, [n, C] per
     // layer (late fusion: the left image's trunk), what the familiarity check compares.
     std::vector<Var> layer_means;
@@ -64,12 +69,18 @@ class KeyPoseModel {
   // disabled tape takes the fused path: batch norm folded into each convolution.
   Output forward(Tape& tape, const Var& images, bool training, bool layer_means = false);
 
-  // The integral head's probability logits over a whole image, [n, K, H, W], for images
-  // [n, 6, H, W] of any size (left RGB then the right image moved `crop_offset` px, as in a crop):
-  // the network is convolutional, so each pixel's logit is the one a crop around it would give
-  // (but near the crop's borders). What the finder (keypose/find.h) searches. Integral heads only;
-  // late fusion: the left image's.
-  Var search_logits(Tape& tape, const Var& images);
+  // The finder's map over a whole image, for images [n, 6, H, W] of any size (left RGB then the
+  // right image moved `crop_offset` px, as in a crop): the network is convolutional, so each
+  // pixel's value is the one a crop around it would give (but near the crop's borders). Only the
+  // window `where` of it is given ([n, 1, where.h, where.w]: where a crop can be centred), the
+  // layers run on the windows the later ones read (search_windows), with the same values as the
+  // whole image's pass there. What the finder (keypose/find.h) searches. Models with the
+  // finder's head only; late fusion: the left image's.
+  Var search_map(Tape& tape, const Var& images, const ops::Window& where);
+  // The window of its input each convolution of the search runs on (the trunk's layers, then the
+  // finder's head) for the map's window `where` of an h x w image, and last `where` itself: what
+  // the later layers read, where that is well under what the layer before gives.
+  std::vector<ops::Window> search_windows(std::int64_t h, std::int64_t w, const ops::Window& where) const;
 
   const ModelSpec& spec() const { return spec_; }
   // Starts the output biases at the mean target, mean_uvd [K * 3] normalised (u, v, d per
@@ -92,9 +103,8 @@ class KeyPoseModel {
   // each layer (tuned: shapes timed so far), so a caller can show progress of a long first tuning.
   int tune(Context& ctx, std::int64_t n, bool training,
            const std::function<void(int done, int layers, int tuned)>& after_layer = {}) const;
-  // The same for inputs of h x w (the finder's search over a whole model image).
-  int tune_at(Context& ctx, std::int64_t n, std::int64_t h, std::int64_t w, bool training,
-              const std::function<void(int done, int layers, int tuned)>& after_layer = {}) const;
+  // The same for the search's shapes (the layers of search_map on an h x w image, inference).
+  int tune_search(Context& ctx, std::int64_t n, std::int64_t h, std::int64_t w, const ops::Window& where) const;
 
   // One convolution (with its batch norm and leaky ReLU 0.1, or an output conv with a bias), for
   // exporters (keypose export-onnx): the network is the trunk's layers in order, then the head's.
@@ -107,7 +117,7 @@ class KeyPoseModel {
     const Tensor *gamma = nullptr, *beta = nullptr, *running_mean = nullptr, *running_var = nullptr;
   };
   std::vector<LayerView> trunk_layers() const { return views(trunk_); }
-  std::vector<LayerView> head_layers() const { return views(head_); }
+  std::vector<LayerView> head_layers() const { return views(head_); }  // without the finder's head
 
  private:
   struct ConvBn {
@@ -128,6 +138,10 @@ class KeyPoseModel {
 
   ModelSpec spec_;
   std::vector<ConvBn> trunk_, head_;
+  std::vector<ConvBn> find_;  // the finder's head, beside the keypoints' (spec_.find_head): empty without
+  Var find_map(Tape& tape, const Var& features, bool training);
+  // Every layer: the trunk's, the head's, the finder's.
+  std::vector<const ConvBn*> layers() const;
 };
 
 }  // namespace kp

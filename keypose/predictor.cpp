@@ -5,7 +5,8 @@
 namespace kp {
 
 Predictor::Predictor(const std::filesystem::path& model_dir, const PredictorOptions& options)
-    : ctx_(std::make_unique<Context>(ContextOptions{options.device})),
+    : model_dir_(model_dir),
+      ctx_(std::make_unique<Context>(ContextOptions{options.device})),
       model_(load_model(*ctx_, model_dir)),
       mirror_average_(options.mirror_average) {
   if (!options.cad.empty()) {
@@ -40,7 +41,15 @@ PairFinding Predictor::find(const PredictRequest& pair, const FindOptions& optio
   return std::move(find(std::span<const PredictRequest>(&pair, 1), options).front());
 }
 
+void Predictor::require_finder() const {
+  KP_REQUIRE(can_find(), "predict: the model in ", model_dir_.string(),
+             " has no finder's head (it was trained without loss_find), so it cannot find the object itself: give "
+             "the object's --center U,V or --box X,Y,W,H, or train with loss_find and negative_crops (README, "
+             "'Without a box')");
+}
+
 std::vector<PairFinding> Predictor::find(std::span<const PredictRequest> pairs, const FindOptions& options) {
+  require_finder();
   const std::lock_guard lock(mutex_);
   return find_and_predict(*ctx_, *model_.model, model_camera(), pairs, options, model_.info.config.model.sym,
                           cad_ ? &*cad_ : nullptr, familiarity_.check ? &*familiarity_.check : nullptr,

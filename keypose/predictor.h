@@ -70,8 +70,14 @@ class Predictor {
   // Without a centre or a box: the object found in the pair first (keypose/find.h: one pass of
   // the network over the whole pair), then predicted as at a given centre (request.center is
   // ignored). PairFinding::predictions empty: not found (PairSearch::best says how near it came).
+  // Throws for a model without the finder's head (require_finder).
   PairFinding find(const PredictRequest& pair, const FindOptions& options = {});
   std::vector<PairFinding> find(std::span<const PredictRequest> pairs, const FindOptions& options = {});
+
+  // Whether the model has the finder's head (trained with loss_find), and the error naming the
+  // model and what to do instead when it has not.
+  bool can_find() const { return spec().find_head; }
+  void require_finder() const;
 
   int num_keypoints() const { return model_.info.spec.num_kp; }
   const ModelSpec& spec() const { return model_.info.spec; }
@@ -85,6 +91,7 @@ class Predictor {
 
  private:
   std::mutex mutex_;
+  std::filesystem::path model_dir_;
   std::unique_ptr<Context> ctx_;
   LoadedModel model_;
   std::optional<CadModel> cad_;

@@ -64,7 +64,7 @@ struct TrainOptions {
 
 struct TrainProgress {
   std::int64_t step = 0, total = 0;                               // step just done (1-based count) of total
-  double loss = 0, kp = 0, proj = 0, prob = 0, find = 0, lr = 0;  // find: the finder's level term
+  double loss = 0, kp = 0, proj = 0, prob = 0, find = 0, lr = 0;  // find: the finder's term
   LossWeights weights;       // of the three terms at this step (0: not part of the loss now)
   double samples_per_s = 0;  // all ranks together, over the last seconds of training (validation excluded)
   double eta_s = 0;          // the rest at this run's average pace so far, validations included

@@ -122,7 +122,8 @@ kp_cli_test(cli.predict_batch "3 frame" predict --model ${KP_CLI_MODEL} --data $
          --out ${CMAKE_CURRENT_BINARY_DIR}/preds.json --overlay ${CMAKE_CURRENT_BINARY_DIR}/overlays)
 set_tests_properties(cli.predict_batch PROPERTIES FIXTURES_REQUIRED cli_model)
 kp_checked_test(cli.predict_find "predict and eval without a box"
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/predict_find.sh $<TARGET_FILE:keypose> ${KP_CLI_MODEL} ${KP_SAMPLE}
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/predict_find.sh $<TARGET_FILE:keypose>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny_find.yaml ${KP_CLI_MODEL} ${KP_SAMPLE}
                  ${CMAKE_CURRENT_BINARY_DIR}/predict_find)
 set_tests_properties(cli.predict_find PROPERTIES FIXTURES_REQUIRED cli_model TIMEOUT 300)
 add_test(NAME cli.predict_crop_outside
@@ -257,12 +258,13 @@ set_tests_properties(cli.label_select cli.label_triangulate cli.label_serve_with
 set_tests_properties(cli.label_scan cli.label_detect cli.label_select cli.label_triangulate cli.label_propagate cli.label_mc
                      cli.label_warp_depth cli.label_run PROPERTIES TIMEOUT 300)
 
-# The demo on a very small scale (8 frames, a 2-instance, 3-texture corpus, the tiny model):
-# every step runs, the summary names both held-out sets; a second run reuses every step; a step
-# that fails is named with its log.
+# The demo on a very small scale (8 frames, a 2-instance, 3-texture corpus, the tiny model with
+# the finder's head): every step runs, the summary names both held-out sets and the finder's
+# numbers on them and the real frames; a second run reuses every step; a step that fails is
+# named with its log.
 set(KP_DEMO ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
-set(KP_DEMO_ARGS demo --out ${KP_DEMO} --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml --frames 8 --instances 2
-    --textures 3 --heldout-textures 1 --poses 1 --corpus-frames 3 --predict-frames 1)
+set(KP_DEMO_ARGS demo --out ${KP_DEMO} --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny_find.yaml --frames 8 --instances 2
+    --textures 3 --heldout-textures 1 --poses 1 --corpus-frames 3 --predict-frames 1 --object-free-frames 2)
 kp_checked_test(cli.demo "the demo summary's verdicts follow its numbers"
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_demo_summary.py $<TARGET_FILE:keypose>
                  ${KP_DEMO_ARGS} --fresh --json)

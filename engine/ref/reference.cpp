@@ -66,6 +66,24 @@ std::vector<Array> concat_channels_backward(const Array& dy, const std::vector<s
   return out;
 }
 
+Array crop_spatial(const Array& x, std::int64_t top, std::int64_t left, std::int64_t h, std::int64_t w) {
+  Array out({x.dim(0), x.dim(1), h, w});
+  for (std::int64_t n = 0; n < x.dim(0); ++n)
+    for (std::int64_t c = 0; c < x.dim(1); ++c)
+      for (std::int64_t y = 0; y < h; ++y)
+        for (std::int64_t i = 0; i < w; ++i) out.at(n, c, y, i) = x.at(n, c, top + y, left + i);
+  return out;
+}
+
+Array crop_spatial_backward(const Array& dy, const Shape& x_shape, std::int64_t top, std::int64_t left) {
+  Array dx(x_shape);
+  for (std::int64_t n = 0; n < dy.dim(0); ++n)
+    for (std::int64_t c = 0; c < dy.dim(1); ++c)
+      for (std::int64_t y = 0; y < dy.dim(2); ++y)
+        for (std::int64_t i = 0; i < dy.dim(3); ++i) dx.at(n, c, top + y, left + i) = dy.at(n, c, y, i);
+  return dx;
+}
+
 Array axpby(const Array& a, double alpha, const Array& b, double beta) {
   Array o(a.shape);
   for (std::size_t i = 0; i < a.v.size(); ++i) o.v[i] = alpha * a.v[i] + (beta != 0 ? beta * b.v[i] : 0.0);

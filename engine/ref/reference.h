@@ -58,6 +58,10 @@ Array leaky_relu_backward(const Array& x, const Array& dy, double slope);
 Array concat_channels(const std::vector<Array>& parts);
 std::vector<Array> concat_channels_backward(const Array& dy, const std::vector<std::int64_t>& channels);
 
+// x[:, :, top:top+h, left:left+w], and its backward (dy placed in zeros of x's shape).
+Array crop_spatial(const Array& x, std::int64_t top, std::int64_t left, std::int64_t h, std::int64_t w);
+Array crop_spatial_backward(const Array& dy, const Shape& x_shape, std::int64_t top, std::int64_t left);
+
 Array spatial_softmax(const Array& x);
 Array spatial_softmax_backward(const Array& y, const Array& dy);
 Array expect_grid(const Array& prob);  // [N, C, 2]

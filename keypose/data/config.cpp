@@ -125,7 +125,7 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   r.get("loss_find", m.loss_find);
   if (!(m.loss_find >= 0)) throw r.bad("loss_find", "must be >= 0");
   if (m.loss_find > 0 && m.use_regress)
-    throw r.bad("loss_find", "the finder's level loss is on the integral head's logits; set use_regress: False");
+    throw r.bad("loss_find", "the finder's head is for the integral head; set use_regress: False");
   r.get("loss_onscreen", m.loss_onscreen);
   if (m.loss_onscreen != 0) throw r.bad("loss_onscreen", "the on-screen loss is not implemented; set it to 0");
   r.get("loss_kp_step", m.loss_kp_step);
@@ -175,7 +175,7 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   r.get("negative_crops", a.negative_crops);
   if (!(a.negative_crops >= 0 && a.negative_crops <= 0.9)) throw r.bad("negative_crops", "must be in [0, 0.9]");
   if (a.negative_crops > 0 && m.loss_find == 0)
-    throw r.bad("negative_crops", "crops away from the object train only the finder's level loss; set loss_find");
+    throw r.bad("negative_crops", "crops away from the object train only the finder's head; set loss_find");
   r.get("hue", a.hue);
   read_range(r, "saturation", a.saturation_min, a.saturation_max, 1.0);
   read_range(r, "contrast", a.contrast_min, a.contrast_max, 1.0);

@@ -25,8 +25,8 @@ struct AugmentConfig {
   bool mirror = false;       // mirror: swap left/right and mirror both about the vertical axis
   double dither = 20;        // dither: crop centre jitter in px (training only)
   // negative_crops (this project's key): the share of training crops placed away from the object
-  // (no keypoint inside), where only the finder's level loss (loss_find) applies: the whole-image
-  // search (keypose/find.h) needs logits that stay low on what no object crop shows. 0: off.
+  // (no keypoint inside), where only the finder's loss (loss_find) applies: the whole-image search
+  // (keypose/find.h) needs a map that stays low on what no object crop shows. 0: off.
   double negative_crops = 0;
 };
 
@@ -43,9 +43,9 @@ struct ModelConfig {
   bool late_fusion = false;  // late_fusion (this project's key): siamese trunk, disparity from u difference
   double loss_kp = 1.0, loss_proj = 2.5, loss_prob = 0.001, loss_reg = 0.01, loss_onscreen = 0;
   double loss_disparity = 1.0;  // weight of the keypoint loss's disparity term (not in the reference: 1)
-  // loss_find (this project's key): weight of the level loss on the integral head's logits (each
-  // keypoint's logit map towards a peak of fixed height at the keypoint and zero elsewhere;
-  // keypose/loss.h), which makes the maps comparable across a whole image for the finder. 0: off.
+  // loss_find (this project's key): > 0 gives the model the finder's head (one map beside the
+  // keypoints', peaking at the object's centre; keypose/find.h), trained with this weight
+  // (keypose/loss.h). What keypose predict searches without a box. 0: no finder's head.
   double loss_find = 0;
   std::vector<double> loss_kp_step{0, 200}, loss_proj_step{5000, 10000};
   std::vector<int> sym{0};  // symmetric keypoints: their cyclic permutations give equal losses

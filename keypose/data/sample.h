@@ -37,7 +37,7 @@ struct Sample {
   std::vector<View> proj;
   bool mirrored = false;
   // Placed away from the object (AugmentConfig::negative_crops): no keypoint in the crop, every
-  // keypoint marked invisible (only the finder's level loss sees it).
+  // keypoint marked invisible (only the finder's loss sees it).
   bool negative = false;
   SampleTargets targets;
 };

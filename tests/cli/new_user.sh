@@ -44,13 +44,12 @@ raw_pairs)  # a folder of raw pairs (images and data_params.pbtxt, no labels)
   mkdir -p "$work/capture"
   cp "$frame"/0*_L.png "$frame"/0*_R.png "$frame/data_params.pbtxt" "$work/capture/"
   n=$(ls "$work"/capture/*_L.png | wc -l)
-  # Without a box the finder searches each pair (issue 36); the 4-step model finds nothing, and
-  # says so for every frame rather than placing keypoints in empty space.
-  "$keypose" predict --model "$model" --data "$work/capture" --quiet --out "$work/searched.json" >"$work/out" 2>&1 ||
-    fail "predict on raw pairs without a box: $(cat "$work/out")"
-  grep -q "$n frame(s): object not found" "$work/out" || fail "the not-found count: $(cat "$work/out")"
-  python3 -c "import json,sys; p=json.load(open(sys.argv[1])); sys.exit(0 if len(p)==int(sys.argv[2]) and all(x['found'] is False and x['objects']==[] for x in p) else 1)" \
-    "$work/searched.json" "$n" || fail "not $n frames not found in searched.json"
+  # Without a box the finder would search each pair (issue 36); the 4-step model has no finder's
+  # head, so it is refused before any frame, saying what to give, and nothing is written.
+  "$keypose" predict --model "$model" --data "$work/capture" --quiet --out "$work/searched.json" >"$work/out" 2>&1 &&
+    fail "predict on raw pairs without a box, with a model that cannot find: not refused"
+  grep -q "has no finder's head.*--center U,V or --box X,Y,W,H" "$work/out" || fail "the message: $(cat "$work/out")"
+  [ ! -e "$work/searched.json" ] || fail "searched.json written for a refused run"
   "$keypose" predict --model "$model" --data "$work/capture" --box 380,380,80,120 --quiet --out "$work/preds.json" \
     --overlay "$work/overlays" >"$work/out" 2>"$work/err" || fail "predict on raw pairs: $(cat "$work/err")"
   python3 -c "import json,sys; p=json.load(open(sys.argv[1])); sys.exit(0 if len(p)==int(sys.argv[2]) and all(len(x['keypoints'])>0 and 'mean_error_mm' not in x for x in p) else 1)" \

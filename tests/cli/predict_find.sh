@@ -1,19 +1,35 @@
 #!/usr/bin/env bash
-# keypose predict and eval without a box (issue 36), on the 4-step tiny model of cli.train, whose
-# probability maps are flat (nothing in the pair scores the default --min-score):
+# keypose predict and eval without a box (issue 36), on a 4-step tiny model with the finder's head
+# (tiny_find.yaml, trained here), whose map peaks nowhere near the default --min-score:
+#  0. the model of cli.train, which has no finder's head: predict without a box and eval --find
+#     refused before any work, naming the model and what to give instead;
 #  1. a single pair: "not found", exit status 3, the JSON saying so, the overlay (heat map and
 #     the best place in red) still written;
 #  2. the same with --min-score 0: found (exit 0), one object with its keypoints and crop;
 #  3. batch mode with --find: every frame searched and in the JSON;
 #  4. eval --find prints the finder's numbers and writes them in the JSON;
 #  5. --find with --center is refused.
-#   predict_find.sh KEYPOSE MODEL SAMPLE WORK
+#   predict_find.sh KEYPOSE FINDER_CONFIG MODEL_WITHOUT_FINDER SAMPLE WORK
 set -uo pipefail
-keypose=$1 model=$2 sample=$3 work=$4
+keypose=$1 config=$2 plain=$3 sample=$4 work=$5
 frame=$sample/bottle_0/texture_5_pose_0
 rm -rf "$work" && mkdir -p "$work"
 fail() { echo "FAILED: $*"; exit 1; }
 pair=(--left "$frame/000001_L.png" --right "$frame/000001_R.png" --camera "$frame/data_params.pbtxt")
+
+"$keypose" predict --model "$plain" "${pair[@]}" --out "$work/plain.json" >"$work/out" 2>&1
+status=$?
+[ $status -ne 0 ] && [ $status -ne 3 ] || fail "a model without the finder's head: exit status $status: $(cat "$work/out")"
+grep -q "has no finder's head.*--center U,V or --box" "$work/out" || fail "the message: $(cat "$work/out")"
+grep -q "$plain" "$work/out" || fail "the message does not name the model: $(cat "$work/out")"
+[ ! -e "$work/plain.json" ] || fail "a JSON was written for a refused prediction"
+"$keypose" eval --model "$plain" --data "$sample" --find --no-familiarity-check --quiet >"$work/out" 2>&1 &&
+  fail "eval --find with a model without the finder's head was not refused"
+grep -q "has no finder's head" "$work/out" || fail "eval --find's message: $(cat "$work/out")"
+
+model=$work/model
+"$keypose" train --config "$config" --data "$sample" --out "$model" --quiet >"$work/out" 2>&1 ||
+  fail "training the tiny finder: $(cat "$work/out")"
 
 "$keypose" predict --model "$model" "${pair[@]}" --out "$work/none.json" --overlay "$work/none.png" >"$work/out" 2>&1
 status=$?
@@ -31,7 +47,7 @@ import json, sys
 j = json.load(open(sys.argv[1]))
 assert j["found"] is True, j
 assert len(j["objects"]) == 1 and len(j["objects"][0]["keypoints"]) == 2, j
-assert len(j["objects"][0]["crop"]) == 4 and 0 <= j["objects"][0]["score"] <= 1, j
+assert len(j["objects"][0]["crop"]) == 4 and j["objects"][0]["score"] < 0.5, j
 assert j["search"]["min_score"] == 0, j
 PY
 [ -s "$work/found.png" ] || fail "no overlay for the found pair"
@@ -52,4 +68,4 @@ grep -q '"found_share": 0.0' "$work/eval.json" || fail "eval --find's JSON: $(gr
 "$keypose" predict --model "$model" --data "$sample" --find --center 600,400 --quiet >"$work/out" 2>&1 &&
   fail "--find with --center was not refused"
 grep -q "leave out --center and --box" "$work/out" || fail "the message: $(cat "$work/out")"
-echo "predict and eval without a box: not found (exit 3), found, batch, eval --find, refusal"
+echo "predict and eval without a box: no finder refused, not found (exit 3), found, batch, eval --find, refusal"

@@ -111,6 +111,20 @@ const std::vector<OpRow>& rows() {
        [](const Arrays& a) {
          return exact(ref::concat_channels({a[0], a[1]}));
        }},
+      {"crop_spatial", [](const Shape& s) { return same(s, 1); },
+       [](Tape& t, const auto& v) {
+         const Shape& s = v[0]->value.shape();
+         return fn::crop_spatial(t, v[0], {s[2] / 3, s[3] / 4, s[2] - s[2] / 3, std::max<std::int64_t>(1, s[3] / 2)});
+       },
+       [](const Arrays& a) {
+         const Shape& s = a[0].shape;
+         return ref::crop_spatial(a[0], s[2] / 3, s[3] / 4, s[2] - s[2] / 3, std::max<std::int64_t>(1, s[3] / 2));
+       },
+       [](const Arrays& a) {
+         const Shape& s = a[0].shape;
+         return exact(
+             ref::crop_spatial(a[0], s[2] / 3, s[3] / 4, s[2] - s[2] / 3, std::max<std::int64_t>(1, s[3] / 2)));
+       }},
       {"channel_affine", [](const Shape& s) { return same(s, 1); },
        [](Tape& t, const auto& v) {
          const std::int64_t c = v[0]->value.dim(1);

@@ -5,6 +5,7 @@
 #include "engine/ops/concat.h"
 #include "engine/ops/reduce.h"
 #include "engine/ops/spatial.h"
+#include "engine/ops/window.h"
 #include "tests/engine/test_util.h"
 
 namespace kp::test {
@@ -108,6 +109,29 @@ TEST_P(Pointwise, ConcatAndItsBackwardMatchReference) {
   EXPECT_FP32(db, parts[1], exact(parts[1]));
 }
 
+// A window of every plane (kept inside for every shape above), and its backward added into a
+// gradient that already holds something (the accumulate path) and written into a fresh one.
+TEST_P(Pointwise, CropAndItsBackwardMatchReference) {
+  const Shape s = GetParam();
+  const std::int64_t top = s[2] / 3, left = s[3] / 4, h = std::max<std::int64_t>(1, s[2] - top - s[2] / 5),
+                     w = std::max<std::int64_t>(1, s[3] - left - s[3] / 3);
+  const auto x = random_array(s);
+  const Tensor out = ops::crop_spatial(to_device(x), {top, left, h, w});
+  const auto crop = ref::crop_spatial(x, top, left, h, w);
+  EXPECT_FP32(out, crop, exact(crop));
+  const auto dy = random_array(crop.shape), before = random_array(s);
+  const auto placed = ref::crop_spatial_backward(dy, s, top, left);
+  const Tensor dx = to_device(before);
+  ops::copy_window(to_device(dy), {0, 0, h, w}, {dx, true}, top, left);
+  EXPECT_FP32(dx, ref::axpby(before, 1, placed, 1), sums(2, ref::axpby(abs(before), 1, abs(placed), 1)));
+  Tensor fresh = poisoned(crop.shape);
+  ops::copy_window(to_device(x), {top, left, h, w}, {fresh}, 0, 0);
+  EXPECT_FP32(fresh, crop, exact(crop));
+  // Windows that leave either tensor are refused, naming the window.
+  EXPECT_THROW(ops::crop_spatial(to_device(x), {top, left, s[2], w}), Error);
+  EXPECT_THROW(ops::copy_window(to_device(dy), {0, 0, h, w}, {dx, true}, s[2] - h + 1, left), Error);
+}
+
 INSTANTIATE_TEST_SUITE_P(Shapes, Pointwise, ::testing::ValuesIn(kShapes), [](const auto& info) {
   const Shape& s = info.param;
   return detail::concat(s[0], "x", s[1], "x", s[2], "x", s[3]);
@@ -148,6 +172,10 @@ TEST(PointwiseReference, GradientsMatchFiniteDifferences) {
                   return ref::concat_channels({v, other});
                 },
                 x, dyc, ref::concat_channels_backward(dyc, {3, 2})[0]),
+            1e-6);
+  const auto dcrop = random_array({2, 3, 2, 3});
+  EXPECT_LT(gradient_error([](const ref::Array& v) { return ref::crop_spatial(v, 1, 2, 2, 3); }, x, dcrop,
+                           ref::crop_spatial_backward(dcrop, s, 1, 2)),
             1e-6);
   // sum and sum of squares: d/dx = 1 and 2x.
   const ref::Array one({1}, 1.0);

@@ -1,12 +1,14 @@
-// The finder (keypose/find.h): the search over probability logits against positions written
-// here (two keypoints' peaks, flat maps, two objects), and the whole path, a pair through the
-// network to a found centre in the original image, with a model whose weights are set by hand so
-// that its logits are the left image's brightness: a bright spot is found where it was drawn,
-// through the resize to the model camera and the crop offset; a pair without it is not found.
+// The finder (keypose/find.h): the search over finder's maps against positions written here (a
+// noisy peak, a low one, one at the image's edge, two objects), and the whole path, a pair through
+// the network to a found centre in the original image, with a model whose weights are set by hand
+// so that its finder's map and its keypoint logits are the left image's brightness: a bright spot
+// is found where it was drawn, through the resize to the model camera, the crop offset and the
+// refinement at the predicted keypoints; a pair without it is not found.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "keypose/find.h"
 #include "tests/expect_error.h"
@@ -29,105 +31,168 @@ ModelSpec small_spec() {
   cfg.model.crop_width = 96;
   cfg.model.crop_height = 80;
   cfg.model.crop_offset = 42;
+  cfg.model.loss_find = 1;
   return model_spec(cfg, 2);
 }
 
-// Logits [2, h, w] of the search image: each keypoint a sharp peak at its (u, v) of the model
-// image (search x = u - offset), `height` above a flat floor.
-std::vector<float> peaks(int w, int h, int offset, const std::vector<std::vector<Eigen::Vector2d>>& objects,
-                         float height = 16) {
-  std::vector<float> l(std::size_t(2) * w * h, 0.0f);
-  for (const auto& kps : objects)
-    for (int k = 0; k < 2; ++k)
-      for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-          const double du = x + offset - kps[k].x(), dv = y - kps[k].y();
-          float& v = l[(std::size_t(k) * h + y) * w + x];
-          v = std::max(v, static_cast<float>(height * std::exp(-(du * du + dv * dv) / (2 * 2.0 * 2.0))));
-        }
-  return l;
+// The finder's map [h, w] of the search image: a Gaussian peak of `height` (sigma 8 px, as
+// trained) at each object's centre (u, v) of the model image (search x = u - offset).
+std::vector<float> peaks(int w, int h, int offset, const std::vector<Eigen::Vector2d>& centres, float height = 1) {
+  std::vector<float> m(std::size_t(w) * h, 0.0f);
+  for (const auto& c : centres)
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const double du = x + offset - c.x(), dv = y - c.y();
+        float& v = m[std::size_t(y) * w + x];
+        v = std::max(v, static_cast<float>(height * std::exp(-(du * du + dv * dv) / (2 * 8.0 * 8.0))));
+      }
+  return m;
 }
 
-TEST(Find, TheCropGoesToTheKeypointsCentroid) {
+TEST(Find, TheCropGoesToTheMapsPeak) {
   const ModelSpec spec = small_spec();
   const int W = 378, H = 212, sw = W - spec.crop_offset;
-  const std::vector<Eigen::Vector2d> bottle{{200.3, 90.6}, {204.1, 131.2}};
-  const std::vector<float> l = peaks(sw, H, spec.crop_offset, {bottle});
-  const PairSearch s = search_logits(l.data(), 2, sw, H, spec, W, {});
+  std::vector<float> m = peaks(sw, H, spec.crop_offset, {{202.3, 110.6}});
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<float> noise(-0.05f, 0.05f);
+  for (auto& v : m) v += noise(rng);  // a trained map is not clean
+  const PairSearch s = search_map(m.data(), sw, H, spec, W, {});
   ASSERT_EQ(s.found.size(), 1u);
-  EXPECT_NEAR(s.found[0].center_model.x(), 202.2, 0.5);
-  EXPECT_NEAR(s.found[0].center_model.y(), 110.9, 0.5);
-  EXPECT_GT(s.found[0].score, 0.9);
+  EXPECT_NEAR(s.found[0].center_model.x(), 202.3, 0.5);
+  EXPECT_NEAR(s.found[0].center_model.y(), 110.6, 0.5);
+  EXPECT_NEAR(s.found[0].score, 1.0, 0.06);
   EXPECT_EQ(s.heat.size(), cv::Size(W, H));
   cv::Point top;
   cv::minMaxLoc(s.heat, nullptr, nullptr, nullptr, &top);
-  EXPECT_LT(std::min(std::hypot(top.x - 200.3, top.y - 90.6), std::hypot(top.x - 204.1, top.y - 131.2)), 1.5)
+  EXPECT_LT(std::hypot(top.x - 202.3, top.y - 110.6), 1.5)
       << "the heat map is drawn on the model image, the offset added back";
 }
 
-TEST(Find, FlatMapsAreNotFound) {
+TEST(Find, ALowMapIsNotFound) {
   const ModelSpec spec = small_spec();
   const int W = 378, H = 212, sw = W - spec.crop_offset;
-  const std::vector<float> flat(std::size_t(2) * sw * H, 0.25f);
-  const PairSearch s = search_logits(flat.data(), 2, sw, H, spec, W, {});
+  const std::vector<float> m = peaks(sw, H, spec.crop_offset, {{202.3, 110.6}}, 0.3f);
+  const PairSearch s = search_map(m.data(), sw, H, spec, W, {});
   EXPECT_TRUE(s.found.empty());
-  // The best crop of a uniform map holds its share of the pixels.
-  EXPECT_NEAR(s.best.score, double(spec.crop_width) * spec.crop_height / (double(sw) * H), 1e-6);
+  EXPECT_NEAR(s.best.score, 0.3, 0.01);
+  EXPECT_NEAR(s.best.center_model.x(), 202.3, 0.5) << "the best place is said even when turned down";
   FindOptions any;
-  any.min_score = 0;
-  EXPECT_EQ(search_logits(flat.data(), 2, sw, H, spec, W, any).found.size(), 1u) << "min_score 0 takes anything";
+  any.min_score = 0.25;
+  EXPECT_EQ(search_map(m.data(), sw, H, spec, W, any).found.size(), 1u);
+}
+
+TEST(Find, APeakWhereNoCropFitsIsNotTaken) {
+  // The crop cannot be centred 10 px from the image's edge: the object there is found at the
+  // nearest centre a crop can have, and a peak the crop offset's strip hides is not seen.
+  const ModelSpec spec = small_spec();
+  const int W = 378, H = 212, sw = W - spec.crop_offset;
+  const std::vector<float> m = peaks(sw, H, spec.crop_offset, {{250, 10}});
+  const PairSearch s = search_map(m.data(), sw, H, spec, W, {});
+  ASSERT_EQ(s.best.score > 0, true);
+  EXPECT_NEAR(s.best.center_model.y(), spec.crop_height / 2.0, 1.0);
+  EXPECT_NEAR(s.best.center_model.x(), 250, 1.0);
 }
 
 TEST(Find, AllFindsEachObjectOnce) {
   const ModelSpec spec = small_spec();
   const int W = 378, H = 212, sw = W - spec.crop_offset;
-  const std::vector<float> l = peaks(sw, H, spec.crop_offset, {{{120, 80}, {122, 120}}, {{290, 90}, {288, 130}}});
+  const std::vector<float> m = peaks(sw, H, spec.crop_offset, {{121, 100}, {289, 110}});
   FindOptions o;
   o.all = true;
-  o.min_score = 0.3;  // two objects share the probability
-  const PairSearch s = search_logits(l.data(), 2, sw, H, spec, W, o);
+  const PairSearch s = search_map(m.data(), sw, H, spec, W, o);
   ASSERT_EQ(s.found.size(), 2u);
   std::vector<double> us{s.found[0].center_model.x(), s.found[1].center_model.x()};
   std::sort(us.begin(), us.end());
   EXPECT_NEAR(us[0], 121, 0.5);
   EXPECT_NEAR(us[1], 289, 0.5);
-  EXPECT_EQ(search_logits(l.data(), 2, sw, H, spec, W, {}).found.size(), 0u)
-      << "without --all, the best alone; under the default score when two share it";
+  EXPECT_EQ(search_map(m.data(), sw, H, spec, W, {}).found.size(), 1u) << "without --all, the best alone";
   o.max_objects = 1;
-  EXPECT_EQ(search_logits(l.data(), 2, sw, H, spec, W, o).found.size(), 1u);
+  EXPECT_EQ(search_map(m.data(), sw, H, spec, W, o).found.size(), 1u);
 }
 
 TEST(Find, BadOptionsAndModelsAreRefused) {
   const ModelSpec spec = small_spec();
-  const std::vector<float> l(std::size_t(2) * 336 * 212, 0.0f);
+  const std::vector<float> m(std::size_t(336) * 212, 0.0f);
   FindOptions o;
   o.min_score = 1.5;
-  expect_error([&] { search_logits(l.data(), 2, 336, 212, spec, 378, o); }, {"minimum score 1.5", "0..1"});
-  expect_error([&] { search_logits(l.data(), 2, 300, 212, spec, 378, {}); }, {"300 px wide", "378 px model image"});
+  expect_error([&] { search_map(m.data(), 336, 212, spec, 378, o); }, {"minimum score 1.5", "0..1"});
+  o = {};
+  o.refine = -1;
+  expect_error([&] { search_map(m.data(), 336, 212, spec, 378, o); }, {"-1 refinement steps"});
+  expect_error([&] { search_map(m.data(), 300, 212, spec, 378, {}); }, {"300 px wide", "378 px model image"});
   TrainConfig cfg;
   cfg.model.num_filters = 4;
-  cfg.model.use_regress = true;
-  KeyPoseModel regression(ctx(), model_spec(cfg, 2), 1);
+  cfg.model.use_regress = false;
+  KeyPoseModel without(ctx(), model_spec(cfg, 2), 1);
   Tape tape;
   tape.set_enabled(false);
   expect_error(
       [&] {
-        regression.search_logits(tape, make_var(Tensor::zeros(ctx(), {1, 6, 212, 336})));
+        without.search_map(tape, make_var(Tensor::zeros(ctx(), {1, 6, 212, 336})), {0, 0, 212, 336});
       },
-      {"regression head", "give a box or a centre"});
+      {"no finder's head", "loss_find", "give a box or a centre"});
+  cfg.model.use_regress = true;
+  cfg.model.loss_find = 1;
+  expect_error([&] { KeyPoseModel(ctx(), model_spec(cfg, 2), 1); }, {"finder's head", "regression head"});
 }
 
-// Weights set so that every logit is 5 x the left image's normalised red (the trunk passes
-// channel 0 through, the head reads it): the brightest spot is the object.
+// The search computes each layer on the window the next one reads: the map there is the whole
+// image's pass's, at the image's edges too (a window that touches them, one in the middle); the
+// finder's head is a trained part of the model (in its state, its map in a training forward).
+TEST(Find, TheWindowedSearchIsTheWholeImagesPass) {
+  const ModelSpec spec = small_spec();
+  KeyPoseModel m(ctx(), spec, 3);
+  const std::int64_t n = 2, h = 90, w = 130;
+  std::mt19937 rng(6);
+  std::normal_distribution<float> nd;
+  std::vector<float> planes(std::size_t(n * 6 * h * w));
+  for (auto& v : planes) v = nd(rng);
+  Tape tape;
+  tape.set_enabled(false);
+  const Var images = make_var(Tensor::from(ctx(), {n, 6, h, w}, planes));
+  const std::vector<float> whole = m.search_map(tape, images, {0, 0, h, w})->value.download();
+  for (const ops::Window& where :
+       {ops::Window{0, 0, 30, 41}, ops::Window{37, 52, 20, 33}, ops::Window{60, 97, 30, 33}}) {
+    const Var got = m.search_map(tape, images, where);
+    ASSERT_EQ(got->value.shape(), Shape({n, 1, where.h, where.w}));
+    const std::vector<float> g = got->value.download();
+    double worst = 0;
+    for (std::int64_t b = 0; b < n; ++b)
+      for (std::int64_t y = 0; y < where.h; ++y)
+        for (std::int64_t x = 0; x < where.w; ++x)
+          worst = std::max<double>(worst, std::abs(g[std::size_t((b * where.h + y) * where.w + x)] -
+                                                   whole[std::size_t((b * h + where.top + y) * w + where.left + x)]));
+    EXPECT_LT(worst, 1e-5) << "window " << where.h << "x" << where.w << " at " << where.top << ", " << where.left;
+  }
+  expect_error([&] { m.search_map(tape, images, {80, 0, 20, 10}); }, {"not inside the 90x130 image"});
+  bool in_state = false;
+  for (const auto& [name, t] : m.state()) in_state = in_state || name == "head.find.2.conv.weight";
+  EXPECT_TRUE(in_state);
+  Tape training;
+  std::vector<float> crop(std::size_t(2 * 6 * spec.crop_height * spec.crop_width));
+  for (auto& v : crop) v = nd(rng);
+  const auto out =
+      m.forward(training, make_var(Tensor::from(ctx(), {2, 6, spec.crop_height, spec.crop_width}, crop)), true);
+  ASSERT_TRUE(out.find);
+  EXPECT_EQ(out.find->value.shape(), Shape({2, 1, spec.crop_height, spec.crop_width}));
+  for (float v : out.find->value.download()) ASSERT_TRUE(std::isfinite(v));
+}
+
+// Weights set so that every keypoint logit is 5 x the left image's normalised red and the
+// finder's map half of it (the trunk and the finder's first layer pass channel 0 through, the
+// heads read it): the brightest
+// spot is the object (white: 2.25 normalised, so a map of 1.1; the grey around it: 0).
 void make_brightness_model(KeyPoseModel& m) {
   for (auto& [name, t] : m.state()) {
     std::vector<float> v(static_cast<std::size_t>(t.numel()), 0.0f);
     if (name.find("running_var") != std::string::npos) std::fill(v.begin(), v.end(), 1.0f);
-    const bool trunk = name.rfind("trunk.", 0) == 0 && name.find(".conv.weight") != std::string::npos;
-    const bool prob = name == "head.prob.conv.weight";
-    if (trunk || prob) {  // [cout, cin, 3, 3]: the centre tap from input channel 0
+    const bool trunk = (name.rfind("trunk.", 0) == 0 || name.rfind("head.find.1.", 0) == 0) &&
+                       name.find(".conv.weight") != std::string::npos;
+    const bool prob = name == "head.prob.conv.weight", find = name == "head.find.2.conv.weight";
+    if (trunk || prob || find) {  // [cout, cin, 3, 3]: the centre tap from input channel 0
       const std::int64_t cout = t.dim(0), cin = t.dim(1);
-      for (std::int64_t o = 0; o < (prob ? cout : 1); ++o) v[std::size_t((o * cin + 0) * 9 + 4)] = prob ? 5.0f : 1.0f;
+      for (std::int64_t o = 0; o < (prob ? cout : 1); ++o)
+        v[std::size_t((o * cin + 0) * 9 + 4)] = prob ? 5.0f : find ? 0.5f : 1.0f;
     }
     t.upload(v);
   }

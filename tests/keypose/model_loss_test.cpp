@@ -10,9 +10,12 @@
 #include "core/error.h"
 #include "keypose/data/targets.h"
 #include "keypose/loss.h"
+#include "tests/expect_error.h"
 
 namespace kp {
 namespace {
+
+using test::expect_error;
 
 Context& ctx() {
   // Every tensor starts as NaN, so an element no kernel writes fails the comparisons.
@@ -287,7 +290,7 @@ tod::HostBatch random_batch(int n, int k, int w, int h, std::mt19937& rng) {
 // the batch's own matrices (not the device's folded ones).
 double reference_loss(const tod::HostBatch& b, const std::vector<double>& pred, const std::vector<double>& prob,
                       const std::vector<std::vector<int>>& perms, const LossWeights& w, double dw = 1.0,
-                      const std::vector<double>& logits = {}) {
+                      const std::vector<double>& find = {}) {
   const int n = b.size, k = b.num_kp, W = b.width, H = b.height;
   auto mat = [](const std::vector<float>& v, std::size_t at) {
     Eigen::Matrix4d m;
@@ -328,16 +331,21 @@ double reference_loss(const tod::HostBatch& b, const std::vector<double>& pred, 
               loc += prob[(pj * H + static_cast<std::size_t>(y)) * W + static_cast<std::size_t>(x)] * b.visible[lj] *
                      (1 - std::exp(-r2 / (2 * kLocalitySigma * kLocalitySigma)));
             }
-        if (!logits.empty() && w.find > 0)  // the finder's level: towards a peak of 12 at the keypoint
-          for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x) {
-              const double r2 = std::pow(x - t.x(), 2) + std::pow(y - t.y(), 2);
-              const double target = b.visible[lj] * 12.0 * std::exp(-r2 / (2 * 3.0 * 3.0));
-              level +=
-                  std::pow(logits[(pj * H + static_cast<std::size_t>(y)) * W + static_cast<std::size_t>(x)] - target,
-                           2) /
-                  (W * H);
-            }
+      }
+      if (!find.empty()) {  // the finder's: towards a unit peak (sigma 8 px) at the keypoints' centroid
+        double cu = 0, cv = 0;
+        for (int j = 0; j < k; ++j) {
+          cu += b.uvd[(us * k + static_cast<std::size_t>(j)) * 3] / k;
+          cv += b.uvd[(us * k + static_cast<std::size_t>(j)) * 3 + 1] / k;
+        }
+        const bool away = !b.negative.empty() && b.negative[us] > 0;
+        for (int y = 0; y < H; ++y)
+          for (int x = 0; x < W; ++x) {
+            const double target = away ? 0.0 : std::exp(-(std::pow(x - cu, 2) + std::pow(y - cv, 2)) / (2 * 8.0 * 8.0));
+            level +=
+                std::pow(find[(us * H + static_cast<std::size_t>(y)) * W + static_cast<std::size_t>(x)] - target, 2) /
+                (2 * M_PI * 8.0 * 8.0);
+          }
       }
       best = std::min(best, w.kp * kp_term + w.proj * proj_term + w.prob * loc + w.find * level);
     }
@@ -350,7 +358,7 @@ struct LossSetup {
   tod::HostBatch batch;
   ModelSpec spec;
   std::vector<std::vector<int>> perms;
-  std::vector<double> pred, prob, logits;
+  std::vector<double> pred, prob, find;
 };
 
 LossSetup loss_setup(bool with_prob, const std::vector<int>& sym) {
@@ -370,7 +378,6 @@ LossSetup loss_setup(bool with_prob, const std::vector<int>& sym) {
       double z = 0;
       for (auto& l : logits) z += std::exp(l = d(rng) * 3);
       for (auto l : logits) s.prob.push_back(std::exp(l) / z);
-      s.logits.insert(s.logits.end(), logits.begin(), logits.end());
     }
   }
   return s;
@@ -382,11 +389,10 @@ double device_loss(const LossSetup& s, const std::vector<double>& pred, const Lo
   const std::vector<float> pf(pred.begin(), pred.end());
   KeyPoseModel::Output out;
   out.uvd = make_var(Tensor::from(ctx(), {4, 3, 3}, pf), true);
-  if (!s.prob.empty()) {
+  if (!s.prob.empty())
     out.prob = make_var(Tensor::from(ctx(), {4, 3, 16, 24}, std::vector<float>(s.prob.begin(), s.prob.end())));
-    out.logits =
-        make_var(Tensor::from(ctx(), {4, 3, 16, 24}, std::vector<float>(s.logits.begin(), s.logits.end())), true);
-  }
+  if (!s.find.empty())
+    out.find = make_var(Tensor::from(ctx(), {4, 1, 16, 24}, std::vector<float>(s.find.begin(), s.find.end())), true);
   const LossTargets t = loss_targets(ctx(), s.batch, s.spec, s.perms, dw);
   const Loss l = keypose_loss(tape, out, t, w);
   if (grad) {
@@ -454,15 +460,20 @@ TEST(Loss, GradientsMatchFiniteDifferencesOfTheReference) {
   }
 }
 
-// The finder's level term (loss_find): against the reference alone and with the others, on a
-// batch with a crop away from the object (every keypoint invisible: its target is zero), at a
-// symmetric permutation; its gradient in the logits against finite differences of the reference.
-TEST(Loss, TheFindersLevelTermMatchesTheReferenceAndItsGradient) {
+// The finder's term (loss_find): against the reference alone and with the others, on a batch
+// with a crop away from the object (every keypoint invisible: its target is zero everywhere), at
+// a symmetric permutation (the term is the same for each); its gradient in the map against finite
+// differences of the reference.
+TEST(Loss, TheFindersTermMatchesTheReferenceAndItsGradient) {
   LossSetup s = loss_setup(true, {0, 2});
+  s.spec.find_head = true;
   for (int j = 0; j < 3; ++j) s.batch.visible[static_cast<std::size_t>(3 + j)] = 0;  // sample 1: a negative crop
   s.batch.negative = {0, 1, 0, 0};
-  for (const LossWeights w : {LossWeights{0, 0, 0, 1}, LossWeights{1, 2.5f, 0.01f, 0.5f}}) {
-    const double ref = reference_loss(s.batch, s.pred, s.prob, s.perms, w, 1.0, s.logits);
+  std::mt19937 rng(8);
+  std::normal_distribution<double> d(0.2, 0.4);
+  for (int i = 0; i < 4 * 16 * 24; ++i) s.find.push_back(d(rng));
+  for (const LossWeights w : {LossWeights{0, 0, 0, 1}, LossWeights{1, 2.5f, 0.01f, 20}}) {
+    const double ref = reference_loss(s.batch, s.pred, s.prob, s.perms, w, 1.0, s.find);
     EXPECT_NEAR(device_loss(s, s.pred, w, nullptr), ref, 1e-4 * std::max(1.0, std::abs(ref))) << "find " << w.find;
     EXPECT_GT(std::abs(ref - reference_loss(s.batch, s.pred, s.prob, s.perms, {w.kp, w.proj, w.prob, 0})),
               1e-3 * std::abs(ref))
@@ -473,23 +484,26 @@ TEST(Loss, TheFindersLevelTermMatchesTheReferenceAndItsGradient) {
   KeyPoseModel::Output out;
   out.uvd = make_var(Tensor::from(ctx(), {4, 3, 3}, std::vector<float>(s.pred.begin(), s.pred.end())), true);
   out.prob = make_var(Tensor::from(ctx(), {4, 3, 16, 24}, std::vector<float>(s.prob.begin(), s.prob.end())));
-  out.logits =
-      make_var(Tensor::from(ctx(), {4, 3, 16, 24}, std::vector<float>(s.logits.begin(), s.logits.end())), true);
+  out.find = make_var(Tensor::from(ctx(), {4, 1, 16, 24}, std::vector<float>(s.find.begin(), s.find.end())), true);
   const Loss l = keypose_loss(tape, out, loss_targets(ctx(), s.batch, s.spec, s.perms), w);
   ASSERT_TRUE(l.find);
   tape.backward(l.total);
-  const std::vector<float> grad = out.logits->grad.download();
+  const std::vector<float> grad = out.find->grad.download();
   std::mt19937 pick(5);
   for (int n = 0; n < 24; ++n) {
-    const std::size_t i = std::uniform_int_distribution<std::size_t>(0, s.logits.size() - 1)(pick);
-    auto p = s.logits, m = s.logits;
+    const std::size_t i = std::uniform_int_distribution<std::size_t>(0, s.find.size() - 1)(pick);
+    auto p = s.find, m = s.find;
     p[i] += 1e-4;
     m[i] -= 1e-4;
     const double numeric = (reference_loss(s.batch, s.pred, s.prob, s.perms, w, 1.0, p) -
                             reference_loss(s.batch, s.pred, s.prob, s.perms, w, 1.0, m)) /
                            2e-4;
-    EXPECT_NEAR(grad[i], numeric, 2e-3 * std::max(1e-2, std::abs(numeric))) << "logit " << i;
+    EXPECT_NEAR(grad[i], numeric, 2e-3 * std::max(1e-2, std::abs(numeric))) << "map pixel " << i;
   }
+  // A map without targets for it (a spec without the finder's head) is refused.
+  s.spec.find_head = false;
+  expect_error([&] { keypose_loss(tape, out, loss_targets(ctx(), s.batch, s.spec, s.perms), w); },
+               {"finder's map", "find_head"});
   // The mean targets skip the crop away from the object.
   std::vector<double> sum;
   std::size_t count = 0;
