@@ -64,14 +64,9 @@ void run_bench_find(const BenchFindOptions& o, const GlobalOptions& g) {
     tape.set_enabled(false);
     const std::vector<float> m = model.search_map(tape, images, window)->value.download();
     const auto t1 = std::chrono::steady_clock::now();
-    if (host) {  // the map pasted into the search image and searched, as search_pairs does
-      std::vector<float> full(std::size_t(sw) * h, 0.0f);
-      for (int b = 0; b < n; ++b) {
-        for (std::int64_t y = 0; y < window.h; ++y)
-          std::copy_n(m.data() + (std::size_t(b) * window.h + y) * window.w, window.w,
-                      full.data() + (window.top + y) * sw + window.left);
-        search_map(full.data(), sw, h, spec, w, {});
-      }
+    if (host) {  // the search on the host, as search_pairs does
+      for (int b = 0; b < n; ++b)
+        search_map(m.data() + std::size_t(b * window.h * window.w), sw, h, spec, w, {}, window);
       host_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count());
     }
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

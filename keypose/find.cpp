@@ -38,7 +38,7 @@ ops::Window search_window(const ModelSpec& spec, int width, int height) {
 }
 
 PairSearch search_map(const float* map, int sw, int sh, const ModelSpec& spec, int image_width,
-                      const FindOptions& options) {
+                      const FindOptions& options, const std::optional<ops::Window>& window) {
   KP_REQUIRE(options.min_score >= 0 && options.min_score <= 1, "find: the minimum score ", options.min_score,
              " must be in 0..1 (the finder's map is 1 at an object's centre)");
   KP_REQUIRE(options.max_objects >= 1, "find: at most ", options.max_objects, " objects: need 1 or more");
@@ -46,18 +46,25 @@ PairSearch search_map(const float* map, int sw, int sh, const ModelSpec& spec, i
   const int offset = spec.crop_offset;
   KP_REQUIRE(sw == image_width - offset, "find: a search image ", sw, " px wide for a ", image_width,
              " px model image with a ", offset, " px crop offset");
+  const ops::Window given = window.value_or(ops::Window{0, 0, sh, sw});
+  KP_REQUIRE(given.top >= 0 && given.left >= 0 && given.h >= 1 && given.w >= 1 && given.top + given.h <= sh &&
+                 given.left + given.w <= sw,
+             "find: the map's window ", given.h, "x", given.w, " at (", given.top, ", ", given.left,
+             ") is not inside the ", sh, "x", sw, " search image");
   PairSearch out;
   out.heat = cv::Mat::zeros(sh, image_width, CV_32F);
-  cv::Mat(sh, sw, CV_32F, const_cast<float*>(map)).copyTo(out.heat(cv::Rect(offset, 0, sw, sh)));
+  const cv::Mat left = out.heat(cv::Rect(offset, 0, sw, sh));  // the search image's pixels (x = u - offset)
+  cv::Mat(static_cast<int>(given.h), static_cast<int>(given.w), CV_32F, const_cast<float*>(map))
+      .copyTo(left(cv::Rect(static_cast<int>(given.left), static_cast<int>(given.top), static_cast<int>(given.w),
+                            static_cast<int>(given.h))));
 
   const tod::CentreRange range = centre_range(spec, image_width, sh);
-  // Where a crop can be centred, as search-image pixels (x = u - offset); the rest is masked.
-  cv::Mat left = out.heat(cv::Rect(offset, 0, sw, sh)).clone();
-  const cv::Rect centres(static_cast<int>(range.u_min) - offset, static_cast<int>(range.v_min),
-                         static_cast<int>(range.u_max - range.u_min) + 1,
-                         static_cast<int>(range.v_max - range.v_min) + 1);
+  // Where a crop can be centred, as search-image pixels; the rest is masked.
+  const ops::Window centres = search_window(spec, image_width, sh);
   cv::Mat mask = cv::Mat::zeros(sh, sw, CV_8U);
-  mask(centres).setTo(255);
+  mask(cv::Rect(static_cast<int>(centres.left), static_cast<int>(centres.top), static_cast<int>(centres.w),
+                static_cast<int>(centres.h)))
+      .setTo(255);
   const double peak_radius = 2 * kFindSigma;  // the trained peak's shoulders, where its centre is measured
   const int clear_radius = std::max(static_cast<int>(3 * kFindSigma), std::min(spec.crop_width, spec.crop_height) / 4);
   for (int n = 0; n < options.max_objects; ++n) {
@@ -118,7 +125,7 @@ std::vector<PairSearch> search_pairs(Context& ctx, KeyPoseModel& model, const to
         tod::write_input_planes(left(cv::Rect(offset, 0, sw, h)), right(cv::Rect(0, 0, sw, h)),
                                 planes.data() + b * plane);
       }
-      // The map where a crop can be centred, pasted into the whole search image.
+      // The map where a crop can be centred.
       const ops::Window where = search_window(spec, w, h);
       // The search shapes' fastest kernels, timed once and kept in the tuning cache (the trainer
       // tunes the crops' shapes only; bench find measures both).
@@ -130,17 +137,12 @@ std::vector<PairSearch> search_pairs(Context& ctx, KeyPoseModel& model, const to
       ctx.stream().set_profiling(true);
       const Var map =
           model.search_map(tape, make_var(Tensor::from(ctx, {static_cast<std::int64_t>(n), 6, h, sw}, planes)), where);
-      const std::vector<float> window = map->value.download();
+      const std::vector<float> got = map->value.download();
       const double device_ms = ctx.stream().last_device_ms();
       ctx.stream().set_profiling(was);
-      std::vector<float> got(n * std::size_t(sw) * h, 0.0f);
-      for (std::size_t b = 0; b < n; ++b)
-        for (std::int64_t y = 0; y < where.h; ++y)
-          std::copy_n(window.data() + (b * where.h + y) * where.w, where.w,
-                      got.data() + (b * h + where.top + y) * sw + where.left);
       for (std::size_t b = 0; b < n; ++b) {
         const std::size_t i = members[first + b];
-        PairSearch s = search_map(got.data() + b * std::size_t(sw) * h, sw, h, spec, w, options);
+        PairSearch s = search_map(got.data() + b * std::size_t(where.h * where.w), sw, h, spec, w, options, where);
         const tod::ResizePlan& plan = plans[i];
         auto to_image = [&](FoundObject& f) {
           f.center = {plan.u_image(f.center_model.x()), plan.v_image(f.center_model.y())};

@@ -17,6 +17,7 @@
 #pragma once
 
 #include <opencv2/core.hpp>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -69,10 +70,11 @@ std::vector<PairSearch> search_pairs(Context& ctx, KeyPoseModel& model, const to
                                      std::span<const PredictRequest> pairs, const FindOptions& options);
 
 // The search on a finder's map already computed (what search_pairs does after the network): map
-// [H, W] of the search image (model image columns offset.. for the left one), for crops of `spec`
-// in a model image of width x height. Exposed for its tests.
+// [H, W] of the search image (model image columns offset.. for the left one), or only its window
+// `window` ([window.h, window.w], as KeyPoseModel::search_map gives it; zero elsewhere), for crops
+// of `spec` in a model image of width x height. Exposed for its tests.
 PairSearch search_map(const float* map, int search_width, int search_height, const ModelSpec& spec, int image_width,
-                      const FindOptions& options);
+                      const FindOptions& options, const std::optional<ops::Window>& window = std::nullopt);
 
 // The pairs searched, then each found object predicted as keypose predict does at a given centre
 // (predict_batch_checked), the crop moved to the predicted keypoints' centroid and predicted

@@ -264,9 +264,9 @@ void KeyPoseModel::init_output_bias(const std::vector<float>& mean) {
 }
 
 void KeyPoseModel::sync_batch_norm(Collective* group) {
-  for (auto* layers : {&trunk_, &head_})
+  for (auto* layers : {&trunk_, &head_, &find_})
     for (auto& l : *layers)
-      if (l.bn) l.bn->state.sync = group;  // (the finder's head has no batch norm)
+      if (l.bn) l.bn->state.sync = group;
 }
 
 std::vector<Parameter> KeyPoseModel::parameters(float decay) const {
