@@ -40,7 +40,7 @@ struct DemoOptions {
   int instances = 3, textures = 28, heldout_textures = 2, poses = 2, corpus_frames = 8, width = 480;
   // Frames of each test scan rendered again without the object, for the finder's false finds
   // (a config with the finder's head only).
-  int object_free_frames = 10;
+  int object_free_frames = 4;
   std::string camera_paths = synth::kDefaultCameraPaths;
   std::string scene = synth::kDefaultScene;
   std::int64_t steps = -1;
@@ -282,7 +282,10 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
     corpus_args.insert(corpus_args.end(), {"--camera-paths", o.camera_paths});
   // Named unless room, the scene of demo folders from before the option: theirs render again.
   if (o.scene != synth::kEarlierScene) corpus_args.insert(corpus_args.end(), {"--scene", o.scene});
-  if (finder) corpus_args.insert(corpus_args.end(), {"--object-free-frames", std::to_string(o.object_free_frames)});
+  if (finder) {  // as many frames of each training scan for the finder's hard negatives
+    const std::string n = std::to_string(std::min(o.object_free_frames, o.corpus_frames));
+    corpus_args.insert(corpus_args.end(), {"--object-free-frames", n, "--hard-negative-frames", n});
+  }
   steps.run("corpus",
             detail::concat("render a training corpus: ", o.instances, " bottle instances x ", o.textures,
                            " board textures x ", o.poses, " poses, ", o.corpus_frames, " frames each; ",
@@ -408,8 +411,9 @@ void add_demo_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--poses", o->poses, "Object placements per texture")->check(CLI::Range(1, 20));
   cmd->add_option("--corpus-frames", o->corpus_frames, "Stereo frames per corpus scan")->check(CLI::Range(2, 10000));
   cmd->add_option("--object-free-frames", o->object_free_frames,
-                  "Frames of each test scan rendered again without the object (the finder's false finds; a config "
-                  "with loss_find only)")
+                  "Frames of each scan rendered again without the object (test scans: the finder's false finds; "
+                  "training scans: its hard negatives; a config with loss_find only; at most --corpus-frames; "
+                  "default 4)")
       ->check(CLI::Range(1, 1000));
   cmd->add_option("--width", o->width, "Corpus image width (the TOD camera's field of view)")
       ->check(CLI::Range(160, 1280));

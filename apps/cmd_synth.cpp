@@ -123,6 +123,11 @@ void add_corpus_command(CLI::App* synth) {
                   "Frames of each test scan rendered again without the object (<scan>/object_free/), where a "
                   "finder must find nothing (keypose eval --find); a finished corpus gains them (default 0)")
       ->check(CLI::Range(0, 10000));
+  cmd->add_option("--hard-negative-frames", c.hard_negative_frames,
+                  "Frames of each training scan rendered again without the object: a finder (loss_find, "
+                  "negative_crops) trains on them at the object's own place; a finished corpus gains them "
+                  "(default 0)")
+      ->check(CLI::Range(0, 10000));
   cmd->add_option("--seed", c.seed, "Seed: the same seed and options give the same corpus");
   cmd->add_option("--width", o->width, "Image width (default 1280, the TOD camera; 640 renders 4x faster)");
   cmd->add_option("--image-height", o->height, "Image height (default: the TOD aspect)");

@@ -55,7 +55,7 @@ FindReport evaluate_found(Context& ctx, KeyPoseModel& model, const tod::Dataset&
     const std::string prefix = s.object + "/" + s.name + "/";
     for (const tod::Frame& f : s.frames)
       if (f.labelled && !skip.count(prefix + f.id)) all.push_back({prefix + f.id, &s, &f, f.left_image, f.right_image});
-    const fs::path free = s.dir / "object_free";
+    const fs::path free = s.dir / tod::kObjectFreeFolder;
     if (!fs::is_directory(free)) continue;
     std::vector<fs::path> lefts;
     for (const auto& e : fs::directory_iterator(free)) {
@@ -67,7 +67,7 @@ FindReport evaluate_found(Context& ctx, KeyPoseModel& model, const tod::Dataset&
       const std::string stem = l.filename().string().substr(0, l.filename().string().size() - 6);
       const fs::path r = free / (stem + "_R.png");
       KP_REQUIRE(fs::exists(r), l.string(), ": its right image ", r.string(), " is missing");
-      all.push_back({prefix + "object_free/" + stem, &s, nullptr, l, r});
+      all.push_back({prefix + tod::kObjectFreeFolder + "/" + stem, &s, nullptr, l, r});
     }
   }
   KP_REQUIRE(!all.empty(), "evaluate: no frames to search");

@@ -179,6 +179,8 @@ void validate(const CorpusOptions& o) {
   KP_REQUIRE(o.frames >= 2 && o.frames <= 10000, "synth corpus: frames ", o.frames, " must be 2..10000");
   KP_REQUIRE(o.object_free_frames >= 0 && o.object_free_frames <= o.frames, "synth corpus: object-free frames ",
              o.object_free_frames, " must be 0..", o.frames, " (the frames of a scan)");
+  KP_REQUIRE(o.hard_negative_frames >= 0 && o.hard_negative_frames <= o.frames, "synth corpus: hard-negative frames ",
+             o.hard_negative_frames, " must be 0..", o.frames, " (the frames of a scan)");
   for (const auto& img : o.texture_images)
     KP_REQUIRE(fs::is_regular_file(img), "synth corpus: texture image ", img, " does not exist");
 }
@@ -301,6 +303,7 @@ CorpusResult make_corpus(const CorpusOptions& o) {
                                : tset == "val" ? "val"
                                                : "test_texture");
           if (job.set == "test_texture" || job.set == "test_instance") s.object_free_frames = o.object_free_frames;
+          if (job.set == "train") s.object_free_frames = o.hard_negative_frames;
           jobs.push_back(std::move(job));
         }
     }

@@ -57,6 +57,9 @@ struct CorpusOptions {
   // (scan.h object_free/), where a finder must find nothing. Not one of the corpus's options
   // (corpus.json): a finished corpus gains them when asked.
   int object_free_frames = 0;
+  // The same for the training scans: their object-free twins are the finder's hard negatives
+  // (training crops them at the object's own place). Not one of the corpus's options either.
+  int hard_negative_frames = 0;
   std::uint64_t seed = 1;
   tod::CameraModel camera = tod_camera();
   bool overwrite = false;

@@ -22,6 +22,7 @@
 #include <string>
 
 #include "keypose/data/geometry.h"
+#include "keypose/data/tod_io.h"
 #include "synth/scene.h"
 #include "synth/shapes.h"
 #include "synth/trajectory.h"
@@ -99,7 +100,7 @@ ScanResult make_scan(const ScanOptions& options);
 // object, into object_free/ (built under object_free.partial and renamed when complete). Nothing
 // to do when the folder exists. Returns the frames rendered.
 int add_object_free_frames(const ScanOptions& options);
-inline constexpr const char* kObjectFreeFolder = "object_free";
+using tod::kObjectFreeFolder;
 
 // Rendering only (no files): seconds per stereo frame, for `keypose bench synth`.
 double time_stereo_frame(const ScanOptions& options, int frames);

@@ -25,6 +25,10 @@ ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const Model
   f.left_view = labels.kp_target;
   f.proj = labels.proj_targets;
   f.mirrored = labels.mirrored;
+  if (const auto twin = load_object_free_images(seq, frame)) {
+    f.free_left = resize_image(twin->left, plan);
+    f.free_right = resize_image(twin->right, plan);
+  }
   return f;
 }
 
@@ -59,15 +63,22 @@ SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& 
   s.crop = crop_window(c.x() + a.dither_u, c.y() + a.dither_v, spec);
   // Drawn only when asked for, so that configs without negative crops draw as they always have.
   if (cfg.negative_crops > 0 && std::uniform_real_distribution<double>(0, 1)(rng) < cfg.negative_crops) {
-    if (auto away = crop_away_from(s.left_view, spec, frame.left.cols, frame.left.rows, rng)) {
+    // The twin at the object's place, so that the place alone cannot score (a finder trained on
+    // crops away from the object only learnt where objects stand); away crops teach the rest.
+    constexpr double kTwinShare = 0.5;
+    if (!frame.free_left.empty() && std::uniform_real_distribution<double>(0, 1)(rng) < kTwinShare) {
+      s.negative = s.twin = true;
+    } else if (auto away = crop_away_from(s.left_view, spec, frame.left.cols, frame.left.rows, rng)) {
       s.crop = *away;
       s.negative = true;
     }
   }
   if (auto why = crop_problem(s.crop, frame.left.cols, frame.left.rows, spec.margin); !why.empty())
     return {std::nullopt, frame.source + ": " + why};
-  const cv::Mat& left_src = g.swapped ? frame.right : frame.left;
-  const cv::Mat& right_src = g.swapped ? frame.left : frame.right;
+  const cv::Mat& left_img = s.twin ? frame.free_left : frame.left;
+  const cv::Mat& right_img = s.twin ? frame.free_right : frame.right;
+  const cv::Mat& left_src = g.swapped ? right_img : left_img;
+  const cv::Mat& right_src = g.swapped ? left_img : right_img;
   s.left = warp_crop(left_src, g.left_from, s.crop.left_x, s.crop.top, s.crop.width, s.crop.height);
   s.right = warp_crop(right_src, g.right_from, s.crop.right_x, s.crop.top, s.crop.width, s.crop.height);
   photometric(s.left, s.right, a);

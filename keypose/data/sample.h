@@ -24,7 +24,14 @@ struct ModelFrame {
   View left_view;
   std::vector<View> proj;
   bool mirrored = false;
-  std::size_t bytes() const { return left.total() * left.elemSize() + right.total() * right.elemSize(); }
+  // The frame's object-free twin in the model camera (tod::load_object_free_images), empty when it
+  // has none: negative crops are taken from it at the object's own place.
+  cv::Mat free_left, free_right;
+  std::size_t bytes() const {
+    std::size_t b = 0;
+    for (const cv::Mat* m : {&left, &right, &free_left, &free_right}) b += m->total() * m->elemSize();
+    return b;
+  }
 };
 
 ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model);
@@ -36,9 +43,11 @@ struct Sample {
   View left_view;  // after augmentation
   std::vector<View> proj;
   bool mirrored = false;
-  // Placed away from the object (AugmentConfig::negative_crops): no keypoint in the crop, every
-  // keypoint marked invisible (only the finder's loss sees it).
+  // A crop without the object (AugmentConfig::negative_crops): placed away from it, or at its
+  // place in the frame's object-free twin (half of them where the frame has one); every keypoint
+  // marked invisible (only the finder's loss sees it).
   bool negative = false;
+  bool twin = false;  // the negative crop is the object-free twin's
   SampleTargets targets;
 };
 

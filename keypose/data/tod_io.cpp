@@ -313,16 +313,31 @@ Dataset read_dataset(const std::vector<fs::path>& roots, Labels labels) {
   return d;
 }
 
-StereoImages load_images(const Sequence& seq, const Frame& frame) {
+namespace {
+
+StereoImages load_pair(const Sequence& seq, const fs::path& left, const fs::path& right) {
   StereoImages im;
-  im.left = read_image(frame.left_image, ImageMode::color, "the left image");
-  im.right = read_image(frame.right_image, ImageMode::color, "the right image");
-  KP_REQUIRE(im.left.size() == im.right.size(), frame.right_image.string(), ": ", im.right.cols, "x", im.right.rows,
+  im.left = read_image(left, ImageMode::color, "the left image");
+  im.right = read_image(right, ImageMode::color, "the right image");
+  KP_REQUIRE(im.left.size() == im.right.size(), right.string(), ": ", im.right.cols, "x", im.right.rows,
              " differs from the left image's ", im.left.cols, "x", im.left.rows);
-  KP_REQUIRE(im.left.cols == seq.params.resx && im.left.rows == seq.params.resy, frame.left_image.string(), ": ",
-             im.left.cols, "x", im.left.rows, " differs from data_params.pbtxt's ", seq.params.resx, "x",
-             seq.params.resy);
+  KP_REQUIRE(im.left.cols == seq.params.resx && im.left.rows == seq.params.resy, left.string(), ": ", im.left.cols, "x",
+             im.left.rows, " differs from data_params.pbtxt's ", seq.params.resx, "x", seq.params.resy);
   return im;
+}
+
+}  // namespace
+
+StereoImages load_images(const Sequence& seq, const Frame& frame) {
+  return load_pair(seq, frame.left_image, frame.right_image);
+}
+
+std::optional<StereoImages> load_object_free_images(const Sequence& seq, const Frame& frame) {
+  const fs::path dir = seq.dir / kObjectFreeFolder;
+  const fs::path left = dir / (frame.id + "_L.png"), right = dir / (frame.id + "_R.png");
+  if (!fs::exists(left)) return std::nullopt;
+  KP_REQUIRE(fs::exists(right), left.string(), ": its right image ", right.string(), " is missing");
+  return load_pair(seq, left, right);
 }
 
 void write_image(const fs::path& path, const cv::Mat& image) {

@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -98,6 +99,12 @@ struct StereoImages {
 };
 // The frame's images, checked against each other and against data_params.
 StereoImages load_images(const Sequence& seq, const Frame& frame);
+
+// A frame's object-free twin: the same view rendered again with the object taken away
+// (<sequence>/object_free/<id>_{L,R}.png, keypose synth --object-free-frames), which the finder
+// trains and is evaluated on. None when the sequence holds no twin of this frame.
+inline constexpr const char* kObjectFreeFolder = "object_free";
+std::optional<StereoImages> load_object_free_images(const Sequence& seq, const Frame& frame);
 
 // Writes an image (format from the extension) via a temporary file renamed into place, so a
 // failed or interrupted write leaves no partial file.

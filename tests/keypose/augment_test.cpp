@@ -146,6 +146,50 @@ TEST(Augment, NegativeCropsHoldNoKeypointAndAreMarkedSo) {
   EXPECT_LE(negatives, 28);
 }
 
+// With the frame's object-free twin, about half of the negative crops are the twin's at the
+// object's own place (its pixels, the left twin for the left crop unless mirrored, every keypoint
+// invisible), the rest away from the object in the frame itself, as without a twin.
+TEST(Augment, NegativeCropsTakeTheTwinAtTheObjectsPlace) {
+  ModelFrame f = dot_frame();
+  AugmentConfig a = geometric_only(0, true);
+  a.negative_crops = 0.9;
+  a.dither = 5;
+  const auto centred = make_eval_sample(f, {});
+  const auto mirrored = make_eval_sample(f, {}, true);
+  ASSERT_TRUE(centred.sample && mirrored.sample);
+  f.free_left = cv::Mat(f.left.size(), CV_8UC3, cv::Scalar::all(140));
+  f.free_right = cv::Mat(f.left.size(), CV_8UC3, cv::Scalar::all(170));
+  int twins = 0, away = 0, swapped = 0;
+  for (std::uint64_t seed = 1; seed <= 60; ++seed) {
+    const auto r = make_training_sample(f, a, {}, seed);
+    ASSERT_TRUE(r.sample) << r.dropped;
+    const Sample& s = *r.sample;
+    if (!s.negative) continue;
+    for (float v : s.targets.visible) EXPECT_EQ(v, 0.0f);
+    for (const auto& v : s.targets.proj_visible)
+      for (float x : v) EXPECT_EQ(x, 0.0f);
+    if (!s.twin) {
+      ++away;
+      EXPECT_LT(cv::mean(s.left)[0], 100) << "seed " << seed << ": an away crop is the frame's own";
+      continue;
+    }
+    ++twins;
+    swapped += s.mirrored;
+    const CropWindow& at = (s.mirrored ? mirrored : centred).sample->crop;
+    EXPECT_LE(std::abs(s.crop.left_x - at.left_x), 6) << "seed " << seed << ": at the object's place";
+    EXPECT_LE(std::abs(s.crop.top - at.top), 6) << "seed " << seed;
+    EXPECT_NEAR(cv::mean(s.left)[0], s.mirrored ? 170 : 140, 0.5) << "seed " << seed;
+    EXPECT_NEAR(cv::mean(s.right)[0], s.mirrored ? 140 : 170, 0.5) << "seed " << seed;
+  }
+  EXPECT_GE(twins, 15);
+  EXPECT_GE(away, 15);
+  EXPECT_GE(swapped, 3) << "mirroring swaps the twin's images too";
+  EXPECT_LT(swapped, twins);
+  f.free_left.release();
+  f.free_right.release();
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) EXPECT_FALSE(make_training_sample(f, a, {}, seed).sample->twin);
+}
+
 TEST(Augment, MirroringSwapsAndFlipsConsistently) {
   const ModelFrame f = dot_frame();
   int mirrored = 0;

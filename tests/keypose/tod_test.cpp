@@ -327,5 +327,30 @@ TEST_F(BadInput, TreeLoadsTheGoodSequencesAndReportsTheRest) {
   EXPECT_NE(d.problems[0].find("missing"), std::string::npos) << d.problems[0];
 }
 
+// A frame's object-free twin (object_free/<id>_{L,R}.png): loaded into the model frame when there,
+// none when not; a lone left image or a twin of another size is refused, naming the file.
+TEST_F(BadInput, ObjectFreeTwinsLoadBesideTheirFrame) {
+  const Sequence s = read_sequence(seq_);
+  const Frame& frame = s.frames[0];
+  EXPECT_FALSE(load_object_free_images(s, frame));
+  EXPECT_TRUE(load_model_frame(s, frame, {}).free_left.empty());
+  const fs::path dir = seq_ / kObjectFreeFolder;
+  fs::create_directories(dir);
+  const cv::Mat like = load_images(s, frame).left;
+  const fs::path left = dir / (frame.id + "_L.png"), right = dir / (frame.id + "_R.png");
+  cv::imwrite(left.string(), cv::Mat(like.size(), CV_8UC3, cv::Scalar(10, 20, 30)));
+  expect_error([&] { load_object_free_images(s, frame); }, {right.string(), "missing"});
+  cv::imwrite(right.string(), cv::Mat(like.size(), CV_8UC3, cv::Scalar(200, 210, 220)));
+  const ModelFrame f = load_model_frame(s, frame, {});
+  ASSERT_EQ(f.free_left.size(), f.left.size());
+  ASSERT_EQ(f.free_right.size(), f.right.size());
+  EXPECT_NEAR(cv::mean(f.free_left)[2], 30, 0.5);
+  EXPECT_NEAR(cv::mean(f.free_right)[2], 220, 0.5);
+  EXPECT_EQ(f.bytes(), 4 * f.left.total() * f.left.elemSize());
+  EXPECT_TRUE(load_model_frame(s, s.frames[1], {}).free_left.empty()) << "only the first frame has a twin";
+  cv::imwrite(right.string(), cv::Mat(10, 12, CV_8UC3, cv::Scalar::all(0)));
+  expect_error([&] { load_object_free_images(s, frame); }, {right.string(), "12x10", "differs"});
+}
+
 }  // namespace
 }  // namespace kp::tod

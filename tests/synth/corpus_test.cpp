@@ -237,6 +237,38 @@ TEST(CorpusRun, AKilledRunContinuesToTheSameCorpus) {
   fs::remove_all(dir);
 }
 
+// Object-free twins: object_free_frames of each test scan (the finder's false finds),
+// hard_negative_frames of each training scan (its hard negatives), none of the validation scans.
+TEST(CorpusRun, ObjectFreeTwinsGoToTheTestAndTrainingScansAsAskedFor) {
+  const fs::path dir = fs::temp_directory_path() / ("keypose_corpus_free_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  CorpusOptions o = tiny(dir);
+  o.objects = {"bottle"};
+  o.poses = 1;
+  o.object_free_frames = 1;
+  o.hard_negative_frames = 2;
+  const CorpusResult r = make_corpus(o);
+  std::ifstream in(r.split);
+  const nlohmann::json split = nlohmann::json::parse(in);
+  const std::map<std::string, int> want{{"train", 2}, {"val", 0}, {"test_texture", 1}, {"test_instance", 1}};
+  int total = 0;
+  for (const auto& [set, frames] : want) {
+    ASSERT_TRUE(split["sets"].contains(set)) << set;
+    for (const auto& rel : split["sets"][set]) {
+      const fs::path free = dir / rel.get<std::string>() / kObjectFreeFolder;
+      int images = 0;
+      if (fs::exists(free))
+        for ([[maybe_unused]] const auto& e : fs::directory_iterator(free)) ++images;
+      EXPECT_EQ(images, 2 * frames) << rel;
+      total += frames;
+    }
+  }
+  EXPECT_EQ(r.object_free, total);
+  o.hard_negative_frames = 3;
+  test::expect_error([&] { make_corpus(o); }, {"hard-negative frames 3", "0..2"});
+  fs::remove_all(dir);
+}
+
 // A texture image that cannot be decoded fails the run in seconds, naming the file, on several
 // threads, and leaves no half-written scan behind.
 TEST(CorpusRun, ACorruptTextureImageFailsFastNamingIt) {
