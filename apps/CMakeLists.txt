@@ -9,6 +9,8 @@ add_executable(keypose
   cmd_bench_model.cpp
   cmd_calibrate.cpp
   child_process.cpp
+  child_steps.cpp
+  cmd_ablate.cpp
   config_file.cpp
   cmd_data.cpp
   cmd_demo.cpp

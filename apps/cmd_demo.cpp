@@ -11,7 +11,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "apps/child_process.h"
+#include "apps/child_steps.h"
 #include "apps/commands.h"
 #include "apps/config_file.h"
 #include "apps/json_file.h"
@@ -45,99 +45,6 @@ struct DemoOptions {
   std::string scene = synth::kDefaultScene;
   std::int64_t steps = -1;
   bool quiet = false, json = false, fresh = false;
-};
-
-std::string joined(const std::vector<std::string>& args) {
-  std::string s;
-  for (const auto& a : args) s += (s.empty() ? "" : " ") + a;
-  return s;
-}
-
-// The steps in order. A step is reused when its marker holds the same command line and no earlier
-// step ran in this invocation (an earlier step's new output invalidates everything after it).
-class Steps {
- public:
-  // Step lines go to `say` (stderr under --json, so stdout holds only the JSON).
-  Steps(fs::path out, std::string device, bool lenient, bool quiet, int total, std::FILE* say)
-      : out_(std::move(out)),
-        device_(std::move(device)),
-        lenient_(lenient),
-        quiet_(quiet),
-        total_(total),
-        say_(say),
-        exe_(self_executable()) {
-    fs::create_directories(out_ / ".steps");
-    fs::create_directories(out_ / "logs");
-  }
-
-  // Runs `keypose args...` unless reused. `outputs` are removed before a run (a half-finished one
-  // is not trusted), except that with a `resume` flag an earlier run of the same `resume_key`
-  // (the command without what may change, such as --steps) is continued from its checkpoint.
-  // `continues`: the command itself continues an interrupted run of the same command line, so
-  // its outputs are kept when the last attempt was that command line.
-  void run(const std::string& name, const std::string& title, std::vector<std::string> args,
-           const std::vector<fs::path>& outputs, const std::string& resume = "", const std::string& resume_key = "",
-           bool continues = false) {
-    ++number_;
-    if (!device_.empty()) args.insert(args.begin(), {"--device", device_});
-    if (lenient_) args.insert(args.begin(), "--lenient");
-    const fs::path marker = out_ / ".steps" / (name + ".done");
-    const fs::path log = out_ / "logs" / (name + ".log");
-    const std::string key = joined(args);
-    std::fprintf(say_, "\n[%d/%d] %s\n", number_, total_, title.c_str());
-    std::fflush(say_);
-    if (!upstream_ran_ && fs::exists(marker) && read_text(marker) == key) {
-      std::fprintf(say_, "      reused: finished by an earlier run (delete %s to redo it)\n", marker.string().c_str());
-      return;
-    }
-    fs::remove(marker);
-    const fs::path started = out_ / ".steps" / (name + ".started");
-    const bool can_resume = !resume.empty() && !upstream_ran_ && !outputs.empty() &&
-                            fs::exists(checkpoint_file(outputs[0], "model.json")) && fs::exists(started) &&
-                            read_text(started) == resume_key;
-    const bool can_continue = continues && !upstream_ran_ && fs::exists(started) && read_text(started) == key;
-    if (!can_resume && !can_continue)
-      for (const auto& p : outputs) fs::remove_all(p);
-    if (can_continue) std::fprintf(say_, "      continuing the interrupted run\n");
-    std::vector<std::string> full = args;
-    if (can_resume) {
-      full.push_back(resume);
-      std::fprintf(say_, "      resuming from the checkpoint in %s\n", outputs[0].string().c_str());
-    }
-    std::fprintf(say_, "      $ keypose %s\n      log: %s\n", joined(full).c_str(), log.string().c_str());
-    std::fflush(say_);
-    if (!resume.empty() || continues)
-      write_atomically(started, [&](std::ostream& o) { o << (continues ? key : resume_key); });
-    const int rc = run_logged(exe_, full, log, quiet_);
-    if (rc != 0)
-      throw Error(detail::concat("demo step ", number_, " (", name, ": ", title, ") failed with exit status ", rc,
-                                 last_error(log), "; its log is ", log.string(),
-                                 ". Fix the cause and run the demo again: finished steps are reused."));
-    write_atomically(marker, [&](std::ostream& o) { o << key; });
-    upstream_ran_ = true;
-  }
-
- private:
-  // The child's own error line, for the message (under --quiet nothing else of it was shown).
-  static std::string last_error(const fs::path& log) {
-    std::ifstream in(log);
-    std::string line, found;
-    while (std::getline(in, line))
-      if (line.rfind("keypose: ", 0) == 0 && line.find("error") != std::string::npos) found = line.substr(9);
-    return found.empty() ? "" : " (" + found + ")";
-  }
-  static std::string read_text(const fs::path& p) {
-    std::ifstream in(p);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  }
-  fs::path out_;
-  std::string device_;
-  bool lenient_ = false;
-  bool quiet_;
-  int total_, number_ = 0;
-  std::FILE* say_;
-  bool upstream_ran_ = false;
-  fs::path exe_;
 };
 
 std::vector<fs::path> pngs_in(const fs::path& dir) {
@@ -229,7 +136,7 @@ void run_demo(const DemoOptions& o, const GlobalOptions& g) {
   const fs::path labels = out / "labels", model = out / "model", best = model / "best", overlays = out / "overlays";
   const auto p = [](const fs::path& x) { return x.string(); };
   std::FILE* say = o.json ? stderr : stdout;
-  Steps steps(out, g.device, g.lenient, o.quiet || o.json, 10, say);
+  ChildSteps steps("demo", out, g.device, g.lenient, o.quiet || o.json, 10, say);
   // A recipe with the finder's head: the corpus gets object-free frames and every evaluation
   // scores the finder's crops beside the labelled ones.
   // A config that does not load is the train step's to report, with its log.

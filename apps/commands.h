@@ -31,6 +31,7 @@ void add_synth_command(CLI::App& app, const GlobalOptions& global);
 void add_label_command(CLI::App& app, const GlobalOptions& global);
 void add_label_export_bop_command(CLI::App& label);  // label export-bop
 void add_demo_command(CLI::App& app, const GlobalOptions& global);
+void add_ablate_command(CLI::App& app, const GlobalOptions& global);
 void add_board_command(CLI::App& app, const GlobalOptions& global);
 
 // Both executables: one subcommand required, --device, devices, bench (returned, for the

@@ -19,5 +19,6 @@ int main(int argc, char** argv) {
   kp::app::add_predict_command(app, global);
   kp::app::add_export_onnx_command(app, global);
   kp::app::add_demo_command(app, global);
+  kp::app::add_ablate_command(app, global);
   return kp::app::run_app(app, argc, argv);
 }

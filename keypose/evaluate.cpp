@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/order_statistics.h"
 #include "keypose/data/augment.h"
 #include "keypose/data/targets.h"
 #include "keypose/loss.h"
@@ -53,6 +54,8 @@ MetricSummary summarize(const std::vector<KeypointResult>& r) {
     area += static_cast<double>(std::lower_bound(err.begin(), err.end(), t) - err.begin()) / n;
   }
   m.auc_10cm = area / kSteps;
+  m.p90_mm = quantile(err, 0.9);
+  m.p99_mm = quantile(err, 0.99);
   return m;
 }
 
@@ -269,9 +272,16 @@ nlohmann::json report_json(const EvalReport& r) {
                           {"under_2cm", m.under_2cm},
                           {"auc_10cm", m.auc_10cm},
                           {"uv_mae_px", m.uv_px},
-                          {"disparity_mae_px", m.disparity_px}};
+                          {"disparity_mae_px", m.disparity_px},
+                          {"p90_mm", m.p90_mm},
+                          {"p99_mm", m.p99_mm}};
   };
-  nlohmann::json j{{"overall", summary(r.overall)}, {"ms_per_sample", r.ms_per_sample}, {"dropped", r.dropped}};
+  std::vector<double> errors;
+  for (const auto& k : r.keypoints) errors.push_back(k.error_mm);
+  nlohmann::json j{{"overall", summary(r.overall)},
+                   {"ms_per_sample", r.ms_per_sample},
+                   {"dropped", r.dropped},
+                   {"errors_mm", errors}};
   if (!r.unmirrored.empty()) j["unmirrored"] = r.unmirrored;
   for (const auto& [o, m] : r.objects) j["objects"][o] = summary(m);
   return j;

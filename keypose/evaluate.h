@@ -33,6 +33,7 @@ struct KeypointResult {
 struct MetricSummary {
   int samples = 0, keypoints = 0;
   double mae_mm = 0, under_2cm = 0, auc_10cm = 0, uv_px = 0, disparity_px = 0;
+  double p90_mm = 0, p99_mm = 0;  // the 3D error's tail: its 90th and 99th percentiles
 };
 
 struct EvalReport {
@@ -79,6 +80,8 @@ EvalReport evaluate(Context& ctx, KeyPoseModel& model, const tod::Dataset& data,
 EvalReport evaluate_mean_baseline(const tod::Dataset& train, const tod::Dataset& data, const TrainConfig& config,
                                   int num_kp, const EvalCrops& crops = {});
 
+// The metrics per object and overall, and every keypoint's 3D error (errors_mm, in the order
+// scored: what an error curve is drawn from).
 nlohmann::json report_json(const EvalReport& r);
 
 }  // namespace kp

@@ -194,6 +194,11 @@ set_tests_properties(cli.train_split PROPERTIES FIXTURES_REQUIRED cli_corpus FIX
 kp_cli_test(cli.eval_split "all +6 .*predict-the-mean baseline" eval --model ${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model/best
          --split ${KP_CORPUS}/split.json --set test_instance --quiet)
 set_tests_properties(cli.eval_split PROPERTIES FIXTURES_REQUIRED cli_corpus_model)
+# keypose ablate (issue 37): the study's command on that corpus, 2 steps per variant (about a minute).
+kp_checked_test(cli.ablate "ablate: every variant trained and evaluated"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/ablate.sh $<TARGET_FILE:keypose> ${KP_CORPUS}/split.json
+                 ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${CMAKE_CURRENT_BINARY_DIR}/ablate)
+set_tests_properties(cli.ablate PROPERTIES FIXTURES_REQUIRED cli_corpus TIMEOUT 400)
 add_test(NAME cli.eval_split_unknown_set
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;eval;--model;${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model/best;--split;${KP_CORPUS}/split.json;--set;test"
                  "-DEXPECT=split.json: no sequences in set 'test'; it has test_instance \\(2\\), test_texture \\(1\\)" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)

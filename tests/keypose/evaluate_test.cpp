@@ -121,6 +121,13 @@ TEST(Scorer, Under2cmAndAucMatchHandComputedValues) {
   EXPECT_NEAR(r.overall.mae_mm, (10 + 25 + 150 + 0) / 4.0, 1e-3);
   EXPECT_DOUBLE_EQ(r.overall.under_2cm, 0.5);
   EXPECT_NEAR(r.overall.auc_10cm, (0.9 + 0.75 + 0 + 1) / 4, 1e-3);
+  // The tail, linear between the sorted errors 0, 10, 25, 150 (at 2.7 and 2.97 of 3 steps).
+  EXPECT_NEAR(r.overall.p90_mm, 25 + 0.7 * 125, 1e-3);
+  EXPECT_NEAR(r.overall.p99_mm, 25 + 0.97 * 125, 1e-3);
+  const nlohmann::json j = report_json(r);
+  EXPECT_NEAR(j["overall"]["p90_mm"].get<double>(), 112.5, 1e-3);
+  ASSERT_EQ(j["errors_mm"].size(), 4u);
+  EXPECT_NEAR(j["errors_mm"][2].get<double>(), 150, 1e-3) << "each keypoint's error, in the order scored";
   // Per object: each its own samples.
   ASSERT_EQ(r.objects.size(), 2u);
   EXPECT_NEAR(r.objects.at("bottle_0").mae_mm, 17.5, 1e-3);

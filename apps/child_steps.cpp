@@ -1,0 +1,94 @@
+#include "apps/child_steps.h"
+
+#include <fstream>
+
+#include "apps/child_process.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "keypose/checkpoint.h"
+
+namespace kp::app {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// The child's own error line, for the message (under --quiet nothing else of it was shown).
+std::string last_error(const fs::path& log) {
+  std::ifstream in(log);
+  std::string line, found;
+  while (std::getline(in, line))
+    if (line.rfind("keypose: ", 0) == 0 && line.find("error") != std::string::npos) found = line.substr(9);
+  return found.empty() ? "" : " (" + found + ")";
+}
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+}  // namespace
+
+std::string joined(const std::vector<std::string>& args) {
+  std::string s;
+  for (const auto& a : args) s += (s.empty() ? "" : " ") + a;
+  return s;
+}
+
+ChildSteps::ChildSteps(std::string command, fs::path out, std::string device, bool lenient, bool quiet, int total,
+                       std::FILE* say)
+    : command_(std::move(command)),
+      out_(std::move(out)),
+      device_(std::move(device)),
+      lenient_(lenient),
+      quiet_(quiet),
+      total_(total),
+      say_(say),
+      exe_(self_executable()) {
+  fs::create_directories(out_ / ".steps");
+  fs::create_directories(out_ / "logs");
+}
+
+bool ChildSteps::run(const std::string& name, const std::string& title, std::vector<std::string> args,
+                     const std::vector<fs::path>& outputs, const std::string& resume, const std::string& resume_key,
+                     bool continues) {
+  ++number_;
+  if (!device_.empty()) args.insert(args.begin(), {"--device", device_});
+  if (lenient_) args.insert(args.begin(), "--lenient");
+  const fs::path marker = out_ / ".steps" / (name + ".done");
+  const fs::path log = out_ / "logs" / (name + ".log");
+  const std::string key = joined(args);
+  std::fprintf(say_, "\n[%d/%d] %s\n", number_, total_, title.c_str());
+  std::fflush(say_);
+  if (!upstream_ran_ && fs::exists(marker) && read_text(marker) == key) {
+    std::fprintf(say_, "      reused: finished by an earlier run (delete %s to redo it)\n", marker.string().c_str());
+    return false;
+  }
+  fs::remove(marker);
+  const fs::path started = out_ / ".steps" / (name + ".started");
+  const bool can_resume = !resume.empty() && !upstream_ran_ && !outputs.empty() &&
+                          fs::exists(checkpoint_file(outputs[0], "model.json")) && fs::exists(started) &&
+                          read_text(started) == resume_key;
+  const bool can_continue = continues && !upstream_ran_ && fs::exists(started) && read_text(started) == key;
+  if (!can_resume && !can_continue)
+    for (const auto& p : outputs) fs::remove_all(p);
+  if (can_continue) std::fprintf(say_, "      continuing the interrupted run\n");
+  std::vector<std::string> full = args;
+  if (can_resume) {
+    full.push_back(resume);
+    std::fprintf(say_, "      resuming from the checkpoint in %s\n", outputs[0].string().c_str());
+  }
+  std::fprintf(say_, "      $ keypose %s\n      log: %s\n", joined(full).c_str(), log.string().c_str());
+  std::fflush(say_);
+  if (!resume.empty() || continues)
+    write_atomically(started, [&](std::ostream& o) { o << (continues ? key : resume_key); });
+  const int rc = run_logged(exe_, full, log, quiet_);
+  if (rc != 0)
+    throw Error(detail::concat(command_, " step ", number_, " (", name, ": ", title, ") failed with exit status ", rc,
+                               last_error(log), "; its log is ", log.string(), ". Fix the cause and run the ", command_,
+                               " again: finished steps are reused."));
+  write_atomically(marker, [&](std::ostream& o) { o << key; });
+  upstream_ran_ = true;
+  return true;
+}
+
+}  // namespace kp::app

@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# keypose ablate (issue 37) on the CLI corpus with the tiny model, 2 steps per variant, one seed:
+#  1. every variant trained (its config the base with its one part changed) and evaluated on the
+#     held-out texture, the held-out instance and the real frames; the table (JSON on stdout and
+#     in ablation.json, Markdown in ablation.md) has every variant under every set, the plots exist;
+#  2. a rerun trains and evaluates nothing and writes the same table;
+#  3. other --steps for one variant trains that one again, and only it;
+#  4. an unknown variant and a split without a held-out set are refused before any training.
+#   ablate.sh KEYPOSE SPLIT CONFIG WORK
+set -uo pipefail
+keypose=$1 split=$2 config=$3 work=$4
+rm -rf "$work" && mkdir -p "$work"
+fail() { echo "FAILED: $*"; exit 1; }
+out=$work/study
+"$keypose" ablate --split "$split" --config "$config" --out "$out" --steps 2 --seeds 1 --json \
+  >"$work/table.json" 2>"$work/log" || fail "the study failed: $(tail -5 "$work/log")"
+python3 - "$work/table.json" "$out" <<'PY' || exit 1
+import json, os, sys
+t = json.load(open(sys.argv[1])); out = sys.argv[2]
+names = [v["name"] for v in t["variants"]]
+want = ["full", "mono", "late_fusion", "no_projection", "regression", "crop_1.5x", "crop_2x"]
+problems = []
+if names != want: problems.append(f"variants {names}, expected {want}")
+if json.load(open(os.path.join(out, "ablation.json"))) != t: problems.append("ablation.json differs from stdout")
+md = open(os.path.join(out, "ablation.md")).read()
+for v in t["variants"]:
+    for s in ("test_texture", "test_instance", "real"):
+        if s not in v["sets"]: problems.append(f"{v['name']}: no {s}")
+    for s in ("test_texture", "test_instance"):
+        e = v["sets"].get(s, {})
+        if v["name"] in ("full", "mono", "late_fusion", "no_projection", "regression") and not (
+                e.get("frames", 0) > 0 and e["mean"]["mae_mm"] > 0 and e["mean"]["p99_mm"] >= e["mean"]["p90_mm"]):
+            problems.append(f"{v['name']} on {s}: {e}")
+    if md.count("| " + v["name"] + " |") != 3: problems.append(f"{v['name']}: not once per set in ablation.md")
+    if not os.path.exists(os.path.join(out, "runs", v["name"] + "-seed1", "best", "model.json")):
+        problems.append(f"{v['name']}: no trained model")
+def config(name): return open(next(v["config"] for v in t["variants"] if v["name"] == name)).read()
+for name, line in (("mono", "use_stereo: false"), ("late_fusion", "late_fusion: true"), ("regression", "use_regress: true"),
+                   ("no_projection", "loss_proj: 0"), ("crop_2x", "crop: [192, 160, 42]"), ("full", "use_stereo: true")):
+    if line not in config(name): problems.append(f"{name}'s config has no '{line}'")
+if t["variants"][0]["sets"]["test_texture"]["mean"] == t["variants"][1]["sets"]["test_texture"]["mean"]:
+    problems.append("mono scores exactly as the full model")
+for s in ("test_texture", "test_instance", "real"):
+    if s not in t["baseline"]: problems.append(f"no baseline for {s}")
+    if open(t["plots"][s], "rb").read(8) != b"\x89PNG\r\n\x1a\n": problems.append(f"{t['plots'][s]}: not a PNG")
+if problems:
+    print("FAILED:", *problems, sep="\n  "); sys.exit(1)
+PY
+[ "$(grep -c '^      \$ keypose train' "$work/log")" = 7 ] || fail "expected 7 trainings: $(grep -c '\$ keypose train' "$work/log")"
+
+"$keypose" ablate --split "$split" --config "$config" --out "$out" --steps 2 --seeds 1 --json \
+  >"$work/again.json" 2>"$work/log2" || fail "the rerun failed: $(tail -5 "$work/log2")"
+[ "$(grep -c 'reused: finished by an earlier run' "$work/log2")" = 28 ] || fail "the rerun did not reuse all 28 steps"
+! grep -q '\$ keypose' "$work/log2" || fail "the rerun ran: $(grep '\$ keypose' "$work/log2" | head -2)"
+cmp -s "$work/table.json" "$work/again.json" || fail "the rerun's table differs"
+
+"$keypose" ablate --split "$split" --config "$config" --out "$out" --steps 3 --seeds 1 --variants mono --quiet \
+  >"$work/out3" 2>&1 || fail "the mono rerun failed: $(tail -5 "$work/out3")"
+[ "$(grep -c '^      \$ keypose' "$work/out3")" = 4 ] || fail "--steps 3 for mono: expected its training and 3 evaluations to run"
+grep -q '^| mono |' "$work/out3" || fail "the mono table: $(cat "$work/out3")"
+
+"$keypose" ablate --split "$split" --config "$config" --out "$work/bad" --variants teapot >"$work/out" 2>&1 &&
+  fail "an unknown variant was not refused"
+grep -q "teapot" "$work/out" && grep -q "late_fusion" "$work/out" || fail "the message: $(cat "$work/out")"
+python3 -c "
+import json, sys; s = json.load(open(sys.argv[1])); del s['sets']['test_instance']
+json.dump(s, open(sys.argv[2], 'w'))" "$split" "$(dirname "$split")/no_instance_split.json"
+"$keypose" ablate --split "$(dirname "$split")/no_instance_split.json" --config "$config" --out "$work/bad" >"$work/out" 2>&1 &&
+  fail "a split without test_instance was not refused"
+grep -q "no sequences in set 'test_instance'" "$work/out" || fail "the message: $(cat "$work/out")"
+[ ! -d "$work/bad/runs" ] || fail "a refused study left runs behind"
+rm -f "$(dirname "$split")/no_instance_split.json"
+echo "ablate: every variant trained and evaluated on every set, the table and plots, reruns reuse, refusals"
