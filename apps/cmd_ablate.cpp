@@ -1,7 +1,8 @@
 // keypose ablate: the paper's ablation study on one corpus. From one base config it trains each
 // variant (mono, late fusion, no projection loss, direct regression, the full model, two larger
-// crops) at every seed with everything else equal, evaluates each on the held-out texture, the
-// held-out instance and the real frames, and writes one table (Markdown and JSON: the seeds'
+// crops, and for a symmetric object no permutation loss) at every seed with everything else equal,
+// evaluates each on the held-out texture, the held-out instance and the real frames, draws its
+// predictions on a few held-out frames, and writes one table (Markdown and JSON: the seeds'
 // mean, min and max of MAE, <2 cm, AUC, UV, disparity and the 3D error's 90th / 99th percentile)
 // and one error-curve plot per set with every variant. Each training and evaluation is a step of
 // apps/child_steps.h: a rerun reuses what is finished and resumes an interrupted training.
@@ -33,6 +34,8 @@ namespace fs = std::filesystem;
 struct Variant {
   std::string name, what;
   std::function<void(ModelConfig&)> apply;
+  // Whether the variant changes anything of this base (no_sym: only a base with symmetric keypoints).
+  std::function<bool(const ModelConfig&)> applies = [](const ModelConfig&) { return true; };
 };
 
 // A crop `scale` times the base's, in whole multiples of 8 px, the right crop's offset kept.
@@ -54,6 +57,8 @@ const std::vector<Variant>& variants() {
       {"regression", "direct regression instead of the integral head", [](ModelConfig& m) { m.use_regress = true; }},
       {"crop_1.5x", "crops 1.5 times the base's", [](ModelConfig& m) { scale_crop(m, 1.5); }},
       {"crop_2x", "crops twice the base's", [](ModelConfig& m) { scale_crop(m, 2.0); }},
+      {"no_sym", "without the permutation loss (sym: [0]: the keypoints in their labelled order only)",
+       [](ModelConfig& m) { m.sym = {0}; }, [](const ModelConfig& m) { return m.sym.size() >= 2; }},
   };
   return v;
 }
@@ -73,6 +78,8 @@ std::string digest(const std::string& text) {
   std::snprintf(s, sizeof s, "%016llx", static_cast<unsigned long long>(h));
   return std::string(s, 8);
 }
+
+constexpr int kOverlayFrames = 3;
 
 const char* const kMetrics[] = {"mae_mm", "under_2cm", "auc_10cm", "uv_mae_px", "disparity_mae_px", "p90_mm", "p99_mm"};
 
@@ -188,8 +195,14 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
     TrainConfig base = read_config(o->config, global).config;
     if (o->steps > 0) base = with_steps(base, o->steps);
     std::vector<const Variant*> chosen;
-    for (const auto& v : variants())
-      if (o->only.empty() || std::find(o->only.begin(), o->only.end(), v.name) != o->only.end()) chosen.push_back(&v);
+    for (const auto& v : variants()) {
+      const bool asked = std::find(o->only.begin(), o->only.end(), v.name) != o->only.end();
+      KP_REQUIRE(!asked || v.applies(base.model), "ablate: ", v.name, " changes nothing of ", o->config,
+                 ": it has no symmetric keypoints (sym) to switch off");
+      if (asked || (o->only.empty() && v.applies(base.model))) chosen.push_back(&v);
+    }
+    // Overlays of each variant's first seed: a few frames of the first held-out-texture scan.
+    const fs::path shown = tod::split_set(sets, "test_texture", split.string()).front();
 
     std::vector<std::pair<std::string, std::string>> eval_sets{{"test_texture", "Held-out texture"},
                                                                {"test_instance", "Held-out instance"}};
@@ -197,7 +210,7 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
     fs::create_directories(out / "configs");
     std::FILE* say = o->json ? stderr : stdout;
     ChildSteps steps("ablate", out, global.device, global.lenient, o->quiet || o->json,
-                     static_cast<int>(chosen.size() * o->seeds.size() * (1 + eval_sets.size())), say);
+                     static_cast<int>(chosen.size() * (o->seeds.size() * (1 + eval_sets.size()) + 1)), say);
     nlohmann::json table{{"split", split.string()}, {"base_config", fs::absolute(o->config).string()}};
     std::map<std::string, std::vector<NamedErrors>> curves;  // per set, one per variant
     std::map<std::string, NamedErrors> baselines;
@@ -231,6 +244,16 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
           steps.run("eval-" + run + "-" + set, detail::concat("evaluate ", run, " on the ", lower), eval, {ev});
           evals[set].push_back(read_json_file(ev, " (the step that writes it did not finish)"));
         }
+        if (seed != o->seeds.front()) continue;
+        const fs::path overlays = out / "overlays" / v->name, predictions = out / "overlays" / (v->name + ".json");
+        fs::create_directories(out / "overlays");
+        steps.run("overlay-" + run,
+                  detail::concat("draw ", run, "'s predictions on ", kOverlayFrames, " frames of ", shown.string()),
+                  {"predict", "--model", (model / "best").string(), "--data", shown.string(), "--frames",
+                   std::to_string(kOverlayFrames), "--overlay", overlays.string(), "--out", predictions.string(),
+                   "--no-familiarity-check", "--quiet"},
+                  {overlays, predictions});
+        row["overlays"] = overlays.string();
       }
       for (const auto& [set, title] : eval_sets) {
         row["sets"][set] = over_seeds(evals[set]);

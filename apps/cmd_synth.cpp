@@ -29,7 +29,7 @@ struct SynthOptions {
 
 void add_scan_options(CLI::App* cmd, SynthOptions& o) {
   auto& s = o.scan;
-  cmd->add_option("--object", s.object, "ball, bottle, cup or mug");
+  cmd->add_option("--object", s.object, "ball, bottle, cup, mug or loving_cup (two handles: the symmetric object)");
   cmd->add_option("--radius", s.params.radius, "Object radius, m (default per object)");
   cmd->add_option("--height", s.params.height, "Object height, m (default per object)");
   cmd->add_option("--wall", s.params.wall, "Glass wall thickness, m (default per object)");
@@ -86,7 +86,7 @@ void add_corpus_command(CLI::App* synth) {
       "corpus", "Render a training corpus: many instances, textures, poses and scenes, with a split file");
   cmd->add_option("--out", c.out, "Corpus folder (<object>_<i>/texture_<j>_pose_<k>/, objects/, textures/, split.json)")
       ->required();
-  cmd->add_option("--objects", o->objects, "Comma-separated object kinds (ball, bottle, cup, mug)");
+  cmd->add_option("--objects", o->objects, "Comma-separated object kinds (ball, bottle, cup, mug, loving_cup)");
   cmd->add_option("--instances", c.instances, "Instances per object, each with its own shape and glass")
       ->check(CLI::Range(1, 100));
   cmd->add_option("--textures", c.textures, "Procedural board textures (families with parameters drawn per texture)")

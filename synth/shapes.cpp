@@ -42,7 +42,7 @@ Handle mug_handle(double r, double h) { return {r, 0.05 * h, 0.3 * h, 0.07 * h};
 }  // namespace
 
 const std::vector<std::string>& object_names() {
-  static const std::vector<std::string> n{"ball", "bottle", "cup", "mug"};
+  static const std::vector<std::string> n{"ball", "bottle", "cup", "mug", "loving_cup"};
   return n;
 }
 
@@ -50,11 +50,14 @@ ObjectKind object_kind(const std::string& name) {
   const auto& n = object_names();
   for (std::size_t i = 0; i < n.size(); ++i)
     if (name == n[i]) return static_cast<ObjectKind>(i);
-  throw Error(detail::concat("unknown object '", name, "': use ball, bottle, cup or mug"));
+  std::string known;
+  for (std::size_t i = 0; i < n.size(); ++i) known += (i ? (i + 1 == n.size() ? " or " : ", ") : "") + n[i];
+  throw Error(detail::concat("unknown object '", name, "': use ", known));
 }
 
 Shape::Shape(ObjectKind kind, ObjectParams p) : kind_(kind), p_(p) {
-  const ObjectParams def[] = {{0.030, 0.060, 0}, {0.022, 0.090, 0.0025}, {0.040, 0.075, 0.003}, {0.038, 0.085, 0.004}};
+  const ObjectParams def[] = {
+      {0.030, 0.060, 0}, {0.022, 0.090, 0.0025}, {0.040, 0.075, 0.003}, {0.038, 0.085, 0.004}, {0.036, 0.080, 0.004}};
   const ObjectParams& d = def[static_cast<int>(kind)];
   if (p_.radius <= 0) p_.radius = d.radius;
   if (p_.height <= 0) p_.height = kind == ObjectKind::ball ? 2 * p_.radius : d.height;
@@ -67,9 +70,10 @@ Shape::Shape(ObjectKind kind, ObjectParams p) : kind_(kind), p_(p) {
   const double r = p_.radius, h = p_.height;
   lo_ = V3(-r, -r, -h / 2) - V3::Constant(0.002);
   hi_ = V3(r, r, h / 2) + V3::Constant(0.002);
-  if (kind == ObjectKind::mug) {
+  if (kind == ObjectKind::mug || kind == ObjectKind::loving_cup) {
     const Handle hd = mug_handle(r, h);
     hi_.y() = hd.y + hd.major + hd.tube + 0.002;
+    if (kind == ObjectKind::loving_cup) lo_.y() = -hi_.y();
   }
 }
 
@@ -91,10 +95,13 @@ double Shape::sdf(const V3& q) const {
     }
     case ObjectKind::cup:
       return cup(q, r, h, w);
-    case ObjectKind::mug: {
+    case ObjectKind::mug:
+    case ObjectKind::loving_cup: {
       const Handle hd = mug_handle(r, h);
-      const double ring = std::hypot(std::hypot(q.y() - hd.y, q.z() - hd.z) - hd.major, q.x()) - hd.tube;
-      const double handle = std::max(ring, r - w - q.y());  // only outside the inner wall
+      // The loving cup's -y handle is the +y one mirrored.
+      const double y = kind_ == ObjectKind::loving_cup ? std::abs(q.y()) : q.y();
+      const double ring = std::hypot(std::hypot(y - hd.y, q.z() - hd.z) - hd.major, q.x()) - hd.tube;
+      const double handle = std::max(ring, r - w - y);  // only outside the inner wall
       return std::min(cup(q, r, h, w), handle);
     }
   }
@@ -120,6 +127,10 @@ std::vector<V3> Shape::keypoints() const {
     case ObjectKind::mug: {
       const Handle hd = mug_handle(p_.radius, h);
       return {V3(0, 0, h / 2), V3(0, 0, -h / 2), V3(0, hd.y + hd.major, hd.z)};
+    }
+    case ObjectKind::loving_cup: {
+      const Handle hd = mug_handle(p_.radius, h);
+      return {V3(0, 0, h / 2), V3(0, 0, -h / 2), V3(0, hd.y + hd.major, hd.z), V3(0, -(hd.y + hd.major), hd.z)};
     }
   }
   return {};

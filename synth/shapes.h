@@ -1,8 +1,10 @@
 // The synthetic objects, as signed distance functions in the object frame (metres; z up along
 // the axis, origin at mid-height on the axis, like the public CAD files): a solid glass ball, a
-// bottle (thin-walled shell with shoulder and neck), a cup (open, with a bottom) and a mug (a cup
-// with a handle on its +y side). Keypoints follow tod_objects: ball: centre; bottle and cup: top
-// and bottom on the axis; mug: top, bottom and the outermost point of the handle.
+// bottle (thin-walled shell with shoulder and neck), a cup (open, with a bottom), a mug (a cup
+// with a handle on its +y side) and a loving cup (a cup with two handles, +y and -y: the
+// symmetric object). Keypoints follow tod_objects: ball: centre; bottle and cup: top and bottom on
+// the axis; mug: top, bottom and the outermost point of the handle; loving cup: top, bottom and
+// the outermost points of the +y and the -y handle, which a half turn swaps (a config's sym: [2, 3]).
 #pragma once
 
 #include <Eigen/Dense>
@@ -13,7 +15,7 @@
 
 namespace kp::synth {
 
-enum class ObjectKind { ball, bottle, cup, mug };
+enum class ObjectKind { ball, bottle, cup, mug, loving_cup };
 
 struct ObjectParams {
   double radius = 0, height = 0, wall = 0;  // 0: the kind's default
@@ -41,7 +43,7 @@ class Shape {
   Eigen::Vector3d lo_, hi_;
 };
 
-// "ball", "bottle", "cup", "mug"; throws kp::Error listing them for another name.
+// "ball", "bottle", "cup", "mug", "loving_cup"; throws kp::Error listing them for another name.
 ObjectKind object_kind(const std::string& name);
 const std::vector<std::string>& object_names();
 

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # keypose ablate (issue 37) on the CLI corpus with the tiny model, 2 steps per variant, one seed:
 #  1. every variant trained (its config the base with its one part changed) and evaluated on the
-#     held-out texture, the held-out instance and the real frames; the table (JSON on stdout and
-#     in ablation.json, Markdown in ablation.md) has every variant under every set, the plots exist;
+#     held-out texture, the held-out instance and the real frames, its predictions drawn; the table
+#     (JSON on stdout and in ablation.json, Markdown in ablation.md) has every variant under every
+#     set, the plots exist; no_sym is left out (the tiny base has no symmetric keypoints);
 #  2. a rerun trains and evaluates nothing and writes the same table;
 #  3. other --steps for one variant trains that one again, and only it;
-#  4. an unknown variant and a split without a held-out set are refused before any training.
+#  4. an unknown variant, no_sym for a base without symmetric keypoints and a split without a
+#     held-out set are refused before any training.
 #   ablate.sh KEYPOSE SPLIT CONFIG WORK
 set -uo pipefail
 keypose=$1 split=$2 config=$3 work=$4
@@ -34,6 +36,8 @@ for v in t["variants"]:
     if md.count("| " + v["name"] + " |") != 3: problems.append(f"{v['name']}: not once per set in ablation.md")
     if not os.path.exists(os.path.join(out, "runs", v["name"] + "-seed1", "best", "model.json")):
         problems.append(f"{v['name']}: no trained model")
+    pngs = [f for f in os.listdir(v["overlays"]) if f.endswith(".png")] if os.path.isdir(v["overlays"]) else []
+    if len(pngs) != 3: problems.append(f"{v['name']}: {len(pngs)} overlays in {v['overlays']}, expected 3")
 def config(name): return open(next(v["config"] for v in t["variants"] if v["name"] == name)).read()
 for name, line in (("mono", "use_stereo: false"), ("late_fusion", "late_fusion: true"), ("regression", "use_regress: true"),
                    ("no_projection", "loss_proj: 0"), ("crop_2x", "crop: [192, 160, 42]"), ("full", "use_stereo: true")):
@@ -50,18 +54,22 @@ PY
 
 "$keypose" ablate --split "$split" --config "$config" --out "$out" --steps 2 --seeds 1 --json \
   >"$work/again.json" 2>"$work/log2" || fail "the rerun failed: $(tail -5 "$work/log2")"
-[ "$(grep -c 'reused: finished by an earlier run' "$work/log2")" = 28 ] || fail "the rerun did not reuse all 28 steps"
+[ "$(grep -c 'reused: finished by an earlier run' "$work/log2")" = 35 ] || fail "the rerun did not reuse all 35 steps"
 ! grep -q '\$ keypose' "$work/log2" || fail "the rerun ran: $(grep '\$ keypose' "$work/log2" | head -2)"
 cmp -s "$work/table.json" "$work/again.json" || fail "the rerun's table differs"
 
 "$keypose" ablate --split "$split" --config "$config" --out "$out" --steps 3 --seeds 1 --variants mono --quiet \
   >"$work/out3" 2>&1 || fail "the mono rerun failed: $(tail -5 "$work/out3")"
-[ "$(grep -c '^      \$ keypose' "$work/out3")" = 4 ] || fail "--steps 3 for mono: expected its training and 3 evaluations to run"
+[ "$(grep -c '^      \$ keypose' "$work/out3")" = 5 ] ||
+  fail "--steps 3 for mono: expected its training, 3 evaluations and its overlays to run"
 grep -q '^| mono |' "$work/out3" || fail "the mono table: $(cat "$work/out3")"
 
 "$keypose" ablate --split "$split" --config "$config" --out "$work/bad" --variants teapot >"$work/out" 2>&1 &&
   fail "an unknown variant was not refused"
 grep -q "teapot" "$work/out" && grep -q "late_fusion" "$work/out" || fail "the message: $(cat "$work/out")"
+"$keypose" ablate --split "$split" --config "$config" --out "$work/bad" --variants no_sym >"$work/out" 2>&1 &&
+  fail "no_sym for a base without symmetric keypoints was not refused"
+grep -q "no_sym changes nothing of .*no symmetric keypoints" "$work/out" || fail "the message: $(cat "$work/out")"
 python3 -c "
 import json, sys; s = json.load(open(sys.argv[1])); del s['sets']['test_instance']
 json.dump(s, open(sys.argv[2], 'w'))" "$split" "$(dirname "$split")/no_instance_split.json"

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
 #include <sstream>
 #include <unistd.h>
 
@@ -276,13 +277,41 @@ TEST(Synth, ObjectFreeFramesAreTheSameViewsWithoutTheObject) {
   fs::remove_all(o.out);
 }
 
+// The symmetric object: the loving cup is its own mirror image across the xz plane (so a half
+// turn about its axis maps it onto itself), its two handle keypoints swap under that mirror and
+// lie on the handles' outer surface, like the mug's one; its box holds both handles.
+TEST(Synth, TheLovingCupIsSymmetricAndItsHandleKeypointsSwap) {
+  const Shape cup(object_kind("loving_cup"), {});
+  const Shape mug(object_kind("mug"), cup.params());
+  const auto k = cup.keypoints();
+  ASSERT_EQ(k.size(), 4u);
+  EXPECT_LT((k[3] - Eigen::Vector3d(k[2].x(), -k[2].y(), k[2].z())).norm(), 1e-12);
+  EXPECT_LT((k[2] - mug.keypoints()[2]).norm(), 1e-12) << "the mug's handle";
+  for (const auto& h : {k[2], k[3]}) {
+    const Eigen::Vector3d out = h * (1 + 0.06 / h.norm());  // beyond the keypoint, away from the axis
+    EXPECT_LT(cup.sdf(h), 0.0) << "the keypoint is inside the handle's tube";
+    EXPECT_GT(cup.sdf(out), 0.0);
+    EXPECT_LT(h.y(), cup.box_max().y());
+    EXPECT_GT(h.y(), cup.box_min().y());
+  }
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-0.08, 0.08);
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Vector3d q(u(rng), u(rng), u(rng));
+    EXPECT_NEAR(cup.sdf(q), cup.sdf(Eigen::Vector3d(q.x(), -q.y(), q.z())), 1e-12);
+    EXPECT_NEAR(cup.sdf(q), cup.sdf(Eigen::Vector3d(-q.x(), -q.y(), q.z())), 1e-12) << "a half turn";
+    if (q.y() > 0.001) EXPECT_NEAR(cup.sdf(q), mug.sdf(q), 1e-12) << "the +y half is the mug's";
+  }
+  EXPECT_GT(mug.sdf(Eigen::Vector3d(k[3])), 0.0) << "the mug has no -y handle";
+}
+
 TEST(Synth, BadOptionsGiveClearErrors) {
   ScanOptions o;
   o.out = fs::temp_directory_path() / "keypose_synth_bad";
   fs::remove_all(o.out);
   o.trajectory.frames = 2;
   o.object = "vase";
-  expect_error([&] { make_scan(o); }, {"unknown object 'vase'", "bottle"});
+  expect_error([&] { make_scan(o); }, {"unknown object 'vase'", "bottle", "mug or loving_cup"});
   o.object = "bottle";
   o.texture = "marble";
   expect_error([&] { make_scan(o); }, {"unknown texture 'marble'", "pebbles"});
