@@ -182,12 +182,8 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
     KP_REQUIRE(!o->seeds.empty(), "ablate: give at least one seed");
     std::vector<std::uint64_t> sorted = o->seeds;
     std::sort(sorted.begin(), sorted.end());
-    KP_REQUIRE(std::adjacent_find(sorted.begin(), sorted.end()) == sorted.end(), "ablate: --seeds ", joined([&] {
-                 std::vector<std::string> v;
-                 for (auto x : o->seeds) v.push_back(std::to_string(x));
-                 return v;
-               }()),
-               " names a seed twice");
+    const auto twice = std::adjacent_find(sorted.begin(), sorted.end());
+    KP_REQUIRE(twice == sorted.end(), "ablate: --seeds names seed ", twice == sorted.end() ? 0 : *twice, " twice");
     const fs::path out = fs::absolute(o->out), split = fs::absolute(o->split);
     const tod::Split sets = tod::read_split(split);
     for (const char* set : {"train", "val", "test_texture", "test_instance"})
