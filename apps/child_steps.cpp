@@ -48,7 +48,7 @@ ChildSteps::ChildSteps(std::string command, fs::path out, std::string device, bo
   fs::create_directories(out_ / "logs");
 }
 
-bool ChildSteps::run(const std::string& name, const std::string& title, std::vector<std::string> args,
+void ChildSteps::run(const std::string& name, const std::string& title, std::vector<std::string> args,
                      const std::vector<fs::path>& outputs, const std::string& resume, const std::string& resume_key,
                      bool continues) {
   ++number_;
@@ -61,7 +61,7 @@ bool ChildSteps::run(const std::string& name, const std::string& title, std::vec
   std::fflush(say_);
   if (!upstream_ran_ && fs::exists(marker) && read_text(marker) == key) {
     std::fprintf(say_, "      reused: finished by an earlier run (delete %s to redo it)\n", marker.string().c_str());
-    return false;
+    return;
   }
   fs::remove(marker);
   const fs::path started = out_ / ".steps" / (name + ".started");
@@ -88,7 +88,6 @@ bool ChildSteps::run(const std::string& name, const std::string& title, std::vec
                                " again: finished steps are reused."));
   write_atomically(marker, [&](std::ostream& o) { o << key; });
   upstream_ran_ = true;
-  return true;
 }
 
 }  // namespace kp::app

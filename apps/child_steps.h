@@ -27,8 +27,8 @@ class ChildSteps {
   // is not trusted), except that with a `resume` flag an earlier run of the same `resume_key`
   // (the command without what may change, such as --steps) is continued from its checkpoint.
   // `continues`: the command itself continues an interrupted run of the same command line, so
-  // its outputs are kept when the last attempt was that command line. Returns whether it ran.
-  bool run(const std::string& name, const std::string& title, std::vector<std::string> args,
+  // its outputs are kept when the last attempt was that command line.
+  void run(const std::string& name, const std::string& title, std::vector<std::string> args,
            const std::vector<std::filesystem::path>& outputs, const std::string& resume = "",
            const std::string& resume_key = "", bool continues = false);
 

@@ -23,6 +23,7 @@
 #include "apps/resources.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/fnv1a.h"
 #include "keypose/data/split.h"
 
 namespace kp::app {
@@ -67,16 +68,6 @@ std::vector<std::string> variant_names() {
   std::vector<std::string> n;
   for (const auto& v : variants()) n.push_back(v.name);
   return n;
-}
-
-// A short stable digest (FNV-1a) of a variant's config: its file's name, so that a changed base
-// config trains again instead of reusing the runs of the old one.
-std::string digest(const std::string& text) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : text) h = (h ^ c) * 1099511628211ull;
-  char s[17];
-  std::snprintf(s, sizeof s, "%016llx", static_cast<unsigned long long>(h));
-  return std::string(s, 8);
 }
 
 constexpr int kOverlayFrames = 3;
@@ -214,7 +205,8 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
       TrainConfig c = base;
       v->apply(c.model);
       const std::string yaml = to_yaml(c);
-      const fs::path config = out / "configs" / (v->name + "-" + digest(yaml) + ".yaml");
+      // Named by its content, so that a changed base config trains again instead of reusing the old runs.
+      const fs::path config = out / "configs" / (v->name + "-" + fnv1a_hex(yaml).substr(0, 8) + ".yaml");
       if (!fs::exists(config)) write_atomically(config, [&](std::ostream& s) { s << yaml; });
       nlohmann::json row{{"name", v->name}, {"what", v->what}, {"config", config.string()}, {"seeds", o->seeds}};
       std::map<std::string, std::vector<nlohmann::json>> evals;

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "core/fnv1a.h"
 #include "labeling/triangulate.h"
 
 namespace kp::label {
@@ -41,13 +42,7 @@ nlohmann::json parse_request_body(const std::string& content_type, const std::st
   }
 }
 
-std::string content_revision(const std::string& text) {
-  std::uint64_t h = 1469598103934665603ull;  // FNV-1a: cheap, and any edit changes it
-  for (const unsigned char c : text) h = (h ^ c) * 1099511628211ull;
-  char out[17];
-  std::snprintf(out, sizeof out, "%016llx", static_cast<unsigned long long>(h));
-  return out;
-}
+std::string content_revision(const std::string& text) { return fnv1a_hex(text); }  // cheap; any edit changes it
 
 LabelSession::LabelSession(ScanInput scan, DetectReport poses, std::vector<std::string> views, SessionOptions options)
     : scan_(std::move(scan)), poses_(std::move(poses)), options_(std::move(options)) {

@@ -9,6 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/fnv1a.h"
 #include "keypose/data/seed_mix.h"
 #include "keypose/data/split.h"
 #include "keypose/data/tod_io.h"
@@ -29,11 +30,7 @@ std::uint64_t seed_of(std::initializer_list<std::uint64_t> v) {
   for (std::uint64_t x : v) h = mix64(h ^ x);
   return h | 1;  // never 0 (0 means "use the scan seed" for textures)
 }
-std::uint64_t name_code(const std::string& s) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
-  return h;
-}
+std::uint64_t name_code(const std::string& s) { return fnv1a(s); }
 
 double uniform(std::mt19937_64& rng, double lo, double hi) {
   return std::uniform_real_distribution<double>(lo, hi)(rng);
