@@ -30,7 +30,8 @@ nlohmann::json spec_json(const ModelSpec& s) {
           {"bn_scale", s.bn_scale},
           {"crop", {s.crop_width, s.crop_height, s.crop_offset}},
           {"head_channels", s.head_channels},
-          {"find_head", s.find_head}};
+          {"find_head", s.find_head},
+          {"find_mask", s.find_mask}};
 }
 
 ModelSpec spec_from(const nlohmann::json& j, const std::string& where) {
@@ -53,6 +54,11 @@ ModelSpec spec_from(const nlohmann::json& j, const std::string& where) {
   if (j.contains("find_head")) {  // checkpoints from before the finder have none
     KP_REQUIRE(j["find_head"].is_boolean(), where, ": 'find_head' must be true or false");
     s.find_head = j["find_head"];
+  }
+  if (j.contains("find_mask")) {  // nor those from before the mask target
+    KP_REQUIRE(j["find_mask"].is_boolean(), where, ": 'find_mask' must be true or false");
+    s.find_mask = j["find_mask"];
+    KP_REQUIRE(!s.find_mask || s.find_head, where, ": 'find_mask' without 'find_head'");
   }
   return s;
 }

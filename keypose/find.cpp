@@ -80,6 +80,21 @@ PairSearch search_map(const float* map, int sw, int sh, const ModelSpec& spec, i
         if (w <= 0 || std::hypot(x - at.x, y - at.y) > peak_radius) continue;
         su += w * x, sv += w * y, weight += w;
       }
+    cv::Mat blob;  // a mask map's object: the pixels over half the peak connected to it
+    if (spec.find_mask && top > 0) {
+      cv::Mat above, labels;
+      cv::compare(left, top / 2, above, cv::CMP_GE);
+      above &= mask;
+      cv::connectedComponents(above, labels, 8, CV_32S);
+      blob = labels == labels.at<int>(at);
+      su = sv = weight = 0;  // its centre: the blob's (weighted) centroid, not the brightest pixel's
+      for (int y = 0; y < sh; ++y)
+        for (int x = 0; x < sw; ++x)
+          if (blob.at<uchar>(y, x)) {
+            const double w = left.at<float>(y, x) - top / 2;
+            su += w * x, sv += w * y, weight += w;
+          }
+    }
     FoundObject f;
     const double u = weight > 0 ? su / weight : at.x, v = weight > 0 ? sv / weight : at.y;
     f.center_model = {std::clamp(u + offset, range.u_min, range.u_max), std::clamp(v, range.v_min, range.v_max)};
@@ -89,7 +104,13 @@ PairSearch search_map(const float* map, int sw, int sh, const ModelSpec& spec, i
     if (f.score < options.min_score) break;
     out.found.push_back(f);
     if (!options.all) break;
-    cv::circle(mask, at, clear_radius, cv::Scalar(0), cv::FILLED);
+    if (blob.empty()) {
+      cv::circle(mask, at, clear_radius, cv::Scalar(0), cv::FILLED);
+    } else {  // the object's whole blob and its surroundings
+      cv::dilate(blob, blob,
+                 cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * kFindSigma + 1, 2 * kFindSigma + 1)));
+      mask.setTo(0, blob);
+    }
     if (cv::countNonZero(mask) == 0) break;
   }
   return out;

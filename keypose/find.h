@@ -2,7 +2,8 @@
 // model-camera pair (the right image moved by the crop offset, as in a crop) gives the finder's
 // map (KeyPoseModel::search_map: a head of its own beside the keypoints', trained with the crops
 // to peak at the keypoints' centroid and to stay at zero in crops away from the object, loss_find
-// and negative_crops). The object is where the map peaks; the crop is placed there, the keypoints
+// and negative_crops; or, find_target: mask, to mark the object's pixels, whose blob around the
+// peak then gives the centre). The object is where the map peaks; the crop is placed there, the keypoints
 // predicted, and the crop moved to their centroid and predicted again (FindOptions::refine), so
 // that the found centre is as good as the keypoints, not as the map.
 //

@@ -134,9 +134,14 @@ LossTargets loss_targets(Context& ctx, const tod::HostBatch& b, const ModelSpec&
     }
   }
   if (spec.find_head) {
-    // The finder's target: a unit peak at the keypoints' centroid, nothing in a crop away from the object.
-    std::vector<float> target(static_cast<std::size_t>(n * h * w), 0.0f);
-    for (std::int64_t s = 0; s < n; ++s) {
+    // The finder's target: the object's mask, or a unit peak at the keypoints' centroid and
+    // nothing in a crop away from the object.
+    const bool find_mask = spec.find_mask;
+    KP_REQUIRE(!find_mask || b.mask.size() == static_cast<std::size_t>(n * h * w),
+               "loss: the finder's mask target (find_target: mask) needs every sample's mask; the batch has ",
+               b.mask.size() / static_cast<std::size_t>(h * w), " for ", n, " samples");
+    std::vector<float> target = find_mask ? b.mask : std::vector<float>(static_cast<std::size_t>(n * h * w), 0.0f);
+    for (std::int64_t s = 0; s < n && !find_mask; ++s) {
       if (!b.negative.empty() && b.negative[static_cast<std::size_t>(s)] > 0) continue;
       double cu = 0, cv = 0;
       for (std::int64_t j = 0; j < k; ++j) {

@@ -12,8 +12,10 @@
 //    difference between the finder's map and a Gaussian of height 1 and sigma kFindSigma px at
 //    the keypoints' centroid (where a crop is centred), each pixel weighing 1 / (2 pi sigma^2),
 //    so that the peak counts as much as the rest of the crop; a crop away from the object
-//    (negative_crops, every keypoint invisible) has it zero everywhere. The same for every
-//    permutation (a centroid has no order);
+//    (negative_crops, every keypoint invisible) has it zero everywhere. With find_target: mask the
+//    target is the object's mask in the crop instead (the same weights; zero in a twin's crop,
+//    and wherever the object is out of an away crop). The same for every permutation (neither
+//    has an order);
 // weighted by loss_kp, loss_proj, loss_prob and loss_find, the first two ramped in linearly over
 // their [start, end] steps.
 // (The L2 on conv kernels is the optimizer's weight decay.)
@@ -42,6 +44,7 @@ struct LossTargets {
   std::vector<Tensor> locality;  // per permutation [n, K, H, W] (integral head only)
   Tensor find, find_weight;      // [n, H*W]: the finder's map's target and pixel weights (finder's head only)
 };
+// The finder's target (spec.find_head) is the batch's masks (HostBatch::mask) where spec.find_mask.
 LossTargets loss_targets(Context& ctx, const tod::HostBatch& batch, const ModelSpec& spec,
                          const std::vector<std::vector<int>>& perms, double disparity_weight = 1.0);
 

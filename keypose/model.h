@@ -40,9 +40,11 @@ struct ModelSpec {
   int head_channels = 64;
   float head_init = 1;  // scale of the output convolutions' initial weights (training from scratch only)
   // The finder's head (loss_find > 0): a 3x3 convolution of the trunk's features (batch norm,
-  // leaky ReLU), then one to a map that peaks at the object's centre (keypose/find.h); integral
-  // heads only.
+  // leaky ReLU), then one to a map that peaks at the object's centre or marks its pixels
+  // (find_mask; keypose/find.h); integral heads only.
   bool find_head = false;
+  // What the finder's map marks: the object's pixels (find_target: mask), else a peak at its centre.
+  bool find_mask = false;
 };
 
 ModelSpec model_spec(const TrainConfig& config, int num_kp);

@@ -37,6 +37,7 @@ tod::HostBatch blank_batch(int n, const ModelSpec& spec) {
   b.proj_visible.assign(un * v * k, 0.0f);
   b.crop_origin.assign(un * 3, 0.0f);
   b.sources.assign(un, "blank");
+  if (spec.find_mask) b.mask.assign(un * static_cast<std::size_t>(spec.crop_height * spec.crop_width), 0.0f);
   return b;
 }
 

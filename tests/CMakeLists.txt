@@ -316,7 +316,9 @@ add_test(NAME demo.beats_the_baseline
                  "-DAT_MOST=heldout_texture.model.mae_mm<=60;heldout_instance.model.mae_mm<=60;heldout_texture.model.uv_px<=0.85*heldout_texture.baseline.uv_px;heldout_instance.model.uv_px<=0.85*heldout_instance.baseline.uv_px;heldout_texture.unfamiliar_share<=0.05;heldout_instance.unfamiliar_share<=0.05"
                  "-DAT_LEAST=real_frames.unfamiliar_share>=1"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_json.cmake)
-set_tests_properties(demo.beats_the_baseline PROPERTIES TIMEOUT 2400 LABELS demo)
+# COST: ctest -j starts it first (a fresh clone has no timings of earlier runs; in declaration
+# order it began after 69 others, minutes in), so that the suite ends when it does.
+set_tests_properties(demo.beats_the_baseline PROPERTIES TIMEOUT 2400 LABELS demo COST 100000)
 
 # The printable board: the picture and its YAML; a name that is not a PNG is refused.
 kp_cli_test(cli.board "1102x866 px at 50 dpi = 559.8 x 439.9 mm, 8 tag36h11 tags" board --out ${CMAKE_CURRENT_BINARY_DIR}/cli_board/board.png --dpi 50)

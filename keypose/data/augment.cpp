@@ -209,12 +209,17 @@ void jitter_image(cv::Mat& image, const ImageJitter& j, const cv::Mat& occluder)
   f.convertTo(image, CV_8UC3, 255.0);  // saturating: the final clip to [0, 1]
 }
 
-void photometric(cv::Mat& left, cv::Mat& right, const Augmentation& a) {
+cv::Mat occluder_mask(const Augmentation& a, cv::Size size) {
   cv::Mat occluder;
   if (a.occlude) {
-    occluder = cv::Mat::zeros(left.size(), CV_8UC1);
+    occluder = cv::Mat::zeros(size, CV_8UC1);
     cv::ellipse(occluder, a.ellipse, cv::Scalar(255), cv::FILLED, cv::LINE_8);
   }
+  return occluder;
+}
+
+void photometric(cv::Mat& left, cv::Mat& right, const Augmentation& a) {
+  const cv::Mat occluder = occluder_mask(a, left.size());
   jitter_image(left, a.left, occluder);
   jitter_image(right, a.right, occluder);
 }

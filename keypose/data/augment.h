@@ -65,6 +65,9 @@ cv::Mat warp_crop(const cv::Mat& source, const Eigen::Matrix3d& from, int x0, in
 
 // Pixel-only augmentation of the two crops (8-bit BGR; computed in float, rounded once).
 void photometric(cv::Mat& left, cv::Mat& right, const Augmentation& a);
+// The occluder photometric paints over both crops (CV_8U of `size`, non-zero inside), empty when
+// a.occlude is off: what hides the object from the finder's mask target too.
+cv::Mat occluder_mask(const Augmentation& a, cv::Size size);
 // One image's part of it; `occluder` (CV_8U, non-zero inside) or empty.
 void jitter_image(cv::Mat& image, const ImageJitter& j, const cv::Mat& occluder);
 

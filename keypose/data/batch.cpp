@@ -1,5 +1,7 @@
 #include "keypose/data/batch.h"
 
+#include <algorithm>
+
 #include "core/error.h"
 
 namespace kp::tod {
@@ -65,6 +67,13 @@ HostBatch assemble_batch(const std::vector<Sample>& samples) {
     b.sources.push_back(s.source);
     b.negative.push_back(s.negative ? 1.0f : 0.0f);
   }
+  const bool masks = std::all_of(samples.begin(), samples.end(), [](const Sample& s) { return !s.mask.empty(); });
+  if (masks)
+    for (const Sample& s : samples) {
+      KP_REQUIRE(s.mask.type() == CV_32F && s.mask.size() == s.left.size() && s.mask.isContinuous(),
+                 "assemble_batch: sample ", s.source, "'s mask is not a float map of its crop's size");
+      b.mask.insert(b.mask.end(), s.mask.ptr<float>(), s.mask.ptr<float>() + s.mask.total());
+    }
   return b;
 }
 

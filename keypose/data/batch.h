@@ -22,6 +22,7 @@ struct HostBatch {
   std::vector<float> crop_origin;     // [n, 3]: left crop x, right crop x, top y (model image px)
   std::vector<std::string> sources;   // "<object>/<sequence>/<frame>" per sample
   std::vector<float> negative;        // [n]: 1 for a crop away from the object (Sample::negative)
+  std::vector<float> mask;            // [n, h, w]: Sample::mask, when every sample has one; else empty
 };
 
 // ImageNet statistics (RGB) the reference normalises with.

@@ -126,6 +126,17 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   if (!(m.loss_find >= 0)) throw r.bad("loss_find", "must be >= 0");
   if (m.loss_find > 0 && m.use_regress)
     throw r.bad("loss_find", "the finder's head is for the integral head; set use_regress: False");
+  if (r.has("find_target")) {
+    std::string target;
+    r.get("find_target", target);
+    if (target == "centroid")
+      m.find_target = ModelConfig::FindTarget::centroid;
+    else if (target == "mask")
+      m.find_target = ModelConfig::FindTarget::mask;
+    else
+      throw r.bad("find_target", "expected centroid or mask");
+    if (m.loss_find == 0) throw r.bad("find_target", "trains the finder's head; set loss_find");
+  }
   r.get("loss_onscreen", m.loss_onscreen);
   if (m.loss_onscreen != 0) throw r.bad("loss_onscreen", "the on-screen loss is not implemented; set it to 0");
   r.get("loss_kp_step", m.loss_kp_step);
@@ -181,12 +192,13 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   read_range(r, "contrast", a.contrast_min, a.contrast_max, 1.0);
   r.get("brightness", a.brightness);
 
-  r.check_known({"batchnorm", "filter_size",    "loss_prob",   "loss_onscreen",  "loss_kp",     "loss_kp_step",
-                 "loss_proj", "loss_proj_step", "loss_reg",    "loss_disparity", "num_filters", "noise",
-                 "gamma",     "motion",         "blur",        "occ_fraction",   "rot",         "shear",
-                 "scale",     "max_dilation",   "sym",         "use_regress",    "use_stereo",  "dilation_rep",
-                 "crop",      "dilations",      "mirror",      "dither",         "hue",         "saturation",
-                 "contrast",  "brightness",     "late_fusion", "head_init",      "loss_find",   "negative_crops"},
+  r.check_known({"batchnorm",  "filter_size",    "loss_prob",   "loss_onscreen",  "loss_kp",     "loss_kp_step",
+                 "loss_proj",  "loss_proj_step", "loss_reg",    "loss_disparity", "num_filters", "noise",
+                 "gamma",      "motion",         "blur",        "occ_fraction",   "rot",         "shear",
+                 "scale",      "max_dilation",   "sym",         "use_regress",    "use_stereo",  "dilation_rep",
+                 "crop",       "dilations",      "mirror",      "dither",         "hue",         "saturation",
+                 "contrast",   "brightness",     "late_fusion", "head_init",      "loss_find",   "negative_crops",
+                 "find_target"},
                 lenient, warnings);
 }
 
@@ -321,6 +333,7 @@ std::string to_yaml(const TrainConfig& c) {
   e << YAML::Key << "loss_onscreen" << YAML::Value << m.loss_onscreen;
   e << YAML::Key << "loss_disparity" << YAML::Value << m.loss_disparity;
   if (m.loss_find > 0) e << YAML::Key << "loss_find" << YAML::Value << m.loss_find;
+  if (m.find_target == ModelConfig::FindTarget::mask) e << YAML::Key << "find_target" << YAML::Value << "mask";
   e << YAML::Key << "sym" << YAML::Value;
   flow(m.sym);
   e << YAML::Key << "head_init" << YAML::Value << m.head_init;

@@ -47,6 +47,12 @@ struct ModelConfig {
   // keypoints', peaking at the object's centre; keypose/find.h), trained with this weight
   // (keypose/loss.h). What keypose predict searches without a box. 0: no finder's head.
   double loss_find = 0;
+  // find_target (this project's key): what the finder's map is trained towards in a crop with the
+  // object. centroid: a Gaussian peak at the keypoints' centroid; mask: the object's own pixels
+  // (the frame's NNNNNN_mask.png), so that the map must mark the glass itself, not the place where
+  // objects stand (BENCHMARKS.md "Finding the object"). Crops without the object: zero either way.
+  enum class FindTarget { centroid, mask };
+  FindTarget find_target = FindTarget::centroid;
   std::vector<double> loss_kp_step{0, 200}, loss_proj_step{5000, 10000};
   std::vector<int> sym{0};  // symmetric keypoints: their cyclic permutations give equal losses
   int crop_width = 180, crop_height = 120, crop_offset = 30;

@@ -23,9 +23,12 @@ Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions opt
       config_(config),
       opt_(options),
       crop_(crop_spec(config.model)),
+      with_mask_(options.training && config.model.loss_find > 0 &&
+                 config.model.find_target == ModelConfig::FindTarget::mask),
       cache_(options.cache_bytes, [this](std::size_t i) {
         const FrameRef& r = index_[i];
-        return load_model_frame(data_.sequences[r.seq], data_.sequences[r.seq].frames[r.frame], config_.model_camera);
+        return load_model_frame(data_.sequences[r.seq], data_.sequences[r.seq].frames[r.frame], config_.model_camera,
+                                with_mask_);
       }) {
   KP_REQUIRE(opt_.batch_size >= 1, "loader: batch size must be positive, got ", opt_.batch_size);
   KP_REQUIRE(opt_.reuse >= 1 && opt_.prefetch >= 1, "loader: reuse and prefetch must be positive");
@@ -34,6 +37,15 @@ Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions opt
   for (std::size_t s = 0; s < data.sequences.size(); ++s)
     for (std::size_t f = 0; f < data.sequences[s].frames.size(); ++f) index_.push_back({s, f});
   KP_REQUIRE(!index_.empty(), "loader: the dataset has no frames");
+  // Every training frame's mask is checked for here, so that a missing one stops the run before
+  // its first step, not hours into it.
+  if (with_mask_)
+    for (const FrameRef& r : index_) {
+      const Sequence& seq = data.sequences[r.seq];
+      KP_REQUIRE(!seq.frames[r.frame].mask.empty(), seq.dir.string(), ": frame ", seq.frames[r.frame].id,
+                 " has no mask (", seq.frames[r.frame].id,
+                 "_mask.png), which the finder's mask target (find_target: mask) trains towards");
+    }
   const std::size_t frame_bytes = static_cast<std::size_t>(config.model_camera.width) * config.model_camera.height * 6;
   const std::size_t fit = std::max<std::size_t>(1, opt_.cache_bytes / frame_bytes);
   if (fit >= index_.size()) {

@@ -72,6 +72,7 @@ class Loader {
   TrainConfig config_;
   LoaderOptions opt_;
   CropSpec crop_;
+  bool with_mask_;  // training towards the finder's mask target: frames load their masks
   std::vector<FrameRef> index_;
   std::size_t window_ = 0, stride_ = 0;
   std::uint64_t eval_batches_ = 0;

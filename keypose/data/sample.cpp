@@ -1,6 +1,7 @@
 #include "keypose/data/sample.h"
 
 #include "core/error.h"
+#include "keypose/data/image_io.h"
 
 namespace kp::tod {
 
@@ -10,11 +11,32 @@ std::vector<View> first_proj(const std::vector<View>& proj) {
   return {proj.begin(), proj.begin() + std::min<std::ptrdiff_t>(kProjViews, static_cast<std::ptrdiff_t>(proj.size()))};
 }
 
+// The frame's mask as the left crop sees it (0..1, zero under the occluder). Mirrored, the left
+// crop is the right image's, whose mask the dataset does not have: the left mask moved by the
+// keypoints' mean disparity stands in for it (off by the object's spread in disparity, a pixel
+// or two at the corpus's depths: what a target for finding, not for segmenting, can bear).
+cv::Mat mask_crop(const ModelFrame& frame, const GeometricWarp& g, const CropWindow& crop, const Augmentation& a) {
+  Eigen::Matrix3d from = g.left_from;
+  if (g.swapped) {
+    double d = 0;
+    for (const Keypoint& k : frame.left_view.keypoints) d += frame.left_view.camera.disparity(k.z);
+    Eigen::Matrix3d right_to_left = Eigen::Matrix3d::Identity();
+    right_to_left(0, 2) =
+        frame.left_view.keypoints.empty() ? 0 : d / static_cast<double>(frame.left_view.keypoints.size());
+    from = right_to_left * from;
+  }
+  cv::Mat mask;
+  frame.mask.convertTo(mask, CV_32F, 1.0 / 255);
+  cv::Mat out = warp_crop(mask, from, crop.left_x, crop.top, crop.width, crop.height);
+  if (const cv::Mat occluder = occluder_mask(a, out.size()); !occluder.empty()) out.setTo(0, occluder);
+  return out;
+}
+
 }  // namespace
 
 CropSpec crop_spec(const ModelConfig& m) { return {m.crop_width, m.crop_height, m.crop_offset, 10}; }
 
-ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model) {
+ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model, bool with_mask) {
   const StereoImages im = load_images(seq, frame);
   ModelFrame f;
   f.source = seq.object + "/" + seq.name + "/" + frame.id;
@@ -25,6 +47,10 @@ ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const Model
   f.left_view = labels.kp_target;
   f.proj = labels.proj_targets;
   f.mirrored = labels.mirrored;
+  if (with_mask) {
+    KP_REQUIRE(!frame.mask.empty(), seq.dir.string(), ": frame ", frame.id, " has no mask (", frame.id, "_mask.png)");
+    f.mask = resize_image(read_image(frame.mask, ImageMode::gray, "the object's mask"), plan);
+  }
   if (const auto twin = load_object_free_images(seq, frame)) {
     f.free_left = resize_image(twin->left, plan);
     f.free_right = resize_image(twin->right, plan);
@@ -82,6 +108,7 @@ SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& 
   s.left = warp_crop(left_src, g.left_from, s.crop.left_x, s.crop.top, s.crop.width, s.crop.height);
   s.right = warp_crop(right_src, g.right_from, s.crop.right_x, s.crop.top, s.crop.width, s.crop.height);
   photometric(s.left, s.right, a);
+  if (!frame.mask.empty()) s.mask = s.twin ? cv::Mat::zeros(s.left.size(), CV_32F) : mask_crop(frame, g, s.crop, a);
   s.targets = make_targets(s.left_view, s.proj, s.crop);
   if (s.negative) {
     std::fill(s.targets.visible.begin(), s.targets.visible.end(), 0.0f);

@@ -27,14 +27,18 @@ struct ModelFrame {
   // The frame's object-free twin in the model camera (tod::load_object_free_images), empty when it
   // has none: negative crops are taken from it at the object's own place.
   cv::Mat free_left, free_right;
+  // The object's pixels in the left model image (CV_8U, 0..255 from NNNNNN_mask.png): loaded only
+  // when asked for (the finder trained towards the mask, find_target: mask); else empty.
+  cv::Mat mask;
   std::size_t bytes() const {
     std::size_t b = 0;
-    for (const cv::Mat* m : {&left, &right, &free_left, &free_right}) b += m->total() * m->elemSize();
+    for (const cv::Mat* m : {&left, &right, &free_left, &free_right, &mask}) b += m->total() * m->elemSize();
     return b;
   }
 };
 
-ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model);
+// with_mask: the frame's mask too (an error naming the file when it has none).
+ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model, bool with_mask = false);
 
 struct Sample {
   std::string source;
@@ -48,6 +52,9 @@ struct Sample {
   // marked invisible (only the finder's loss sees it).
   bool negative = false;
   bool twin = false;  // the negative crop is the object-free twin's
+  // The object's pixels in the left crop (CV_32F, 0..1; zero under the occluder and in a twin's
+  // crop), when the frame has its mask (ModelFrame::mask): the finder's mask target. Else empty.
+  cv::Mat mask;
   SampleTargets targets;
 };
 

@@ -8,7 +8,8 @@
 #  2. the same with --min-score 0: found (exit 0), one object with its keypoints and crop;
 #  3. batch mode with --find: every frame searched and in the JSON;
 #  4. eval --find prints the finder's numbers and writes them in the JSON;
-#  5. --find with --center is refused.
+#  5. --find with --center is refused;
+#  6. a finder trained towards the object's mask (tiny_find_mask.yaml beside FINDER_CONFIG).
 #   predict_find.sh KEYPOSE FINDER_CONFIG MODEL_WITHOUT_FINDER SAMPLE WORK
 set -uo pipefail
 keypose=$1 config=$2 plain=$3 sample=$4 work=$5
@@ -68,4 +69,14 @@ grep -q '"found_share": 0.0' "$work/eval.json" || fail "eval --find's JSON: $(gr
 "$keypose" predict --model "$model" --data "$sample" --find --center 600,400 --quiet >"$work/out" 2>&1 &&
   fail "--find with --center was not refused"
 grep -q "leave out --center and --box" "$work/out" || fail "the message: $(cat "$work/out")"
-echo "predict and eval without a box: no finder refused, not found (exit 3), found, batch, eval --find, refusal"
+# 6. The mask target (find_target: mask): trained on the sample's masks, the checkpoint says what
+#    its map marks, and the search reads it so (found with --min-score 0, as above).
+"$keypose" train --config "${config%.yaml}_mask.yaml" --data "$sample" --out "$work/mask" --quiet >"$work/out" 2>&1 ||
+  fail "training the tiny finder towards the mask: $(cat "$work/out")"
+python3 -c "import json,sys; s=json.load(open(sys.argv[1]))['spec']; assert s['find_head'] and s['find_mask'], s" \
+  "$work/mask/model.json" || fail "the mask model's spec"
+grep -q '"find_mask": false' "$model/model.json" || fail "the peak model's spec says find_mask: $(grep find_ "$model/model.json")"
+"$keypose" predict --model "$work/mask" "${pair[@]}" --min-score 0 --out "$work/mask.json" >"$work/out" 2>&1 ||
+  fail "the mask model, --min-score 0: $(cat "$work/out")"
+grep -q '"found": true' "$work/mask.json" || fail "the mask model's JSON: $(cat "$work/mask.json")"
+echo "predict and eval without a box: no finder refused, not found (exit 3), found, batch, eval --find, refusal, mask target"

@@ -190,6 +190,81 @@ TEST(Augment, NegativeCropsTakeTheTwinAtTheObjectsPlace) {
   for (std::uint64_t seed = 1; seed <= 20; ++seed) EXPECT_FALSE(make_training_sample(f, a, {}, seed).sample->twin);
 }
 
+// The mask's weighted centroid within 12 px of `near` in a crop's mask (CV_32F).
+cv::Point2d mask_centroid(const cv::Mat& mask, cv::Point2d near) {
+  double sx = 0, sy = 0, sw = 0;
+  for (int y = std::max(0, static_cast<int>(near.y) - 12); y < std::min(mask.rows, static_cast<int>(near.y) + 13); ++y)
+    for (int x = std::max(0, static_cast<int>(near.x) - 12); x < std::min(mask.cols, static_cast<int>(near.x) + 13);
+         ++x) {
+      const double w = mask.at<float>(y, x);
+      sx += w * x, sy += w * y, sw += w;
+    }
+  return sw > 0 ? cv::Point2d(sx / sw, sy / sw) : cv::Point2d(-1e9, -1e9);
+}
+
+// The finder's mask target (find_target: mask) lies on the object's pixels of the left crop
+// through rotation and mirroring: the dots' mask (drawn where the left image has them) is found
+// where the crop shows the dots; mirrored, the left crop is the right image's, whose mask is the
+// left one moved by the keypoints' mean disparity (off by each dot's difference from that mean).
+// Under the occluder, in a twin's crop and without a mask: no target.
+TEST(Augment, TheMaskTargetLiesOnTheObjectsPixels) {
+  ModelFrame f = dot_frame();
+  f.mask = cv::Mat::zeros(f.left.size(), CV_8U);
+  double mean_d = 0;
+  for (const auto& k : f.left_view.keypoints) {
+    cv::circle(f.mask, cv::Point(static_cast<int>(k.u * 256), static_cast<int>(k.v * 256)), 4 * 256, cv::Scalar(255),
+               cv::FILLED, cv::LINE_AA, 8);
+    mean_d += f.left_view.camera.disparity(k.z) / 2;
+  }
+  const double whole = cv::sum(f.mask)[0] / 255;  // the dots' area
+  int mirrored = 0, occluded = 0;
+  for (std::uint64_t seed = 1; seed <= 16; ++seed) {
+    AugmentConfig a = geometric_only(5, true);
+    a.occ_fraction = seed > 8 ? 0.3 : 0;
+    const auto r = make_training_sample(f, a, {}, seed);
+    ASSERT_TRUE(r.sample) << r.dropped;
+    const Sample& s = *r.sample;
+    ASSERT_EQ(s.mask.type(), CV_32F);
+    ASSERT_EQ(s.mask.size(), s.left.size());
+    mirrored += s.mirrored;
+    cv::Mat grey;  // the occluder's pixels (photometric paints them 0.5)
+    cv::inRange(s.left, cv::Scalar::all(128), cv::Scalar::all(128), grey);
+    if (cv::countNonZero(grey) > 20) {
+      ++occluded;
+      cv::Mat covered;
+      cv::compare(s.mask, 0, covered, cv::CMP_GT);
+      EXPECT_EQ(cv::countNonZero(covered & grey), 0) << "seed " << seed << ": a target under the occluder";
+      continue;
+    }
+    for (std::size_t i = 0; i < s.targets.uvd.size(); ++i) {
+      const cv::Point2d at(s.targets.uvd[i].x(), s.targets.uvd[i].y());
+      const cv::Point2d dot = find_dot(s.left, at), m = mask_centroid(s.mask, at);
+      const double off = s.mirrored ? std::abs(f.left_view.camera.disparity(f.left_view.keypoints[i].z) - mean_d) : 0;
+      EXPECT_NEAR(m.x, dot.x, off + 0.35) << "seed " << seed << " kp " << i << (s.mirrored ? " (mirrored)" : "");
+      EXPECT_NEAR(m.y, dot.y, 0.35) << "seed " << seed << " kp " << i;
+    }
+    EXPECT_NEAR(cv::sum(s.mask)[0], whole, 0.03 * whole) << "seed " << seed << ": both dots, whole";
+  }
+  EXPECT_GE(mirrored, 2);
+  EXPECT_LE(mirrored, 14);
+  EXPECT_GE(occluded, 2);
+
+  f.free_left = cv::Mat(f.left.size(), CV_8UC3, cv::Scalar::all(140));
+  f.free_right = f.free_left.clone();
+  AugmentConfig a = geometric_only(0, false);
+  a.negative_crops = 0.9;
+  int twins = 0;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    const Sample s = *make_training_sample(f, a, {}, seed).sample;
+    if (!s.twin) continue;
+    ++twins;
+    EXPECT_EQ(cv::countNonZero(s.mask), 0) << "seed " << seed << ": the twin has no object";
+  }
+  EXPECT_GE(twins, 3);
+  f.mask.release();
+  EXPECT_TRUE(make_training_sample(f, a, {}, 1).sample->mask.empty());
+}
+
 TEST(Augment, MirroringSwapsAndFlipsConsistently) {
   const ModelFrame f = dot_frame();
   int mirrored = 0;

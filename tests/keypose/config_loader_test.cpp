@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <memory>
+#include <numeric>
 
 #include "core/error.h"
 #include "keypose/data/loader.h"
@@ -98,6 +99,9 @@ TEST(Config, BadValuesNameFileAndKey) {
   expect("model_params: [1, 2\n", {"bad.yaml:"});
   expect("model_params:\n  loss_disparity: 0\n", {"model_params.loss_disparity", "positive"});
   expect("default_file: nowhere/none\n", {"default_file", "nowhere/none"});
+  expect("model_params:\n  use_regress: False\n  loss_find: 1\n  find_target: outline\n",
+         {"model_params.find_target", "centroid or mask"});
+  expect("model_params:\n  find_target: mask\n", {"model_params.find_target", "set loss_find"});
 }
 
 TEST(Config, ExplicitDilationsAndSwitches) {
@@ -110,6 +114,10 @@ TEST(Config, ExplicitDilationsAndSwitches) {
   EXPECT_DOUBLE_EQ(c.config.augment.rot_x_deg, 0.0);
   EXPECT_DOUBLE_EQ(c.config.model.loss_disparity, 1.0);
   EXPECT_DOUBLE_EQ(parse_config("model_params:\n  loss_disparity: 8\n", "x", ".").config.model.loss_disparity, 8.0);
+  EXPECT_EQ(c.config.model.find_target, ModelConfig::FindTarget::centroid);
+  EXPECT_EQ(parse_config("model_params:\n  use_regress: False\n  loss_find: 1\n  find_target: mask\n", "x", ".")
+                .config.model.find_target,
+            ModelConfig::FindTarget::mask);
 }
 
 TEST(Loader, TrainingBatchesAreDeterministicWhateverTheThreads) {
@@ -219,6 +227,41 @@ TEST(Loader, ABadFrameSurfacesAsAnErrorNamingIt) {
     l.next();
     ADD_FAILURE() << "no error";
   } catch (const Error& e) { EXPECT_NE(std::string(e.what()).find("000002_L.png"), std::string::npos) << e.what(); }
+  std::filesystem::remove_all(dir);
+}
+
+// The finder's mask target (find_target: mask): training batches carry every crop's mask (the
+// sample's masks are drawn where the object is: the bottle covers part of each crop); a training
+// frame without its mask stops the loader before the first batch, naming the frame and the file.
+TEST(Loader, TheMaskTargetLoadsEveryFramesMaskOrNamesTheMissingOne) {
+  TrainConfig cfg =
+      parse_config("model_params:\n  use_regress: False\n  loss_find: 1\n  find_target: mask\n  negative_crops: 0\n",
+                   "x", ".")
+          .config;
+  const tod::Dataset d = tod::read_dataset({kData / "tod_sample"});
+  tod::LoaderOptions o;
+  o.batch_size = 3;
+  {
+    tod::Loader l(d, cfg, o);
+    const tod::HostBatch b = *l.next();
+    ASSERT_EQ(b.mask.size(), static_cast<std::size_t>(3 * b.height * b.width));
+    for (int s = 0; s < 3; ++s) {
+      const auto first = b.mask.begin() + static_cast<std::ptrdiff_t>(s) * b.height * b.width;
+      const double area = std::accumulate(first, first + b.height * b.width, 0.0);
+      EXPECT_GT(area, 0.02 * b.height * b.width) << "sample " << s << ": the bottle is in the crop";
+      EXPECT_LT(area, 0.9 * b.height * b.width) << "sample " << s;
+    }
+  }
+  const auto dir = std::filesystem::temp_directory_path() / "keypose_loader_no_mask";
+  std::filesystem::remove_all(dir);
+  std::filesystem::copy(kData / "tod_sample", dir, std::filesystem::copy_options::recursive);
+  std::filesystem::remove(dir / "bottle_0/texture_5_pose_0/000002_mask.png");
+  const tod::Dataset without = tod::read_dataset({dir});
+  test::expect_error([&] { tod::Loader l(without, cfg, o); },
+                     {"texture_5_pose_0", "000002_mask.png", "find_target: mask"});
+  o.training = false;  // evaluation needs none
+  tod::Loader eval(without, cfg, o);
+  EXPECT_TRUE(eval.next().has_value());
   std::filesystem::remove_all(dir);
 }
 

@@ -110,6 +110,36 @@ TEST(Find, AllFindsEachObjectOnce) {
   EXPECT_EQ(search_map(m.data(), sw, H, spec, W, o).found.size(), 1u);
 }
 
+// A mask map (find_target: mask) marks the object's pixels: its centre is the blob's centroid,
+// not its brightest pixel (drawn here at one end of a bottle-shaped ellipse), and --all takes each
+// blob once, however long it is.
+TEST(Find, AMaskMapsObjectIsCentredOnItsBlob) {
+  ModelSpec spec = small_spec();
+  spec.find_mask = true;
+  const int W = 378, H = 212, sw = W - spec.crop_offset;
+  cv::Mat map = cv::Mat::zeros(H, sw, CV_32F);
+  const cv::Point2d a(150.4 - spec.crop_offset, 96.7), b(290 - spec.crop_offset, 120);  // search-image px
+  cv::ellipse(map, cv::RotatedRect(a, cv::Size2f(16, 60), 0), cv::Scalar(0.8), cv::FILLED);
+  cv::ellipse(map, cv::RotatedRect(b, cv::Size2f(50, 20), 0), cv::Scalar(0.7), cv::FILLED);
+  cv::circle(map, cv::Point(static_cast<int>(a.x), static_cast<int>(a.y) - 25), 2, cv::Scalar(0.95), cv::FILLED);
+  cv::Mat noise(map.size(), CV_32F);
+  cv::randu(noise, -0.05, 0.05);
+  map += noise;
+  const PairSearch s = search_map(map.ptr<float>(), sw, H, spec, W, {});
+  ASSERT_EQ(s.found.size(), 1u);
+  EXPECT_NEAR(s.found[0].center_model.x(), 150.4, 1.0);
+  EXPECT_NEAR(s.found[0].center_model.y(), 96.7, 1.5) << "the blob's centre, not its brightest pixel 25 px up";
+  EXPECT_NEAR(s.found[0].score, 0.95, 0.06);
+  FindOptions o;
+  o.all = true;
+  const PairSearch all = search_map(map.ptr<float>(), sw, H, spec, W, o);
+  ASSERT_EQ(all.found.size(), 2u) << "each blob once";
+  EXPECT_NEAR(all.found[1].center_model.x(), 290, 1.0);
+  EXPECT_NEAR(all.found[1].center_model.y(), 120, 1.0);
+  spec.find_mask = false;  // the peak's search stays near the brightest pixel
+  EXPECT_GT(std::abs(search_map(map.ptr<float>(), sw, H, spec, W, {}).found[0].center_model.y() - 96.7), 10);
+}
+
 TEST(Find, BadOptionsAndModelsAreRefused) {
   const ModelSpec spec = small_spec();
   const std::vector<float> m(std::size_t(336) * 212, 0.0f);

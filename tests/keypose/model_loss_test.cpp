@@ -290,7 +290,7 @@ tod::HostBatch random_batch(int n, int k, int w, int h, std::mt19937& rng) {
 // the batch's own matrices (not the device's folded ones).
 double reference_loss(const tod::HostBatch& b, const std::vector<double>& pred, const std::vector<double>& prob,
                       const std::vector<std::vector<int>>& perms, const LossWeights& w, double dw = 1.0,
-                      const std::vector<double>& find = {}) {
+                      const std::vector<double>& find = {}, bool find_mask = false) {
   const int n = b.size, k = b.num_kp, W = b.width, H = b.height;
   auto mat = [](const std::vector<float>& v, std::size_t at) {
     Eigen::Matrix4d m;
@@ -332,7 +332,7 @@ double reference_loss(const tod::HostBatch& b, const std::vector<double>& pred, 
                      (1 - std::exp(-r2 / (2 * kLocalitySigma * kLocalitySigma)));
             }
       }
-      if (!find.empty()) {  // the finder's: towards a unit peak (sigma 8 px) at the keypoints' centroid
+      if (!find.empty()) {  // the finder's: towards the mask or a unit peak (sigma 8 px) at the keypoints' centroid
         double cu = 0, cv = 0;
         for (int j = 0; j < k; ++j) {
           cu += b.uvd[(us * k + static_cast<std::size_t>(j)) * 3] / k;
@@ -341,7 +341,10 @@ double reference_loss(const tod::HostBatch& b, const std::vector<double>& pred, 
         const bool away = !b.negative.empty() && b.negative[us] > 0;
         for (int y = 0; y < H; ++y)
           for (int x = 0; x < W; ++x) {
-            const double target = away ? 0.0 : std::exp(-(std::pow(x - cu, 2) + std::pow(y - cv, 2)) / (2 * 8.0 * 8.0));
+            const std::size_t px = (us * H + static_cast<std::size_t>(y)) * W + static_cast<std::size_t>(x);
+            const double target = find_mask ? b.mask[px]
+                                  : away    ? 0.0
+                                            : std::exp(-(std::pow(x - cu, 2) + std::pow(y - cv, 2)) / (2 * 8.0 * 8.0));
             level +=
                 std::pow(find[(us * H + static_cast<std::size_t>(y)) * W + static_cast<std::size_t>(x)] - target, 2) /
                 (2 * M_PI * 8.0 * 8.0);
@@ -509,6 +512,27 @@ TEST(Loss, TheFindersTermMatchesTheReferenceAndItsGradient) {
   std::size_t count = 0;
   accumulate_targets(s.batch, 24, 16, sum, count);
   EXPECT_EQ(count, 3u);
+}
+
+// The finder's mask target (find_target: mask): the batch's masks, soft and of any shape (a twin's
+// crop all zero), against the reference, not the centroid's peak; a batch without masks refused.
+TEST(Loss, TheFindersMaskTargetIsTheBatchsMasks) {
+  LossSetup s = loss_setup(true, {0});
+  s.spec.find_head = s.spec.find_mask = true;
+  s.batch.negative = {0, 1, 0, 0};
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int i = 0; i < 4 * 16 * 24; ++i) {
+    s.find.push_back(u(rng));
+    s.batch.mask.push_back(i / (16 * 24) == 1 ? 0.0f : static_cast<float>(u(rng) < 0.3 ? u(rng) : 0.0));
+  }
+  const LossWeights w{0, 0, 0, 1};
+  const double ref = reference_loss(s.batch, s.pred, s.prob, s.perms, w, 1.0, s.find, true);
+  EXPECT_NEAR(device_loss(s, s.pred, w, nullptr), ref, 1e-4 * std::max(1.0, std::abs(ref)));
+  EXPECT_GT(std::abs(ref - reference_loss(s.batch, s.pred, s.prob, s.perms, w, 1.0, s.find)), 1e-2 * ref)
+      << "the mask, not the peak";
+  s.batch.mask.clear();
+  expect_error([&] { device_loss(s, s.pred, w, nullptr); }, {"mask target", "find_target: mask"});
 }
 
 TEST(Loss, PermutationPicksTheRightOrderOnASymmetricCase) {
