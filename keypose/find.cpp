@@ -108,7 +108,7 @@ PairSearch search_map(const float* map, int sw, int sh, const ModelSpec& spec, i
       cv::circle(mask, at, clear_radius, cv::Scalar(0), cv::FILLED);
     } else {  // the object's whole blob and its surroundings
       cv::dilate(blob, blob,
-                 cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * kFindSigma + 1, 2 * kFindSigma + 1)));
+                 cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * clear_radius + 1, 2 * clear_radius + 1)));
       mask.setTo(0, blob);
     }
     if (cv::countNonZero(mask) == 0) break;

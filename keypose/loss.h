@@ -13,8 +13,9 @@
 //    the keypoints' centroid (where a crop is centred), each pixel weighing 1 / (2 pi sigma^2),
 //    so that the peak counts as much as the rest of the crop; a crop away from the object
 //    (negative_crops, every keypoint invisible) has it zero everywhere. With find_target: mask the
-//    target is the object's mask in the crop instead (the same weights; zero in a twin's crop,
-//    and wherever the object is out of an away crop). The same for every permutation (neither
+//    target is the object's mask in the crop instead (the same per-pixel weights, so that the
+//    term grows with the object's area; zero in a twin's crop, and wherever the object is out of
+//    an away crop). The same for every permutation (neither
 //    has an order);
 // weighted by loss_kp, loss_proj, loss_prob and loss_find, the first two ramped in linearly over
 // their [start, end] steps.

@@ -207,6 +207,7 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   lo.first_batch = static_cast<std::uint64_t>(start);
   lo.shards = ranks;
   lo.shard = o.group ? o.group->rank() : 0;
+  lo.masks = true;  // when the config trains towards them
   tod::Loader loader(data, config, lo);
   std::optional<GradientAverager> averager;
   if (ranks > 1) averager.emplace(*o.group, adam.params());

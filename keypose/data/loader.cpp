@@ -23,7 +23,7 @@ Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions opt
       config_(config),
       opt_(options),
       crop_(crop_spec(config.model)),
-      with_mask_(options.training && config.model.loss_find > 0 &&
+      with_mask_(options.training && options.masks && config.model.loss_find > 0 &&
                  config.model.find_target == ModelConfig::FindTarget::mask),
       cache_(options.cache_bytes, [this](std::size_t i) {
         const FrameRef& r = index_[i];

@@ -39,6 +39,9 @@ struct LoaderOptions {
   // loader with that batch size builds, so the shards together are exactly that batch.
   int shard = 0, shards = 1;
   bool mirror = false;  // evaluation: every crop mirrored (test-time mirroring; make_eval_sample)
+  // Training towards the finder's mask target (find_target: mask): every frame's mask is loaded
+  // (and must be there). The trainer's own loader only: validation needs none.
+  bool masks = false;
 };
 
 struct LoaderStats {

@@ -25,9 +25,8 @@ cv::Mat mask_crop(const ModelFrame& frame, const GeometricWarp& g, const CropWin
         frame.left_view.keypoints.empty() ? 0 : d / static_cast<double>(frame.left_view.keypoints.size());
     from = right_to_left * from;
   }
-  cv::Mat mask;
-  frame.mask.convertTo(mask, CV_32F, 1.0 / 255);
-  cv::Mat out = warp_crop(mask, from, crop.left_x, crop.top, crop.width, crop.height);
+  cv::Mat out;
+  warp_crop(frame.mask, from, crop.left_x, crop.top, crop.width, crop.height).convertTo(out, CV_32F, 1.0 / 255);
   if (const cv::Mat occluder = occluder_mask(a, out.size()); !occluder.empty()) out.setTo(0, occluder);
   return out;
 }
@@ -49,7 +48,11 @@ ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const Model
   f.mirrored = labels.mirrored;
   if (with_mask) {
     KP_REQUIRE(!frame.mask.empty(), seq.dir.string(), ": frame ", frame.id, " has no mask (", frame.id, "_mask.png)");
-    f.mask = resize_image(read_image(frame.mask, ImageMode::gray, "the object's mask"), plan);
+    cv::Mat mask = read_image(frame.mask, ImageMode::gray, "the object's mask");
+    KP_REQUIRE(mask.size() == im.left.size(), frame.mask.string(), ": the mask is ", mask.cols, "x", mask.rows,
+               ", the left image ", im.left.cols, "x", im.left.rows);
+    cv::compare(mask, 0, mask, cv::CMP_GT);  // any non-zero value is the object (0/255 or an object id)
+    f.mask = resize_image(mask, plan);
   }
   if (const auto twin = load_object_free_images(seq, frame)) {
     f.free_left = resize_image(twin->left, plan);

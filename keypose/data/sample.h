@@ -27,7 +27,8 @@ struct ModelFrame {
   // The frame's object-free twin in the model camera (tod::load_object_free_images), empty when it
   // has none: negative crops are taken from it at the object's own place.
   cv::Mat free_left, free_right;
-  // The object's pixels in the left model image (CV_8U, 0..255 from NNNNNN_mask.png): loaded only
+  // The object's pixels in the left model image (CV_8U, 255 where NNNNNN_mask.png is non-zero, soft
+  // at the edges after the resize to the model camera): loaded only
   // when asked for (the finder trained towards the mask, find_target: mask); else empty.
   cv::Mat mask;
   std::size_t bytes() const {

@@ -115,9 +115,12 @@ TEST(Config, ExplicitDilationsAndSwitches) {
   EXPECT_DOUBLE_EQ(c.config.model.loss_disparity, 1.0);
   EXPECT_DOUBLE_EQ(parse_config("model_params:\n  loss_disparity: 8\n", "x", ".").config.model.loss_disparity, 8.0);
   EXPECT_EQ(c.config.model.find_target, ModelConfig::FindTarget::centroid);
-  EXPECT_EQ(parse_config("model_params:\n  use_regress: False\n  loss_find: 1\n  find_target: mask\n", "x", ".")
-                .config.model.find_target,
-            ModelConfig::FindTarget::mask);
+  TrainConfig mask =
+      parse_config("model_params:\n  use_regress: False\n  loss_find: 1\n  find_target: mask\n", "x", ".").config;
+  EXPECT_EQ(mask.model.find_target, ModelConfig::FindTarget::mask);
+  EXPECT_EQ(parse_config(to_yaml(mask), "x", ".").config.model.find_target, ModelConfig::FindTarget::mask);
+  mask.model.loss_find = 0;  // a later file switched the finder off: the written config must still read
+  EXPECT_NO_THROW(parse_config(to_yaml(mask), "x", "."));
 }
 
 TEST(Loader, TrainingBatchesAreDeterministicWhateverTheThreads) {
@@ -232,7 +235,8 @@ TEST(Loader, ABadFrameSurfacesAsAnErrorNamingIt) {
 
 // The finder's mask target (find_target: mask): training batches carry every crop's mask (the
 // sample's masks are drawn where the object is: the bottle covers part of each crop); a training
-// frame without its mask stops the loader before the first batch, naming the frame and the file.
+// frame without its mask stops the loader before the first batch, naming the frame and the file,
+// and one of another size than its image names the file; validation (jittered or not) needs none.
 TEST(Loader, TheMaskTargetLoadsEveryFramesMaskOrNamesTheMissingOne) {
   TrainConfig cfg =
       parse_config("model_params:\n  use_regress: False\n  loss_find: 1\n  find_target: mask\n  negative_crops: 0\n",
@@ -241,6 +245,7 @@ TEST(Loader, TheMaskTargetLoadsEveryFramesMaskOrNamesTheMissingOne) {
   const tod::Dataset d = tod::read_dataset({kData / "tod_sample"});
   tod::LoaderOptions o;
   o.batch_size = 3;
+  o.masks = true;  // the trainer's loader
   {
     tod::Loader l(d, cfg, o);
     const tod::HostBatch b = *l.next();
@@ -255,11 +260,21 @@ TEST(Loader, TheMaskTargetLoadsEveryFramesMaskOrNamesTheMissingOne) {
   const auto dir = std::filesystem::temp_directory_path() / "keypose_loader_no_mask";
   std::filesystem::remove_all(dir);
   std::filesystem::copy(kData / "tod_sample", dir, std::filesystem::copy_options::recursive);
-  std::filesystem::remove(dir / "bottle_0/texture_5_pose_0/000002_mask.png");
+  const auto frame = dir / "bottle_0/texture_5_pose_0";
+  tod::write_image(frame / "000001_mask.png", cv::Mat::zeros(360, 640, CV_8U));
+  {
+    const tod::Dataset with_small = tod::read_dataset({dir});
+    tod::Loader small(with_small, cfg, o);
+    test::expect_error([&] { small.next(); }, {"000001_mask.png", "640x360", "1280x720"});
+  }
+  std::filesystem::remove(frame / "000002_mask.png");
   const tod::Dataset without = tod::read_dataset({dir});
   test::expect_error([&] { tod::Loader l(without, cfg, o); },
                      {"texture_5_pose_0", "000002_mask.png", "find_target: mask"});
-  o.training = false;  // evaluation needs none
+  o.masks = false;  // validation's loader, jittered (training: true) or not
+  tod::Loader jittered(without, cfg, o);
+  EXPECT_TRUE(jittered.next().has_value());
+  o.training = false;
   tod::Loader eval(without, cfg, o);
   EXPECT_TRUE(eval.next().has_value());
   std::filesystem::remove_all(dir);
