@@ -239,6 +239,21 @@ void Stream::adopt(const Storage& s) {
   if (ledger_->adopt(s.id(), s.allocation())) written_.insert(s.id());
 }
 
+VkResult Stream::wait_for_fence() {
+  // In slices, counting the time a slice took only up to its length: a process stopped (Ctrl-Z,
+  // SIGSTOP) and continued later must not read its pause as a hung device (lavapipe's threads
+  // stop with it, so its work is not done when the wait resumes, past its deadline).
+  const double slice_s = std::min(1.0, timeout_s_ / 10);
+  double waited_s = 0;
+  for (;;) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const VkResult r = vkWaitForFences(device_, 1, &fence_, VK_TRUE, static_cast<std::uint64_t>(slice_s * 1e9));
+    if (r != VK_TIMEOUT) return r;
+    waited_s += std::min(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), slice_s);
+    if (waited_s >= timeout_s_) return r;
+  }
+}
+
 void Stream::submit_and_wait() {
   if (!recording_) return;
   require_alive();
@@ -275,9 +290,8 @@ void Stream::submit_and_wait() {
     cleanup();
     vk_check(r, "vkQueueSubmit");
   }
-  const auto timeout_ns = static_cast<std::uint64_t>(timeout_s_ * 1e9);
   r = injected_result("vkWaitForFences");
-  if (r == VK_SUCCESS) r = vkWaitForFences(device_, 1, &fence_, VK_TRUE, timeout_ns);
+  if (r == VK_SUCCESS) r = wait_for_fence();
   // Either way the GPU may still be running the command buffer: it, its fence and what it uses
   // stay as they are (dead: never reused, never released) until teardown waits for the device.
   if (r == VK_TIMEOUT)

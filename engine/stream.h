@@ -126,6 +126,8 @@ class Stream {
   // Records a command now, or (race checking) keeps it for flush_reversed() at the next barrier.
   void record(std::function<void(VkCommandBuffer)> command);
   void flush_reversed();
+  // vkWaitForFences on fence_ up to timeout_s_ of the process's running time (not its stopped time).
+  VkResult wait_for_fence();
   // Throws when a push-constant word addresses a live storage missing from `accesses`.
   void check_addresses(const void* push, std::uint32_t push_bytes, std::span<const Access> accesses,
                        std::string_view label) const;
