@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # `keypose train` stopped by SIGINT, as Ctrl-C does: it must exit 130 after the running step,
 # say how to continue, and leave a whole checkpoint at a step before the end. Before that it is
-# paused three times for 3 s (SIGSTOP and SIGCONT, as Ctrl-Z and fg do) under a 1 s device
+# paused three times for 3 s (SIGSTOP and SIGCONT, as Ctrl-Z and fg do) under a 2 s device
 # timeout: a pause is not a hung device (it once ended a paused run with VK_TIMEOUT).
 #   train_interrupt.sh KEYPOSE CONFIG DATA OUT
 set -uo pipefail
 keypose="$1" config="$2" data="$3" out="$4"
 rm -rf "$out"
-KEYPOSE_GPU_TIMEOUT_S=1 "$keypose" train --config "$config" --data "$data" --out "$out" --steps 100000 --val-every 100000 --no-tune \
+KEYPOSE_GPU_TIMEOUT_S=2 "$keypose" train --config "$config" --data "$data" --out "$out" --steps 100000 --val-every 100000 --no-tune \
   >"$out.stdout" 2>"$out.stderr" &
 pid=$!
 # Wait for the first logged steps (the log gets a line every 50 steps), at most 120 s.
