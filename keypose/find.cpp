@@ -71,29 +71,30 @@ PairSearch search_map(const float* map, int sw, int sh, const ModelSpec& spec, i
     double top = 0;
     cv::Point at;
     cv::minMaxLoc(left, nullptr, &top, nullptr, &at, mask);
-    // The centre to sub-pixel: the centroid of the peak's upper half around the best pixel.
-    double su = 0, sv = 0, weight = 0;
-    const int r = static_cast<int>(std::ceil(peak_radius));
-    for (int y = std::max(0, at.y - r); y <= std::min(sh - 1, at.y + r); ++y)
-      for (int x = std::max(0, at.x - r); x <= std::min(sw - 1, at.x + r); ++x) {
-        const double w = left.at<float>(y, x) - top / 2;
-        if (w <= 0 || std::hypot(x - at.x, y - at.y) > peak_radius) continue;
-        su += w * x, sv += w * y, weight += w;
-      }
-    cv::Mat blob;  // a mask map's object: the pixels over half the peak connected to it
+    // The centre to sub-pixel: the centroid, weighted by the height over half the peak, of the
+    // peak's upper half around the best pixel, or of a mask map's object (the pixels over half the
+    // peak connected to it: the blob's centre, not its brightest pixel's).
+    cv::Mat blob;
     if (spec.find_mask && top > 0) {
       cv::Mat above, labels;
       cv::compare(left, top / 2, above, cv::CMP_GE);
       above &= mask;
       cv::connectedComponents(above, labels, 8, CV_32S);
       blob = labels == labels.at<int>(at);
-      su = sv = weight = 0;  // its centre: the blob's (weighted) centroid, not the brightest pixel's
+    }
+    double su = 0, sv = 0, weight = 0;
+    auto add = [&](int x, int y, double w) { su += w * x, sv += w * y, weight += w; };
+    if (!blob.empty()) {
       for (int y = 0; y < sh; ++y)
         for (int x = 0; x < sw; ++x)
-          if (blob.at<uchar>(y, x)) {
-            const double w = left.at<float>(y, x) - top / 2;
-            su += w * x, sv += w * y, weight += w;
-          }
+          if (blob.at<uchar>(y, x)) add(x, y, left.at<float>(y, x) - top / 2);
+    } else {
+      const int r = static_cast<int>(std::ceil(peak_radius));
+      for (int y = std::max(0, at.y - r); y <= std::min(sh - 1, at.y + r); ++y)
+        for (int x = std::max(0, at.x - r); x <= std::min(sw - 1, at.x + r); ++x) {
+          const double w = left.at<float>(y, x) - top / 2;
+          if (w > 0 && std::hypot(x - at.x, y - at.y) <= peak_radius) add(x, y, w);
+        }
     }
     FoundObject f;
     const double u = weight > 0 ? su / weight : at.x, v = weight > 0 ? sv / weight : at.y;

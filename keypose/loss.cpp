@@ -136,24 +136,24 @@ LossTargets loss_targets(Context& ctx, const tod::HostBatch& b, const ModelSpec&
   if (spec.find_head) {
     // The finder's target: the object's mask, or a unit peak at the keypoints' centroid and
     // nothing in a crop away from the object.
-    const bool find_mask = spec.find_mask;
-    KP_REQUIRE(!find_mask || b.mask.size() == static_cast<std::size_t>(n * h * w),
+    KP_REQUIRE(!spec.find_mask || b.mask.size() == static_cast<std::size_t>(n * h * w),
                "loss: the finder's mask target (find_target: mask) needs every sample's mask; the batch has ",
                b.mask.size() / static_cast<std::size_t>(h * w), " for ", n, " samples");
-    std::vector<float> target = find_mask ? b.mask : std::vector<float>(static_cast<std::size_t>(n * h * w), 0.0f);
-    for (std::int64_t s = 0; s < n && !find_mask; ++s) {
-      if (!b.negative.empty() && b.negative[static_cast<std::size_t>(s)] > 0) continue;
-      double cu = 0, cv = 0;
-      for (std::int64_t j = 0; j < k; ++j) {
-        cu += b.uvd[static_cast<std::size_t>(s * k + j) * 3] / static_cast<double>(k);
-        cv += b.uvd[static_cast<std::size_t>(s * k + j) * 3 + 1] / static_cast<double>(k);
+    std::vector<float> target = spec.find_mask ? b.mask : std::vector<float>(static_cast<std::size_t>(n * h * w), 0.0f);
+    if (!spec.find_mask)
+      for (std::int64_t s = 0; s < n; ++s) {
+        if (!b.negative.empty() && b.negative[static_cast<std::size_t>(s)] > 0) continue;
+        double cu = 0, cv = 0;
+        for (std::int64_t j = 0; j < k; ++j) {
+          cu += b.uvd[static_cast<std::size_t>(s * k + j) * 3] / static_cast<double>(k);
+          cv += b.uvd[static_cast<std::size_t>(s * k + j) * 3 + 1] / static_cast<double>(k);
+        }
+        float* out = target.data() + static_cast<std::size_t>(s * h * w);
+        for (int y = 0; y < h; ++y)
+          for (int x = 0; x < w; ++x)
+            out[y * w + x] = static_cast<float>(
+                std::exp(-((x - cu) * (x - cu) + (y - cv) * (y - cv)) / (2 * kFindSigma * kFindSigma)));
       }
-      float* out = target.data() + static_cast<std::size_t>(s * h * w);
-      for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x)
-          out[y * w + x] = static_cast<float>(
-              std::exp(-((x - cu) * (x - cu) + (y - cv) * (y - cv)) / (2 * kFindSigma * kFindSigma)));
-    }
     t.find = Tensor::from(ctx, {n, h * w}, target);
     t.find_weight =
         Tensor::from(ctx, {n, h * w},

@@ -15,8 +15,7 @@
 //    (negative_crops, every keypoint invisible) has it zero everywhere. With find_target: mask the
 //    target is the object's mask in the crop instead (the same per-pixel weights, so that the
 //    term grows with the object's area; zero in a twin's crop, and wherever the object is out of
-//    an away crop). The same for every permutation (neither
-//    has an order);
+//    an away crop). The same for every permutation (neither has an order);
 // weighted by loss_kp, loss_proj, loss_prob and loss_find, the first two ramped in linearly over
 // their [start, end] steps.
 // (The L2 on conv kernels is the optimizer's weight decay.)

@@ -32,7 +32,7 @@ ModelSpec model_spec(const TrainConfig& c, int num_kp) {
   s.crop_offset = m.crop_offset;
   s.head_init = static_cast<float>(m.head_init);
   s.find_head = m.loss_find > 0;
-  s.find_mask = s.find_head && m.find_target == ModelConfig::FindTarget::mask;
+  s.find_mask = m.trains_find_mask();
   return s;
 }
 

@@ -334,8 +334,7 @@ std::string to_yaml(const TrainConfig& c) {
   e << YAML::Key << "loss_disparity" << YAML::Value << m.loss_disparity;
   if (m.loss_find > 0) e << YAML::Key << "loss_find" << YAML::Value << m.loss_find;
   // Only beside loss_find, which it needs (a config whose later file switched the finder off).
-  if (m.loss_find > 0 && m.find_target == ModelConfig::FindTarget::mask)
-    e << YAML::Key << "find_target" << YAML::Value << "mask";
+  if (m.trains_find_mask()) e << YAML::Key << "find_target" << YAML::Value << "mask";
   e << YAML::Key << "sym" << YAML::Value;
   flow(m.sym);
   e << YAML::Key << "head_init" << YAML::Value << m.head_init;

@@ -53,6 +53,7 @@ struct ModelConfig {
   // objects stand (BENCHMARKS.md "Finding the object"). Crops without the object: zero either way.
   enum class FindTarget { centroid, mask };
   FindTarget find_target = FindTarget::centroid;
+  bool trains_find_mask() const { return loss_find > 0 && find_target == FindTarget::mask; }
   std::vector<double> loss_kp_step{0, 200}, loss_proj_step{5000, 10000};
   std::vector<int> sym{0};  // symmetric keypoints: their cyclic permutations give equal losses
   int crop_width = 180, crop_height = 120, crop_offset = 30;

@@ -23,8 +23,7 @@ Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions opt
       config_(config),
       opt_(options),
       crop_(crop_spec(config.model)),
-      with_mask_(options.training && options.masks && config.model.loss_find > 0 &&
-                 config.model.find_target == ModelConfig::FindTarget::mask),
+      with_mask_(options.training && options.masks && config.model.trains_find_mask()),
       cache_(options.cache_bytes, [this](std::size_t i) {
         const FrameRef& r = index_[i];
         return load_model_frame(data_.sequences[r.seq], data_.sequences[r.seq].frames[r.frame], config_.model_camera,
@@ -40,12 +39,7 @@ Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions opt
   // Every training frame's mask is checked for here, so that a missing one stops the run before
   // its first step, not hours into it.
   if (with_mask_)
-    for (const FrameRef& r : index_) {
-      const Sequence& seq = data.sequences[r.seq];
-      KP_REQUIRE(!seq.frames[r.frame].mask.empty(), seq.dir.string(), ": frame ", seq.frames[r.frame].id,
-                 " has no mask (", seq.frames[r.frame].id,
-                 "_mask.png), which the finder's mask target (find_target: mask) trains towards");
-    }
+    for (const FrameRef& r : index_) require_mask(data.sequences[r.seq], data.sequences[r.seq].frames[r.frame]);
   const std::size_t frame_bytes = static_cast<std::size_t>(config.model_camera.width) * config.model_camera.height * 6;
   const std::size_t fit = std::max<std::size_t>(1, opt_.cache_bytes / frame_bytes);
   if (fit >= index_.size()) {

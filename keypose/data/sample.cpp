@@ -33,6 +33,11 @@ cv::Mat mask_crop(const ModelFrame& frame, const GeometricWarp& g, const CropWin
 
 }  // namespace
 
+void require_mask(const Sequence& seq, const Frame& frame) {
+  KP_REQUIRE(!frame.mask.empty(), seq.dir.string(), ": frame ", frame.id, " has no mask (", frame.id,
+             "_mask.png), which the finder's mask target (find_target: mask) trains towards");
+}
+
 CropSpec crop_spec(const ModelConfig& m) { return {m.crop_width, m.crop_height, m.crop_offset, 10}; }
 
 ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model, bool with_mask) {
@@ -47,7 +52,7 @@ ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const Model
   f.proj = labels.proj_targets;
   f.mirrored = labels.mirrored;
   if (with_mask) {
-    KP_REQUIRE(!frame.mask.empty(), seq.dir.string(), ": frame ", frame.id, " has no mask (", frame.id, "_mask.png)");
+    require_mask(seq, frame);
     cv::Mat mask = read_image(frame.mask, ImageMode::gray, "the object's mask");
     KP_REQUIRE(mask.size() == im.left.size(), frame.mask.string(), ": the mask is ", mask.cols, "x", mask.rows,
                ", the left image ", im.left.cols, "x", im.left.rows);

@@ -28,8 +28,8 @@ struct ModelFrame {
   // has none: negative crops are taken from it at the object's own place.
   cv::Mat free_left, free_right;
   // The object's pixels in the left model image (CV_8U, 255 where NNNNNN_mask.png is non-zero, soft
-  // at the edges after the resize to the model camera): loaded only
-  // when asked for (the finder trained towards the mask, find_target: mask); else empty.
+  // at the edges after the resize to the model camera): loaded only when asked for (the finder
+  // trained towards the mask, ModelConfig::trains_find_mask); else empty.
   cv::Mat mask;
   std::size_t bytes() const {
     std::size_t b = 0;
@@ -38,7 +38,10 @@ struct ModelFrame {
   }
 };
 
-// with_mask: the frame's mask too (an error naming the file when it has none).
+// Throws, naming the folder and the file, when the frame has no NNNNNN_mask.png (what the finder's
+// mask target, find_target: mask, trains towards).
+void require_mask(const Sequence& seq, const Frame& frame);
+// with_mask: the frame's mask too (require_mask first).
 ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model, bool with_mask = false);
 
 struct Sample {
