@@ -79,19 +79,28 @@ std::optional<CpuFigures> cpu_figures() {
 // CPU's own peak with room for boost clocks above the listed one (2x). Here: 2 cores at 2.1 GHz
 // with AVX-512, so 16.8 to 538 GFLOP/s; measured about 110. Mutation: a kernel 10 times slower
 // (one FMA chain instead of eight) fails the floor; the old bounds (0.1 to 1e6) passed it. On a
-// GPU only the loose bounds hold (the test cannot know its clocks).
+// GPU only the loose bounds hold (the test cannot know its clocks). A peak is the best of several
+// tries: on a shared machine (CI beside the demo's training, a virtual machine's stolen cycles)
+// one short measurement can land in a stall, so up to five rounds are taken until one clears the
+// floor (stop 48's CI failed the floor once; no round makes a 10x slower kernel fast).
 TEST(FmaPeak, MeasuresARateTheDeviceCanReach) {
-  const PeakResult r = measure_fma_peak(ctx(), 2);
+  const std::optional<CpuFigures> cpu = cpu_figures();
+  const bool software = ctx().info().type == "CPU" && cpu;
+  const double floor = software ? 4 * cpu->cores * cpu->ghz : 0.1;
+  PeakResult r = measure_fma_peak(ctx(), 2);
+  for (int round = 1; round < 5 && r.gflops <= floor; ++round) {
+    const PeakResult again = measure_fma_peak(ctx(), 4);
+    if (again.gflops > r.gflops) r = again;
+  }
   ASSERT_TRUE(std::isfinite(r.gflops));
   EXPECT_GT(r.ms, 0);
-  const std::optional<CpuFigures> cpu = cpu_figures();
-  if (ctx().info().type == "CPU" && cpu) {
+  if (software) {
     const double clock = cpu->cores * cpu->ghz;
-    EXPECT_GT(r.gflops, 4 * clock) << cpu->cores << " cores at " << cpu->ghz << " GHz";
+    EXPECT_GT(r.gflops, floor) << cpu->cores << " cores at " << cpu->ghz << " GHz";
     EXPECT_LT(r.gflops, 2 * clock * cpu->flops_per_cycle)
         << cpu->cores << " cores at " << cpu->ghz << " GHz, " << cpu->flops_per_cycle << " flops per cycle";
   } else {
-    EXPECT_GT(r.gflops, 0.1) << "even a software device does more than 0.1 GFLOP/s";
+    EXPECT_GT(r.gflops, floor) << "even a software device does more than 0.1 GFLOP/s";
     EXPECT_LT(r.gflops, 1e6) << "no device does a PFLOP/s of fp32 FMA";
   }
 }
