@@ -21,6 +21,7 @@ add_library(keypose_engine STATIC
   vk_check.cpp
   ops/batchnorm.cpp
   ops/concat.cpp
+  ops/gather.cpp
   ops/conv2d.cpp
   ops/conv2d_tune.cpp
   ops/launch.cpp
@@ -40,6 +41,7 @@ add_library(keypose_engine_ref STATIC
   ref/conv2d_ref.cpp
   ref/batchnorm_ref.cpp
   ref/spatial_ref.cpp
+  ref/gather_ref.cpp
   ref/optim_ref.cpp
   ref/points_ref.cpp
 )

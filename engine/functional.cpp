@@ -5,6 +5,7 @@
 #include "engine/ops/batchnorm.h"
 #include "engine/ops/concat.h"
 #include "engine/ops/conv2d.h"
+#include "engine/ops/gather.h"
 #include "engine/ops/points.h"
 #include "engine/ops/pointwise.h"
 #include "engine/ops/reduce.h"
@@ -153,6 +154,13 @@ Var project_points(Tape& tape, const Tensor& m, const Var& x) {
   if (needs_grad(tape, {&x}))
     tape.record("project_points", {x}, y,
                 [m, x, y] { ops::project_points_backward(m, x->value, y->grad, Tape::grad_of(x)); });
+  return y;
+}
+
+Var gather_pixels(Tape& tape, const Var& x, const Tensor& idx) {
+  Var y = make_var(ops::gather_pixels(x->value, idx));
+  if (needs_grad(tape, {&x}))
+    tape.record("gather_pixels", {x}, y, [idx, x, y] { ops::gather_pixels_backward(idx, y->grad, Tape::grad_of(x)); });
   return y;
 }
 

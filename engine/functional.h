@@ -42,6 +42,9 @@ Var spatial_mean(Tape& tape, const Var& x);                 // [N, C]
 // Points x [B, K, 3] through homogeneous maps m [B, V, 4, 4] (data, not trained) with the
 // perspective divide: [B, V, K, 2].
 Var project_points(Tape& tape, const Tensor& m, const Var& x);
+// Pixels of x [N, C, H, W] at flat pixel indices idx [N, P] (int32 data, not trained):
+// [N, C, 1, P]; an index outside the map gathers 0. The gradient adds back to the pixels.
+Var gather_pixels(Tape& tape, const Var& x, const Tensor& idx);
 // Minimum of each row of [R, L]: [R]; the gradient goes to the first minimum.
 Var row_min(Tape& tape, const Var& x);
 // Sum of each run of `len` consecutive elements: [numel / len].

@@ -77,6 +77,10 @@ Array project_points_backward(const Array& m, const Array& x, const Array& g);
 // Row minima of [R, L] and the gradient to the first minimum.
 Array row_min(const Array& x);
 Array row_min_backward(const Array& x, const Array& g);
+// x [N, C, H, W] at flat pixel indices idx [N * points] -> [N, C, 1, points] (0 outside the map),
+// and the backward: each point's dy added to its pixel.
+Array gather_pixels(const Array& x, const std::vector<int>& idx, std::int64_t points);
+Array gather_pixels_backward(const std::vector<int>& idx, const Array& dy, const Shape& x_shape);
 // y = x * scale[c] + shift[c] on NCHW.
 Array channel_affine(const Array& x, const Array& scale, const Array& shift);
 

@@ -3,6 +3,7 @@
 // gradients against finite differences.
 #include "engine/functional.h"
 #include "engine/ops/batchnorm.h"
+#include "engine/ops/gather.h"
 #include "engine/ops/points.h"
 #include "engine/ops/reduce.h"
 #include "tests/engine/test_util.h"
@@ -45,6 +46,35 @@ TEST(RowMin, MatchesReferenceAndRoutesTheGradient) {
   const auto rdx = ref::row_min_backward(x, g);
   EXPECT_FP32(dx, rdx, exact(rdx));
   EXPECT_LT(gradient_error([](const ref::Array& p) { return ref::row_min(p); }, x, g, rdx), 1e-6);
+}
+
+// The points of a depth image's crop at their pixels: random indices with many repeats (a small
+// map, more points than pixels, and one sample whose points all share one pixel), padding points
+// outside the map; the backward into a poisoned dx (every pixel written, 0 where no point is)
+// and accumulated onto a gradient already there.
+TEST(GatherPixels, RepeatedPixelsSumTheirPointsAndOthersGetNothing) {
+  std::mt19937_64& rng = test_rng();
+  const Shape xs{3, 4, 5, 7};
+  const std::int64_t points = 60, l = 35;
+  std::vector<int> idx;
+  for (std::int64_t s = 0; s < 3; ++s)
+    for (std::int64_t p = 0; p < points; ++p)
+      idx.push_back(s == 1 ? 17 : std::uniform_int_distribution<int>(-2, static_cast<int>(l) + 1)(rng));
+  const auto x = random_array(xs), dy = random_array({3, 4, 1, points}), prior = random_array(xs);
+  const Tensor tidx = Tensor::from_ints(ctx(), {3, points}, idx);
+  const auto y = ref::gather_pixels(x, idx, points);
+  EXPECT_FP32(ops::gather_pixels(to_device(x), tidx), y, exact(y));
+  const auto rdx = ref::gather_pixels_backward(idx, dy, xs);
+  Tensor dx = poisoned(xs);
+  ops::gather_pixels_backward(tidx, to_device(dy), {dx});
+  EXPECT_FP32(dx, rdx, sums(static_cast<double>(points), ref::gather_pixels_backward(idx, abs(dy), xs)));
+  Tensor acc = to_device(prior);
+  ops::gather_pixels_backward(tidx, to_device(dy), {acc, true});
+  const auto want = ref::axpby(prior, 1, rdx, 1);
+  EXPECT_FP32(acc, want, sums(static_cast<double>(points + 1), ref::axpby(abs(prior), 1, abs(rdx), 1)));
+  EXPECT_LT(gradient_error([&](const ref::Array& p) { return ref::gather_pixels(p, idx, points); }, x, dy, rdx), 1e-6);
+  EXPECT_THROW(ops::gather_pixels(to_device(x), Tensor::from_ints(ctx(), {2, points}, std::vector<int>(120))), Error);
+  EXPECT_THROW(ops::gather_pixels(to_device(x), to_device(random_array({3, points}))), Error) << "float indices";
 }
 
 TEST(ChannelAffine, MatchesReference) {

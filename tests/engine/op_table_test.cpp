@@ -54,6 +54,21 @@ ref::Array projection_maps(std::int64_t n) {
 
 double plane(const ref::Array& a) { return static_cast<double>(a.dim(2) * a.dim(3)); }
 
+// Pixel indices for gather_pixels on maps of `shape`: more points than pixels (so pixels repeat)
+// and indices one before and one past the map (padding points that gather 0).
+constexpr std::int64_t kExtraPoints = 3;
+std::vector<int> gather_indices(const Shape& shape) {
+  const std::int64_t l = shape[2] * shape[3], points = l + kExtraPoints;
+  std::vector<int> idx;
+  for (std::int64_t s = 0; s < shape[0]; ++s)
+    for (std::int64_t p = 0; p < points; ++p) idx.push_back(static_cast<int>((p * 7 + s * 5) % (l + 2)) - 1);
+  return idx;
+}
+Tensor gather_index_tensor(const Shape& shape) {
+  const std::vector<int> idx = gather_indices(shape);
+  return Tensor::from_ints(ctx(), {shape[0], shape[2] * shape[3] + kExtraPoints}, idx);
+}
+
 const std::vector<OpRow>& rows() {
   static const std::vector<OpRow> r = {
       {"add", [](const Shape& s) { return same(s, 2); }, [](Tape& t, const auto& v) { return fn::add(t, v[0], v[1]); },
@@ -145,6 +160,14 @@ const std::vector<OpRow>& rows() {
        },
        [](Tape& t, const auto& v) { return fn::row_min(t, v[0]); }, [](const Arrays& a) { return ref::row_min(a[0]); },
        [](const Arrays& a) { return exact(ref::row_min(a[0])); }},
+      {"gather_pixels", [](const Shape& s) { return same(s, 1); },
+       [](Tape& t, const auto& v) { return fn::gather_pixels(t, v[0], gather_index_tensor(v[0]->value.shape())); },
+       [](const Arrays& a) {
+         return ref::gather_pixels(a[0], gather_indices(a[0].shape), a[0].dim(2) * a[0].dim(3) + kExtraPoints);
+       },
+       [](const Arrays& a) {
+         return exact(ref::gather_pixels(a[0], gather_indices(a[0].shape), a[0].dim(2) * a[0].dim(3) + kExtraPoints));
+       }},
       {"project_points",
        [](const Shape& s) {
          return std::vector<Shape>{{s[0], s[1], 3}};
