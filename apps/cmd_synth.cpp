@@ -128,6 +128,10 @@ void add_corpus_command(CLI::App* synth) {
                   "negative_crops) trains on them at the object's own place; a finished corpus gains them "
                   "(default 0)")
       ->check(CLI::Range(0, 10000));
+  cmd->add_flag("--registered-depth", c.registered_depth,
+                "Depth registered with every left image, as the public dataset has it: NNNNNN_Do.exr (the opaque "
+                "twin's) and NNNNNN_Dt.exr (a depth sensor's on the glass), float metres; for RGB-D methods "
+                "(configs/densefusion_*.yaml); a finished corpus gains them");
   cmd->add_option("--seed", c.seed, "Seed: the same seed and options give the same corpus");
   cmd->add_option("--width", o->width, "Image width (default 1280, the TOD camera; 640 renders 4x faster)");
   cmd->add_option("--image-height", o->height, "Image height (default: the TOD aspect)");
@@ -156,6 +160,7 @@ void add_corpus_command(CLI::App* synth) {
                                          {"reused", r.reused},
                                          {"frames", r.frames},
                                          {"object_free_frames", r.object_free},
+                                         {"registered_depth_frames", r.depth_frames},
                                          {"seconds", r.seconds},
                                          {"split", r.split.string()}}
                               .dump(2)
@@ -184,6 +189,9 @@ void add_synth_command(CLI::App& app, const GlobalOptions& global) {
                   "Frames rendered again without the object (object_free/: the same board, room and clutter)")
       ->check(CLI::Range(0, 100000));
   cmd->add_flag("--no-depth", o->no_depth, "Skip the RGB-D camera's depth images");
+  cmd->add_flag("--registered-depth", o->scan.registered_depth,
+                "Also the depth registered with each left image, as the public dataset has it: NNNNNN_Do.exr "
+                "(the opaque twin's) and NNNNNN_Dt.exr (a depth sensor's on the glass), float metres");
   cmd->add_flag("--overwrite", o->scan.overwrite, "Replace an existing output folder");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->add_flag("--json", o->json, "Print a JSON summary");

@@ -24,6 +24,7 @@ add_library(keypose_data STATIC
   data/cad.cpp
   data/config.cpp
   data/crop.cpp
+  data/depth_io.cpp
   data/frame_cache.cpp
   data/frame_ids.cpp
   data/geometry.cpp

@@ -301,6 +301,7 @@ CorpusResult make_corpus(const CorpusOptions& o) {
                                                : "test_texture");
           if (job.set == "test_texture" || job.set == "test_instance") s.object_free_frames = o.object_free_frames;
           if (job.set == "train") s.object_free_frames = o.hard_negative_frames;
+          s.registered_depth = o.registered_depth;
           jobs.push_back(std::move(job));
         }
     }
@@ -314,6 +315,7 @@ CorpusResult make_corpus(const CorpusOptions& o) {
     r.frames += o.frames;
     if (fs::exists(job.scan.out / "data_params.pbtxt")) {  // finished by an earlier run
       r.object_free += add_object_free_frames(job.scan);
+      r.depth_frames += add_registered_depth(job.scan);
       ++r.reused;
       done += o.frames;
       if (o.progress) o.progress(done, total, job.rel);
@@ -324,6 +326,7 @@ CorpusResult make_corpus(const CorpusOptions& o) {
     if (o.progress) s.progress = [&](int d, int) { o.progress(done + d, total, job.rel); };
     make_scan(s);
     if (s.object_free_frames > 0) r.object_free += std::min(s.object_free_frames, o.frames);
+    if (s.registered_depth) r.depth_frames += o.frames;
     done += o.frames;
     ++r.rendered;
   }

@@ -60,6 +60,9 @@ struct CorpusOptions {
   // The same for the training scans: their object-free twins are the finder's hard negatives
   // (training crops them at the object's own place). Not one of the corpus's options either.
   int hard_negative_frames = 0;
+  // Every scan's depth registered with its left image (scan.h), for RGB-D methods; not one of the
+  // corpus's options either (a finished corpus gains them when asked).
+  bool registered_depth = false;
   std::uint64_t seed = 1;
   tod::CameraModel camera = tod_camera();
   bool overwrite = false;
@@ -69,7 +72,8 @@ struct CorpusOptions {
 
 struct CorpusResult {
   int scans = 0, rendered = 0, reused = 0, frames = 0;
-  int object_free = 0;  // object-free frames rendered by this run
+  int object_free = 0;   // object-free frames rendered by this run
+  int depth_frames = 0;  // frames whose registered depth this run rendered
   double seconds = 0;
   std::filesystem::path split;
 };

@@ -13,7 +13,9 @@
 #include "core/geometry.h"
 #include "core/parallel.h"
 #include "core/spread_evenly.h"
+#include "keypose/data/depth_io.h"
 #include "keypose/data/tod_io.h"
+#include "synth/depth_sensor.h"
 #include "synth/renderer.h"
 #include "synth/texture.h"
 
@@ -488,11 +490,41 @@ ScanResult make_scan(const ScanOptions& o) {
   fs::create_directories(fs::absolute(o.out).parent_path());
   fs::rename(dir, o.out);
   add_object_free_frames(o);
+  add_registered_depth(o);
   ScanResult r;
   r.frames = static_cast<int>(n);
   r.tags_seen = s.tags_seen;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
+}
+
+int add_registered_depth(const ScanOptions& o) {
+  if (!o.registered_depth) return 0;
+  KP_REQUIRE(fs::exists(o.out / "data_params.pbtxt"), "synth: ", o.out.string(),
+             " holds no finished scan to render registered depth of");
+  const Setup s = prepare(o);
+  std::vector<std::size_t> todo;  // each file is written atomically: a frame with both is done
+  for (std::size_t i = 0; i < s.poses.size(); ++i)
+    if (!fs::exists(tod::depth_path(o.out, frame_id(i), tod::DepthSource::opaque)) ||
+        !fs::exists(tod::depth_path(o.out, frame_id(i), tod::DepthSource::sensor)))
+      todo.push_back(i);
+  Scene opaque = s.scene;
+  opaque.glass = false;
+  parallel_for(todo.size(), o.threads, [&](std::size_t k) {
+    const std::size_t i = todo[k];
+    const std::string id = frame_id(i);
+    RenderOptions ro;
+    ro.image = false;
+    ro.depth = DepthKind::truth;
+    const RenderResult od = render(opaque, {o.camera, s.poses[i]}, ro);
+    ro.depth = DepthKind::tof;
+    const RenderResult td = render(s.scene, {o.camera, s.poses[i]}, ro);
+    tod::write_depth(tod::depth_path(o.out, id, tod::DepthSource::opaque),
+                     sense_depth(od.depth, o.sensor, o.seed * 7919 + i * 2));
+    tod::write_depth(tod::depth_path(o.out, id, tod::DepthSource::sensor),
+                     sense_depth(td.depth, o.sensor, o.seed * 7919 + i * 2 + 1));
+  });
+  return static_cast<int>(todo.size());
 }
 
 int add_object_free_frames(const ScanOptions& o) {

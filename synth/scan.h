@@ -7,6 +7,10 @@
 //   clicks.json         simulated 2D clicks on farthest-point views, with pixel noise
 //   truth.json          camera poses, object pose, keypoints in the world, tags seen per frame
 //   object.obj          the object's CAD keypoint file (surface points + keypoint cubes)
+//   NNNNNN_Do.exr, NNNNNN_Dt.exr   (with registered_depth) depth registered with the left image,
+//                       as the public dataset has it (keypose/data/depth_io.h): the opaque twin's
+//                       and the transparent object's as `sensor` reads them (synth/depth_sensor.h);
+//                       rendered after the scan, so a finished scan can gain them (add_registered_depth)
 //   depth/              RGB-D camera: camera.json, NNNNNN_true.png (the opaque twin) and
 //                       NNNNNN_tof.png (time-of-flight-like on the glass), 16-bit millimetres
 //   opaque/             (with opaque_twin) the same views with the object opaque
@@ -23,6 +27,7 @@
 
 #include "keypose/data/geometry.h"
 #include "keypose/data/tod_io.h"
+#include "synth/depth_sensor.h"
 #include "synth/scene.h"
 #include "synth/shapes.h"
 #include "synth/trajectory.h"
@@ -79,6 +84,8 @@ struct ScanOptions {
   double click_noise = 2.0;  // px sd of the simulated clicks
   bool depth = true;
   DepthCamera depth_camera;
+  bool registered_depth = false;  // NNNNNN_Do.exr / NNNNNN_Dt.exr beside the left image
+  DepthSensor sensor;             // how both are read (the RGB-D camera's depth/ keeps its own model)
   bool opaque_twin = false;
   // Frames (spread evenly over the path) rendered again without the object into object_free/;
   // written after the scan, so a finished scan can gain them (add_object_free_frames).
@@ -101,6 +108,10 @@ ScanResult make_scan(const ScanOptions& options);
 // to do when the folder exists. Returns the frames rendered.
 int add_object_free_frames(const ScanOptions& options);
 using tod::kObjectFreeFolder;
+
+// Renders the registered depth images (options.registered_depth) of every frame of the finished
+// scan in options.out that lacks them. Returns the frames rendered.
+int add_registered_depth(const ScanOptions& options);
 
 // Rendering only (no files): seconds per stereo frame, for `keypose bench synth`.
 double time_stereo_frame(const ScanOptions& options, int frames);

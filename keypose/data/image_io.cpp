@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cstdint>
+#include <cstdlib>
 #include <fstream>
+#include <mutex>
 #include <opencv2/imgcodecs.hpp>
 #include <optional>
 
@@ -52,7 +55,60 @@ std::optional<DeclaredSize> jpeg_size(std::ifstream& in) {
   }
 }
 
+// An OpenEXR file's size, from the dataWindow attribute of its header (a box2i: xMin, yMin, xMax,
+// yMax as little-endian int32); the header is a list of (name, type, int32 size, value) up to an
+// empty name. {0, 0} when the header ends or is cut before a dataWindow.
+std::optional<DeclaredSize> exr_size(std::ifstream& in) {
+  unsigned char magic[8];
+  in.seekg(0);
+  if (!in.read(reinterpret_cast<char*>(magic), 8) || magic[0] != 0x76 || magic[1] != 0x2f || magic[2] != 0x31 ||
+      magic[3] != 0x01)
+    return std::nullopt;
+  auto read_string = [&](std::string& out) {
+    out.clear();
+    for (char c; in.get(c);) {
+      if (c == '\0') return true;
+      if (out.size() >= 255) return false;
+      out += c;
+    }
+    return false;
+  };
+  auto le32 = [](const unsigned char* b) {
+    return static_cast<std::int32_t>(std::uint32_t{b[0]} | std::uint32_t{b[1]} << 8 | std::uint32_t{b[2]} << 16 |
+                                     std::uint32_t{b[3]} << 24);
+  };
+  for (std::string name, type; read_string(name) && !name.empty() && read_string(type);) {
+    unsigned char size_bytes[4];
+    if (!in.read(reinterpret_cast<char*>(size_bytes), 4)) break;
+    const std::int32_t size = le32(size_bytes);
+    if (size < 0) break;
+    if (name == "dataWindow" && type == "box2i" && size == 16) {
+      unsigned char box[16];
+      if (!in.read(reinterpret_cast<char*>(box), 16)) break;
+      const std::int64_t w = std::int64_t{le32(box + 8)} - le32(box) + 1,
+                         h = std::int64_t{le32(box + 12)} - le32(box + 4) + 1;
+      if (w <= 0 || h <= 0 || w > 0xFFFFFFFF || h > 0xFFFFFFFF) break;
+      return DeclaredSize{static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h)};
+    }
+    in.seekg(size, std::ios::cur);
+  }
+  return DeclaredSize{};
+}
+
 }  // namespace
+
+bool is_exr_path(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".exr";
+}
+
+// OpenCV decodes OpenEXR only when OPENCV_IO_ENABLE_OPENEXR is set, which it reads once, at its
+// first EXR call: so set before any.
+void prepare_exr_codec() {
+  static std::once_flag once;
+  std::call_once(once, [] { setenv("OPENCV_IO_ENABLE_OPENEXR", "1", 1); });
+}
 
 cv::Mat read_image(const std::filesystem::path& path, ImageMode mode, const std::string& what) {
   std::error_code ec;
@@ -67,7 +123,12 @@ cv::Mat read_image(const std::filesystem::path& path, ImageMode mode, const std:
   in.clear();
   std::optional<DeclaredSize> size = png_size(head);
   if (!size) size = jpeg_size(in);
-  KP_REQUIRE(size, path.string(), ": cannot read ", what, " (not a PNG or JPEG file)");
+  if (!size) {
+    in.clear();
+    size = exr_size(in);
+    if (size) prepare_exr_codec();
+  }
+  KP_REQUIRE(size, path.string(), ": cannot read ", what, " (not a PNG, JPEG or OpenEXR file)");
   const auto [w, h] = *size;
   KP_REQUIRE(w > 0 && h > 0, path.string(), ": cannot read ", what, " (no image size in its header: truncated?)");
   // In 64 bits unsigned: two 32-bit sizes cannot overflow it.

@@ -1,7 +1,7 @@
 // Reading an image file for every part of the project (TOD frames, scans, textures, depth,
-// predict's inputs): one place that checks the file, accepts PNG and JPEG only, bounds the size
-// their header declares before anything is decoded, and turns every decoder failure into a
-// kp::Error naming the file.
+// predict's inputs): one place that checks the file, accepts PNG, JPEG and OpenEXR (the dataset's
+// depth images) only, bounds the size their header declares before anything is decoded, and turns
+// every decoder failure into a kp::Error naming the file.
 #pragma once
 
 #include <cstdint>
@@ -18,6 +18,11 @@ inline constexpr std::int64_t kMaxImagePixels = std::int64_t{1} << 26;
 
 // `what` says what the image is for ("the left image", "the texture image") in the message.
 cv::Mat read_image(const std::filesystem::path& path, ImageMode mode, const std::string& what);
+
+// Whether a path names an OpenEXR file (by its extension), and the codec switched on for writing
+// one (OpenCV keeps it off unless asked; reading switches it on by itself).
+bool is_exr_path(const std::filesystem::path& path);
+void prepare_exr_codec();
 
 // Without decoding (so a dataset of thousands of frames is checked in a moment): what is wrong
 // with a PNG file, or "" when nothing is: not a PNG, a size other than width x height, or cut

@@ -343,6 +343,7 @@ std::optional<StereoImages> load_object_free_images(const Sequence& seq, const F
 void write_image(const fs::path& path, const cv::Mat& image) {
   const fs::path tmp = path.parent_path() / (".tmp-" + path.filename().string());  // keeps the extension
   bool ok = false;
+  if (is_exr_path(path)) prepare_exr_codec();
   try {
     ok = cv::imwrite(tmp.string(), image);
   } catch (const cv::Exception& e) {

@@ -8,7 +8,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "keypose/data/depth_io.h"
 #include "keypose/data/sample.h"
+#include "keypose/data/tod_io.h"
 #include "tests/expect_error.h"
 
 namespace kp::tod {
@@ -239,6 +241,64 @@ TEST(TodIo, WrittenLabelsReadBackAndMatchTheOriginal) {
   for (const char* field : {"kp_target {", "proj_targets {", "transform {", "element:", "keypoints {", "baseline:"})
     EXPECT_NE(text.find(field), std::string::npos) << field;
   EXPECT_FALSE(fs::exists(dir / "x_L.pbtxt.tmp"));
+  fs::remove_all(dir);
+}
+
+// The dataset's depth images: float metres written and read back exactly, OpenEXR's other
+// channels and the no-return values (NaN, infinity, negative) as the reader states.
+TEST(TodIo, DepthImagesReadBackAsWrittenAndNoReturnsReadAsZero) {
+  const fs::path dir = fs::temp_directory_path() / "keypose_tod_depth";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  cv::Mat z(36, 64, CV_32F);
+  cv::randu(z, 0.3, 2.5);
+  z.at<float>(0, 0) = 0;
+  const fs::path p = depth_path(dir, "000004", DepthSource::sensor);
+  EXPECT_EQ(p.filename(), "000004_Dt.exr");
+  EXPECT_EQ(depth_path(dir, "000004", DepthSource::opaque).filename(), "000004_Do.exr");
+  write_depth(p, z);
+  EXPECT_EQ(cv::norm(read_depth(p, 64, 36), z, cv::NORM_INF), 0.0);
+  cv::Mat odd = z.clone();
+  odd.at<float>(1, 1) = std::nanf("");
+  odd.at<float>(2, 2) = -1;
+  odd.at<float>(3, 3) = INFINITY;
+  cv::Mat three;
+  cv::merge(std::vector<cv::Mat>{odd, cv::Mat(odd.size(), CV_32F, cv::Scalar(9)), odd}, three);
+  write_image(dir / "three.exr", three);
+  const cv::Mat back = read_depth(dir / "three.exr", 64, 36);
+  EXPECT_EQ(back.at<float>(1, 1), 0.0f);
+  EXPECT_EQ(back.at<float>(2, 2), 0.0f);
+  EXPECT_EQ(back.at<float>(3, 3), 0.0f);
+  EXPECT_EQ(back.at<float>(5, 5), z.at<float>(5, 5)) << "the first channel";
+  EXPECT_EQ(parse_depth_source("opaque"), DepthSource::opaque);
+  EXPECT_EQ(parse_depth_source("sensor"), DepthSource::sensor);
+  EXPECT_FALSE(parse_depth_source("lidar"));
+  fs::remove_all(dir);
+}
+
+TEST(TodIo, BadDepthImagesAreRefusedNamingTheFile) {
+  const fs::path dir = fs::temp_directory_path() / "keypose_tod_bad_depth";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const cv::Mat z(36, 64, CV_32F, cv::Scalar(1.0));
+  write_depth(dir / "a.exr", z);
+  expect_error([&] { read_depth(dir / "a.exr", 640, 360); }, {"a.exr", "64x36", "640x360"});
+  expect_error([&] { read_depth(dir / "missing.exr", 64, 36); }, {"missing.exr", "cannot read the depth image"});
+  write_image(dir / "eight.png", cv::Mat(36, 64, CV_8U, cv::Scalar(3)));
+  expect_error([&] { read_depth(dir / "eight.png", 64, 36); }, {"eight.png", "not floating point"});
+  expect_error([&] { write_depth(dir / "b.exr", cv::Mat(36, 64, CV_16U)); }, {"b.exr", "float metres"});
+  // Cut short, and a header that declares a huge image: refused before decoding.
+  std::ifstream in(dir / "a.exr", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  std::ofstream(dir / "cut.exr", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  expect_error([&] { read_depth(dir / "cut.exr", 64, 36); }, {"cut.exr", "cannot read the depth image"});
+  const std::size_t w = bytes.find("dataWindow");
+  ASSERT_NE(w, std::string::npos);
+  std::string huge = bytes;
+  const std::size_t box = w + std::string("dataWindow").size() + 1 + std::string("box2i").size() + 1 + 4;
+  for (int i = 8; i < 16; ++i) huge[box + i] = i % 4 == 3 ? '\x3f' : '\xff';  // xMax, yMax near 2^30
+  std::ofstream(dir / "huge.exr", std::ios::binary) << huge;
+  expect_error([&] { read_depth(dir / "huge.exr", 64, 36); }, {"huge.exr", "declares"});
   fs::remove_all(dir);
 }
 
