@@ -74,6 +74,16 @@ HostBatch assemble_batch(const std::vector<Sample>& samples) {
                  "assemble_batch: sample ", s.source, "'s mask is not a float map of its crop's size");
       b.mask.insert(b.mask.end(), s.mask.ptr<float>(), s.mask.ptr<float>() + s.mask.total());
     }
+  const bool points = std::all_of(samples.begin(), samples.end(), [&](const Sample& s) {
+    return !s.points.empty() && s.points.size() == samples[0].points.size();
+  });
+  if (points) {
+    b.num_points = static_cast<int>(samples[0].points.size());
+    for (const Sample& s : samples) {
+      for (const Eigen::Vector3f& p : s.points) b.points.insert(b.points.end(), {p.x(), p.y(), p.z()});
+      b.point_pixels.insert(b.point_pixels.end(), s.point_pixels.begin(), s.point_pixels.end());
+    }
+  }
   return b;
 }
 

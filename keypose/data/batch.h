@@ -1,6 +1,7 @@
 // A batch of samples as flat host arrays (row-major, batch first), ready to upload as tensors.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -10,19 +11,22 @@ namespace kp::tod {
 
 struct HostBatch {
   int size = 0, num_kp = 0, height = 0, width = 0;
-  std::vector<float> images;          // [n, 6, h, w]: left RGB then right RGB, ImageNet-normalised
-  std::vector<float> uvd;             // [n, K, 3]: crop u, crop v, disparity
-  std::vector<float> visible;         // [n, K]
-  std::vector<float> crop_to_camera;  // [n, 4, 4]
-  std::vector<float> to_world;        // [n, 4, 4]
-  std::vector<float> proj;            // [n, 5, 4, 4]
-  std::vector<float> proj_valid;      // [n, 5]: 1 for a real view, 0 for padding
-  std::vector<float> proj_uv;         // [n, 5, K, 2]
-  std::vector<float> proj_visible;    // [n, 5, K]
-  std::vector<float> crop_origin;     // [n, 3]: left crop x, right crop x, top y (model image px)
-  std::vector<std::string> sources;   // "<object>/<sequence>/<frame>" per sample
-  std::vector<float> negative;        // [n]: 1 for a crop away from the object (Sample::negative)
-  std::vector<float> mask;            // [n, h, w]: Sample::mask, when every sample has one; else empty
+  std::vector<float> images;               // [n, 6, h, w]: left RGB then right RGB, ImageNet-normalised
+  std::vector<float> uvd;                  // [n, K, 3]: crop u, crop v, disparity
+  std::vector<float> visible;              // [n, K]
+  std::vector<float> crop_to_camera;       // [n, 4, 4]
+  std::vector<float> to_world;             // [n, 4, 4]
+  std::vector<float> proj;                 // [n, 5, 4, 4]
+  std::vector<float> proj_valid;           // [n, 5]: 1 for a real view, 0 for padding
+  std::vector<float> proj_uv;              // [n, 5, K, 2]
+  std::vector<float> proj_visible;         // [n, 5, K]
+  std::vector<float> crop_origin;          // [n, 3]: left crop x, right crop x, top y (model image px)
+  std::vector<std::string> sources;        // "<object>/<sequence>/<frame>" per sample
+  std::vector<float> negative;             // [n]: 1 for a crop away from the object (Sample::negative)
+  std::vector<float> mask;                 // [n, h, w]: Sample::mask, when every sample has one; else empty
+  int num_points = 0;                      // depth points per sample (Sample::points), when every sample has them
+  std::vector<float> points;               // [n, P, 3]: left camera frame, metres
+  std::vector<std::int32_t> point_pixels;  // [n, P]: crop pixel (row * w + column), -1 for padding
 };
 
 // ImageNet statistics (RGB) the reference normalises with.

@@ -137,6 +137,30 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
       throw r.bad("find_target", "expected centroid or mask");
     if (m.loss_find == 0) throw r.bad("find_target", "trains the finder's head; set loss_find");
   }
+  if (r.has("network")) {
+    std::string network;
+    r.get("network", network);
+    if (network == "keypose")
+      m.network = ModelConfig::Network::keypose;
+    else if (network == "densefusion")
+      m.network = ModelConfig::Network::densefusion;
+    else
+      throw r.bad("network", "expected keypose or densefusion");
+  }
+  if (r.has("depth")) {
+    std::string depth;
+    r.get("depth", depth);
+    const auto source = tod::parse_depth_source(depth);
+    if (!source) throw r.bad("depth", "expected opaque (NNNNNN_Do.exr) or sensor (NNNNNN_Dt.exr)");
+    m.depth = *source;
+  }
+  r.get("num_points", m.num_points);
+  if (m.num_points < 1 || m.num_points > 20000) throw r.bad("num_points", "must be 1 to 20000");
+  r.get("global_features", m.global_features);
+  if (m.global_features < 32 || m.global_features % 32 != 0)
+    throw r.bad("global_features", "must be a multiple of 32, at least 32 (every layer's width scales with it)");
+  for (const char* k : {"depth", "num_points", "global_features"})
+    if (r.has(k) && !m.reads_depth()) throw r.bad(k, "is for the RGB-D baseline; set network: densefusion");
   r.get("loss_onscreen", m.loss_onscreen);
   if (m.loss_onscreen != 0) throw r.bad("loss_onscreen", "the on-screen loss is not implemented; set it to 0");
   r.get("loss_kp_step", m.loss_kp_step);
@@ -187,18 +211,54 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   if (!(a.negative_crops >= 0 && a.negative_crops <= 0.9)) throw r.bad("negative_crops", "must be in [0, 0.9]");
   if (a.negative_crops > 0 && m.loss_find == 0)
     throw r.bad("negative_crops", "crops away from the object train only the finder's head; set loss_find");
+  if (m.reads_depth() && m.loss_find > 0)
+    throw r.bad("loss_find", "the finder's head is KeyPose's; network: densefusion has none");
   r.get("hue", a.hue);
   read_range(r, "saturation", a.saturation_min, a.saturation_max, 1.0);
   read_range(r, "contrast", a.contrast_min, a.contrast_max, 1.0);
   r.get("brightness", a.brightness);
 
-  r.check_known({"batchnorm",  "filter_size",    "loss_prob",   "loss_onscreen",  "loss_kp",     "loss_kp_step",
-                 "loss_proj",  "loss_proj_step", "loss_reg",    "loss_disparity", "num_filters", "noise",
-                 "gamma",      "motion",         "blur",        "occ_fraction",   "rot",         "shear",
-                 "scale",      "max_dilation",   "sym",         "use_regress",    "use_stereo",  "dilation_rep",
-                 "crop",       "dilations",      "mirror",      "dither",         "hue",         "saturation",
-                 "contrast",   "brightness",     "late_fusion", "head_init",      "loss_find",   "negative_crops",
-                 "find_target"},
+  r.check_known({"batchnorm",
+                 "filter_size",
+                 "loss_prob",
+                 "loss_onscreen",
+                 "loss_kp",
+                 "loss_kp_step",
+                 "loss_proj",
+                 "loss_proj_step",
+                 "loss_reg",
+                 "loss_disparity",
+                 "num_filters",
+                 "noise",
+                 "gamma",
+                 "motion",
+                 "blur",
+                 "occ_fraction",
+                 "rot",
+                 "shear",
+                 "scale",
+                 "max_dilation",
+                 "sym",
+                 "use_regress",
+                 "use_stereo",
+                 "dilation_rep",
+                 "crop",
+                 "dilations",
+                 "mirror",
+                 "dither",
+                 "hue",
+                 "saturation",
+                 "contrast",
+                 "brightness",
+                 "late_fusion",
+                 "head_init",
+                 "loss_find",
+                 "negative_crops",
+                 "find_target",
+                 "network",
+                 "depth",
+                 "num_points",
+                 "global_features"},
                 lenient, warnings);
 }
 
@@ -335,6 +395,12 @@ std::string to_yaml(const TrainConfig& c) {
   if (m.loss_find > 0) e << YAML::Key << "loss_find" << YAML::Value << m.loss_find;
   // Only beside loss_find, which it needs (a config whose later file switched the finder off).
   if (m.trains_find_mask()) e << YAML::Key << "find_target" << YAML::Value << "mask";
+  if (m.reads_depth()) {
+    e << YAML::Key << "network" << YAML::Value << "densefusion";
+    e << YAML::Key << "depth" << YAML::Value << tod::depth_source_name(m.depth);
+    e << YAML::Key << "num_points" << YAML::Value << m.num_points;
+    e << YAML::Key << "global_features" << YAML::Value << m.global_features;
+  }
   e << YAML::Key << "sym" << YAML::Value;
   flow(m.sym);
   e << YAML::Key << "head_init" << YAML::Value << m.head_init;

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "keypose/data/depth_io.h"
 #include "keypose/data/model_camera.h"
 
 namespace kp {
@@ -57,6 +58,18 @@ struct ModelConfig {
   std::vector<double> loss_kp_step{0, 200}, loss_proj_step{5000, 10000};
   std::vector<int> sym{0};  // symmetric keypoints: their cyclic permutations give equal losses
   int crop_width = 180, crop_height = 120, crop_offset = 30;
+  // network (this project's key): keypose, the paper's stereo network (keypose/model.h), or
+  // densefusion, the paper's RGB-D baseline (keypose/densefusion.h: colour features of the left
+  // crop and a PointNet on the points of the crop's registered depth, fused per point), which
+  // reads each frame's NNNNNN_Do.exr or NNNNNN_Dt.exr (`depth`). The heads, fusion and finder
+  // keys are KeyPose's; the losses, schedule and augmentation are the same for both.
+  enum class Network { keypose, densefusion };
+  Network network = Network::keypose;
+  tod::DepthSource depth = tod::DepthSource::sensor;  // depth: opaque or sensor (densefusion)
+  int num_points = 500;        // num_points: depth points sampled in each crop (densefusion; DenseFusion's 500)
+  int global_features = 1024;  // global_features: the pooled feature's width (densefusion; DenseFusion's
+                               // 1024); every per-point layer's width scales with it
+  bool reads_depth() const { return network == Network::densefusion; }
   // head_init (this project's key): scale of the output convolutions' initial (Glorot) weights.
   // 1 is the reference; small values start every prediction at the mean target the output bias
   // is set to, instead of tens of pixels away, which steadies the first steps of small models.

@@ -23,11 +23,12 @@ Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions opt
       config_(config),
       opt_(options),
       crop_(crop_spec(config.model)),
-      with_mask_(options.training && options.masks && config.model.trains_find_mask()),
+      parts_{options.training && options.masks && config.model.trains_find_mask(),
+             config.model.reads_depth() ? std::optional(config.model.depth) : std::nullopt},
       cache_(options.cache_bytes, [this](std::size_t i) {
         const FrameRef& r = index_[i];
         return load_model_frame(data_.sequences[r.seq], data_.sequences[r.seq].frames[r.frame], config_.model_camera,
-                                with_mask_);
+                                parts_);
       }) {
   KP_REQUIRE(opt_.batch_size >= 1, "loader: batch size must be positive, got ", opt_.batch_size);
   KP_REQUIRE(opt_.reuse >= 1 && opt_.prefetch >= 1, "loader: reuse and prefetch must be positive");
@@ -38,9 +39,14 @@ Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions opt
   KP_REQUIRE(!index_.empty(), "loader: the dataset has no frames");
   // Every training frame's mask is checked for here, so that a missing one stops the run before
   // its first step, not hours into it.
-  if (with_mask_)
-    for (const FrameRef& r : index_) require_mask(data.sequences[r.seq], data.sequences[r.seq].frames[r.frame]);
-  const std::size_t frame_bytes = static_cast<std::size_t>(config.model_camera.width) * config.model_camera.height * 6;
+  for (const FrameRef& r : index_) {
+    const Sequence& seq = data.sequences[r.seq];
+    if (parts_.mask) require_mask(seq, seq.frames[r.frame]);
+    if (parts_.depth) require_depth(seq, seq.frames[r.frame], *parts_.depth);
+  }
+  // 6 bytes a pixel for the pair; 4 more for a depth image.
+  const std::size_t frame_bytes =
+      static_cast<std::size_t>(config.model_camera.width) * config.model_camera.height * (parts_.depth ? 10 : 6);
   const std::size_t fit = std::max<std::size_t>(1, opt_.cache_bytes / frame_bytes);
   if (fit >= index_.size()) {
     window_ = index_.size();
@@ -98,8 +104,8 @@ HostBatch Loader::build(std::uint64_t b) {
                    " frames in a row give no crop inside the images (edge rule); are the labels in the image?");
         const std::uint64_t pos = base + std::uniform_int_distribution<std::uint64_t>(0, window_ - 1)(pick);
         auto f = cache_.get(frame(pos));
-        SampleResult r =
-            make_training_sample(*f, config_.augment, crop_, seed_of(opt_.seed, b, j * kMaxAttempts + attempt));
+        SampleResult r = make_training_sample(*f, config_.augment, crop_,
+                                              seed_of(opt_.seed, b, j * kMaxAttempts + attempt), points());
         if (r.sample) {
           samples.push_back(std::move(*r.sample));
           break;
@@ -110,7 +116,7 @@ HostBatch Loader::build(std::uint64_t b) {
   } else {
     const std::size_t begin = b * opt_.batch_size, end = std::min(index_.size(), begin + opt_.batch_size);
     for (std::size_t i = begin; i < end; ++i) {
-      SampleResult r = make_eval_sample(*cache_.get(i), crop_, opt_.mirror);
+      SampleResult r = make_eval_sample(*cache_.get(i), crop_, opt_.mirror, points());
       if (r.sample) {
         samples.push_back(std::move(*r.sample));
       } else {

@@ -42,6 +42,8 @@ struct LoaderOptions {
   // Training towards the finder's mask target (find_target: mask): every frame's mask is loaded
   // (and must be there). The trainer's own loader only: validation needs none.
   bool masks = false;
+  // (A network that reads depth, ModelConfig::reads_depth, has every frame's depth loaded, and
+  // checked for before the first batch, in training and evaluation alike.)
 };
 
 struct LoaderStats {
@@ -69,13 +71,14 @@ class Loader {
   };
   HostBatch build(std::uint64_t b);
   std::size_t frame_at(std::uint64_t position) const;  // position in the endless shuffled order
+  int points() const { return parts_.depth ? config_.model.num_points : 0; }
   void work();
 
   const Dataset& data_;
   TrainConfig config_;
   LoaderOptions opt_;
   CropSpec crop_;
-  bool with_mask_;  // training towards the finder's mask target: frames load their masks
+  FrameParts parts_;  // what frames load beside their images: masks (the finder's mask target), depth
   std::vector<FrameRef> index_;
   std::size_t window_ = 0, stride_ = 0;
   std::uint64_t eval_batches_ = 0;

@@ -27,11 +27,14 @@ ResizePlan plan_resize(const CameraModel& camera, const ModelCamera& model) {
   return p;
 }
 
-cv::Mat resize_image(const cv::Mat& image, const ResizePlan& plan) {
+cv::Mat resize_image(const cv::Mat& image, const ResizePlan& plan, bool nearest) {
   // The scale factors, not a target size: OpenCV then maps with exactly s on both axes (a
   // rounded target size would give each axis its own slightly different scale).
   cv::Mat scaled;
-  cv::resize(image, scaled, cv::Size(), plan.scale, plan.scale, plan.scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  cv::resize(image, scaled, cv::Size(), plan.scale, plan.scale,
+             nearest          ? cv::INTER_NEAREST
+             : plan.scale < 1 ? cv::INTER_AREA
+                              : cv::INTER_LINEAR);
   KP_REQUIRE(scaled.cols == plan.scaled_width && scaled.rows == plan.scaled_height, "model camera: resize gave ",
              scaled.cols, "x", scaled.rows, ", planned ", plan.scaled_width, "x", plan.scaled_height);
   // Cut the border; where the scaled image is a pixel short, repeat its edge.

@@ -36,7 +36,9 @@ struct ResizePlan {
 // model image (too small a field of view at fx = 400).
 ResizePlan plan_resize(const CameraModel& camera, const ModelCamera& model);
 
-cv::Mat resize_image(const cv::Mat& image, const ResizePlan& plan);
+// nearest: each model pixel takes one source pixel's value (depth, where averaging would mix a
+// foreground and a background surface into a depth neither has).
+cv::Mat resize_image(const cv::Mat& image, const ResizePlan& plan, bool nearest = false);
 CameraModel resize_camera(const CameraModel& camera, const ResizePlan& plan);
 // A view's camera and keypoints (u, v) in the model camera (planned from the view's own camera).
 View resize_view(const View& view, const ModelCamera& model);

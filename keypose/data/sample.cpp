@@ -1,5 +1,8 @@
 #include "keypose/data/sample.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "core/error.h"
 #include "keypose/data/image_io.h"
 
@@ -31,7 +34,57 @@ cv::Mat mask_crop(const ModelFrame& frame, const GeometricWarp& g, const CropWin
   return out;
 }
 
+// The frame's depth pixels that land in the sample's left crop, as points of its (augmented)
+// left camera: each pixel back-projected with the frame's left model camera, carried through the
+// world into the sample's left view (rotated, or mirrored: the right camera mirrored) and
+// projected there. `count` of them drawn without repeats, repeated in turn when fewer (as
+// DenseFusion pads); none under the occluder, which hides the object from the sensor too.
+void crop_points(const ModelFrame& f, Sample& s, const cv::Mat& occluder, int count, std::mt19937_64& rng) {
+  const CameraModel& src = f.left_view.camera;
+  const CameraModel& cam = s.left_view.camera;
+  const Eigen::Matrix4d to_sample = s.left_view.world_to_camera * invert_transform(f.left_view.world_to_camera);
+  std::vector<std::pair<Eigen::Vector3f, int>> inside;
+  for (int y = 0; y < f.depth.rows; ++y) {
+    const float* row = f.depth.ptr<float>(y);
+    for (int x = 0; x < f.depth.cols; ++x) {
+      const double z = row[x];
+      if (!(z > 0)) continue;
+      const Eigen::Vector4d p((x - src.cx) * z / src.fx, (y - src.cy) * z / src.fy, z, 1);
+      const Eigen::Vector3d q = (to_sample * p).head<3>();
+      if (q.z() <= 0) continue;
+      const long u = std::lround(cam.fx * q.x() / q.z() + cam.cx - s.crop.left_x);
+      const long v = std::lround(cam.fy * q.y() / q.z() + cam.cy - s.crop.top);
+      if (u < 0 || v < 0 || u >= s.crop.width || v >= s.crop.height) continue;
+      if (!occluder.empty() && occluder.at<uchar>(static_cast<int>(v), static_cast<int>(u))) continue;
+      inside.emplace_back(q.cast<float>(), static_cast<int>(v * s.crop.width + u));
+    }
+  }
+  std::shuffle(inside.begin(), inside.end(), rng);
+  s.points.assign(static_cast<std::size_t>(count), Eigen::Vector3f::Zero());
+  s.point_pixels.assign(static_cast<std::size_t>(count), -1);
+  if (inside.empty()) return;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(count); ++i) {
+    s.points[i] = inside[i % inside.size()].first;
+    s.point_pixels[i] = inside[i % inside.size()].second;
+  }
+}
+
+// A seed of the frame's name (FNV-1a), for evaluation's points: the same on every run and machine.
+std::uint64_t name_seed(const std::string& name) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : name) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
 }  // namespace
+
+void require_depth(const Sequence& seq, const Frame& frame, DepthSource source) {
+  const std::filesystem::path p = depth_path(seq.dir, frame.id, source);
+  KP_REQUIRE(std::filesystem::is_regular_file(p), p.string(),
+             ": missing; a network that reads depth (depth: ", depth_source_name(source),
+             ") needs it for every frame (keypose synth corpus --registered-depth "
+             "renders it for a synthetic corpus)");
+}
 
 void require_mask(const Sequence& seq, const Frame& frame) {
   KP_REQUIRE(!frame.mask.empty(), seq.dir.string(), ": frame ", frame.id, " has no mask (", frame.id,
@@ -40,7 +93,8 @@ void require_mask(const Sequence& seq, const Frame& frame) {
 
 CropSpec crop_spec(const ModelConfig& m) { return {m.crop_width, m.crop_height, m.crop_offset, 10}; }
 
-ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model, bool with_mask) {
+ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model,
+                            const FrameParts& parts) {
   const StereoImages im = load_images(seq, frame);
   ModelFrame f;
   f.source = seq.object + "/" + seq.name + "/" + frame.id;
@@ -51,7 +105,12 @@ ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const Model
   f.left_view = labels.kp_target;
   f.proj = labels.proj_targets;
   f.mirrored = labels.mirrored;
-  if (with_mask) {
+  if (parts.depth) {
+    require_depth(seq, frame, *parts.depth);
+    f.depth =
+        resize_image(read_depth(depth_path(seq.dir, frame.id, *parts.depth), im.left.cols, im.left.rows), plan, true);
+  }
+  if (parts.mask) {
     require_mask(seq, frame);
     cv::Mat mask = read_image(frame.mask, ImageMode::gray, "the object's mask");
     KP_REQUIRE(mask.size() == im.left.size(), frame.mask.string(), ": the mask is ", mask.cols, "x", mask.rows,
@@ -84,7 +143,7 @@ std::optional<CropWindow> crop_away_from(const View& view, const CropSpec& spec,
 }
 
 SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& cfg, const CropSpec& spec,
-                                  std::uint64_t seed) {
+                                  std::uint64_t seed, int points) {
   std::mt19937_64 rng(seed);
   const Augmentation a = draw_augmentation(cfg, spec, rng);
   Sample s;
@@ -117,6 +176,8 @@ SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& 
   s.right = warp_crop(right_src, g.right_from, s.crop.right_x, s.crop.top, s.crop.width, s.crop.height);
   photometric(s.left, s.right, a);
   if (!frame.mask.empty()) s.mask = s.twin ? cv::Mat::zeros(s.left.size(), CV_32F) : mask_crop(frame, g, s.crop, a);
+  // Drawn last, and only with depth, so that the other draws stay what they were.
+  if (points > 0 && !frame.depth.empty()) crop_points(frame, s, occluder_mask(a, s.left.size()), points, rng);
   s.targets = make_targets(s.left_view, s.proj, s.crop);
   if (s.negative) {
     std::fill(s.targets.visible.begin(), s.targets.visible.end(), 0.0f);
@@ -125,7 +186,7 @@ SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& 
   return {std::move(s), {}};
 }
 
-SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& spec, bool mirror) {
+SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& spec, bool mirror, int points) {
   Sample s;
   s.source = frame.source;
   s.left_view = frame.left_view;
@@ -141,6 +202,10 @@ SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& spec, boo
     s.right = warp_crop(frame.left, g.right_from, s.crop.right_x, s.crop.top, s.crop.width, s.crop.height);
   } else {
     extract_crops(frame.left, frame.right, s.crop, s.left, s.right);
+  }
+  if (points > 0 && !frame.depth.empty()) {
+    std::mt19937_64 rng(name_seed(frame.source));
+    crop_points(frame, s, {}, points, rng);
   }
   s.targets = make_targets(s.left_view, s.proj, s.crop);
   return {std::move(s), {}};

@@ -31,18 +31,31 @@ struct ModelFrame {
   // at the edges after the resize to the model camera): loaded only when asked for (the finder
   // trained towards the mask, ModelConfig::trains_find_mask); else empty.
   cv::Mat mask;
+  // The registered depth (NNNNNN_Do.exr or NNNNNN_Dt.exr) in the left model image (CV_32F metres,
+  // 0 = no return; resized with the nearest pixel, so that no value mixes two surfaces): loaded
+  // only for a network that reads depth (ModelConfig::reads_depth); else empty.
+  cv::Mat depth;
   std::size_t bytes() const {
     std::size_t b = 0;
-    for (const cv::Mat* m : {&left, &right, &free_left, &free_right, &mask}) b += m->total() * m->elemSize();
+    for (const cv::Mat* m : {&left, &right, &free_left, &free_right, &mask, &depth}) b += m->total() * m->elemSize();
     return b;
   }
+};
+
+// What load_model_frame loads beside the images and labels.
+struct FrameParts {
+  bool mask = false;                 // the object's mask (require_mask first)
+  std::optional<DepthSource> depth;  // this registered depth (require_depth first)
 };
 
 // Throws, naming the folder and the file, when the frame has no NNNNNN_mask.png (what the finder's
 // mask target, find_target: mask, trains towards).
 void require_mask(const Sequence& seq, const Frame& frame);
-// with_mask: the frame's mask too (require_mask first).
-ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model, bool with_mask = false);
+// Throws, naming the file, when the frame has no registered depth of this source (what a network
+// that reads depth, network: densefusion, needs for every frame).
+void require_depth(const Sequence& seq, const Frame& frame, DepthSource source);
+ModelFrame load_model_frame(const Sequence& seq, const Frame& frame, const ModelCamera& model,
+                            const FrameParts& parts = {});
 
 struct Sample {
   std::string source;
@@ -59,6 +72,12 @@ struct Sample {
   // The object's pixels in the left crop (CV_32F, 0..1; zero under the occluder and in a twin's
   // crop), when the frame has its mask (ModelFrame::mask): the finder's mask target. Else empty.
   cv::Mat mask;
+  // With the frame's depth and points asked for: `points` of it inside the left crop, drawn
+  // without repeats (repeated in turn when the crop has fewer; none where the occluder lies), each
+  // in the (augmented) left camera's frame, metres, with its crop pixel (row * width + column).
+  // A crop with no depth at all has padding points: pixel -1, position 0.
+  std::vector<Eigen::Vector3f> points;
+  std::vector<int> point_pixels;
   SampleTargets targets;
 };
 
@@ -72,12 +91,14 @@ struct SampleResult {
 std::optional<CropWindow> crop_away_from(const View& view, const CropSpec& spec, int width, int height,
                                          std::mt19937_64& rng);
 
+// points: depth points per sample (frames with depth only; 0: none).
 SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& aug, const CropSpec& crop,
-                                  std::uint64_t seed);
+                                  std::uint64_t seed, int points = 0);
 // Evaluation: crop at the labelled centroid, no dither, no augmentation (as the paper evaluates).
 // mirror: the pair mirrored as training mirrors it (left and right swapped, both flipped) and
-// cropped at the mirrored centroid, for test-time mirroring.
-SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& crop, bool mirror = false);
+// cropped at the mirrored centroid, for test-time mirroring. The points are drawn with a seed of
+// the frame's name: the same ones every evaluation.
+SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& crop, bool mirror = false, int points = 0);
 
 CropSpec crop_spec(const ModelConfig& m);
 

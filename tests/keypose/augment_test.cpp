@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
+#include <set>
+#include <tuple>
 
 #include "keypose/data/sample.h"
 
@@ -436,6 +438,61 @@ TEST(Augment, ASeedAlwaysGivesTheSameSample) {
   EXPECT_EQ(cv::norm(r1.sample->right, r2.sample->right, cv::NORM_INF), 0.0);
   EXPECT_EQ(r1.sample->crop.left_x, r2.sample->crop.left_x);
   EXPECT_GT(cv::norm(r1.sample->left, r3.sample->left, cv::NORM_L1), 0.0);
+}
+
+// The depth points of a crop: a depth image of the dot frame (a plane at 0.9 m, a disc of each
+// keypoint's depth under its dot) gives, after rotation and mirroring, points in the sample's
+// left camera that lie at its keypoints' camera points where the left crop shows the dots.
+TEST(Augment, DepthPointsLieWhereTheCropShowsThem) {
+  ModelFrame f = dot_frame();
+  f.depth = cv::Mat(424, 756, CV_32F, cv::Scalar(0.9));
+  for (const auto& k : f.left_view.keypoints)
+    cv::circle(f.depth, cv::Point(static_cast<int>(std::lround(k.u)), static_cast<int>(std::lround(k.v))), 4,
+               cv::Scalar(k.z), cv::FILLED);
+  constexpr int kPoints = 6000;
+  int mirrored = 0;
+  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+    const auto r = make_training_sample(f, geometric_only(5, true), {}, seed, kPoints);
+    ASSERT_TRUE(r.sample) << r.dropped;
+    const Sample& s = *r.sample;
+    mirrored += s.mirrored;
+    ASSERT_EQ(s.points.size(), static_cast<std::size_t>(kPoints));
+    ASSERT_EQ(s.point_pixels.size(), static_cast<std::size_t>(kPoints));
+    std::set<std::tuple<float, float, float>> distinct;
+    for (const auto& p : s.points) distinct.insert({p.x(), p.y(), p.z()});
+    EXPECT_EQ(distinct.size(), static_cast<std::size_t>(kPoints)) << "the crop holds thousands: no repeats";
+    for (int px : s.point_pixels) ASSERT_TRUE(px >= 0 && px < s.crop.width * s.crop.height) << px;
+    for (std::size_t i = 0; i < s.left_view.keypoints.size(); ++i) {
+      const Eigen::Vector3d kp = s.left_view.camera_point(i);
+      double su = 0, sv = 0;
+      int n = 0;
+      // Every point of the keypoint's disc (the plane lies 14 cm or more behind it), and only those.
+      for (std::size_t j = 0; j < s.points.size(); ++j) {
+        if ((s.points[j].cast<double>() - kp).norm() > 0.01) continue;
+        su += s.point_pixels[j] % s.crop.width;
+        sv += s.point_pixels[j] / s.crop.width;
+        ++n;
+      }
+      // The disc covers about 50 of the crop's 21600 pixels: a dozen of the 6000 points.
+      ASSERT_GT(n, 0) << "seed " << seed << " kp " << i << ": no point on the keypoint's disc";
+      const cv::Point2d dot = find_dot(s.left, {s.targets.uvd[i].x(), s.targets.uvd[i].y()});
+      EXPECT_NEAR(su / n, dot.x, 2.5) << "seed " << seed << " kp " << i << (s.mirrored ? " mirrored" : "");
+      EXPECT_NEAR(sv / n, dot.y, 2.5) << "seed " << seed << " kp " << i << (s.mirrored ? " mirrored" : "");
+    }
+  }
+  EXPECT_GT(mirrored, 2);
+  EXPECT_LT(mirrored, 10);
+  // Evaluation draws the same points every time; a crop without depth has padding points only.
+  const auto a = make_eval_sample(f, {}, false, kPoints), b = make_eval_sample(f, {}, false, kPoints);
+  EXPECT_EQ(a.sample->point_pixels, b.sample->point_pixels);
+  f.depth.setTo(0);
+  const auto none = make_eval_sample(f, {}, false, kPoints);
+  EXPECT_EQ(none.sample->point_pixels, std::vector<int>(kPoints, -1));
+  // Fewer depth pixels than points: each repeated in turn.
+  f.depth.at<float>(static_cast<int>(f.left_view.keypoints[0].v), static_cast<int>(f.left_view.keypoints[0].u)) = 0.7f;
+  const auto one = make_eval_sample(f, {}, false, kPoints);
+  EXPECT_EQ(std::set<int>(one.sample->point_pixels.begin(), one.sample->point_pixels.end()).size(), 1u);
+  EXPECT_NEAR(one.sample->points[17].z(), 0.7f, 1e-6);
 }
 
 }  // namespace

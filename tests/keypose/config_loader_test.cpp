@@ -102,6 +102,15 @@ TEST(Config, BadValuesNameFileAndKey) {
   expect("model_params:\n  use_regress: False\n  loss_find: 1\n  find_target: outline\n",
          {"model_params.find_target", "centroid or mask"});
   expect("model_params:\n  find_target: mask\n", {"model_params.find_target", "set loss_find"});
+  expect("model_params:\n  network: pointnet\n", {"model_params.network", "keypose or densefusion"});
+  expect("model_params:\n  network: densefusion\n  depth: lidar\n", {"model_params.depth", "opaque", "sensor"});
+  expect("model_params:\n  depth: opaque\n", {"model_params.depth", "network: densefusion"});
+  expect("model_params:\n  num_points: 100\n", {"model_params.num_points", "network: densefusion"});
+  expect("model_params:\n  network: densefusion\n  num_points: 0\n", {"model_params.num_points", "1 to 20000"});
+  expect("model_params:\n  network: densefusion\n  global_features: 100\n",
+         {"model_params.global_features", "multiple of 32"});
+  expect("model_params:\n  network: densefusion\n  use_regress: False\n  loss_find: 1\n",
+         {"model_params.loss_find", "densefusion has none"});
 }
 
 TEST(Config, ExplicitDilationsAndSwitches) {
@@ -121,6 +130,18 @@ TEST(Config, ExplicitDilationsAndSwitches) {
   EXPECT_EQ(parse_config(to_yaml(mask), "x", ".").config.model.find_target, ModelConfig::FindTarget::mask);
   mask.model.loss_find = 0;  // a later file switched the finder off: the written config must still read
   EXPECT_NO_THROW(parse_config(to_yaml(mask), "x", "."));
+  const TrainConfig df = parse_config(
+                             "model_params:\n  network: densefusion\n  depth: opaque\n  num_points: 64\n"
+                             "  global_features: 256\n",
+                             "x", ".")
+                             .config;
+  EXPECT_TRUE(df.model.reads_depth());
+  const TrainConfig back = parse_config(to_yaml(df), "x", ".").config;
+  EXPECT_EQ(back.model.network, ModelConfig::Network::densefusion);
+  EXPECT_EQ(back.model.depth, tod::DepthSource::opaque);
+  EXPECT_EQ(back.model.num_points, 64);
+  EXPECT_EQ(back.model.global_features, 256);
+  EXPECT_FALSE(parse_config(to_yaml(c.config), "x", ".").config.model.reads_depth());
 }
 
 TEST(Loader, TrainingBatchesAreDeterministicWhateverTheThreads) {
@@ -277,6 +298,46 @@ TEST(Loader, TheMaskTargetLoadsEveryFramesMaskOrNamesTheMissingOne) {
   o.training = false;
   tod::Loader eval(without, cfg, o);
   EXPECT_TRUE(eval.next().has_value());
+  std::filesystem::remove_all(dir);
+}
+
+// A network that reads depth: every batch carries its crops' points (in the crop, in front of the
+// camera, at the sample's pixels); a frame without its depth image stops the loader before the
+// first batch, training and evaluation alike, naming the file.
+TEST(Loader, DepthPointsLoadForEveryFrameOrTheMissingFileIsNamed) {
+  const TrainConfig cfg =
+      parse_config("model_params:\n  network: densefusion\n  depth: sensor\n  num_points: 50\n", "x", ".").config;
+  const auto dir = std::filesystem::temp_directory_path() / "keypose_loader_depth";
+  std::filesystem::remove_all(dir);
+  std::filesystem::copy(kData / "tod_sample", dir, std::filesystem::copy_options::recursive);
+  const auto seq = dir / "bottle_0/texture_5_pose_0";
+  for (const char* id : {"000001", "000002", "000003"}) {
+    cv::Mat z(720, 1280, CV_32F);
+    cv::randu(z, 0.5, 0.8);
+    tod::write_depth(tod::depth_path(seq, id, tod::DepthSource::sensor), z);
+  }
+  tod::LoaderOptions o;
+  o.batch_size = 3;
+  for (const bool training : {true, false}) {
+    o.training = training;
+    const tod::Dataset d = tod::read_dataset({dir});
+    tod::Loader l(d, cfg, o);
+    const tod::HostBatch b = *l.next();
+    ASSERT_EQ(b.num_points, 50);
+    ASSERT_EQ(b.points.size(), static_cast<std::size_t>(3 * 50 * 3));
+    ASSERT_EQ(b.point_pixels.size(), static_cast<std::size_t>(3 * 50));
+    for (int px : b.point_pixels) EXPECT_TRUE(px >= 0 && px < b.width * b.height) << px;
+    for (std::size_t i = 0; i < b.points.size(); i += 3) {
+      EXPECT_GT(b.points[i + 2], 0.4f) << "in front of the camera, near the depth drawn";
+      EXPECT_LT(b.points[i + 2], 0.9f);
+    }
+  }
+  std::filesystem::remove(tod::depth_path(seq, "000002", tod::DepthSource::sensor));
+  const tod::Dataset without = tod::read_dataset({dir});
+  for (const bool training : {true, false}) {
+    o.training = training;
+    test::expect_error([&] { tod::Loader l(without, cfg, o); }, {"000002_Dt.exr", "missing", "depth: sensor"});
+  }
   std::filesystem::remove_all(dir);
 }
 
