@@ -33,6 +33,9 @@ ModelSpec model_spec(const TrainConfig& c, int num_kp) {
   s.head_init = static_cast<float>(m.head_init);
   s.find_head = m.loss_find > 0;
   s.find_mask = m.trains_find_mask();
+  s.densefusion = m.network == ModelConfig::Network::densefusion;
+  s.num_points = m.num_points;
+  s.global_features = m.global_features;
   return s;
 }
 
@@ -74,7 +77,7 @@ KeyPoseModel::KeyPoseModel(Context& ctx, const ModelSpec& spec, std::uint64_t se
   }
 }
 
-std::vector<const KeyPoseModel::ConvBn*> KeyPoseModel::layers() const {
+std::vector<const ConvBn*> KeyPoseModel::layers() const {
   std::vector<const ConvBn*> all;
   for (const auto* group : {&trunk_, &head_})
     for (const auto& l : *group) all.push_back(&l);
@@ -272,31 +275,13 @@ void KeyPoseModel::sync_batch_norm(Collective* group) {
 
 std::vector<Parameter> KeyPoseModel::parameters(float decay) const {
   std::vector<Parameter> p;
-  for (const ConvBn* layer : layers()) {
-    const ConvBn& l = *layer;
-    p.push_back({l.conv.weight, decay});
-    if (l.conv.bias) p.push_back({l.conv.bias, 0});
-    if (l.bn) {
-      if (l.bn->gamma) p.push_back({l.bn->gamma, 0});
-      p.push_back({l.bn->beta, 0});
-    }
-  }
+  for (const ConvBn* l : layers()) add_parameters(*l, decay, p);
   return p;
 }
 
 std::vector<std::pair<std::string, Tensor>> KeyPoseModel::state() const {
   std::vector<std::pair<std::string, Tensor>> s;
-  for (const ConvBn* layer : layers()) {
-    const ConvBn& l = *layer;
-    s.emplace_back(l.conv.weight->name, l.conv.weight->value);
-    if (l.conv.bias) s.emplace_back(l.conv.bias->name, l.conv.bias->value);
-    if (l.bn) {
-      if (l.bn->gamma) s.emplace_back(l.bn->gamma->name, l.bn->gamma->value);
-      s.emplace_back(l.bn->beta->name, l.bn->beta->value);
-      s.emplace_back(l.name + ".bn.running_mean", l.bn->state.running_mean);
-      s.emplace_back(l.name + ".bn.running_var", l.bn->state.running_var);
-    }
-  }
+  for (const ConvBn* l : layers()) add_state(*l, s);
   return s;
 }
 

@@ -21,6 +21,7 @@
 
 #include "engine/layers.h"
 #include "engine/ops/window.h"
+#include "keypose/conv_bn.h"
 #include "keypose/data/config.h"
 
 namespace kp {
@@ -45,6 +46,10 @@ struct ModelSpec {
   bool find_head = false;
   // What the finder's map marks: the object's pixels (find_target: mask), else a peak at its centre.
   bool find_mask = false;
+  // The RGB-D baseline instead of KeyPose (network: densefusion; keypose/densefusion.h): its
+  // colour network is a trunk like KeyPose's (channels, dilations, batch norm) on the left crop.
+  bool densefusion = false;
+  int num_points = 500, global_features = 1024;
 };
 
 ModelSpec model_spec(const TrainConfig& config, int num_kp);
@@ -122,11 +127,6 @@ class KeyPoseModel {
   std::vector<LayerView> head_layers() const { return views(head_); }  // without the finder's head
 
  private:
-  struct ConvBn {
-    std::string name;
-    nn::Conv2d conv;
-    std::optional<nn::BatchNorm2d> bn;  // none on output convs
-  };
   Var block(Tape& tape, ConvBn& l, const Var& x, bool training) const;
   Var trunk(Tape& tape, const Var& x, bool training, std::vector<Var>* layer_means = nullptr);
   // The integral head's probability logits and disparity map, [n, 2K, h, w], as one convolution.

@@ -26,7 +26,7 @@ struct HostBatch {
   std::vector<float> mask;                 // [n, h, w]: Sample::mask, when every sample has one; else empty
   int num_points = 0;                      // depth points per sample (Sample::points), when every sample has them
   std::vector<float> points;               // [n, P, 3]: left camera frame, metres
-  std::vector<std::int32_t> point_pixels;  // [n, P]: crop pixel (row * w + column), -1 for padding
+  std::vector<std::int32_t> point_pixels;  // [n, P]: crop pixel (row * w + column)
 };
 
 // ImageNet statistics (RGB) the reference normalises with.

@@ -39,7 +39,8 @@ cv::Mat mask_crop(const ModelFrame& frame, const GeometricWarp& g, const CropWin
 // world into the sample's left view (rotated, or mirrored: the right camera mirrored) and
 // projected there. `count` of them drawn without repeats, repeated in turn when fewer (as
 // DenseFusion pads); none under the occluder, which hides the object from the sensor too.
-void crop_points(const ModelFrame& f, Sample& s, const cv::Mat& occluder, int count, std::mt19937_64& rng) {
+// Returns false when no depth pixel lands in the crop.
+bool crop_points(const ModelFrame& f, Sample& s, const cv::Mat& occluder, int count, std::mt19937_64& rng) {
   const CameraModel& src = f.left_view.camera;
   const CameraModel& cam = s.left_view.camera;
   const Eigen::Matrix4d to_sample = s.left_view.world_to_camera * invert_transform(f.left_view.world_to_camera);
@@ -59,15 +60,18 @@ void crop_points(const ModelFrame& f, Sample& s, const cv::Mat& occluder, int co
       inside.emplace_back(q.cast<float>(), static_cast<int>(v * s.crop.width + u));
     }
   }
+  if (inside.empty()) return false;
   std::shuffle(inside.begin(), inside.end(), rng);
-  s.points.assign(static_cast<std::size_t>(count), Eigen::Vector3f::Zero());
-  s.point_pixels.assign(static_cast<std::size_t>(count), -1);
-  if (inside.empty()) return;
+  s.points.clear();
+  s.point_pixels.clear();
   for (std::size_t i = 0; i < static_cast<std::size_t>(count); ++i) {
-    s.points[i] = inside[i % inside.size()].first;
-    s.point_pixels[i] = inside[i % inside.size()].second;
+    s.points.push_back(inside[i % inside.size()].first);
+    s.point_pixels.push_back(inside[i % inside.size()].second);
   }
+  return true;
 }
+
+constexpr const char* kNoDepth = ": no depth in the crop (the sensor returned nothing there)";
 
 // A seed of the frame's name (FNV-1a), for evaluation's points: the same on every run and machine.
 std::uint64_t name_seed(const std::string& name) {
@@ -177,7 +181,8 @@ SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& 
   photometric(s.left, s.right, a);
   if (!frame.mask.empty()) s.mask = s.twin ? cv::Mat::zeros(s.left.size(), CV_32F) : mask_crop(frame, g, s.crop, a);
   // Drawn last, and only with depth, so that the other draws stay what they were.
-  if (points > 0 && !frame.depth.empty()) crop_points(frame, s, occluder_mask(a, s.left.size()), points, rng);
+  if (points > 0 && !frame.depth.empty() && !crop_points(frame, s, occluder_mask(a, s.left.size()), points, rng))
+    return {std::nullopt, frame.source + kNoDepth};
   s.targets = make_targets(s.left_view, s.proj, s.crop);
   if (s.negative) {
     std::fill(s.targets.visible.begin(), s.targets.visible.end(), 0.0f);
@@ -205,7 +210,8 @@ SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& spec, boo
   }
   if (points > 0 && !frame.depth.empty()) {
     std::mt19937_64 rng(name_seed(frame.source));
-    crop_points(frame, s, {}, points, rng);
+    if (!crop_points(frame, s, {}, points, rng))
+      return {std::nullopt, frame.source + (mirror ? " (mirrored)" : "") + kNoDepth};
   }
   s.targets = make_targets(s.left_view, s.proj, s.crop);
   return {std::move(s), {}};

@@ -75,7 +75,7 @@ struct Sample {
   // With the frame's depth and points asked for: `points` of it inside the left crop, drawn
   // without repeats (repeated in turn when the crop has fewer; none where the occluder lies), each
   // in the (augmented) left camera's frame, metres, with its crop pixel (row * width + column).
-  // A crop with no depth at all has padding points: pixel -1, position 0.
+  // A crop with no depth at all gives no sample (dropped, as the edge rule drops one).
   std::vector<Eigen::Vector3f> points;
   std::vector<int> point_pixels;
   SampleTargets targets;

@@ -482,12 +482,14 @@ TEST(Augment, DepthPointsLieWhereTheCropShowsThem) {
   }
   EXPECT_GT(mirrored, 2);
   EXPECT_LT(mirrored, 10);
-  // Evaluation draws the same points every time; a crop without depth has padding points only.
+  // Evaluation draws the same points every time; a crop without depth is no sample.
   const auto a = make_eval_sample(f, {}, false, kPoints), b = make_eval_sample(f, {}, false, kPoints);
   EXPECT_EQ(a.sample->point_pixels, b.sample->point_pixels);
   f.depth.setTo(0);
   const auto none = make_eval_sample(f, {}, false, kPoints);
-  EXPECT_EQ(none.sample->point_pixels, std::vector<int>(kPoints, -1));
+  EXPECT_FALSE(none.sample);
+  EXPECT_NE(none.dropped.find("no depth in the crop"), std::string::npos) << none.dropped;
+  EXPECT_FALSE(make_training_sample(f, geometric_only(5, true), {}, 1, kPoints).sample);
   // Fewer depth pixels than points: each repeated in turn.
   f.depth.at<float>(static_cast<int>(f.left_view.keypoints[0].v), static_cast<int>(f.left_view.keypoints[0].u)) = 0.7f;
   const auto one = make_eval_sample(f, {}, false, kPoints);
