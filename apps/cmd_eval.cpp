@@ -84,17 +84,17 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
                         .c_str());
     nlohmann::json j = report_json(r);
     j["mirror_average"] = o->mirror_average;
-    if (!o->no_familiarity_check) {
+    if (!o->no_familiarity_check && !m.info.spec.densefusion) {  // the check compares KeyPose's trunk layers
       const FamiliarityFile f = FamiliarityModel::load(o->model, m.info.step, m.info.spec.dilations.size());
       if (!f.check) {
         std::fprintf(stderr, "note: %s\n", f.note.c_str());
       } else {
         Progress checking("familiarity", o->quiet);
-        const auto frames = measure_frames(ctx, *m.model, m.info.config.model_camera, m.info.config.model.sym, data, 0,
-                                           o->batch, [&](std::size_t done, std::size_t total) {
-                                             checking.update(static_cast<std::int64_t>(done),
-                                                             static_cast<std::int64_t>(total), "frames");
-                                           });
+        const auto frames = measure_frames(
+            ctx, keypose_network(*m.model, "the familiarity check"), m.info.config.model_camera,
+            m.info.config.model.sym, data, 0, o->batch, [&](std::size_t done, std::size_t total) {
+              checking.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(total), "frames");
+            });
         nlohmann::json flagged = nlohmann::json::array();
         for (const auto& fr : frames)
           if (f.check->score(fr.measure).unfamiliar()) flagged.push_back(fr.source);
@@ -113,10 +113,11 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
       Progress finding("find", o->quiet);
       std::set<std::string> skip;  // the frames the edge rule left out ("<source>: why")
       for (const std::string& d : r.dropped) skip.insert(d.substr(0, d.find(": ")));
-      const FindReport fr = evaluate_found(
-          ctx, *m.model, data, m.info.config, o->batch, o->finder, skip, [&](std::size_t done, std::size_t total) {
-            finding.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(total), "pairs searched");
-          });
+      const FindReport fr = evaluate_found(ctx, keypose_network(*m.model, "eval --find"), data, m.info.config, o->batch,
+                                           o->finder, skip, [&](std::size_t done, std::size_t total) {
+                                             finding.update(static_cast<std::int64_t>(done),
+                                                            static_cast<std::int64_t>(total), "pairs searched");
+                                           });
       finding.finish(detail::concat(fr.ms_per_frame, " ms search per frame"));
       print_find_report(fr, o->finder.min_score);
       j["found_crops"] = find_report_json(fr);

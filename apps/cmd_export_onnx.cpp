@@ -21,7 +21,7 @@ void add_export_onnx_command(CLI::App& app, const GlobalOptions& global) {
   cmd->callback([o, &global] {
     Context ctx({global.device});
     const LoadedModel m = load_model(ctx, o->model);
-    const OnnxExportInfo info = export_onnx(*m.model, m.info, o->out);
+    const OnnxExportInfo info = export_onnx(keypose_network(*m.model, "export-onnx"), m.info, o->out);
     const ModelSpec& spec = m.info.spec;
     if (o->json) {
       std::printf("%s\n", nlohmann::json{{"out", o->out},

@@ -24,15 +24,15 @@ void add_model_command(CLI::App& app, const GlobalOptions& global) {
     const LoadedConfig cfg = read_config(o->config, global);
     Context ctx({global.device});
     const ModelSpec spec = model_spec(cfg.config, o->num_kp);
-    KeyPoseModel model(ctx, spec, 1);
-    const auto rows = model.summary(1);
+    const auto rows = make_network(ctx, spec, 1)->summary(1);
     std::int64_t trainable = 0, frozen = 0;
     for (const auto& r : rows) {
       trainable += r.trainable;
       frozen += r.non_trainable;
     }
     if (o->json) {
-      nlohmann::json j{{"fusion", fusion_name(spec.fusion)},
+      nlohmann::json j{{"network", spec.densefusion ? "densefusion" : "keypose"},
+                       {"fusion", fusion_name(spec.fusion)},
                        {"head", spec.regression ? "regression" : "integral"},
                        {"dilations", spec.dilations},
                        {"channels", spec.channels},

@@ -17,6 +17,7 @@
 #include "apps/search_overlay.h"
 #include "core/atomic_file.h"
 #include "core/spread_evenly.h"
+#include "keypose/data/depth_io.h"
 #include "keypose/data/image_io.h"
 #include "keypose/predictor.h"
 
@@ -116,7 +117,7 @@ std::optional<Eigen::Vector2d> given_center(const std::vector<double>& center, c
 
 void add_predict_command(CLI::App& app, const GlobalOptions& global) {
   struct Options {
-    std::string model, left, right, camera, cad, out, overlay, save_tensors;
+    std::string model, left, right, camera, cad, out, overlay, save_tensors, depth;
     std::vector<double> center, box;
     std::vector<std::string> data;
     int frames = 0, batch = 8;
@@ -129,6 +130,10 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--left", o->left, "Left image")->check(CLI::ExistingFile);
   cmd->add_option("--right", o->right, "Right image")->check(CLI::ExistingFile);
   cmd->add_option("--camera", o->camera, "data_params.pbtxt of the camera")->check(CLI::ExistingFile);
+  cmd->add_option("--depth", o->depth,
+                  "Depth image registered with the left image (OpenEXR, float metres), for a model that reads depth "
+                  "(network: densefusion); with --data each frame's own NNNNNN_Do/Dt.exr is read")
+      ->check(CLI::ExistingFile);
   auto* center =
       cmd->add_option("--center", o->center, "Object centre U,V in the left image (px)")->delimiter(',')->expected(2);
   auto* box =
@@ -203,6 +208,9 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
           const auto& [s, f] = chosen[i];
           const tod::StereoImages im = tod::load_images(*s, *f);
           PredictRequest req{im.left, im.right, s->params.camera, Eigen::Vector2d::Zero()};
+          if (predictor.spec().densefusion)
+            req.depth = tod::read_depth(tod::depth_path(s->dir, f->id, predictor.model_config().depth), im.left.cols,
+                                        im.left.rows);
           searched.push_back(o->find || (!given && !f->labelled));
           if (given)
             req.center = *given;
@@ -273,6 +281,7 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
       PredictRequest req{read_image(o->left, ImageMode::color, "the left image"),
                          read_image(o->right, ImageMode::color, "the right image"),
                          tod::read_data_params(o->camera).camera, given.value_or(Eigen::Vector2d::Zero())};
+      if (!o->depth.empty()) req.depth = tod::read_depth(o->depth, req.left.cols, req.left.rows);
       if (!given) {
         const PairFinding f = predictor.find(req, o->finder);
         std::printf("%s:\n", o->left.c_str());

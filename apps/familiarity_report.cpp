@@ -27,12 +27,12 @@ bool calibrate_model_folder(Context& ctx, const std::filesystem::path& dir, cons
                             Progress& progress) {
   LoadedModel m = load_model(ctx, dir);
   try {
-    const FamiliarityModel f =
-        calibrate_familiarity(ctx, *m.model, m.info.config.model_camera, m.info.config.model.sym, training, m.info.step,
-                              batch, [&](std::size_t done, std::size_t total) {
-                                progress.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(total),
-                                                "familiarity check: training frames");
-                              });
+    const FamiliarityModel f = calibrate_familiarity(
+        ctx, keypose_network(*m.model, "the familiarity check"), m.info.config.model_camera, m.info.config.model.sym,
+        training, m.info.step, batch, [&](std::size_t done, std::size_t total) {
+          progress.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(total),
+                          "familiarity check: training frames");
+        });
     f.write(dir);
     progress.note(detail::concat("familiarity check of ", dir.string(), ": calibrated on ", f.samples(),
                                  " training frames (", FamiliarityModel::kFile, ")"));

@@ -31,7 +31,10 @@ nlohmann::json spec_json(const ModelSpec& s) {
           {"crop", {s.crop_width, s.crop_height, s.crop_offset}},
           {"head_channels", s.head_channels},
           {"find_head", s.find_head},
-          {"find_mask", s.find_mask}};
+          {"find_mask", s.find_mask},
+          {"network", s.densefusion ? "densefusion" : "keypose"},
+          {"num_points", s.num_points},
+          {"global_features", s.global_features}};
 }
 
 ModelSpec spec_from(const nlohmann::json& j, const std::string& where) {
@@ -60,6 +63,13 @@ ModelSpec spec_from(const nlohmann::json& j, const std::string& where) {
     s.find_mask = j["find_mask"];
     KP_REQUIRE(!s.find_mask || s.find_head, where, ": 'find_mask' without 'find_head'");
   }
+  if (j.contains("network")) {  // checkpoints from before the RGB-D baseline are KeyPose's
+    KP_REQUIRE(j["network"] == "keypose" || j["network"] == "densefusion", where,
+               ": 'network' must be keypose or densefusion");
+    s.densefusion = j["network"] == "densefusion";
+    s.num_points = static_cast<int>(json_int(j, "num_points", where, 1, 20000));
+    s.global_features = static_cast<int>(json_int(j, "global_features", where, 32, 1 << 16));
+  }
   return s;
 }
 
@@ -83,7 +93,7 @@ void restore(const SafetensorsFile& f, const std::string& name, const Tensor& t,
 
 }  // namespace
 
-void save_checkpoint(const fs::path& dir, const KeyPoseModel& model, const Adam* adam, const Checkpoint& info,
+void save_checkpoint(const fs::path& dir, const KeypointNetwork& model, const Adam* adam, const Checkpoint& info,
                      const std::map<std::string, std::string>& extra_files) {
   SafetensorsFile weights;
   for (const auto& [name, t] : model.state()) {
@@ -146,7 +156,7 @@ Checkpoint read_checkpoint_info(const fs::path& dir) {
   }
 }
 
-void load_weights(const fs::path& dir, KeyPoseModel& model) {
+void load_weights(const fs::path& dir, KeypointNetwork& model) {
   const fs::path file = checkpoint_file(dir, "model.safetensors");
   const SafetensorsFile f = read_safetensors(file);
   const auto state = model.state();
@@ -155,7 +165,7 @@ void load_weights(const fs::path& dir, KeyPoseModel& model) {
              state.size(), "; the checkpoint was made with another model configuration");
 }
 
-void load_optimizer(const fs::path& dir, const KeyPoseModel&, Adam& adam) {
+void load_optimizer(const fs::path& dir, const KeypointNetwork&, Adam& adam) {
   const fs::path file = checkpoint_file(dir, "optimizer.safetensors");
   const SafetensorsFile f = read_safetensors(file);
   const auto& params = adam.params();
@@ -175,9 +185,15 @@ void load_optimizer(const fs::path& dir, const KeyPoseModel&, Adam& adam) {
 LoadedModel load_model(Context& ctx, const fs::path& dir) {
   LoadedModel m;
   m.info = read_checkpoint_info(dir);
-  m.model = std::make_unique<KeyPoseModel>(ctx, m.info.spec, 1);
+  m.model = make_network(ctx, m.info.spec, 1);
   load_weights(dir, *m.model);
   return m;
+}
+
+KeyPoseModel& keypose_network(KeypointNetwork& model, const std::string& what) {
+  auto* k = dynamic_cast<KeyPoseModel*>(&model);
+  KP_REQUIRE(k, what, " is KeyPose's (the stereo network); this model is the RGB-D baseline (network: densefusion)");
+  return *k;
 }
 
 }  // namespace kp

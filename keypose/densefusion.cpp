@@ -3,6 +3,7 @@
 #include <random>
 
 #include "core/error.h"
+#include "engine/ops/conv2d_tune.h"
 
 namespace kp {
 
@@ -55,7 +56,8 @@ PointInputs upload_points(Context& ctx, const tod::HostBatch& b) {
   PointInputs in;
   in.geometry = Tensor::from(ctx, {n, 3, 1, p}, geometry);
   in.tiled = Tensor::from(ctx, {n, 3 * k, 1, p}, tiled);
-  in.pixels = Tensor::from_ints(ctx, {n, p}, b.point_pixels);
+  // (A batch cut short keeps its full buffers: the first n samples'.)
+  in.pixels = Tensor::from_ints(ctx, {n, p}, std::span<const std::int32_t>(b.point_pixels.data(), n * p));
   in.to_uv = Tensor::from(ctx, {n, 1, 4, 4}, to_uv);
   in.to_d = Tensor::from(ctx, {n, 1, 4, 4}, to_d);
   return in;
@@ -149,6 +151,54 @@ DenseFusionModel::Output DenseFusionModel::forward(Tape& tape, const Var& images
   const Var dd = fn::reshape(tape, fn::project_points(tape, pts.to_d, o.xyz), {n * k, 2, 1, 1});
   o.uvd = fn::reshape(tape, fn::concat_channels(tape, {uv, fn::slice_channels(tape, dd, 0, 1)}), {n, k, 3});
   return o;
+}
+
+NetworkOutput DenseFusionModel::forward(Tape& tape, const NetworkInput& in, bool training) {
+  KP_REQUIRE(in.points, "densefusion: no depth points given; this network reads the crop's registered depth");
+  NetworkOutput out;
+  out.uvd = forward(tape, in.images, *in.points, training).uvd;
+  return out;
+}
+
+std::vector<LayerInfo> DenseFusionModel::summary(std::int64_t n) const {
+  const std::int64_t h = spec_.crop_height, w = spec_.crop_width, p = spec_.num_points, k = spec_.num_kp;
+  std::vector<LayerInfo> rows{{"input (left crop)", Shape{n, 3, h, w}, 0, 0},
+                              {"input points", Shape{n, 3, 1, p}, 0, 0}};
+  auto add = [&](const ConvBn& l, const Shape& out) {
+    LayerInfo r{l.name, out, l.conv.weight->value.numel(), 0};
+    if (l.conv.bias) r.trainable += l.conv.bias->value.numel();
+    if (l.bn) {
+      r.trainable += l.bn->beta->value.numel() + (l.bn->gamma ? l.bn->gamma->value.numel() : 0);
+      r.non_trainable += 2 * l.bn->beta->value.numel();
+    }
+    rows.push_back(r);
+  };
+  for (const auto& l : colour_) add(l, {n, l.conv.weight->value.dim(0), h, w});
+  rows.push_back(
+      {"colour.gather (at the points' pixels)", Shape{n, colour_.back().conv.weight->value.dim(0), 1, p}, 0, 0});
+  for (const auto& l : points_) {
+    add(l, {n, l.conv.weight->value.dim(0), 1, p});
+    if (&l == &points_[fuse2])
+      rows.push_back({"points.global (mean over the points)", Shape{n, l.conv.weight->value.dim(0)}, 0, 0});
+  }
+  rows.push_back({"votes (softmax over the points)", Shape{n, k, 3}, 0, 0});
+  rows.push_back({"output uvd", Shape{n, k, 3}, 0, 0});
+  return rows;
+}
+
+int DenseFusionModel::tune(Context& ctx, std::int64_t n, bool training,
+                           const std::function<void(int done, int layers, int tuned)>& after_layer) const {
+  const int count = static_cast<int>(colour_.size() + points_.size());
+  int tuned = 0, done = 0;
+  for (const ConvBn* l : layers()) {
+    const bool point = done >= static_cast<int>(colour_.size());  // [n, C, 1, P] after the colour trunk's maps
+    const Shape x{n, l->conv.weight->value.dim(1), point ? 1 : spec_.crop_height,
+                  point ? spec_.num_points : spec_.crop_width};
+    tuned += static_cast<int>(
+        ops::tune_conv2d(ctx, x, l->conv.weight->value.shape(), l->conv.dilation, l->bn.has_value(), training).size());
+    if (after_layer) after_layer(++done, count, tuned);
+  }
+  return tuned;
 }
 
 void DenseFusionModel::sync_batch_norm(Collective* group) {

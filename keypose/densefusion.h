@@ -23,7 +23,7 @@
 
 #include "keypose/conv_bn.h"
 #include "keypose/data/batch.h"
-#include "keypose/model.h"
+#include "keypose/network.h"
 
 namespace kp {
 
@@ -36,7 +36,7 @@ struct PointInputs {
 };
 PointInputs upload_points(Context& ctx, const tod::HostBatch& batch);
 
-class DenseFusionModel {
+class DenseFusionModel final : public KeypointNetwork {
  public:
   DenseFusionModel(Context& ctx, const ModelSpec& spec, std::uint64_t seed);
 
@@ -46,11 +46,16 @@ class DenseFusionModel {
     Var uvd, xyz;
   };
   Output forward(Tape& tape, const Var& images, const PointInputs& points, bool training);
+  NetworkOutput forward(Tape& tape, const NetworkInput& input, bool training) override;
 
-  const ModelSpec& spec() const { return spec_; }
-  void sync_batch_norm(Collective* group);
-  std::vector<Parameter> parameters(float kernel_decay) const;
-  std::vector<std::pair<std::string, Tensor>> state() const;
+  const ModelSpec& spec() const override { return spec_; }
+  void init_output_bias(const std::vector<float>&) override {}  // the votes start at the points
+  void sync_batch_norm(Collective* group) override;
+  std::vector<Parameter> parameters(float kernel_decay) const override;
+  std::vector<std::pair<std::string, Tensor>> state() const override;
+  std::vector<LayerInfo> summary(std::int64_t n) const override;
+  int tune(Context& ctx, std::int64_t n, bool training,
+           const std::function<void(int done, int layers, int tuned)>& after_layer = {}) const override;
 
  private:
   // The point layers, in order (1x1 convolutions with a bias).

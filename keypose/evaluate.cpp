@@ -1,5 +1,7 @@
 #include "keypose/evaluate.h"
 
+#include "keypose/densefusion.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -150,14 +152,16 @@ std::vector<std::string> for_each_batch(const tod::Dataset& data, const TrainCon
 }
 
 // The network's normalised uvd [n, K, 3] of a batch; adds the pass's device time to ms.
-std::vector<float> forward_batch(Context& ctx, KeyPoseModel& model, const tod::HostBatch& b, double& ms) {
+std::vector<float> forward_batch(Context& ctx, KeypointNetwork& model, const tod::HostBatch& b, double& ms) {
   Tape tape;
   tape.set_enabled(false);
   // A batch cut short (jittered crops) keeps its full image buffer: upload the first b.size.
   const std::int64_t n = b.size;
   const std::size_t values = static_cast<std::size_t>(n) * 6 * b.height * b.width;
   const Tensor images = Tensor::from(ctx, {n, 6, b.height, b.width}, std::span<const float>(b.images.data(), values));
-  const auto out = model.forward(tape, make_var(images), false);
+  std::optional<PointInputs> points;
+  if (b.num_points > 0) points = upload_points(ctx, b);
+  const auto out = model.forward(tape, {make_var(images), points ? &*points : nullptr}, false);
   std::vector<float> pred = out.uvd->value.download();
   ms += ctx.stream().last_submit_ms();
   return pred;
@@ -203,7 +207,7 @@ void average_with_mirrored(const tod::HostBatch& b, std::vector<float>& pred, co
 
 }  // namespace
 
-EvalReport evaluate(Context& ctx, KeyPoseModel& model, const tod::Dataset& data, const TrainConfig& config,
+EvalReport evaluate(Context& ctx, KeypointNetwork& model, const tod::Dataset& data, const TrainConfig& config,
                     int batch_size, const BatchCallback& progress, const EvalCrops& crops) {
   KP_REQUIRE(!(crops.mirror_average && crops.jittered), "evaluate: test-time mirroring scores centroid crops only");
   const auto perms = tod::symmetric_permutations(model.spec().num_kp, config.model.sym);

@@ -73,7 +73,7 @@ struct EvalCrops {
 };
 
 using BatchCallback = std::function<void(std::size_t done, std::size_t total)>;
-EvalReport evaluate(Context& ctx, KeyPoseModel& model, const tod::Dataset& data, const TrainConfig& config,
+EvalReport evaluate(Context& ctx, KeypointNetwork& model, const tod::Dataset& data, const TrainConfig& config,
                     int batch_size, const BatchCallback& progress = {}, const EvalCrops& crops = {});
 // The baseline a model must beat: every sample predicted as the mean normalised target of the
 // centroid crops of `train`.

@@ -170,7 +170,7 @@ Var weighted_squares(Tape& tape, const Var& a, const Tensor& target, const Tenso
 }
 }  // namespace
 
-Loss keypose_loss(Tape& tape, const KeyPoseModel::Output& out, const LossTargets& t, const LossWeights& w) {
+Loss keypose_loss(Tape& tape, const NetworkOutput& out, const LossTargets& t, const LossWeights& w) {
   const Tensor& pred = out.uvd->value;
   KP_REQUIRE(pred.shape().rank() == 3 && pred.dim(0) == t.n, "loss: predictions ", pred.shape().str(), " for ", t.n,
              " samples");

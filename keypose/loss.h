@@ -54,7 +54,7 @@ struct Loss {
   Var find;            // [n*P] the finder's term (null without the finder's map)
   Var per_sample;      // [n*P] weighted sums
 };
-Loss keypose_loss(Tape& tape, const KeyPoseModel::Output& out, const LossTargets& t, const LossWeights& w);
+Loss keypose_loss(Tape& tape, const NetworkOutput& out, const LossTargets& t, const LossWeights& w);
 
 // Adds the batch's normalised targets to sum [K * 3] and counts its samples (for mean targets).
 void accumulate_targets(const tod::HostBatch& b, int w, int h, std::vector<double>& sum, std::size_t& count);

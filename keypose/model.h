@@ -22,59 +22,22 @@
 #include "engine/layers.h"
 #include "engine/ops/window.h"
 #include "keypose/conv_bn.h"
-#include "keypose/data/config.h"
+#include "keypose/model_spec.h"
+#include "keypose/network.h"
 
 namespace kp {
 
-enum class Fusion { early, late, mono };
-const char* fusion_name(Fusion f);
-
-struct ModelSpec {
-  int num_kp = 2;
-  int channels = 48;
-  std::vector<int> dilations;
-  bool regression = true;
-  Fusion fusion = Fusion::early;
-  float bn_momentum = 0.999f, bn_eps = 1e-8f;
-  bool bn_scale = false;
-  int crop_width = 180, crop_height = 120, crop_offset = 30;
-  int head_channels = 64;
-  float head_init = 1;  // scale of the output convolutions' initial weights (training from scratch only)
-  // The finder's head (loss_find > 0): a 3x3 convolution of the trunk's features (batch norm,
-  // leaky ReLU), then one to a map that peaks at the object's centre or marks its pixels
-  // (find_mask; keypose/find.h); integral heads only.
-  bool find_head = false;
-  // What the finder's map marks: the object's pixels (find_target: mask), else a peak at its centre.
-  bool find_mask = false;
-  // The RGB-D baseline instead of KeyPose (network: densefusion; keypose/densefusion.h): its
-  // colour network is a trunk like KeyPose's (channels, dilations, batch norm) on the left crop.
-  bool densefusion = false;
-  int num_points = 500, global_features = 1024;
-};
-
-ModelSpec model_spec(const TrainConfig& config, int num_kp);
-
-struct LayerInfo {
-  std::string name;
-  Shape output;
-  std::int64_t trainable = 0, non_trainable = 0;
-};
-
-class KeyPoseModel {
+class KeyPoseModel final : public KeypointNetwork {
  public:
   KeyPoseModel(Context& ctx, const ModelSpec& spec, std::uint64_t seed);
 
-  struct Output {
-    Var uvd;   // [n, K, 3] normalised (see above)
-    Var prob;  // [n, K, H, W] the integral head's left-image probabilities; null for regression
-    Var find;  // [n, 1, H, W] the finder's map (training a model with the finder's head); else null
-    // With `layer_means` asked for: each trunk layer's output averaged over the crop, [n, C] per
-    // layer (late fusion: the left image's trunk), what the familiarity check compares.
-    std::vector<Var> layer_means;
-  };
+  using Output = NetworkOutput;  // late fusion's layer means: the left image's trunk
   // images [n, 6, H, W]: left RGB then right RGB, normalised. Inference (training false) on a
   // disabled tape takes the fused path: batch norm folded into each convolution.
   Output forward(Tape& tape, const Var& images, bool training, bool layer_means = false);
+  NetworkOutput forward(Tape& tape, const NetworkInput& input, bool training) override {
+    return forward(tape, input.images, training);
+  }
 
   // The finder's map over a whole image, for images [n, 6, H, W] of any size (left RGB then the
   // right image moved `crop_offset` px, as in a crop): the network is convolutional, so each
@@ -89,27 +52,27 @@ class KeyPoseModel {
   // the later layers read, where that is well under what the layer before gives.
   std::vector<ops::Window> search_windows(std::int64_t h, std::int64_t w, const ops::Window& where) const;
 
-  const ModelSpec& spec() const { return spec_; }
+  const ModelSpec& spec() const override { return spec_; }
   // Starts the output biases at the mean target, mean_uvd [K * 3] normalised (u, v, d per
   // keypoint): the network then begins as the predict-the-mean baseline and learns the rest.
   // Sets what the head has a bias for: all of u, v, d (regression), the disparity maps
   // (integral), u and v (late-fusion regression).
-  void init_output_bias(const std::vector<float>& mean_uvd);
+  void init_output_bias(const std::vector<float>& mean_uvd) override;
   // Training batch norms take their statistics over all ranks of `group` (null: this rank's
   // batch alone); see ops::BatchNormArgs::sync.
-  void sync_batch_norm(Collective* group);
+  void sync_batch_norm(Collective* group) override;
   // Trainable tensors; conv kernels get `kernel_decay` (loss += decay * sum w^2).
-  std::vector<Parameter> parameters(float kernel_decay) const;
+  std::vector<Parameter> parameters(float kernel_decay) const override;
   // Every tensor of the model by name, running statistics included (what a checkpoint stores).
-  std::vector<std::pair<std::string, Tensor>> state() const;
+  std::vector<std::pair<std::string, Tensor>> state() const override;
   // The layer table for a batch of n.
-  std::vector<LayerInfo> summary(std::int64_t n) const;
+  std::vector<LayerInfo> summary(std::int64_t n) const override;
   // Times the convolution variants for every layer of this model at batch n (inference, and with
   // `training` the backward kernels too) and keeps the fastest in the context's tuning cache.
   // Returns the number of shapes newly tuned. `after_layer(done, layers, tuned)` is called after
   // each layer (tuned: shapes timed so far), so a caller can show progress of a long first tuning.
   int tune(Context& ctx, std::int64_t n, bool training,
-           const std::function<void(int done, int layers, int tuned)>& after_layer = {}) const;
+           const std::function<void(int done, int layers, int tuned)>& after_layer = {}) const override;
   // The same for the search's shapes (the layers of search_map on an h x w image, inference).
   int tune_search(Context& ctx, std::int64_t n, std::int64_t h, std::int64_t w, const ops::Window& where) const;
 

@@ -3,12 +3,17 @@
 #include <cmath>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
+#include <optional>
+#include <random>
 
 #include "core/error.h"
+#include "keypose/checkpoint.h"
 #include "keypose/data/augment.h"
 #include "keypose/data/batch.h"
 #include "keypose/data/model_camera.h"
+#include "keypose/data/sample.h"
 #include "keypose/data/targets.h"
+#include "keypose/densefusion.h"
 #include "keypose/loss.h"
 
 namespace kp {
@@ -42,7 +47,44 @@ struct PreparedCrop {
   tod::ResizePlan plan;
   tod::CameraModel model_camera;
   tod::CropWindow crop;
+  tod::CropPoints points;  // a network that reads depth: the depth's points in the crop
 };
+
+// The request's depth points in its crop, for a network that reads depth: drawn with a fixed seed,
+// so that a request always gives the same prediction.
+tod::CropPoints depth_points(const ModelSpec& spec, const PredictRequest& req, const PreparedCrop& c) {
+  KP_REQUIRE(!req.depth.empty(),
+             "predict: this model reads depth (network: densefusion); give the depth image "
+             "registered with the left image (keypose predict --depth FILE)");
+  KP_REQUIRE(req.depth.type() == CV_32FC1 && req.depth.size() == req.left.size(),
+             "predict: the depth image must be "
+             "one channel of float metres the size of the left image (",
+             req.left.cols, "x", req.left.rows, ")");
+  const cv::Mat depth = tod::resize_image(req.depth, c.plan, true);
+  std::mt19937_64 rng(1);
+  tod::CropPoints p = tod::crop_depth_points(depth, c.model_camera, Eigen::Matrix4d::Identity(), c.model_camera, c.crop,
+                                             {}, spec.num_points, rng);
+  KP_REQUIRE(!p.points.empty(), "predict: the depth image has no depth in the crop around (", req.center.x(), ", ",
+             req.center.y(), ")");
+  return p;
+}
+
+// What the RGB-D baseline takes beside the images: the crops' points and their geometry.
+PointInputs upload_crop_points(Context& ctx, const ModelSpec& spec, const std::vector<PreparedCrop>& crops) {
+  tod::HostBatch b;
+  b.size = static_cast<int>(crops.size());
+  b.num_kp = spec.num_kp;
+  b.width = spec.crop_width;
+  b.height = spec.crop_height;
+  b.num_points = spec.num_points;
+  for (const PreparedCrop& c : crops) {
+    for (const Eigen::Vector3f& p : c.points.points) b.points.insert(b.points.end(), {p.x(), p.y(), p.z()});
+    b.point_pixels.insert(b.point_pixels.end(), c.points.pixels.begin(), c.points.pixels.end());
+    const Eigen::Matrix4d q = tod::crop_to_camera(c.model_camera, c.crop);
+    for (int i = 0; i < 16; ++i) b.crop_to_camera.push_back(static_cast<float>(q(i / 4, i % 4)));
+  }
+  return upload_points(ctx, b);
+}
 
 PreparedCrop prepare(const tod::ModelCamera& mc, const ModelSpec& spec, const PredictRequest& req, float* planes) {
   const auto& cam = req.camera;
@@ -69,6 +111,7 @@ PreparedCrop prepare(const tod::ModelCamera& mc, const ModelSpec& spec, const Pr
   cv::Mat lc, rc;
   tod::extract_crops(left, right, c.crop, lc, rc);
   tod::write_input_planes(lc, rc, planes);
+  if (spec.densefusion) c.points = depth_points(spec, req, c);
   return c;
 }
 
@@ -89,7 +132,7 @@ double map_spread(const float* p, int w, int h, double u, double v) {
 }
 
 // One forward pass over the requests; with `measures`, each request's trunk layer means too.
-std::vector<Prediction> predict_pass(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
+std::vector<Prediction> predict_pass(Context& ctx, KeypointNetwork& model, const tod::ModelCamera& mc,
                                      std::span<const PredictRequest> requests, const CadModel* cad,
                                      NetworkTensors* tensors, std::vector<FamiliarityMeasure>* measures) {
   KP_REQUIRE(!requests.empty(), "predict: no crops given");
@@ -106,7 +149,13 @@ std::vector<Prediction> predict_pass(Context& ctx, KeyPoseModel& model, const to
   ctx.flush();
   const bool was = ctx.stream().profiling();
   ctx.stream().set_profiling(true);
-  const auto out = model.forward(tape, make_var(Tensor::from(ctx, {n, 6, h, w}, planes)), false, measures != nullptr);
+  const Var images = make_var(Tensor::from(ctx, {n, 6, h, w}, planes));
+  std::optional<PointInputs> points;
+  if (spec.densefusion) points = upload_crop_points(ctx, spec, crops);
+  const NetworkOutput out =
+      measures
+          ? keypose_network(model, "the familiarity check and test-time mirroring").forward(tape, images, false, true)
+          : model.forward(tape, {images, points ? &*points : nullptr}, false);
   // Everything the pass gives in one submit (uvd, prob, the layer means): one copy out each where
   // device memory is not mapped.
   std::vector<Tensor> results{out.uvd->value};
@@ -170,13 +219,13 @@ bool crop_fits(const tod::ModelCamera& mc, const ModelSpec& spec, const PredictR
   return tod::crop_problem(crop, plan.width, plan.height, 0).empty();
 }
 
-std::vector<Prediction> predict_batch(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
+std::vector<Prediction> predict_batch(Context& ctx, KeypointNetwork& model, const tod::ModelCamera& mc,
                                       std::span<const PredictRequest> requests, const CadModel* cad,
                                       NetworkTensors* tensors) {
   return predict_pass(ctx, model, mc, requests, cad, tensors, nullptr);
 }
 
-TwoWayPredictions predict_two_ways(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
+TwoWayPredictions predict_two_ways(Context& ctx, KeypointNetwork& model, const tod::ModelCamera& mc,
                                    std::span<const PredictRequest> requests, const std::vector<int>& sym,
                                    const CadModel* cad) {
   TwoWayPredictions r;
@@ -225,7 +274,7 @@ TwoWayPredictions predict_two_ways(Context& ctx, KeyPoseModel& model, const tod:
   return r;
 }
 
-std::vector<Prediction> predict_batch_checked(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc,
+std::vector<Prediction> predict_batch_checked(Context& ctx, KeypointNetwork& model, const tod::ModelCamera& mc,
                                               std::span<const PredictRequest> requests, const std::vector<int>& sym,
                                               const CadModel* cad, const FamiliarityModel* familiarity,
                                               bool mirror_average) {
@@ -251,7 +300,7 @@ std::vector<Prediction> predict_batch_checked(Context& ctx, KeyPoseModel& model,
   return std::move(two.plain);
 }
 
-Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& mc, const PredictRequest& req,
+Prediction predict(Context& ctx, KeypointNetwork& model, const tod::ModelCamera& mc, const PredictRequest& req,
                    const CadModel* cad) {
   return std::move(predict_batch(ctx, model, mc, std::span<const PredictRequest>(&req, 1), cad).front());
 }

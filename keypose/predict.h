@@ -14,6 +14,7 @@
 #include "keypose/data/model_camera.h"
 #include "keypose/familiarity.h"
 #include "keypose/model.h"
+#include "keypose/network.h"
 
 namespace kp {
 
@@ -21,6 +22,9 @@ struct PredictRequest {
   cv::Mat left, right;           // original images (BGR)
   tod::CameraModel camera;       // their camera (data_params.pbtxt)
   Eigen::Vector2d center{0, 0};  // object centre in the left image, original pixels
+  // The depth registered with the left image (CV_32F metres, 0 = no return), for a network that
+  // reads depth (network: densefusion; keypose predict --depth); else empty.
+  cv::Mat depth;
 };
 
 struct KeypointPrediction {
@@ -62,11 +66,11 @@ cv::Rect2d crop_in_image(const tod::CropWindow& crop, const tod::ResizePlan& pla
 // Box x, y, w, h (original pixels) -> its centre.
 Eigen::Vector2d box_center(double x, double y, double w, double h);
 
-Prediction predict(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& model_camera, const PredictRequest& req,
-                   const CadModel* cad = nullptr);
+Prediction predict(Context& ctx, KeypointNetwork& model, const tod::ModelCamera& model_camera,
+                   const PredictRequest& req, const CadModel* cad = nullptr);
 // Several crops (of one stereo pair or of many) in one forward pass; the results are those of
 // predict() on each (inference batch norm does not mix samples). device_ms is the whole pass's.
-std::vector<Prediction> predict_batch(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& model_camera,
+std::vector<Prediction> predict_batch(Context& ctx, KeypointNetwork& model, const tod::ModelCamera& model_camera,
                                       std::span<const PredictRequest> requests, const CadModel* cad = nullptr,
                                       NetworkTensors* tensors = nullptr);
 
@@ -84,7 +88,7 @@ struct TwoWayPredictions {
   std::vector<std::vector<KeypointPrediction>> mirrored;
   std::vector<FamiliarityMeasure> measures;  // the plain pass's layer means, the mirror disagreement
 };
-TwoWayPredictions predict_two_ways(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& model_camera,
+TwoWayPredictions predict_two_ways(Context& ctx, KeypointNetwork& model, const tod::ModelCamera& model_camera,
                                    std::span<const PredictRequest> requests, const std::vector<int>& sym,
                                    const CadModel* cad = nullptr);
 
@@ -93,7 +97,8 @@ TwoWayPredictions predict_two_ways(Context& ctx, KeyPoseModel& model, const tod:
 // test-time mirroring: the plain and the mirrored keypoints averaged in the image's (u, v, d),
 // the pose fitted to the mean. Twice the forward passes; device_ms is both. Without either, one
 // pass (predict_batch).
-std::vector<Prediction> predict_batch_checked(Context& ctx, KeyPoseModel& model, const tod::ModelCamera& model_camera,
+std::vector<Prediction> predict_batch_checked(Context& ctx, KeypointNetwork& model,
+                                              const tod::ModelCamera& model_camera,
                                               std::span<const PredictRequest> requests, const std::vector<int>& sym,
                                               const CadModel* cad, const FamiliarityModel* familiarity,
                                               bool mirror_average);

@@ -14,7 +14,7 @@ Predictor::Predictor(const std::filesystem::path& model_dir, const PredictorOpti
     KP_REQUIRE(static_cast<int>(cad_->keypoints.size()) == num_keypoints(), options.cad.string(), " has ",
                cad_->keypoints.size(), " keypoints, the model in ", model_dir.string(), " predicts ", num_keypoints());
   }
-  if (options.check_familiarity)
+  if (options.check_familiarity && !spec().densefusion)  // the check compares KeyPose's trunk layers
     familiarity_ = FamiliarityModel::load(model_dir, model_.info.step, spec().dilations.size());
 }
 
@@ -51,9 +51,9 @@ void Predictor::require_finder() const {
 std::vector<PairFinding> Predictor::find(std::span<const PredictRequest> pairs, const FindOptions& options) {
   require_finder();
   const std::lock_guard lock(mutex_);
-  return find_and_predict(*ctx_, *model_.model, model_camera(), pairs, options, model_.info.config.model.sym,
-                          cad_ ? &*cad_ : nullptr, familiarity_.check ? &*familiarity_.check : nullptr,
-                          mirror_average_);
+  return find_and_predict(*ctx_, keypose_network(*model_.model, "finding the object"), model_camera(), pairs, options,
+                          model_.info.config.model.sym, cad_ ? &*cad_ : nullptr,
+                          familiarity_.check ? &*familiarity_.check : nullptr, mirror_average_);
 }
 
 }  // namespace kp

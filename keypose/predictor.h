@@ -81,6 +81,8 @@ class Predictor {
 
   int num_keypoints() const { return model_.info.spec.num_kp; }
   const ModelSpec& spec() const { return model_.info.spec; }
+  // The training config's model keys (which registered depth a network that reads depth takes).
+  const ModelConfig& model_config() const { return model_.info.config.model; }
   // The camera the network was trained for; requests may come from any camera (they are resized).
   const tod::ModelCamera& model_camera() const { return model_.info.config.model_camera; }
   const std::string& device_name() const;

@@ -38,10 +38,16 @@ tod::HostBatch blank_batch(int n, const ModelSpec& spec) {
   b.crop_origin.assign(un * 3, 0.0f);
   b.sources.assign(un, "blank");
   if (spec.find_mask) b.mask.assign(un * static_cast<std::size_t>(spec.crop_height * spec.crop_width), 0.0f);
+  if (spec.densefusion) {  // points a metre in front of the camera, at the crop's first pixel
+    b.num_points = spec.num_points;
+    const std::size_t p = static_cast<std::size_t>(spec.num_points);
+    for (std::size_t i = 0; i < un * p; ++i) b.points.insert(b.points.end(), {0.0f, 0.0f, 1.0f});
+    b.point_pixels.assign(un * p, 0);
+  }
   return b;
 }
 
-std::uint64_t peak_of_step(Context& ctx, KeyPoseModel& model, const ModelSpec& spec, const TrainConfig& config,
+std::uint64_t peak_of_step(Context& ctx, KeypointNetwork& model, const ModelSpec& spec, const TrainConfig& config,
                            const std::vector<std::vector<int>>& perms, int n) {
   ctx.reset_peak_memory();
   {
@@ -49,7 +55,7 @@ std::uint64_t peak_of_step(Context& ctx, KeyPoseModel& model, const ModelSpec& s
     Tape tape;
     const BatchTensors t = upload_batch(ctx, batch);
     const LossTargets targets = loss_targets(ctx, batch, spec, perms, config.model.loss_disparity);
-    const auto out = model.forward(tape, make_var(t.images), true);
+    const auto out = model.forward(tape, t.input(), true);
     const Loss loss = keypose_loss(tape, out, targets, loss_weights(config.model, 0));
     tape.backward(loss.total);
     (void)loss.total->value.download();  // runs the step
@@ -65,7 +71,7 @@ std::string mib(std::uint64_t bytes) {
 
 }  // namespace
 
-StepMemory measure_step_memory(Context& ctx, KeyPoseModel& model, const ModelSpec& spec, const TrainConfig& config,
+StepMemory measure_step_memory(Context& ctx, KeypointNetwork& model, const ModelSpec& spec, const TrainConfig& config,
                                const std::vector<std::vector<int>>& perms) {
   // Training-mode batch norm updates the running statistics: keep them and put them back.
   std::vector<std::pair<Tensor, std::vector<float>>> saved;

@@ -22,7 +22,7 @@ struct StepMemory {
 // Runs one forward, loss and backward pass at batch 1 and at batch 2 on blank inputs and takes
 // the device pool's peak of each; the model's batch-norm statistics are restored afterwards, so
 // training continues exactly as without the measurement.
-StepMemory measure_step_memory(Context& ctx, KeyPoseModel& model, const ModelSpec& spec, const TrainConfig& config,
+StepMemory measure_step_memory(Context& ctx, KeypointNetwork& model, const ModelSpec& spec, const TrainConfig& config,
                                const std::vector<std::vector<int>>& perms);
 
 // Throws kp::Error with the need, the device's memory and the largest batch that fits, when

@@ -168,7 +168,8 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
   const std::optional<tod::Dataset> watch = read_scored(o.watch, "watched");
 
   const ModelSpec spec = model_spec(config, num_kp);
-  KeyPoseModel model(ctx, spec, o.seed);  // the same seed on every rank: the same weights
+  const std::unique_ptr<KeypointNetwork> network = make_network(ctx, spec, o.seed);  // one seed, every rank alike
+  KeypointNetwork& model = *network;
   Adam adam(model.parameters(kernel_decay(config)), {0.9f, 0.999f, 1e-8f, 5.0f});
   if (resumed) {
     KP_REQUIRE(resumed->spec.num_kp == num_kp, "train --resume: the checkpoint has ", resumed->spec.num_kp,
@@ -286,7 +287,7 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
       Tape tape;
       const BatchTensors t = upload_batch(ctx, batch);
       const LossTargets targets = loss_targets(ctx, batch, spec, perms, config.model.loss_disparity);
-      const auto out = model.forward(tape, make_var(t.images), true);
+      const auto out = model.forward(tape, t.input(), true);
       LossWeights weights = loss_weights(config.model, step);
       const Loss loss = keypose_loss(tape, out, targets, weights);
       if (!loss.prob) weights.prob = 0;  // the regression head has no locality term

@@ -199,6 +199,11 @@ kp_checked_test(cli.ablate "ablate: every variant trained and evaluated"
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/ablate.sh $<TARGET_FILE:keypose> ${KP_CORPUS}/split.json
                  ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny.yaml ${CMAKE_CURRENT_BINARY_DIR}/ablate)
 set_tests_properties(cli.ablate PROPERTIES FIXTURES_REQUIRED cli_corpus TIMEOUT 400)
+# The RGB-D baseline (issue 38): its own corpus with registered depth, trained 4 steps, evaluated, predicted.
+kp_checked_test(cli.densefusion "densefusion: refused without depth, trained, evaluated, predicted"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/densefusion.sh $<TARGET_FILE:keypose>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny_densefusion.yaml ${KP_SAMPLE} ${CMAKE_CURRENT_BINARY_DIR}/densefusion)
+set_tests_properties(cli.densefusion PROPERTIES TIMEOUT 300)
 add_test(NAME cli.eval_split_unknown_set
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;eval;--model;${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model/best;--split;${KP_CORPUS}/split.json;--set;test"
                  "-DEXPECT=split.json: no sequences in set 'test'; it has test_instance \\(2\\), test_texture \\(1\\)" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)

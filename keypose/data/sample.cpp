@@ -34,40 +34,14 @@ cv::Mat mask_crop(const ModelFrame& frame, const GeometricWarp& g, const CropWin
   return out;
 }
 
-// The frame's depth pixels that land in the sample's left crop, as points of its (augmented)
-// left camera: each pixel back-projected with the frame's left model camera, carried through the
-// world into the sample's left view (rotated, or mirrored: the right camera mirrored) and
-// projected there. `count` of them drawn without repeats, repeated in turn when fewer (as
-// DenseFusion pads); none under the occluder, which hides the object from the sensor too.
-// Returns false when no depth pixel lands in the crop.
+// The frame's depth points in the sample's left crop (tod::crop_depth_points); false when none.
 bool crop_points(const ModelFrame& f, Sample& s, const cv::Mat& occluder, int count, std::mt19937_64& rng) {
-  const CameraModel& src = f.left_view.camera;
-  const CameraModel& cam = s.left_view.camera;
   const Eigen::Matrix4d to_sample = s.left_view.world_to_camera * invert_transform(f.left_view.world_to_camera);
-  std::vector<std::pair<Eigen::Vector3f, int>> inside;
-  for (int y = 0; y < f.depth.rows; ++y) {
-    const float* row = f.depth.ptr<float>(y);
-    for (int x = 0; x < f.depth.cols; ++x) {
-      const double z = row[x];
-      if (!(z > 0)) continue;
-      const Eigen::Vector4d p((x - src.cx) * z / src.fx, (y - src.cy) * z / src.fy, z, 1);
-      const Eigen::Vector3d q = (to_sample * p).head<3>();
-      if (q.z() <= 0) continue;
-      const long u = std::lround(cam.fx * q.x() / q.z() + cam.cx - s.crop.left_x);
-      const long v = std::lround(cam.fy * q.y() / q.z() + cam.cy - s.crop.top);
-      if (u < 0 || v < 0 || u >= s.crop.width || v >= s.crop.height) continue;
-      if (!occluder.empty() && occluder.at<uchar>(static_cast<int>(v), static_cast<int>(u))) continue;
-      inside.emplace_back(q.cast<float>(), static_cast<int>(v * s.crop.width + u));
-    }
-  }
-  if (inside.empty()) return false;
-  std::shuffle(inside.begin(), inside.end(), rng);
-  s.points.clear();
-  s.point_pixels.clear();
-  for (std::size_t i = 0; i < static_cast<std::size_t>(count); ++i) {
-    s.points.push_back(inside[i % inside.size()].first);
-    s.point_pixels.push_back(inside[i % inside.size()].second);
-  }
+  CropPoints p =
+      crop_depth_points(f.depth, f.left_view.camera, to_sample, s.left_view.camera, s.crop, occluder, count, rng);
+  if (p.points.empty()) return false;
+  s.points = std::move(p.points);
+  s.point_pixels = std::move(p.pixels);
   return true;
 }
 
@@ -81,6 +55,35 @@ std::uint64_t name_seed(const std::string& name) {
 }
 
 }  // namespace
+
+CropPoints crop_depth_points(const cv::Mat& depth, const CameraModel& camera, const Eigen::Matrix4d& to_view,
+                             const CameraModel& view, const CropWindow& crop, const cv::Mat& occluder, int count,
+                             std::mt19937_64& rng) {
+  std::vector<std::pair<Eigen::Vector3f, int>> inside;
+  for (int y = 0; y < depth.rows; ++y) {
+    const float* row = depth.ptr<float>(y);
+    for (int x = 0; x < depth.cols; ++x) {
+      const double z = row[x];
+      if (!(z > 0)) continue;
+      const Eigen::Vector4d p((x - camera.cx) * z / camera.fx, (y - camera.cy) * z / camera.fy, z, 1);
+      const Eigen::Vector3d q = (to_view * p).head<3>();
+      if (q.z() <= 0) continue;
+      const long u = std::lround(view.fx * q.x() / q.z() + view.cx - crop.left_x);
+      const long v = std::lround(view.fy * q.y() / q.z() + view.cy - crop.top);
+      if (u < 0 || v < 0 || u >= crop.width || v >= crop.height) continue;
+      if (!occluder.empty() && occluder.at<uchar>(static_cast<int>(v), static_cast<int>(u))) continue;
+      inside.emplace_back(q.cast<float>(), static_cast<int>(v * crop.width + u));
+    }
+  }
+  CropPoints out;
+  if (inside.empty()) return out;
+  std::shuffle(inside.begin(), inside.end(), rng);
+  for (std::size_t i = 0; i < static_cast<std::size_t>(count); ++i) {
+    out.points.push_back(inside[i % inside.size()].first);
+    out.pixels.push_back(inside[i % inside.size()].second);
+  }
+  return out;
+}
 
 void require_depth(const Sequence& seq, const Frame& frame, DepthSource source) {
   const std::filesystem::path p = depth_path(seq.dir, frame.id, source);

@@ -51,6 +51,20 @@ struct FrameParts {
 // Throws, naming the folder and the file, when the frame has no NNNNNN_mask.png (what the finder's
 // mask target, find_target: mask, trains towards).
 void require_mask(const Sequence& seq, const Frame& frame);
+// The pixels of `depth` (CV_32F metres, 0 = none; an image of `camera`) that land in the left crop
+// `crop` of a view whose camera is `view`, `to_view` taking `camera`'s frame to the view's (a
+// rotation or mirroring of training; identity for none): each back-projected, moved and projected,
+// as points of the view's camera (metres) with their crop pixels (row * width + column). `count`
+// of them drawn without repeats, repeated in turn when fewer (as DenseFusion pads), none where
+// `occluder` (CV_8U of the crop, non-zero inside; or empty) lies; none at all when no pixel lands.
+struct CropPoints {
+  std::vector<Eigen::Vector3f> points;
+  std::vector<int> pixels;
+};
+CropPoints crop_depth_points(const cv::Mat& depth, const CameraModel& camera, const Eigen::Matrix4d& to_view,
+                             const CameraModel& view, const CropWindow& crop, const cv::Mat& occluder, int count,
+                             std::mt19937_64& rng);
+
 // Throws, naming the file, when the frame has no registered depth of this source (what a network
 // that reads depth, network: densefusion, needs for every frame).
 void require_depth(const Sequence& seq, const Frame& frame, DepthSource source);

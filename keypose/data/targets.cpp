@@ -6,16 +6,20 @@
 
 namespace kp::tod {
 
+Eigen::Matrix4d crop_to_camera(const CameraModel& camera, const CropWindow& crop) {
+  Eigen::Matrix4d shift = Eigen::Matrix4d::Identity();
+  shift(0, 3) = crop.left_x;
+  shift(1, 3) = crop.top;
+  return camera.Q() * shift;
+}
+
 SampleTargets make_targets(const View& left, const std::vector<View>& proj, const CropWindow& crop) {
   SampleTargets t;
   for (const auto& k : left.keypoints) {
     t.uvd.emplace_back(k.u - crop.left_x, k.v - crop.top, left.camera.disparity(k.z));
     t.visible.push_back(k.visible ? 1.0f : 0.0f);
   }
-  Eigen::Matrix4d shift = Eigen::Matrix4d::Identity();
-  shift(0, 3) = crop.left_x;
-  shift(1, 3) = crop.top;
-  t.crop_to_camera = left.camera.Q() * shift;
+  t.crop_to_camera = crop_to_camera(left.camera, crop);
   t.to_world = invert_transform(left.world_to_camera);
   const std::size_t n = left.keypoints.size();
   for (int i = 0; i < kProjViews; ++i) {

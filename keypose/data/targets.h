@@ -29,6 +29,9 @@ struct SampleTargets {
   std::array<std::vector<float>, kProjViews> proj_visible;
 };
 
+// Crop (u, v, d, 1) -> homogeneous camera point for a left crop of `camera`'s image.
+Eigen::Matrix4d crop_to_camera(const CameraModel& camera, const CropWindow& crop);
+
 // left: the left view (model camera, after augmentation); proj: the other views.
 SampleTargets make_targets(const View& left, const std::vector<View>& proj, const CropWindow& crop);
 
