@@ -37,7 +37,18 @@ struct Variant {
   std::function<void(ModelConfig&)> apply;
   // Whether the variant changes anything of this base (no_sym: only a base with symmetric keypoints).
   std::function<bool(const ModelConfig&)> applies = [](const ModelConfig&) { return true; };
+  bool on_request = false;  // run only when --variants names it (the RGB-D baselines: they need depth)
 };
+
+// The paper's RGB-D baseline in place of the base's network (keypose/densefusion.h), at the size of
+// configs/densefusion_cpu.yaml: DenseFusion's 500 points, its point layers at a quarter of its width.
+void densefusion(ModelConfig& m, tod::DepthSource depth) {
+  m.network = ModelConfig::Network::densefusion;
+  m.depth = depth;
+  m.num_points = 500;
+  m.global_features = 256;
+}
+bool is_keypose(const ModelConfig& m) { return m.network == ModelConfig::Network::keypose; }
 
 // A crop `scale` times the base's, in whole multiples of 8 px, the right crop's offset kept.
 void scale_crop(ModelConfig& m, double scale) {
@@ -50,7 +61,8 @@ void scale_crop(ModelConfig& m, double scale) {
 // crop region"), each from the base config with one part changed.
 const std::vector<Variant>& variants() {
   static const std::vector<Variant> v{
-      {"full", "early fusion, integral head, projection loss (the base config)", [](ModelConfig&) {}},
+      {"full", "the base config (ablation_cpu.yaml's: early fusion, integral head, projection loss)",
+       [](ModelConfig&) {}},
       {"mono", "the left image only", [](ModelConfig& m) { m.use_stereo = false; }},
       {"late_fusion", "a siamese trunk per image, disparity from the two u values",
        [](ModelConfig& m) { m.late_fusion = true; }},
@@ -60,6 +72,10 @@ const std::vector<Variant>& variants() {
       {"crop_2x", "crops twice the base's", [](ModelConfig& m) { scale_crop(m, 2.0); }},
       {"no_sym", "without the permutation loss (sym: [0]: the keypoints in their labelled order only)",
        [](ModelConfig& m) { m.sym = {0}; }, [](const ModelConfig& m) { return m.sym.size() >= 2; }},
+      {"densefusion_sensor", "DenseFusion on RGB-D, the sensor's depth of the glass (the paper's comparison)",
+       [](ModelConfig& m) { densefusion(m, tod::DepthSource::sensor); }, is_keypose, true},
+      {"densefusion_opaque", "DenseFusion on RGB-D, the opaque twin's depth (the paper's ground-truth depth)",
+       [](ModelConfig& m) { densefusion(m, tod::DepthSource::opaque); }, is_keypose, true},
   };
   return v;
 }
@@ -161,7 +177,10 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--seeds", o->seeds, "Seeds, each variant trained once per seed (default 1 2)")->delimiter(',');
   cmd->add_option("--steps", o->steps, "Training steps instead of the config's (its schedule scaled alike)")
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{10000000}));
-  cmd->add_option("--variants", o->only, "Variants to run (default all: " + joined(variant_names()) + ")")
+  cmd->add_option("--variants", o->only,
+                  "Variants to run (default all but the RGB-D baselines densefusion_*, which need a corpus with "
+                  "--registered-depth: " +
+                      joined(variant_names()) + ")")
       ->delimiter(',')
       ->check(CLI::IsMember(variant_names()));
   cmd->add_option("--real", o->real, "Real frames to evaluate on as well (default: the public dataset's sample)")
@@ -184,9 +203,12 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
     std::vector<const Variant*> chosen;
     for (const auto& v : variants()) {
       const bool asked = std::find(o->only.begin(), o->only.end(), v.name) != o->only.end();
-      KP_REQUIRE(!asked || v.applies(base.model), "ablate: ", v.name, " changes nothing of ", o->config,
-                 ": it has no symmetric keypoints (sym) to switch off");
-      if (asked || (o->only.empty() && v.applies(base.model))) chosen.push_back(&v);
+      KP_REQUIRE(
+          !asked || v.applies(base.model), "ablate: ", v.name, " changes nothing of ", o->config,
+          v.on_request ? ": it is already the RGB-D baseline" : ": it has no symmetric keypoints (sym) to switch off");
+      if (asked || (o->only.empty() && !v.on_request && v.applies(base.model))) chosen.push_back(&v);
+      KP_REQUIRE(!asked || !v.on_request || o->no_real, "ablate: ", v.name,
+                 " reads registered depth, which the real frames (--real) do not have; pass --no-real");
     }
     // Overlays of each variant's first seed: a few frames of the first held-out-texture scan.
     const fs::path shown = tod::split_set(sets, "test_texture", split.string()).front();

@@ -70,6 +70,9 @@ grep -q "teapot" "$work/out" && grep -q "late_fusion" "$work/out" || fail "the m
 "$keypose" ablate --split "$split" --config "$config" --out "$work/bad" --variants no_sym >"$work/out" 2>&1 &&
   fail "no_sym for a base without symmetric keypoints was not refused"
 grep -q "no_sym changes nothing of .*no symmetric keypoints" "$work/out" || fail "the message: $(cat "$work/out")"
+"$keypose" ablate --split "$split" --config "$config" --out "$work/bad" --variants densefusion_sensor >"$work/out" 2>&1 &&
+  fail "an RGB-D baseline with the real frames (no depth) was not refused"
+grep -q "densefusion_sensor reads registered depth.*--no-real" "$work/out" || fail "the message: $(cat "$work/out")"
 python3 -c "
 import json, sys; s = json.load(open(sys.argv[1])); del s['sets']['test_instance']
 json.dump(s, open(sys.argv[2], 'w'))" "$split" "$(dirname "$split")/no_instance_split.json"
