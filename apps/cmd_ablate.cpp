@@ -34,21 +34,27 @@ namespace fs = std::filesystem;
 
 struct Variant {
   std::string name, what;
-  std::function<void(ModelConfig&)> apply;
-  // Whether the variant changes anything of this base (no_sym: only a base with symmetric keypoints).
+  std::function<void(TrainConfig&)> apply;
+  // Whether the variant changes anything of this base (no_sym: only a base with symmetric keypoints;
+  // KeyPose's parts: only a KeyPose base), and why not, for the refusal.
   std::function<bool(const ModelConfig&)> applies = [](const ModelConfig&) { return true; };
+  std::string why_not;
   bool on_request = false;  // run only when --variants names it (the RGB-D baselines: they need depth)
 };
 
 // The paper's RGB-D baseline in place of the base's network (keypose/densefusion.h), at the size of
 // configs/densefusion_cpu.yaml: DenseFusion's 500 points, its point layers at a quarter of its width.
-void densefusion(ModelConfig& m, tod::DepthSource depth) {
+void densefusion(TrainConfig& c, tod::DepthSource depth) {
+  ModelConfig& m = c.model;
   m.network = ModelConfig::Network::densefusion;
   m.depth = depth;
   m.num_points = 500;
   m.global_features = 256;
+  m.loss_find = 0;  // the finder is KeyPose's, and the crops away from the object train only it
+  c.augment.negative_crops = 0;
 }
 bool is_keypose(const ModelConfig& m) { return m.network == ModelConfig::Network::keypose; }
+constexpr const char* kKeyPosePart = "it is a part of KeyPose's network, and the base is the RGB-D baseline";
 
 // A crop `scale` times the base's, in whole multiples of 8 px, the right crop's offset kept.
 void scale_crop(ModelConfig& m, double scale) {
@@ -62,20 +68,24 @@ void scale_crop(ModelConfig& m, double scale) {
 const std::vector<Variant>& variants() {
   static const std::vector<Variant> v{
       {"full", "the base config (ablation_cpu.yaml's: early fusion, integral head, projection loss)",
-       [](ModelConfig&) {}},
-      {"mono", "the left image only", [](ModelConfig& m) { m.use_stereo = false; }},
+       [](TrainConfig&) {}},
+      {"mono", "the left image only", [](TrainConfig& c) { c.model.use_stereo = false; }, is_keypose, kKeyPosePart},
       {"late_fusion", "a siamese trunk per image, disparity from the two u values",
-       [](ModelConfig& m) { m.late_fusion = true; }},
-      {"no_projection", "without the projection loss", [](ModelConfig& m) { m.loss_proj = 0; }},
-      {"regression", "direct regression instead of the integral head", [](ModelConfig& m) { m.use_regress = true; }},
-      {"crop_1.5x", "crops 1.5 times the base's", [](ModelConfig& m) { scale_crop(m, 1.5); }},
-      {"crop_2x", "crops twice the base's", [](ModelConfig& m) { scale_crop(m, 2.0); }},
+       [](TrainConfig& c) { c.model.late_fusion = true; }, is_keypose, kKeyPosePart},
+      {"no_projection", "without the projection loss", [](TrainConfig& c) { c.model.loss_proj = 0; }},
+      {"regression", "direct regression instead of the integral head",
+       [](TrainConfig& c) { c.model.use_regress = true; }, is_keypose, kKeyPosePart},
+      {"crop_1.5x", "crops 1.5 times the base's", [](TrainConfig& c) { scale_crop(c.model, 1.5); }},
+      {"crop_2x", "crops twice the base's", [](TrainConfig& c) { scale_crop(c.model, 2.0); }},
       {"no_sym", "without the permutation loss (sym: [0]: the keypoints in their labelled order only)",
-       [](ModelConfig& m) { m.sym = {0}; }, [](const ModelConfig& m) { return m.sym.size() >= 2; }},
+       [](TrainConfig& c) { c.model.sym = {0}; }, [](const ModelConfig& m) { return m.sym.size() >= 2; },
+       "it has no symmetric keypoints (sym) to switch off"},
       {"densefusion_sensor", "DenseFusion on RGB-D, the sensor's depth of the glass (the paper's comparison)",
-       [](ModelConfig& m) { densefusion(m, tod::DepthSource::sensor); }, is_keypose, true},
+       [](TrainConfig& c) { densefusion(c, tod::DepthSource::sensor); }, is_keypose, "it is already the RGB-D baseline",
+       true},
       {"densefusion_opaque", "DenseFusion on RGB-D, the opaque twin's depth (the paper's ground-truth depth)",
-       [](ModelConfig& m) { densefusion(m, tod::DepthSource::opaque); }, is_keypose, true},
+       [](TrainConfig& c) { densefusion(c, tod::DepthSource::opaque); }, is_keypose, "it is already the RGB-D baseline",
+       true},
   };
   return v;
 }
@@ -225,7 +235,7 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
     std::map<std::string, NamedErrors> baselines;
     for (const Variant* v : chosen) {
       TrainConfig c = base;
-      v->apply(c.model);
+      v->apply(c);
       const std::string yaml = to_yaml(c);
       // Named by its content, so that a changed base config trains again instead of reusing the old runs.
       const fs::path config = out / "configs" / (v->name + "-" + fnv1a_hex(yaml).substr(0, 8) + ".yaml");

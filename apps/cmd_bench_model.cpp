@@ -16,6 +16,7 @@
 #include "core/order_statistics.h"
 #include "engine/ops/conv2d.h"
 #include "engine/peak.h"
+#include "keypose/densefusion.h"
 #include "keypose/model.h"
 
 namespace kp::app {
@@ -55,6 +56,31 @@ std::vector<StepProfileRow> profile_by(const std::vector<DispatchTime>& times, b
   return out;
 }
 
+// A batch of n samples' depth points for the RGB-D baseline: the shapes and a plausible geometry
+// are all its timing depends on.
+tod::HostBatch random_point_batch(int n, const ModelSpec& spec, std::mt19937& rng) {
+  tod::HostBatch b;
+  b.size = n;
+  b.num_kp = spec.num_kp;
+  b.width = spec.crop_width;
+  b.height = spec.crop_height;
+  b.num_points = spec.num_points;
+  std::uniform_real_distribution<float> side(-0.1f, 0.1f), depth(0.5f, 1.0f);
+  std::uniform_int_distribution<int> pixel(0, spec.crop_width * spec.crop_height - 1);
+  const Eigen::Matrix4d q = tod::CameraModel{200, 200, 48, 40, 0.12, spec.crop_width, spec.crop_height}.Q();
+  for (int s = 0; s < n; ++s) {
+    std::vector<Eigen::Vector3f> points;
+    std::vector<int> pixels;
+    for (int i = 0; i < spec.num_points; ++i) {
+      points.emplace_back(side(rng), side(rng), depth(rng));
+      pixels.push_back(pixel(rng));
+    }
+    tod::append_points(b, points, pixels);
+    for (int i = 0; i < 16; ++i) b.crop_to_camera.push_back(static_cast<float>(q(i / 4, i % 4)));
+  }
+  return b;
+}
+
 void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   Job* job = o.train ? join_job() : nullptr;  // data-parallel training steps under mpirun
   const int ranks = job ? job->size() : 1;
@@ -70,7 +96,8 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   const int batch = o.config.empty() || o.batch_given ? o.batch : cfg.batch_size;
   const int channels = spec.channels;
   const bool integral = !spec.regression;
-  KeyPoseModel model(ctx, spec, 1);
+  const std::unique_ptr<KeypointNetwork> network = make_network(ctx, spec, 1);
+  KeypointNetwork& model = *network;
   const int tuned = o.no_tune ? 0 : model.tune(ctx, batch, o.train);
   ctx.tuning().set_enabled(!o.no_tune);
   const PeakResult peak = measure_fma_peak(ctx);
@@ -79,12 +106,16 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   std::vector<float> img(static_cast<std::size_t>(batch) * 6 * spec.crop_height * spec.crop_width);
   for (auto& v : img) v = nd(rng);
   Var x = make_var(Tensor::from(ctx, {batch, 6, spec.crop_height, spec.crop_width}, img));
+  // The RGB-D baseline's: random points 0.5-1 m in front, at random pixels.
+  const std::optional<PointInputs> points =
+      spec.densefusion ? std::optional(upload_points(ctx, random_point_batch(batch, spec, rng))) : std::nullopt;
+  const NetworkInput input = network_input(x, points);
 
   // Inference (fused), timed without per-dispatch barriers.
   auto infer = [&] {
     Tape tape;
     tape.set_enabled(false);
-    model.forward(tape, x, false).uvd->value.download();
+    model.forward(tape, input, false).uvd->value.download();
     return ctx.stream().last_submit_ms();
   };
   infer();
@@ -109,12 +140,11 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   ctx.stream().set_profiling(false);
   std::map<std::string, double> layer_gflop;
   const auto state = model.state();
-  for (const auto& r : model.summary(batch))
+  for (const auto& r : model.summary(batch))  // each layer at its output's size (a crop's map or a point set)
     if (r.trainable > 0)
       for (const auto& [name, t] : state)
         if (name == r.name + ".conv.weight")
-          layer_gflop[r.name] =
-              ops::conv2d_flops({batch, t.dim(1), spec.crop_height, spec.crop_width}, t.shape()) * 1e-9;
+          layer_gflop[r.name] = ops::conv2d_flops({batch, t.dim(1), r.output[2], r.output[3]}, t.shape()) * 1e-9;
 
   double train_sps = 0, train_peak_mib = 0, train_ms = 0, train_host_ms = 0;
   double total_sps = 0, exchange_ms = 0, reduce_ms = 0, wait_ms = 0;  // data-parallel: all ranks; per step
@@ -131,7 +161,7 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
     auto step = [&] {
       const auto t0 = std::chrono::steady_clock::now();
       Tape tape;
-      Var loss = fn::sum_squares(tape, model.forward(tape, x, true).uvd);
+      Var loss = fn::sum_squares(tape, model.forward(tape, input, true).uvd);
       tape.backward(loss);
       if (averager) {
         averager->average();
@@ -186,6 +216,7 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   if (job && job->rank() != 0) return;  // rank 0 reports for all
   if (o.json) {
     nlohmann::json j{{"device", ctx.info().name},
+                     {"network", network_name(spec)},
                      {"channels", channels},
                      {"head", integral ? "integral" : "regression"},
                      {"batch", batch},
@@ -222,8 +253,14 @@ void run_bench_model(const BenchModelOptions& o, const GlobalOptions& g) {
   }
   std::printf("device: %s; FMA peak %.1f GFLOP/s; %d shape(s) newly tuned\n", ctx.info().name.c_str(), peak.gflops,
               tuned);
-  std::printf("KeyPose %d channels, %s head, batch %d: %.2f GFLOP per sample\n\n", channels,
-              integral ? "integral" : "regression", batch, gflop / batch);
+  if (spec.densefusion)
+    std::printf(
+        "DenseFusion (the RGB-D baseline): %d-channel colour trunk, %d points, global feature %d, batch %d: "
+        "%.2f GFLOP per sample\n\n",
+        channels, spec.num_points, spec.global_features, batch, gflop / batch);
+  else
+    std::printf("KeyPose %d channels, %s head, batch %d: %.2f GFLOP per sample\n\n", channels,
+                integral ? "integral" : "regression", batch, gflop / batch);
   std::printf(
       "inference (fused): %.2f ms per sample (%.1f ms per batch), %.1f GFLOP/s = %.0f%% of peak, peak memory %.0f "
       "MiB\n",

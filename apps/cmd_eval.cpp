@@ -62,6 +62,8 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     }
     Context ctx({global.device});
     LoadedModel m = load_model(ctx, o->model);
+    KP_REQUIRE(!o->find || !m.info.spec.densefusion, "eval --find: the model in ", o->model,
+               " is the RGB-D baseline (network: densefusion), which has no finder");
     KP_REQUIRE(!o->find || m.info.spec.find_head, "eval --find: the model in ", o->model,
                " has no finder's head (it was trained without loss_find); train one with loss_find and "
                "negative_crops (README, 'Without a box')");
@@ -84,7 +86,11 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
                         .c_str());
     nlohmann::json j = report_json(r);
     j["mirror_average"] = o->mirror_average;
-    if (!o->no_familiarity_check && !m.info.spec.densefusion) {  // the check compares KeyPose's trunk layers
+    if (!o->no_familiarity_check && m.info.spec.densefusion && !o->quiet)
+      std::fprintf(stderr,
+                   "note: no familiarity check: it compares KeyPose's trunk layers, and this model is the "
+                   "RGB-D baseline\n");
+    if (!o->no_familiarity_check && !m.info.spec.densefusion) {
       const FamiliarityFile f = FamiliarityModel::load(o->model, m.info.step, m.info.spec.dilations.size());
       if (!f.check) {
         std::fprintf(stderr, "note: %s\n", f.note.c_str());

@@ -31,7 +31,7 @@ void add_model_command(CLI::App& app, const GlobalOptions& global) {
       frozen += r.non_trainable;
     }
     if (o->json) {
-      nlohmann::json j{{"network", spec.densefusion ? "densefusion" : "keypose"},
+      nlohmann::json j{{"network", network_name(spec)},
                        {"fusion", fusion_name(spec.fusion)},
                        {"head", spec.regression ? "regression" : "integral"},
                        {"dilations", spec.dilations},

@@ -175,6 +175,13 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
         o->model, {global.device, o->cad, o->mirror_average, !o->no_familiarity_check && o->save_tensors.empty()});
     if (const FamiliarityFile& f = predictor.familiarity(); !f.note.empty() && (f.stale || !o->quiet))
       std::fprintf(stderr, "note: %s\n", f.note.c_str());
+    KP_REQUIRE(o->depth.empty() || predictor.spec().densefusion,
+               "predict: --depth is for a model that reads depth "
+               "(network: densefusion); the model in ",
+               o->model, " is KeyPose's, which takes the stereo pair alone");
+    KP_REQUIRE(o->depth.empty() || o->data.empty(),
+               "predict: with --data each frame's own registered depth is "
+               "read (NNNNNN_Do.exr or NNNNNN_Dt.exr, as the model's config says); leave out --depth");
     std::size_t unfamiliar = 0, not_found = 0;
     const CadModel* cad = predictor.cad() ? &*predictor.cad() : nullptr;
     nlohmann::json all;

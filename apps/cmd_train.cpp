@@ -199,7 +199,8 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
       throw CLI::RuntimeError(130);  // 128 + SIGINT, as a shell reports an interrupted command
     }
     progress.finish(detail::concat("step ", res.steps, ", loss ", res.final_loss));
-    {  // the familiarity check of the last and the best checkpoint, on the training frames
+    if (!cfg.config.model.reads_depth()) {  // the familiarity check (KeyPose's trunk layers) of the last and
+                                            // the best checkpoint, on the training frames
       Progress calibrating("calibrate", quiet);
       const tod::Dataset training = tod::read_dataset(t.data);
       int folders = 0;

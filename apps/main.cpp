@@ -1,7 +1,9 @@
 // keypose: the command-line tool. `keypose --help` lists the subcommands.
 #include "apps/commands.h"
+#include "keypose/data/image_io.h"
 
 int main(int argc, char** argv) {
+  kp::prepare_exr_codec();  // before any thread: it sets an environment variable
   CLI::App app{"KeyPose: 3D keypoints of transparent objects from stereo, on any Vulkan device", "keypose"};
   kp::app::GlobalOptions global;
   CLI::App* bench = kp::app::add_engine_commands(app, global);

@@ -220,6 +220,15 @@ Var crop_spatial(Tape& tape, const Var& x, const ops::Window& window) {
 Var tile(Tape& tape, const Var& x, std::int64_t copies) {
   ops::require_rank("tile", "x", x->value, 2);
   const std::int64_t a = x->value.dim(0), b = x->value.dim(1);
+  if (b == 1) {  // each value repeated: one broadcast, and its backward one row sum (not a copy per copy)
+    Var y = make_var(Tensor::empty(x->value.ctx(), {a, copies, 1}));
+    ops::broadcast_rows(x->value, Tensor(), copies, 1.0f, {y->value});
+    if (needs_grad(tape, {&x}))
+      tape.record("tile", {x}, y, [x, y, copies] {
+        ops::reduce_rows(ops::RowReduce::sum, y->grad, Tensor(), Tensor(), copies, 1, 1.0f, Tape::grad_of(x));
+      });
+    return y;
+  }
   const Tensor src = x->value.reshape({a, 1, b, 1});
   Var y = make_var(Tensor::empty(x->value.ctx(), {a, copies, b}));
   const Tensor dst = y->value.reshape({a, copies, b, 1});

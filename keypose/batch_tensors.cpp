@@ -14,7 +14,7 @@ BatchTensors upload_batch(Context& ctx, const tod::HostBatch& b) {
   t.proj_valid = Tensor::from(ctx, {n, v}, b.proj_valid);
   t.proj_uv = Tensor::from(ctx, {n, v, k, 2}, b.proj_uv);
   t.proj_visible = Tensor::from(ctx, {n, v, k}, b.proj_visible);
-  if (b.num_points > 0) t.points = upload_points(ctx, b);
+  t.points = upload_points_if_any(ctx, b);
   return t;
 }
 

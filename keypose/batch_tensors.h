@@ -22,7 +22,7 @@ struct BatchTensors {
   Tensor proj_visible;                // [n, 5, K]
   std::optional<PointInputs> points;  // when the batch has depth points (a network that reads depth)
 
-  NetworkInput input() const { return {make_var(images), points ? &*points : nullptr}; }
+  NetworkInput input() const { return network_input(make_var(images), points); }
 };
 
 // Uploads are recorded on the context's stream, so they join the step's one submit.

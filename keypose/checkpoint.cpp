@@ -32,7 +32,7 @@ nlohmann::json spec_json(const ModelSpec& s) {
           {"head_channels", s.head_channels},
           {"find_head", s.find_head},
           {"find_mask", s.find_mask},
-          {"network", s.densefusion ? "densefusion" : "keypose"},
+          {"network", network_name(s)},
           {"num_points", s.num_points},
           {"global_features", s.global_features}};
 }
@@ -69,6 +69,7 @@ ModelSpec spec_from(const nlohmann::json& j, const std::string& where) {
     s.densefusion = j["network"] == "densefusion";
     s.num_points = static_cast<int>(json_int(j, "num_points", where, 1, 20000));
     s.global_features = static_cast<int>(json_int(j, "global_features", where, 32, 1 << 16));
+    KP_REQUIRE(s.global_features % 32 == 0, where, ": 'global_features' must be a multiple of 32");
   }
   return s;
 }

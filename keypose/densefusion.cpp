@@ -12,7 +12,7 @@ constexpr float kOffsetUnit = 0.1f;    // m: the offsets' output scale
 constexpr float kGeometryUnit = 0.1f;  // m: the PointNet's input unit
 
 // DenseFusion's widths at G = 1024.
-std::int64_t width(const ModelSpec& s, int at1024) {
+std::int64_t width(const ModelSpec& s, std::int64_t at1024) {
   return std::max<std::int64_t>(1, at1024 * s.global_features / 1024);
 }
 
@@ -25,6 +25,11 @@ void put(std::vector<float>& out, const Eigen::Matrix4d& m) {
 PointInputs upload_points(Context& ctx, const tod::HostBatch& b) {
   KP_REQUIRE(b.num_points > 0, "densefusion: the batch has no depth points (a config without network: densefusion?)");
   const std::int64_t n = b.size, p = b.num_points, k = b.num_kp;
+  KP_REQUIRE(n >= 1 && static_cast<std::int64_t>(b.points.size()) >= n * p * 3 &&
+                 static_cast<std::int64_t>(b.point_pixels.size()) >= n * p &&
+                 static_cast<std::int64_t>(b.crop_to_camera.size()) >= n * 16,
+             "densefusion: a batch of ", n, " samples of ", p, " points holds ", b.points.size() / 3, " points, ",
+             b.point_pixels.size(), " pixels and ", b.crop_to_camera.size() / 16, " crop matrices");
   std::vector<float> geometry(static_cast<std::size_t>(n * 3 * p)), tiled(static_cast<std::size_t>(n * 3 * k * p));
   std::vector<float> to_uv, to_d;
   for (std::int64_t s = 0; s < n; ++s) {
@@ -61,6 +66,11 @@ PointInputs upload_points(Context& ctx, const tod::HostBatch& b) {
   in.to_uv = Tensor::from(ctx, {n, 1, 4, 4}, to_uv);
   in.to_d = Tensor::from(ctx, {n, 1, 4, 4}, to_d);
   return in;
+}
+
+std::optional<PointInputs> upload_points_if_any(Context& ctx, const tod::HostBatch& b) {
+  if (b.num_points == 0) return std::nullopt;
+  return upload_points(ctx, b);
 }
 
 DenseFusionModel::DenseFusionModel(Context& ctx, const ModelSpec& spec, std::uint64_t seed) : spec_(spec) {

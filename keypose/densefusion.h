@@ -35,6 +35,12 @@ struct PointInputs {
   Tensor to_uv, to_d;  // [n, 1, 4, 4]: camera point -> homogeneous normalised (u, v) and (d, d)
 };
 PointInputs upload_points(Context& ctx, const tod::HostBatch& batch);
+// The batch's points when it has them (a network that reads depth), else none; and a network's
+// input of images with them.
+std::optional<PointInputs> upload_points_if_any(Context& ctx, const tod::HostBatch& batch);
+inline NetworkInput network_input(const Var& images, const std::optional<PointInputs>& points) {
+  return {images, points ? &*points : nullptr};
+}
 
 class DenseFusionModel final : public KeypointNetwork {
  public:

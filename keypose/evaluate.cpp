@@ -159,9 +159,8 @@ std::vector<float> forward_batch(Context& ctx, KeypointNetwork& model, const tod
   const std::int64_t n = b.size;
   const std::size_t values = static_cast<std::size_t>(n) * 6 * b.height * b.width;
   const Tensor images = Tensor::from(ctx, {n, 6, b.height, b.width}, std::span<const float>(b.images.data(), values));
-  std::optional<PointInputs> points;
-  if (b.num_points > 0) points = upload_points(ctx, b);
-  const auto out = model.forward(tape, {make_var(images), points ? &*points : nullptr}, false);
+  const std::optional<PointInputs> points = upload_points_if_any(ctx, b);
+  const auto out = model.forward(tape, network_input(make_var(images), points), false);
   std::vector<float> pred = out.uvd->value.download();
   ms += ctx.stream().last_submit_ms();
   return pred;

@@ -40,6 +40,7 @@ ModelSpec model_spec(const TrainConfig& c, int num_kp) {
 }
 
 KeyPoseModel::KeyPoseModel(Context& ctx, const ModelSpec& spec, std::uint64_t seed) : spec_(spec) {
+  KP_REQUIRE(!spec.densefusion, "model: the spec is the RGB-D baseline's (network: densefusion), not KeyPose's");
   KP_REQUIRE(!spec.dilations.empty() && spec.channels >= 1, "model: needs at least one trunk layer and one channel");
   std::mt19937 rng(static_cast<std::uint32_t>(seed));
   auto conv_bn = [&](const std::string& name, std::int64_t cin, std::int64_t cout, int k, int d) {

@@ -36,5 +36,9 @@ struct ModelSpec {
 };
 
 ModelSpec model_spec(const TrainConfig& config, int num_kp);
+// "keypose" or "densefusion", as model_params.network names it.
+inline const char* network_name(const ModelSpec& s) {
+  return ModelConfig::network_name(s.densefusion ? ModelConfig::Network::densefusion : ModelConfig::Network::keypose);
+}
 
 }  // namespace kp

@@ -61,7 +61,7 @@ tod::CropPoints depth_points(const ModelSpec& spec, const PredictRequest& req, c
              "one channel of float metres the size of the left image (",
              req.left.cols, "x", req.left.rows, ")");
   const cv::Mat depth = tod::resize_image(req.depth, c.plan, true);
-  std::mt19937_64 rng(1);
+  std::mt19937_64 rng(tod::kEvalPointSeed);  // as evaluation draws them
   tod::CropPoints p = tod::crop_depth_points(depth, c.model_camera, Eigen::Matrix4d::Identity(), c.model_camera, c.crop,
                                              {}, spec.num_points, rng);
   KP_REQUIRE(!p.points.empty(), "predict: the depth image has no depth in the crop around (", req.center.x(), ", ",
@@ -78,8 +78,7 @@ PointInputs upload_crop_points(Context& ctx, const ModelSpec& spec, const std::v
   b.height = spec.crop_height;
   b.num_points = spec.num_points;
   for (const PreparedCrop& c : crops) {
-    for (const Eigen::Vector3f& p : c.points.points) b.points.insert(b.points.end(), {p.x(), p.y(), p.z()});
-    b.point_pixels.insert(b.point_pixels.end(), c.points.pixels.begin(), c.points.pixels.end());
+    tod::append_points(b, c.points.points, c.points.pixels);
     const Eigen::Matrix4d q = tod::crop_to_camera(c.model_camera, c.crop);
     for (int i = 0; i < 16; ++i) b.crop_to_camera.push_back(static_cast<float>(q(i / 4, i % 4)));
   }
@@ -150,12 +149,12 @@ std::vector<Prediction> predict_pass(Context& ctx, KeypointNetwork& model, const
   const bool was = ctx.stream().profiling();
   ctx.stream().set_profiling(true);
   const Var images = make_var(Tensor::from(ctx, {n, 6, h, w}, planes));
-  std::optional<PointInputs> points;
-  if (spec.densefusion) points = upload_crop_points(ctx, spec, crops);
+  const std::optional<PointInputs> points =
+      spec.densefusion ? std::optional(upload_crop_points(ctx, spec, crops)) : std::nullopt;
   const NetworkOutput out =
       measures
           ? keypose_network(model, "the familiarity check and test-time mirroring").forward(tape, images, false, true)
-          : model.forward(tape, {images, points ? &*points : nullptr}, false);
+          : model.forward(tape, network_input(images, points), false);
   // Everything the pass gives in one submit (uvd, prob, the layer means): one copy out each where
   // device memory is not mapped.
   std::vector<Tensor> results{out.uvd->value};

@@ -14,7 +14,10 @@ Predictor::Predictor(const std::filesystem::path& model_dir, const PredictorOpti
     KP_REQUIRE(static_cast<int>(cad_->keypoints.size()) == num_keypoints(), options.cad.string(), " has ",
                cad_->keypoints.size(), " keypoints, the model in ", model_dir.string(), " predicts ", num_keypoints());
   }
-  if (options.check_familiarity && !spec().densefusion)  // the check compares KeyPose's trunk layers
+  if (options.check_familiarity && spec().densefusion)
+    familiarity_.note =
+        "no familiarity check: it compares KeyPose's trunk layers, and this model is the RGB-D baseline";
+  else if (options.check_familiarity)
     familiarity_ = FamiliarityModel::load(model_dir, model_.info.step, spec().dilations.size());
 }
 
@@ -42,6 +45,9 @@ PairFinding Predictor::find(const PredictRequest& pair, const FindOptions& optio
 }
 
 void Predictor::require_finder() const {
+  KP_REQUIRE(!spec().densefusion, "predict: the model in ", model_dir_.string(),
+             " is the RGB-D baseline (network: densefusion), which has no finder: give the object's --center U,V "
+             "or --box X,Y,W,H");
   KP_REQUIRE(can_find(), "predict: the model in ", model_dir_.string(),
              " has no finder's head (it was trained without loss_find), so it cannot find the object itself: give "
              "the object's --center U,V or --box X,Y,W,H, or train with loss_find and negative_crops (README, "

@@ -41,8 +41,8 @@ tod::HostBatch blank_batch(int n, const ModelSpec& spec) {
   if (spec.densefusion) {  // points a metre in front of the camera, at the crop's first pixel
     b.num_points = spec.num_points;
     const std::size_t p = static_cast<std::size_t>(spec.num_points);
-    for (std::size_t i = 0; i < un * p; ++i) b.points.insert(b.points.end(), {0.0f, 0.0f, 1.0f});
-    b.point_pixels.assign(un * p, 0);
+    for (std::size_t s = 0; s < un; ++s)
+      tod::append_points(b, std::vector<Eigen::Vector3f>(p, Eigen::Vector3f(0, 0, 1)), std::vector<int>(p, 0));
   }
   return b;
 }

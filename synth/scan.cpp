@@ -14,6 +14,7 @@
 #include "core/parallel.h"
 #include "core/spread_evenly.h"
 #include "keypose/data/depth_io.h"
+#include "keypose/data/image_io.h"
 #include "keypose/data/tod_io.h"
 #include "synth/depth_sensor.h"
 #include "synth/renderer.h"
@@ -510,6 +511,7 @@ int add_registered_depth(const ScanOptions& o) {
       todo.push_back(i);
   Scene opaque = s.scene;
   opaque.glass = false;
+  prepare_exr_codec();  // before the threads (it sets an environment variable)
   parallel_for(todo.size(), o.threads, [&](std::size_t k) {
     const std::size_t i = todo[k];
     const std::string id = frame_id(i);

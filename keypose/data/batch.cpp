@@ -79,12 +79,15 @@ HostBatch assemble_batch(const std::vector<Sample>& samples) {
   });
   if (points) {
     b.num_points = static_cast<int>(samples[0].points.size());
-    for (const Sample& s : samples) {
-      for (const Eigen::Vector3f& p : s.points) b.points.insert(b.points.end(), {p.x(), p.y(), p.z()});
-      b.point_pixels.insert(b.point_pixels.end(), s.point_pixels.begin(), s.point_pixels.end());
-    }
+    for (const Sample& s : samples) append_points(b, s.points, s.point_pixels);
   }
   return b;
+}
+
+void append_points(HostBatch& b, const std::vector<Eigen::Vector3f>& points, const std::vector<int>& pixels) {
+  KP_REQUIRE(points.size() == pixels.size(), "append_points: ", points.size(), " points, ", pixels.size(), " pixels");
+  for (const Eigen::Vector3f& p : points) b.points.insert(b.points.end(), {p.x(), p.y(), p.z()});
+  b.point_pixels.insert(b.point_pixels.end(), pixels.begin(), pixels.end());
 }
 
 }  // namespace kp::tod

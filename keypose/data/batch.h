@@ -37,5 +37,7 @@ inline constexpr float kImageStd[3] = {0.229f, 0.224f, 0.225f};
 void write_input_planes(const cv::Mat& left, const cv::Mat& right, float* dst);
 
 HostBatch assemble_batch(const std::vector<Sample>& samples);
+// One sample's depth points appended to b.points and b.point_pixels (all samples have as many).
+void append_points(HostBatch& b, const std::vector<Eigen::Vector3f>& points, const std::vector<int>& pixels);
 
 }  // namespace kp::tod

@@ -140,12 +140,10 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   if (r.has("network")) {
     std::string network;
     r.get("network", network);
-    if (network == "keypose")
-      m.network = ModelConfig::Network::keypose;
-    else if (network == "densefusion")
-      m.network = ModelConfig::Network::densefusion;
-    else
+    using N = ModelConfig::Network;
+    if (network != ModelConfig::network_name(N::keypose) && network != ModelConfig::network_name(N::densefusion))
       throw r.bad("network", "expected keypose or densefusion");
+    m.network = network == ModelConfig::network_name(N::densefusion) ? N::densefusion : N::keypose;
   }
   if (r.has("depth")) {
     std::string depth;
@@ -157,8 +155,8 @@ void apply_model_params(const YAML::Node& node, const std::string& file, TrainCo
   r.get("num_points", m.num_points);
   if (m.num_points < 1 || m.num_points > 20000) throw r.bad("num_points", "must be 1 to 20000");
   r.get("global_features", m.global_features);
-  if (m.global_features < 32 || m.global_features % 32 != 0)
-    throw r.bad("global_features", "must be a multiple of 32, at least 32 (every layer's width scales with it)");
+  if (m.global_features < 32 || m.global_features > 65536 || m.global_features % 32 != 0)
+    throw r.bad("global_features", "must be a multiple of 32 from 32 to 65536 (every layer's width scales with it)");
   for (const char* k : {"depth", "num_points", "global_features"})
     if (r.has(k) && !m.reads_depth()) throw r.bad(k, "is for the RGB-D baseline; set network: densefusion");
   r.get("loss_onscreen", m.loss_onscreen);
@@ -396,7 +394,7 @@ std::string to_yaml(const TrainConfig& c) {
   // Only beside loss_find, which it needs (a config whose later file switched the finder off).
   if (m.trains_find_mask()) e << YAML::Key << "find_target" << YAML::Value << "mask";
   if (m.reads_depth()) {
-    e << YAML::Key << "network" << YAML::Value << "densefusion";
+    e << YAML::Key << "network" << YAML::Value << ModelConfig::network_name(m.network);
     e << YAML::Key << "depth" << YAML::Value << tod::depth_source_name(m.depth);
     e << YAML::Key << "num_points" << YAML::Value << m.num_points;
     e << YAML::Key << "global_features" << YAML::Value << m.global_features;

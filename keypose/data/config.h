@@ -70,6 +70,7 @@ struct ModelConfig {
   int global_features = 1024;  // global_features: the pooled feature's width (densefusion; DenseFusion's
                                // 1024); every per-point layer's width scales with it
   bool reads_depth() const { return network == Network::densefusion; }
+  static const char* network_name(Network n) { return n == Network::densefusion ? "densefusion" : "keypose"; }
   // head_init (this project's key): scale of the output convolutions' initial (Glorot) weights.
   // 1 is the reference; small values start every prediction at the mean target the output bias
   // is set to, instead of tens of pixels away, which steadies the first steps of small models.

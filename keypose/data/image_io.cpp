@@ -57,13 +57,22 @@ std::optional<DeclaredSize> jpeg_size(std::ifstream& in) {
 
 // An OpenEXR file's size, from the dataWindow attribute of its header (a box2i: xMin, yMin, xMax,
 // yMax as little-endian int32); the header is a list of (name, type, int32 size, value) up to an
-// empty name. {0, 0} when the header ends or is cut before a dataWindow.
-std::optional<DeclaredSize> exr_size(std::ifstream& in) {
-  unsigned char magic[8];
+// empty name, walked whole (OpenEXR keeps the last of a repeated attribute, so a second
+// dataWindow is refused rather than trusted). Only single-part scanline images are read (the
+// dataset's depth images): a tiled, deep or multi-part file is refused (its other attributes size
+// what OpenEXR allocates). `problem` says why when the magic number matched but the file is
+// refused; {0, 0} when the header ends or is cut before a dataWindow.
+std::optional<DeclaredSize> exr_size(std::ifstream& in, std::string& problem) {
+  unsigned char head[8];
   in.seekg(0);
-  if (!in.read(reinterpret_cast<char*>(magic), 8) || magic[0] != 0x76 || magic[1] != 0x2f || magic[2] != 0x31 ||
-      magic[3] != 0x01)
+  if (!in.read(reinterpret_cast<char*>(head), 8) || head[0] != 0x76 || head[1] != 0x2f || head[2] != 0x31 ||
+      head[3] != 0x01)
     return std::nullopt;
+  constexpr unsigned char kTiled = 0x02, kDeep = 0x08, kMultipart = 0x10;  // version flag bits 9, 11, 12
+  if (head[5] & (kTiled | kDeep | kMultipart)) {
+    problem = "a tiled, deep or multi-part OpenEXR file; only scanline images are read";
+    return DeclaredSize{};
+  }
   auto read_string = [&](std::string& out) {
     out.clear();
     for (char c; in.get(c);) {
@@ -77,22 +86,29 @@ std::optional<DeclaredSize> exr_size(std::ifstream& in) {
     return static_cast<std::int32_t>(std::uint32_t{b[0]} | std::uint32_t{b[1]} << 8 | std::uint32_t{b[2]} << 16 |
                                      std::uint32_t{b[3]} << 24);
   };
-  for (std::string name, type; read_string(name) && !name.empty() && read_string(type);) {
+  std::optional<DeclaredSize> found;
+  for (std::string name, type; read_string(name);) {
+    if (name.empty()) return found ? found : DeclaredSize{};  // the header's end
+    if (!read_string(type)) break;
     unsigned char size_bytes[4];
     if (!in.read(reinterpret_cast<char*>(size_bytes), 4)) break;
     const std::int32_t size = le32(size_bytes);
     if (size < 0) break;
-    if (name == "dataWindow" && type == "box2i" && size == 16) {
-      unsigned char box[16];
-      if (!in.read(reinterpret_cast<char*>(box), 16)) break;
-      const std::int64_t w = std::int64_t{le32(box + 8)} - le32(box) + 1,
-                         h = std::int64_t{le32(box + 12)} - le32(box + 4) + 1;
-      if (w <= 0 || h <= 0 || w > 0xFFFFFFFF || h > 0xFFFFFFFF) break;
-      return DeclaredSize{static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h)};
+    if (name != "dataWindow") {
+      in.seekg(size, std::ios::cur);
+      continue;
     }
-    in.seekg(size, std::ios::cur);
+    unsigned char box[16];
+    if (found || type != "box2i" || size != 16 || !in.read(reinterpret_cast<char*>(box), 16)) {
+      problem = "its header's dataWindow is repeated or malformed";
+      return DeclaredSize{};
+    }
+    const std::int64_t w = std::int64_t{le32(box + 8)} - le32(box) + 1,
+                       h = std::int64_t{le32(box + 12)} - le32(box + 4) + 1;
+    if (w <= 0 || h <= 0 || w > 0xFFFFFFFF || h > 0xFFFFFFFF) break;
+    found = DeclaredSize{static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h)};
   }
-  return DeclaredSize{};
+  return DeclaredSize{};  // cut short
 }
 
 }  // namespace
@@ -104,7 +120,9 @@ bool is_exr_path(const std::filesystem::path& path) {
 }
 
 // OpenCV decodes OpenEXR only when OPENCV_IO_ENABLE_OPENEXR is set, which it reads once, at its
-// first EXR call: so set before any.
+// first EXR call: so set before any. setenv beside getenv in other threads is a race: the tool
+// calls this at its start, the loader and the scan writer before their threads start, and the
+// readers call it again (a no-op then).
 void prepare_exr_codec() {
   static std::once_flag once;
   std::call_once(once, [] { setenv("OPENCV_IO_ENABLE_OPENEXR", "1", 1); });
@@ -123,12 +141,16 @@ cv::Mat read_image(const std::filesystem::path& path, ImageMode mode, const std:
   in.clear();
   std::optional<DeclaredSize> size = png_size(head);
   if (!size) size = jpeg_size(in);
-  if (!size) {
+  // OpenEXR for images read unchanged only (depth): colour and grey images are PNG or JPEG.
+  std::string exr_problem;
+  if (!size && mode == ImageMode::unchanged) {
     in.clear();
-    size = exr_size(in);
+    size = exr_size(in, exr_problem);
     if (size) prepare_exr_codec();
   }
-  KP_REQUIRE(size, path.string(), ": cannot read ", what, " (not a PNG, JPEG or OpenEXR file)");
+  KP_REQUIRE(exr_problem.empty(), path.string(), ": cannot read ", what, " (", exr_problem, ")");
+  KP_REQUIRE(size, path.string(), ": cannot read ", what,
+             mode == ImageMode::unchanged ? " (not a PNG, JPEG or OpenEXR file)" : " (not a PNG or JPEG file)");
   const auto [w, h] = *size;
   KP_REQUIRE(w > 0 && h > 0, path.string(), ": cannot read ", what, " (no image size in its header: truncated?)");
   // In 64 bits unsigned: two 32-bit sizes cannot overflow it.

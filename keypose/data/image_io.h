@@ -17,10 +17,12 @@ enum class ImageMode { color, gray, unchanged };
 inline constexpr std::int64_t kMaxImagePixels = std::int64_t{1} << 26;
 
 // `what` says what the image is for ("the left image", "the texture image") in the message.
+// OpenEXR is read with ImageMode::unchanged only (depth images); colour and grey images are PNG or JPEG.
 cv::Mat read_image(const std::filesystem::path& path, ImageMode mode, const std::string& what);
 
-// Whether a path names an OpenEXR file (by its extension), and the codec switched on for writing
-// one (OpenCV keeps it off unless asked; reading switches it on by itself).
+// Whether a path names an OpenEXR file (by its extension), and the codec switched on (OpenCV keeps
+// it off unless asked): call before threads start that read or write one (it sets an environment
+// variable); reading and writing call it too.
 bool is_exr_path(const std::filesystem::path& path);
 void prepare_exr_codec();
 

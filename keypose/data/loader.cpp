@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "keypose/data/image_io.h"
 #include "keypose/data/seed_mix.h"
 
 namespace kp::tod {
@@ -30,6 +31,7 @@ Loader::Loader(const Dataset& data, const TrainConfig& config, LoaderOptions opt
         return load_model_frame(data_.sequences[r.seq], data_.sequences[r.seq].frames[r.frame], config_.model_camera,
                                 parts_);
       }) {
+  if (parts_.depth) prepare_exr_codec();  // before the workers start (it sets an environment variable)
   KP_REQUIRE(opt_.batch_size >= 1, "loader: batch size must be positive, got ", opt_.batch_size);
   KP_REQUIRE(opt_.reuse >= 1 && opt_.prefetch >= 1, "loader: reuse and prefetch must be positive");
   KP_REQUIRE(opt_.shards >= 1 && opt_.shard >= 0 && opt_.shard < opt_.shards, "loader: shard ", opt_.shard, " of ",
@@ -99,9 +101,11 @@ HostBatch Loader::build(std::uint64_t b) {
       // Sample j of the whole batch draws from its own generator: a shard builds its samples alone.
       const std::uint64_t j = static_cast<std::uint64_t>(opt_.shard) * opt_.batch_size + i;
       std::mt19937_64 pick(seed_of(mix64(opt_.seed ^ 0xba7c), b, j));
+      std::string last_drop;
       for (std::uint64_t attempt = 0;; ++attempt) {
         KP_REQUIRE(attempt < kMaxAttempts, "loader: ", kMaxAttempts,
-                   " frames in a row give no crop inside the images (edge rule); are the labels in the image?");
+                   " frames in a row give no sample (the last: ", last_drop,
+                   "); are the labels in the image, is there depth in the crops?");
         const std::uint64_t pos = base + std::uniform_int_distribution<std::uint64_t>(0, window_ - 1)(pick);
         auto f = cache_.get(frame(pos));
         SampleResult r = make_training_sample(*f, config_.augment, crop_,
@@ -110,6 +114,7 @@ HostBatch Loader::build(std::uint64_t b) {
           samples.push_back(std::move(*r.sample));
           break;
         }
+        last_drop = r.dropped;
         ++dropped;
       }
     }

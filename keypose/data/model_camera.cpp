@@ -32,7 +32,7 @@ cv::Mat resize_image(const cv::Mat& image, const ResizePlan& plan, bool nearest)
   // rounded target size would give each axis its own slightly different scale).
   cv::Mat scaled;
   cv::resize(image, scaled, cv::Size(), plan.scale, plan.scale,
-             nearest          ? cv::INTER_NEAREST
+             nearest          ? cv::INTER_NEAREST_EXACT
              : plan.scale < 1 ? cv::INTER_AREA
                               : cv::INTER_LINEAR);
   KP_REQUIRE(scaled.cols == plan.scaled_width && scaled.rows == plan.scaled_height, "model camera: resize gave ",

@@ -47,13 +47,6 @@ bool crop_points(const ModelFrame& f, Sample& s, const cv::Mat& occluder, int co
 
 constexpr const char* kNoDepth = ": no depth in the crop (the sensor returned nothing there)";
 
-// A seed of the frame's name (FNV-1a), for evaluation's points: the same on every run and machine.
-std::uint64_t name_seed(const std::string& name) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : name) h = (h ^ c) * 1099511628211ull;
-  return h;
-}
-
 }  // namespace
 
 CropPoints crop_depth_points(const cv::Mat& depth, const CameraModel& camera, const Eigen::Matrix4d& to_view,
@@ -68,8 +61,10 @@ CropPoints crop_depth_points(const cv::Mat& depth, const CameraModel& camera, co
       const Eigen::Vector4d p((x - camera.cx) * z / camera.fx, (y - camera.cy) * z / camera.fy, z, 1);
       const Eigen::Vector3d q = (to_view * p).head<3>();
       if (q.z() <= 0) continue;
-      const long u = std::lround(view.fx * q.x() / q.z() + view.cx - crop.left_x);
-      const long v = std::lround(view.fy * q.y() / q.z() + view.cy - crop.top);
+      const double fu = view.fx * q.x() / q.z() + view.cx - crop.left_x,
+                   fv = view.fy * q.y() / q.z() + view.cy - crop.top;
+      if (!(fu > -1 && fu < crop.width + 1 && fv > -1 && fv < crop.height + 1)) continue;  // (NaN too) before rounding
+      const long u = std::lround(fu), v = std::lround(fv);
       if (u < 0 || v < 0 || u >= crop.width || v >= crop.height) continue;
       if (!occluder.empty() && occluder.at<uchar>(static_cast<int>(v), static_cast<int>(u))) continue;
       inside.emplace_back(q.cast<float>(), static_cast<int>(v * crop.width + u));
@@ -212,7 +207,7 @@ SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& spec, boo
     extract_crops(frame.left, frame.right, s.crop, s.left, s.right);
   }
   if (points > 0 && !frame.depth.empty()) {
-    std::mt19937_64 rng(name_seed(frame.source));
+    std::mt19937_64 rng(kEvalPointSeed);
     if (!crop_points(frame, s, {}, points, rng))
       return {std::nullopt, frame.source + (mirror ? " (mirrored)" : "") + kNoDepth};
   }

@@ -57,6 +57,7 @@ void require_mask(const Sequence& seq, const Frame& frame);
 // as points of the view's camera (metres) with their crop pixels (row * width + column). `count`
 // of them drawn without repeats, repeated in turn when fewer (as DenseFusion pads), none where
 // `occluder` (CV_8U of the crop, non-zero inside; or empty) lies; none at all when no pixel lands.
+inline constexpr std::uint64_t kEvalPointSeed = 1;
 struct CropPoints {
   std::vector<Eigen::Vector3f> points;
   std::vector<int> pixels;
@@ -110,8 +111,8 @@ SampleResult make_training_sample(const ModelFrame& frame, const AugmentConfig& 
                                   std::uint64_t seed, int points = 0);
 // Evaluation: crop at the labelled centroid, no dither, no augmentation (as the paper evaluates).
 // mirror: the pair mirrored as training mirrors it (left and right swapped, both flipped) and
-// cropped at the mirrored centroid, for test-time mirroring. The points are drawn with a seed of
-// the frame's name: the same ones every evaluation.
+// cropped at the mirrored centroid, for test-time mirroring. The points are drawn with one fixed
+// seed (kEvalPointSeed, prediction's too): the same ones every evaluation.
 SampleResult make_eval_sample(const ModelFrame& frame, const CropSpec& crop, bool mirror = false, int points = 0);
 
 CropSpec crop_spec(const ModelConfig& m);

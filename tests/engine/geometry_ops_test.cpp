@@ -128,5 +128,25 @@ TEST(ShapeFunctions, GradientsThroughTheTape) {
   }
 }
 
+// Tiling single values (the RGB-D baseline's global feature at every point): each value repeated,
+// its gradient the sum of its copies' (a broadcast and a row sum instead of a copy per copy).
+TEST(ShapeFunctions, TilingSingleValuesRepeatsThemAndSumsTheirGradients) {
+  const auto x = random_array({7, 1});
+  const auto dy = random_array({7, 300, 1});
+  Tape tape;
+  Var vx = make_var(to_device(x), true);
+  Var t = fn::tile(tape, vx, 300);
+  ASSERT_EQ(t->value.shape(), (Shape{7, 300, 1}));
+  const auto y = t->value.download();
+  for (std::size_t i = 0; i < y.size(); ++i) ASSERT_EQ(y[i], static_cast<float>(x.v[i / 300])) << i;
+  tape.backward(fn::sum(tape, fn::mul(tape, t, make_var(to_device(dy)))));
+  const auto g = vx->grad.download();
+  for (std::size_t r = 0; r < 7; ++r) {
+    double want = 0, scale = 0;
+    for (std::size_t c = 0; c < 300; ++c) want += dy.v[r * 300 + c], scale += std::abs(dy.v[r * 300 + c]);
+    EXPECT_NEAR(g[r], want, 1e-5 * scale) << r;
+  }
+}
+
 }  // namespace
 }  // namespace kp::test

@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "keypose/data/depth_io.h"
+#include "keypose/data/image_io.h"
 #include "keypose/data/sample.h"
 #include "keypose/data/tod_io.h"
 #include "tests/expect_error.h"
@@ -299,6 +300,18 @@ TEST(TodIo, BadDepthImagesAreRefusedNamingTheFile) {
   for (int i = 8; i < 16; ++i) huge[box + i] = i % 4 == 3 ? '\x3f' : '\xff';  // xMax, yMax near 2^30
   std::ofstream(dir / "huge.exr", std::ios::binary) << huge;
   expect_error([&] { read_depth(dir / "huge.exr", 64, 36); }, {"huge.exr", "declares"});
+  // OpenEXR keeps the last of a repeated attribute: a second dataWindow is refused, not trusted.
+  const std::size_t attr = w, attr_end = box + 16;
+  std::string twice = bytes;
+  twice.insert(attr_end, huge.substr(attr, attr_end - attr));
+  std::ofstream(dir / "twice.exr", std::ios::binary) << twice;
+  expect_error([&] { read_depth(dir / "twice.exr", 64, 36); }, {"twice.exr", "dataWindow is repeated"});
+  std::string tiled = bytes;
+  tiled[5] = static_cast<char>(tiled[5] | 0x02);
+  std::ofstream(dir / "tiled.exr", std::ios::binary) << tiled;
+  expect_error([&] { read_depth(dir / "tiled.exr", 64, 36); }, {"tiled.exr", "only scanline images"});
+  // An image read in colour (a left image) is never OpenEXR.
+  expect_error([&] { read_image(dir / "a.exr", ImageMode::color, "the left image"); }, {"a.exr", "not a PNG or JPEG"});
   fs::remove_all(dir);
 }
 
