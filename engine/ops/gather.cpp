@@ -61,9 +61,12 @@ void gather_pixels_backward(const Tensor& idx, const Tensor& dy, const Out& dx) 
                u32(op, dx.t.dim(2) * dx.t.dim(3)),
                u32(op, points),
                1};
+  // The links pass sees only what it declares (the race check refuses an address it does not).
+  GatherPush lp = p;
+  lp.y = lp.dx = 0;
   Accesses links;
   links.read(idx).write(link);
-  launch_1d(ctx, "gather", {1}, p, n * points, links, op);
+  launch_1d(ctx, "gather", {1}, lp, n * points, links, op);
   if (!dx.accumulate) dx.t.fill(0.0f);  // pixels that no point names
   Accesses acc;
   acc.read(idx).read(link).read(dy).read(dx.t).write(dx.t);
