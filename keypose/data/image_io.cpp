@@ -55,6 +55,36 @@ std::optional<DeclaredSize> jpeg_size(std::ifstream& in) {
   }
 }
 
+// The size of an OpenEXR attribute of this type: its fixed size, kVariable for the types whose
+// size the header states (bounded by the file), kUnknownType for the rest (refused).
+constexpr int kVariable = -1, kUnknownType = -2;
+int exr_type_size(const std::string& type) {
+  static const std::array<std::pair<const char*, int>, 21> kTypes{{{"box2i", 16},
+                                                                   {"box2f", 16},
+                                                                   {"compression", 1},
+                                                                   {"lineOrder", 1},
+                                                                   {"envmap", 1},
+                                                                   {"float", 4},
+                                                                   {"double", 8},
+                                                                   {"int", 4},
+                                                                   {"v2i", 8},
+                                                                   {"v2f", 8},
+                                                                   {"v2d", 16},
+                                                                   {"v3i", 12},
+                                                                   {"v3f", 12},
+                                                                   {"v3d", 24},
+                                                                   {"m33f", 36},
+                                                                   {"m44f", 64},
+                                                                   {"chromaticities", 32},
+                                                                   {"rational", 8},
+                                                                   {"chlist", kVariable},
+                                                                   {"string", kVariable},
+                                                                   {"floatvector", kVariable}}};
+  for (const auto& [name, size] : kTypes)
+    if (type == name) return size;
+  return kUnknownType;
+}
+
 // An OpenEXR file's size, from the dataWindow attribute of its header (a box2i: xMin, yMin, xMax,
 // yMax as little-endian int32); the header is a list of (name, type, int32 size, value) up to an
 // empty name, walked whole (OpenEXR keeps the last of a repeated attribute, so a second
@@ -86,6 +116,9 @@ std::optional<DeclaredSize> exr_size(std::ifstream& in, std::string& problem) {
     return static_cast<std::int32_t>(std::uint32_t{b[0]} | std::uint32_t{b[1]} << 8 | std::uint32_t{b[2]} << 16 |
                                      std::uint32_t{b[3]} << 24);
   };
+  in.seekg(0, std::ios::end);
+  const std::streamoff length = in.tellg();
+  in.seekg(8);
   std::optional<DeclaredSize> found;
   for (std::string name, type; read_string(name);) {
     if (name.empty()) return found ? found : DeclaredSize{};  // the header's end
@@ -93,7 +126,44 @@ std::optional<DeclaredSize> exr_size(std::ifstream& in, std::string& problem) {
     unsigned char size_bytes[4];
     if (!in.read(reinterpret_cast<char*>(size_bytes), 4)) break;
     const std::int32_t size = le32(size_bytes);
-    if (size < 0) break;
+    // OpenEXR allocates each attribute's declared size (an unknown type as opaque bytes): none may
+    // reach past the file's end.
+    if (size < 0 || static_cast<std::streamoff>(in.tellg()) + size > length) {
+      problem = "its header declares an attribute past the end of the file (cut short or corrupt)";
+      return DeclaredSize{};
+    }
+    // The attribute types OpenEXR reads with their declared size or a fixed one: a mismatch would
+    // put its parse out of step with this walk, and an unknown type (read as opaque bytes) or a
+    // preview (whose pixels its own value sizes) could allocate what this walk did not bound.
+    const int fixed = exr_type_size(type);
+    if (fixed == kUnknownType || (fixed >= 0 && size != fixed)) {
+      problem = "its header holds an attribute '" + name + "' of type '" + type + "' and size " + std::to_string(size) +
+                " that this reader does not take";
+      return DeclaredSize{};
+    }
+    // OpenEXR's line buffers grow with the channels times the width: a depth image has one to
+    // four channels, and is at most 4096 x 4096 (below).
+    constexpr std::int32_t kMaxChannelList = 256;
+    if (type == "chlist") {
+      // OpenEXR reads a channel list up to its empty name, whatever its declared size: it must end
+      // exactly there, or OpenEXR's reading and this walk part ways.
+      std::string list(static_cast<std::size_t>(std::min(size, kMaxChannelList)), '\0');
+      const std::streamoff at = in.tellg();
+      std::size_t i = 0;
+      bool ended = size <= kMaxChannelList && in.read(list.data(), size);
+      while (ended && i < list.size() && list[i] != '\0') {
+        i = list.find('\0', i);
+        if (i == std::string::npos || i + 17 > list.size())
+          ended = false;
+        else
+          i += 17;  // the name's null, then type, linear, reserved and two samplings: 16 bytes
+      }
+      if (!ended || i + 1 != list.size()) {
+        problem = "its channel list is malformed or longer than an image's of a few channels";
+        return DeclaredSize{};
+      }
+      in.seekg(at);
+    }
     if (name != "dataWindow") {
       in.seekg(size, std::ios::cur);
       continue;
@@ -105,7 +175,13 @@ std::optional<DeclaredSize> exr_size(std::ifstream& in, std::string& problem) {
     }
     const std::int64_t w = std::int64_t{le32(box + 8)} - le32(box) + 1,
                        h = std::int64_t{le32(box + 12)} - le32(box + 4) + 1;
-    if (w <= 0 || h <= 0 || w > 0xFFFFFFFF || h > 0xFFFFFFFF) break;
+    if (w <= 0 || h <= 0) break;
+    constexpr std::int64_t kMaxSide = 4096;  // 16 Mpx: float pixels and OpenEXR's buffers stay well under 1 GiB
+    if (w > kMaxSide || h > kMaxSide) {
+      problem = "it declares " + std::to_string(w) + "x" + std::to_string(h) + " pixels; OpenEXR images up to " +
+                std::to_string(kMaxSide) + " px a side are read (a truncated or corrupt header?)";
+      return DeclaredSize{};
+    }
     found = DeclaredSize{static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h)};
   }
   return DeclaredSize{};  // cut short

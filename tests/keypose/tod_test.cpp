@@ -299,7 +299,7 @@ TEST(TodIo, BadDepthImagesAreRefusedNamingTheFile) {
   const std::size_t box = w + std::string("dataWindow").size() + 1 + std::string("box2i").size() + 1 + 4;
   for (int i = 8; i < 16; ++i) huge[box + i] = i % 4 == 3 ? '\x3f' : '\xff';  // xMax, yMax near 2^30
   std::ofstream(dir / "huge.exr", std::ios::binary) << huge;
-  expect_error([&] { read_depth(dir / "huge.exr", 64, 36); }, {"huge.exr", "declares"});
+  expect_error([&] { read_depth(dir / "huge.exr", 64, 36); }, {"huge.exr", "declares", "4096 px a side"});
   // OpenEXR keeps the last of a repeated attribute: a second dataWindow is refused, not trusted.
   const std::size_t attr = w, attr_end = box + 16;
   std::string twice = bytes;
