@@ -22,4 +22,20 @@ void add_state(const ConvBn& l, std::vector<std::pair<std::string, Tensor>>& out
   }
 }
 
+LayerInfo layer_info(const ConvBn& l, std::string name, const Shape& output) {
+  LayerInfo r{std::move(name), output, l.conv.weight->value.numel(), 0};
+  if (l.conv.bias) r.trainable += l.conv.bias->value.numel();
+  if (l.bn) {
+    r.trainable += l.bn->beta->value.numel() + (l.bn->gamma ? l.bn->gamma->value.numel() : 0);
+    r.non_trainable += 2 * l.bn->beta->value.numel();
+  }
+  return r;
+}
+
+void scale_kernel(const ConvBn& l, float factor) {
+  std::vector<float> w = l.conv.weight->value.download();
+  for (auto& v : w) v *= factor;
+  l.conv.weight->value.upload(w);
+}
+
 }  // namespace kp

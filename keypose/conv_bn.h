@@ -17,6 +17,18 @@ struct ConvBn {
   std::optional<nn::BatchNorm2d> bn;
 };
 
+// One row of a network's layer table (keypose model).
+struct LayerInfo {
+  std::string name;
+  Shape output;
+  std::int64_t trainable = 0, non_trainable = 0;
+};
+// The layer's row: its output shape and its trainable and running-statistics counts.
+LayerInfo layer_info(const ConvBn& layer, std::string name, const Shape& output);
+
+// The kernel's initial weights times `factor` (head_init: small output weights at the start).
+void scale_kernel(const ConvBn& layer, float factor);
+
 // The kernel with `kernel_decay`, the bias and the batch norm's gamma and beta without.
 void add_parameters(const ConvBn& layer, float kernel_decay, std::vector<Parameter>& out);
 // Every tensor by name, the batch norm's running statistics included (what a checkpoint stores).

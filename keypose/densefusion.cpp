@@ -107,12 +107,8 @@ DenseFusionModel::DenseFusionModel(Context& ctx, const ModelSpec& spec, std::uin
                           {"points.head3", w256, w128},
                           {"points.out", w128, 4 * spec.num_kp}};
   for (const auto& l : plan) points_.push_back(point_layer(l.name, l.in, l.out));
-  if (spec.head_init != 1) {  // small output weights: the first votes are the points themselves, equally weighed
-    const Var& weight = points_[out].conv.weight;
-    std::vector<float> w = weight->value.download();
-    for (auto& v : w) v *= spec.head_init;
-    weight->value.upload(w);
-  }
+  // Small output weights: the first votes are the points themselves, equally weighed.
+  if (spec.head_init != 1) scale_kernel(points_[out], spec.head_init);
 }
 
 Var DenseFusionModel::conv_bn(Tape& tape, ConvBn& l, const Var& x, bool training) const {
@@ -174,15 +170,7 @@ std::vector<LayerInfo> DenseFusionModel::summary(std::int64_t n) const {
   const std::int64_t h = spec_.crop_height, w = spec_.crop_width, p = spec_.num_points, k = spec_.num_kp;
   std::vector<LayerInfo> rows{{"input (left crop)", Shape{n, 3, h, w}, 0, 0},
                               {"input points", Shape{n, 3, 1, p}, 0, 0}};
-  auto add = [&](const ConvBn& l, const Shape& out) {
-    LayerInfo r{l.name, out, l.conv.weight->value.numel(), 0};
-    if (l.conv.bias) r.trainable += l.conv.bias->value.numel();
-    if (l.bn) {
-      r.trainable += l.bn->beta->value.numel() + (l.bn->gamma ? l.bn->gamma->value.numel() : 0);
-      r.non_trainable += 2 * l.bn->beta->value.numel();
-    }
-    rows.push_back(r);
-  };
+  auto add = [&](const ConvBn& l, const Shape& out) { rows.push_back(layer_info(l, l.name, out)); };
   for (const auto& l : colour_) add(l, {n, l.conv.weight->value.dim(0), h, w});
   rows.push_back(
       {"colour.gather (at the points' pixels)", Shape{n, colour_.back().conv.weight->value.dim(0), 1, p}, 0, 0});
@@ -221,18 +209,6 @@ std::vector<const ConvBn*> DenseFusionModel::layers() const {
   for (const auto* group : {&colour_, &points_})
     for (const auto& l : *group) all.push_back(&l);
   return all;
-}
-
-std::vector<Parameter> DenseFusionModel::parameters(float decay) const {
-  std::vector<Parameter> p;
-  for (const ConvBn* l : layers()) add_parameters(*l, decay, p);
-  return p;
-}
-
-std::vector<std::pair<std::string, Tensor>> DenseFusionModel::state() const {
-  std::vector<std::pair<std::string, Tensor>> s;
-  for (const ConvBn* l : layers()) add_state(*l, s);
-  return s;
 }
 
 }  // namespace kp

@@ -57,8 +57,7 @@ class DenseFusionModel final : public KeypointNetwork {
   const ModelSpec& spec() const override { return spec_; }
   void init_output_bias(const std::vector<float>&) override {}  // the votes start at the points
   void sync_batch_norm(Collective* group) override;
-  std::vector<Parameter> parameters(float kernel_decay) const override;
-  std::vector<std::pair<std::string, Tensor>> state() const override;
+  std::vector<const ConvBn*> layers() const override;  // the colour trunk's, then the point layers
   std::vector<LayerInfo> summary(std::int64_t n) const override;
   int tune(Context& ctx, std::int64_t n, bool training,
            const std::function<void(int done, int layers, int tuned)>& after_layer = {}) const override;
@@ -68,7 +67,6 @@ class DenseFusionModel final : public KeypointNetwork {
   enum PointLayer { geo1, geo2, emb1, emb2, fuse1, fuse2, head1, head2, head3, out, kPointLayers };
   Var conv_bn(Tape& tape, ConvBn& l, const Var& x, bool training) const;
   Var conv_relu(Tape& tape, PointLayer l, const Var& x) const;
-  std::vector<const ConvBn*> layers() const;
 
   ModelSpec spec_;
   std::vector<ConvBn> colour_;  // the trunk (with batch norm), then the embedding (1x1, ReLU)

@@ -49,11 +49,8 @@ KeyPoseModel::KeyPoseModel(Context& ctx, const ModelSpec& spec, std::uint64_t se
   };
   auto out_conv = [&](const std::string& name, std::int64_t cin, std::int64_t cout, int k) {
     ConvBn c{name, nn::Conv2d(ctx, name + ".conv", cin, cout, k, 1, true, rng), std::nullopt};
-    if (spec.head_init != 1) {  // small output weights: the first predictions are the mean target the bias holds
-      std::vector<float> w = c.conv.weight->value.download();
-      for (auto& v : w) v *= spec.head_init;
-      c.conv.weight->value.upload(w);
-    }
+    // Small output weights: the first predictions are the mean target the bias holds.
+    if (spec.head_init != 1) scale_kernel(c, spec.head_init);
     return c;
   };
   std::int64_t cin = spec.fusion == Fusion::early ? 6 : 3;
@@ -274,18 +271,6 @@ void KeyPoseModel::sync_batch_norm(Collective* group) {
       if (l.bn) l.bn->state.sync = group;
 }
 
-std::vector<Parameter> KeyPoseModel::parameters(float decay) const {
-  std::vector<Parameter> p;
-  for (const ConvBn* l : layers()) add_parameters(*l, decay, p);
-  return p;
-}
-
-std::vector<std::pair<std::string, Tensor>> KeyPoseModel::state() const {
-  std::vector<std::pair<std::string, Tensor>> s;
-  for (const ConvBn* l : layers()) add_state(*l, s);
-  return s;
-}
-
 std::vector<KeyPoseModel::LayerView> KeyPoseModel::views(const std::vector<ConvBn>& layers) {
   std::vector<LayerView> v;
   for (const auto& l : layers) {
@@ -347,13 +332,7 @@ std::vector<LayerInfo> KeyPoseModel::summary(std::int64_t n) const {
   const std::string twice = spec_.fusion == Fusion::late ? " (x2, shared)" : "";
   rows.push_back({"input", Shape{n, 6, h, w}, 0, 0});
   auto add = [&](const ConvBn& l, const Shape& out, const std::string& note) {
-    LayerInfo r{l.name + note, out, l.conv.weight->value.numel(), 0};
-    if (l.conv.bias) r.trainable += l.conv.bias->value.numel();
-    if (l.bn) {
-      r.trainable += l.bn->beta->value.numel() + (l.bn->gamma ? l.bn->gamma->value.numel() : 0);
-      r.non_trainable += 2 * l.bn->beta->value.numel();
-    }
-    rows.push_back(r);
+    rows.push_back(layer_info(l, l.name + note, out));
   };
   for (const auto& l : trunk_) add(l, {n, spec_.channels, h, w}, twice);
   if (spec_.regression) {

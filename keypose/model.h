@@ -61,10 +61,8 @@ class KeyPoseModel final : public KeypointNetwork {
   // Training batch norms take their statistics over all ranks of `group` (null: this rank's
   // batch alone); see ops::BatchNormArgs::sync.
   void sync_batch_norm(Collective* group) override;
-  // Trainable tensors; conv kernels get `kernel_decay` (loss += decay * sum w^2).
-  std::vector<Parameter> parameters(float kernel_decay) const override;
-  // Every tensor of the model by name, running statistics included (what a checkpoint stores).
-  std::vector<std::pair<std::string, Tensor>> state() const override;
+  // Every layer: the trunk's, the head's, the finder's.
+  std::vector<const ConvBn*> layers() const override;
   // The layer table for a batch of n.
   std::vector<LayerInfo> summary(std::int64_t n) const override;
   // Times the convolution variants for every layer of this model at batch n (inference, and with
@@ -105,8 +103,6 @@ class KeyPoseModel final : public KeypointNetwork {
   std::vector<ConvBn> trunk_, head_;
   std::vector<ConvBn> find_;  // the finder's head, beside the keypoints' (spec_.find_head): empty without
   Var find_map(Tape& tape, const Var& features, bool training);
-  // Every layer: the trunk's, the head's, the finder's.
-  std::vector<const ConvBn*> layers() const;
 };
 
 }  // namespace kp

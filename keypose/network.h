@@ -12,6 +12,7 @@
 
 #include "engine/collective.h"
 #include "engine/optim.h"
+#include "keypose/conv_bn.h"
 #include "keypose/model_spec.h"
 
 namespace kp {
@@ -32,12 +33,6 @@ struct NetworkInput {
   const PointInputs* points = nullptr;  // the crops' depth points: what a network that reads depth needs
 };
 
-struct LayerInfo {
-  std::string name;
-  Shape output;
-  std::int64_t trainable = 0, non_trainable = 0;
-};
-
 class KeypointNetwork {
  public:
   virtual ~KeypointNetwork() = default;
@@ -49,10 +44,12 @@ class KeypointNetwork {
   virtual void init_output_bias(const std::vector<float>& mean_uvd) = 0;
   // Training batch norms take their statistics over all ranks of `group` (null: this rank's alone).
   virtual void sync_batch_norm(Collective* group) = 0;
-  // Trainable tensors; conv kernels get `kernel_decay`.
-  virtual std::vector<Parameter> parameters(float kernel_decay) const = 0;
-  // Every tensor by name, running statistics included (what a checkpoint stores).
-  virtual std::vector<std::pair<std::string, Tensor>> state() const = 0;
+  // Every layer, in the order of its parameters and state.
+  virtual std::vector<const ConvBn*> layers() const = 0;
+  // Trainable tensors of the layers; conv kernels get `kernel_decay`.
+  std::vector<Parameter> parameters(float kernel_decay) const;
+  // Every tensor of the layers by name, running statistics included (what a checkpoint stores).
+  std::vector<std::pair<std::string, Tensor>> state() const;
   virtual std::vector<LayerInfo> summary(std::int64_t n) const = 0;
   // Times the convolution variants of every layer at batch n (and with `training` the backward
   // kernels) and keeps the fastest in the context's tuning cache; returns the shapes newly tuned.

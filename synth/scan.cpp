@@ -228,6 +228,24 @@ cv::Mat depth_mm(const cv::Mat& depth_m) {
   return out;
 }
 
+// What a depth camera at `view` measures before its own noise: the object's surface as if it were
+// opaque, and through the glass (the background behind it; nothing at grazing angles).
+struct DepthPair {
+  cv::Mat opaque, through_glass;  // CV_32F metres, 0 = nothing hit
+};
+DepthPair render_depths(const Scene& scene, const View& view) {
+  Scene opaque = scene;
+  opaque.glass = false;
+  RenderOptions ro;
+  ro.image = false;
+  ro.depth = DepthKind::truth;
+  DepthPair d;
+  d.opaque = render(opaque, view, ro).depth;
+  ro.depth = DepthKind::tof;
+  d.through_glass = render(scene, view, ro).depth;
+  return d;
+}
+
 // The stereo pair (and mask) of frame i, motion blur averaged over sub-frames along the path.
 struct StereoRender {
   cv::Mat left, right, mask;
@@ -294,20 +312,12 @@ void write_frame(const ScanOptions& o, const Setup& s, std::size_t i, const fs::
   if (o.depth) {
     Eigen::Matrix4d left_to_depth = Eigen::Matrix4d::Identity();
     left_to_depth.topRightCorner<3, 1>() = -o.depth_camera.offset;
-    const Eigen::Matrix4d w2d = left_to_depth * s.poses[i];
-    Scene opaque = s.scene;
-    opaque.glass = false;
-    RenderOptions ro;
-    ro.image = false;
-    ro.depth = DepthKind::truth;
-    const RenderResult truth = render(opaque, {o.depth_camera.camera, w2d}, ro);
-    ro.depth = DepthKind::tof;
-    const RenderResult tof = render(s.scene, {o.depth_camera.camera, w2d}, ro);
-    cv::Mat noisy = tof.depth.clone(), n(noisy.size(), CV_32F), valid;
+    const DepthPair d = render_depths(s.scene, {o.depth_camera.camera, left_to_depth * s.poses[i]});
+    cv::Mat noisy = d.through_glass.clone(), n(noisy.size(), CV_32F), valid;
     cv::RNG(o.seed * 7777 + i).fill(n, cv::RNG::NORMAL, 0.0, 0.002);  // 2 mm sd where valid
     cv::Mat(noisy > 0).convertTo(valid, CV_32F, 1.0 / 255);
     noisy += n.mul(valid);
-    tod::write_image(dir / "depth" / (id + "_true.png"), depth_mm(truth.depth));
+    tod::write_image(dir / "depth" / (id + "_true.png"), depth_mm(d.opaque));
     tod::write_image(dir / "depth" / (id + "_tof.png"), depth_mm(noisy));
   }
   // Written last: the frame's files are all in place (each one written atomically).
@@ -509,22 +519,15 @@ int add_registered_depth(const ScanOptions& o) {
     if (!fs::exists(tod::depth_path(o.out, frame_id(i), tod::DepthSource::opaque)) ||
         !fs::exists(tod::depth_path(o.out, frame_id(i), tod::DepthSource::sensor)))
       todo.push_back(i);
-  Scene opaque = s.scene;
-  opaque.glass = false;
   prepare_exr_codec();  // before the threads (it sets an environment variable)
   parallel_for(todo.size(), o.threads, [&](std::size_t k) {
     const std::size_t i = todo[k];
     const std::string id = frame_id(i);
-    RenderOptions ro;
-    ro.image = false;
-    ro.depth = DepthKind::truth;
-    const RenderResult od = render(opaque, {o.camera, s.poses[i]}, ro);
-    ro.depth = DepthKind::tof;
-    const RenderResult td = render(s.scene, {o.camera, s.poses[i]}, ro);
+    const DepthPair d = render_depths(s.scene, {o.camera, s.poses[i]});
     tod::write_depth(tod::depth_path(o.out, id, tod::DepthSource::opaque),
-                     sense_depth(od.depth, o.sensor, o.seed * 7919 + i * 2));
+                     sense_depth(d.opaque, o.sensor, o.seed * 7919 + i * 2));
     tod::write_depth(tod::depth_path(o.out, id, tod::DepthSource::sensor),
-                     sense_depth(td.depth, o.sensor, o.seed * 7919 + i * 2 + 1));
+                     sense_depth(d.through_glass, o.sensor, o.seed * 7919 + i * 2 + 1));
   });
   return static_cast<int>(todo.size());
 }
