@@ -8,6 +8,9 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
+# Position-independent code everywhere: the Python module (python/) is a shared object that links
+# the same static libraries the tool does.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 # Checked builds (scripts/test.sh --sanitize, scripts/fuzz.sh; in build-asan/, never the release
 # build): AddressSanitizer and UndefinedBehaviorSanitizer on every target, undefined behaviour
@@ -52,6 +55,7 @@ add_subdirectory(keypose)
 add_subdirectory(synth)
 add_subdirectory(labeling)
 add_subdirectory(apps)
+add_subdirectory(python)
 include(Install)
 include(Package)
 

@@ -20,6 +20,7 @@ allowed_for() {
     labeling/*) echo "core tags keypose/data keypose/proto labeling" ;;
     synth/*) echo "core tags keypose/data keypose/proto synth" ;;
     apps/*) echo "core engine tags keypose labeling synth apps shaders" ;;
+    python/*) echo "core engine tags keypose python" ;;  # the module: prediction and the data, never the tool
     *) echo "" ;;
   esac
 }
@@ -37,7 +38,7 @@ while IFS= read -r file; do
       status=1
     fi
   done < <(grep -n -o -E '^#include "[^"]+"' "$file" | sed -E 's/^([0-9]+):#include "([^"]+)"/\1:\2/' |
-           grep -E ':(core|engine|tags|keypose|labeling|synth|apps|shaders|tests)/' || true)
-done < <(find core engine tags keypose labeling synth apps -name '*.h' -o -name '*.cpp' | sort)
+           grep -E ':(core|engine|tags|keypose|labeling|synth|apps|shaders|python|tests)/' || true)
+done < <(find core engine tags keypose labeling synth apps python -name '*.h' -o -name '*.cpp' | sort)
 if [[ $status -eq 0 ]]; then echo "every include follows the arrows of DESIGN.md"; fi
 exit $status

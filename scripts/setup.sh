@@ -24,6 +24,8 @@ PACKAGES=(
   chromium chromium-driver python3-selenium fonts-liberation
   # Data-parallel training (keypose train under mpirun) and its test.
   libopenmpi-dev openmpi-bin
+  # The Python module (python/: import keypose), its tests, and the example's drawing.
+  python3-dev pybind11-dev python3-numpy python3-pytest python3-opencv
 )
 MODE="${1:-}"
 # The checked build's compiler and its sanitizer and libFuzzer runtimes.

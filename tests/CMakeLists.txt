@@ -173,6 +173,16 @@ kp_checked_test(cli.onnx_export "runs in onnxruntime as in keypose"
                  ${PROJECT_SOURCE_DIR}/build/onnxruntime-node ${CMAKE_CURRENT_BINARY_DIR}/onnx_export)
 set_tests_properties(cli.onnx_export PROPERTIES TIMEOUT 600)
 
+# The Python module (issue 39): pytest on the build tree's module, against the tool's output on the
+# sample frame, with an installed prefix and the example (tests/python).
+if(KEYPOSE_PYTHON)
+  add_test(NAME python.module
+           COMMAND ${KEYPOSE_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                   --basetemp=${CMAKE_CURRENT_BINARY_DIR}/python_tmp ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python.module PROPERTIES FIXTURES_REQUIRED cli_model TIMEOUT 300 ENVIRONMENT
+    "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;KEYPOSE_CLI=$<TARGET_FILE:keypose>;KEYPOSE_TEST_MODEL=${KP_CLI_MODEL};KEYPOSE_SAMPLE=${KP_SAMPLE};KEYPOSE_CAD=${PROJECT_SOURCE_DIR}/tests/data/tod_objects/bottle_0.obj;KEYPOSE_BUILD=${PROJECT_BINARY_DIR}")
+endif()
+
 # Synthetic scans from the command line.
 kp_cli_test(cli.synth "\"frames\": 3" synth --out ${CMAKE_CURRENT_BINARY_DIR}/cli_scan --object cup --frames 3
          --texture checker --overwrite --json)

@@ -10,7 +10,12 @@ mkdir -p "$work"
 (cd "$work" && cpack -G DEB --config "$build/CPackConfig.cmake" -B "$work/out" >"$work/cpack.log") ||
   { cat "$work/cpack.log"; exit 1; }
 tool=$(ls "$work"/out/keypose_"$version"_*.deb) dev=$(ls "$work"/out/keypose-dev_"$version"_*.deb)
-for deb in "$tool" "$dev"; do
+# The Python module's package where the build has the module (python/CMakeLists.txt: pybind11-dev).
+python_deb=$(ls "$work"/out/python3-keypose_"$version"_*.deb 2>/dev/null || true)
+if grep -q "^KEYPOSE_PYTHON_INSTALL_DIR" "$build/CMakeCache.txt" && [ -z "$python_deb" ]; then
+  echo "the build has the Python module but cpack made no python3-keypose package"; exit 1
+fi
+for deb in "$tool" "$dev" $python_deb; do
   echo "$(basename "$deb"): Depends: $(dpkg-deb -f "$deb" Depends)"
   [ "$(dpkg-deb -f "$deb" Version)" = "$version" ] || { echo "$deb: version is not $version"; exit 1; }
   # Every alternative of every dependency must be a package Debian has (apt's cache knows it).
@@ -34,4 +39,20 @@ grep -q './usr/lib/cmake/KeyPose/KeyPoseConfig.cmake$' <<<"$dev_files" || { echo
 grep -q './usr/lib/libkeypose_model.a$' <<<"$dev_files" || { echo "no libkeypose_model.a in $dev"; exit 1; }
 dpkg-deb -x "$tool" "$work/root"
 "$work/root/usr/bin/keypose" --version | grep -qx "keypose $version" || { echo "the packaged tool's --version"; exit 1; }
+if [ -n "$python_deb" ]; then
+  depends=$(dpkg-deb -f "$python_deb" Depends)
+  for need in "python3 (>= 3." "python3 (<< 3." python3-numpy libvulkan1 libopencv-core mesa-vulkan-drivers; do
+    grep -qF "$need" <<<"$depends" || { echo "python3-keypose does not declare $need: $depends"; exit 1; }
+  done
+  files=$(dpkg-deb -c "$python_deb")
+  for f in _keypose.cpython- __init__.py __init__.pyi py.typed; do
+    grep -q "./usr/lib/python3/dist-packages/keypose/$f" <<<"$files" || { echo "no keypose/$f in $python_deb"; exit 1; }
+  done
+  # Unpacked alone (no build tree on the path), the module imports and lists the devices.
+  dpkg-deb -x "$python_deb" "$work/python_root"
+  (cd "$work" && PYTHONPATH="$work/python_root/usr/lib/python3/dist-packages" /usr/bin/python3 -c \
+    "import keypose, sys; assert keypose.__file__.startswith(sys.argv[1]), keypose.__file__; assert keypose.__version__ == sys.argv[2]; print(keypose.devices())" \
+    "$work/python_root" "$version") || { echo "the packaged module does not import"; exit 1; }
+  echo "package python3-keypose $version: dependencies declared, files in place, the module imports"
+fi
 echo "packages keypose and keypose-dev $version: dependencies declared, files in place, the tool runs"
