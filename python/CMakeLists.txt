@@ -5,6 +5,11 @@
 #
 # Debian's interpreter, the one python3-numpy and python3-pytest belong to, unless one is named:
 # an earlier python3 on PATH (pyenv, a virtualenv) would build a module for a Python without them.
+if(KEYPOSE_SANITIZE)
+  # An ASan-instrumented extension does not load into Debian's uninstrumented interpreter.
+  message(STATUS "KeyPose: Python module: off in the checked build")
+  return()
+endif()
 if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python the keypose module is built for")
 endif()
