@@ -240,7 +240,7 @@ void bind_predictor(py::module_& m) {
              p.predictor = std::make_unique<Predictor>(model_dir, o);
              return p;
            }),
-           py::arg("model_dir"), py::kw_only(), py::arg("device") = py::none(), py::arg("cad") = py::none(),
+           py::arg("model_dir"), py::arg("device") = py::none(), py::arg("cad") = py::none(),
            py::arg("mirror_average") = false, py::arg("check_familiarity") = true, py::arg("rgb") = false,
            "Loads the checkpoint folder (model.json, model.safetensors) on a device (an index or a name part as "
            "keypose.devices() lists them; None: $KEYPOSE_DEVICE, else the first discrete GPU, else device 0). "
@@ -255,8 +255,8 @@ void bind_predictor(py::module_& m) {
             auto out = predict_pairs(self, pairs, min_score);
             return out.front() ? py::cast(std::move(*out.front())) : py::object(py::none());
           },
-          py::arg("left"), py::arg("right"), py::arg("camera"), py::kw_only(), py::arg("center") = py::none(),
-          py::arg("box") = py::none(), py::arg("depth") = py::none(), py::arg("min_score") = 0.5,
+          py::arg("left"), py::arg("right"), py::arg("camera"), py::arg("center") = py::none(),
+          py::arg("box") = py::none(), py::kw_only(), py::arg("depth") = py::none(), py::arg("min_score") = 0.5,
           "The keypoints of the object around center=(u, v) or in box=(x, y, w, h) (left image pixels) of a "
           "rectified stereo pair (HxWx3 uint8 arrays, BGR unless rgb=True) from `camera`. Without either the model's "
           "finder looks for it first (a model trained with loss_find); None when nothing scores min_score. depth: "

@@ -152,7 +152,6 @@ class Predictor:
     def __init__(
         self,
         model_dir: StrPath,
-        *,
         device: Optional[str] = None,
         cad: Optional[StrPath] = None,
         mirror_average: bool = False,
@@ -164,9 +163,9 @@ class Predictor:
         left: Image,
         right: Image,
         camera: Camera,
-        *,
         center: Optional[tuple[float, float]] = None,
         box: Optional[tuple[float, float, float, float]] = None,
+        *,
         depth: Optional[Depth] = None,
         min_score: float = 0.5,
     ) -> Optional[Prediction]: ...
