@@ -5,6 +5,8 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <cmath>
+
 #include "keypose/data/tod_io.h"
 #include "python/bindings.h"
 #include "python/numpy_arrays.h"
@@ -50,6 +52,8 @@ void bind_data(py::module_& m) {
       .def(py::init([](double fx, double fy, double cx, double cy, double baseline, int resx, int resy) {
              if (!(fx > 0 && fy > 0 && baseline > 0 && resx > 0 && resy > 0))
                throw py::value_error("Camera: fx, fy, baseline, resx and resy must be positive");
+             for (double x : {fx, fy, cx, cy, baseline})
+               if (!std::isfinite(x)) throw py::value_error("Camera: every value must be a finite number");
              return tod::CameraModel{fx, fy, cx, cy, baseline, resx, resy};
            }),
            py::kw_only(), py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"), py::arg("baseline"),

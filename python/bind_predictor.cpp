@@ -118,14 +118,14 @@ std::vector<std::optional<PyPrediction>> predict_pairs(PyPredictor& self, const 
   return out;
 }
 
-// A list argument of a batch call, or one value for every pair (a single Camera, None).
-py::list per_pair(const py::handle& value, std::size_t n, const std::string& name, bool single_allowed) {
-  if (value.is_none() || (single_allowed && !py::isinstance<py::list>(value) && !py::isinstance<py::tuple>(value))) {
-    py::list l;
+// A per-pair argument of a batch call: None for every pair, one value for every pair (a Camera:
+// `single`), or an iterable of one per pair.
+py::list per_pair(const py::handle& value, std::size_t n, const std::string& name, const py::handle& single = {}) {
+  py::list l;
+  if (value.is_none() || (single && py::isinstance(value, single))) {
     for (std::size_t i = 0; i < n; ++i) l.append(value);
     return l;
   }
-  py::list l;
   for (const auto& item : py::iter(value)) l.append(item);
   if (l.size() != n)
     throw py::value_error(name + ": expected " + std::to_string(n) + " entries (one per pair), got " +
@@ -229,13 +229,18 @@ void bind_predictor(py::module_& m) {
       });
 
   py::class_<PyPredictor>(m, "Predictor", "A trained model (a keypose train folder) on a Vulkan device")
-      .def(py::init([](const std::filesystem::path& model_dir, const std::optional<std::string>& device,
+      .def(py::init([](const std::filesystem::path& model_dir, const py::object& device,
                        const std::optional<std::filesystem::path>& cad, bool mirror_average, bool check_familiarity,
                        bool rgb) {
              PyPredictor p;
              p.model_dir = model_dir;
              p.rgb = rgb;
-             PredictorOptions o{device.value_or(""), cad.value_or(""), mirror_average, check_familiarity};
+             // An index (0 or "0") or a name part, as `keypose devices` lists them.
+             if (!device.is_none() && !py::isinstance<py::int_>(device) && !py::isinstance<py::str>(device))
+               throw py::type_error("device: expected an index or a part of a device's name, got a " +
+                                    py::str(device.get_type().attr("__name__")).cast<std::string>());
+             PredictorOptions o{device.is_none() ? "" : py::str(device).cast<std::string>(), cad.value_or(""),
+                                mirror_average, check_familiarity};
              const py::gil_scoped_release release;
              p.predictor = std::make_unique<Predictor>(model_dir, o);
              return p;
@@ -268,9 +273,10 @@ void bind_predictor(py::module_& m) {
             py::list l;
             for (const auto& item : py::iter(lefts)) l.append(item);
             const std::size_t n = l.size();
-            const py::list r = per_pair(rights, n, "rights", false), c = per_pair(cameras, n, "cameras", true),
-                           ce = per_pair(centers, n, "centers", false), b = per_pair(boxes, n, "boxes", false),
-                           d = per_pair(depths, n, "depths", false);
+            const py::list r = per_pair(rights, n, "rights"),
+                           c = per_pair(cameras, n, "cameras", py::type::of<tod::CameraModel>()),
+                           ce = per_pair(centers, n, "centers"), b = per_pair(boxes, n, "boxes"),
+                           d = per_pair(depths, n, "depths");
             std::vector<Pair> pairs;
             for (std::size_t i = 0; i < n; ++i) {
               if (!py::isinstance<tod::CameraModel>(c[i]))

@@ -30,12 +30,12 @@ InputImage image_from_array(const py::handle& value, const std::string& name, bo
       "), got ";
   if (!py::isinstance<py::array>(value)) throw py::type_error(expected + describe(value));
   auto a = py::reinterpret_borrow<py::array>(value);
-  if (!a.dtype().is(py::dtype::of<std::uint8_t>())) throw py::type_error(expected + describe(value));
+  if (a.dtype().num() != py::dtype::of<std::uint8_t>().num()) throw py::type_error(expected + describe(value));
   if (a.ndim() != 3 || a.shape(2) != 3 || a.shape(0) < 1 || a.shape(1) < 1)
     throw py::value_error(expected + describe(value));
   // OpenCV addresses rows of any positive stride, but packed pixels of packed channels only.
   if (a.strides(2) != 1 || a.strides(1) != 3 || a.strides(0) < 3 * a.shape(1))
-    a = py::array_t<std::uint8_t, py::array::c_style>::ensure(a);
+    a = py::array_t<std::uint8_t, py::array::c_style>(a);  // a copy; throws (MemoryError) where none can be made
   const cv::Mat view(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), CV_8UC3, const_cast<void*>(a.data()),
                      static_cast<std::size_t>(a.strides(0)));
   if (!rgb) return {view, a};
@@ -48,10 +48,11 @@ InputImage depth_from_array(const py::handle& value, const std::string& name) {
   const std::string expected = name + ": expected an HxW float32 depth map in metres (0: no return), got ";
   if (!py::isinstance<py::array>(value)) throw py::type_error(expected + describe(value));
   const auto a = py::reinterpret_borrow<py::array>(value);
-  const bool floating = a.dtype().is(py::dtype::of<float>()) || a.dtype().is(py::dtype::of<double>());
+  const int type = a.dtype().num();
+  const bool floating = type == py::dtype::of<float>().num() || type == py::dtype::of<double>().num();
   if (!floating) throw py::type_error(expected + describe(value));
   if (a.ndim() != 2 || a.shape(0) < 1 || a.shape(1) < 1) throw py::value_error(expected + describe(value));
-  const auto packed = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
+  const py::array_t<float, py::array::c_style | py::array::forcecast> packed(a);
   const cv::Mat view(static_cast<int>(packed.shape(0)), static_cast<int>(packed.shape(1)), CV_32F,
                      const_cast<float*>(packed.data()));
   return {view, packed};

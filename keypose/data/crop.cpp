@@ -1,5 +1,6 @@
 #include "keypose/data/crop.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/error.h"
@@ -10,15 +11,22 @@ namespace {
 // The reference's do_occlude_crop: the left crop's left edge at centroid - W/2 - (W - H)/2,
 // whatever the right offset.
 double left_of_centre(const CropSpec& s) { return s.width / 2.0 + (s.width - s.height) / 2.0; }
+// A centre far off every image is held there, so that the pixel conversion cannot overflow (a
+// centre of 7e9 once wrapped onto a crop inside the image): crop_problem refuses it as off the image.
+double bounded(double x, const char* what) {
+  KP_REQUIRE(std::isfinite(x), "crop centre ", what, " is ", x, ", not a finite number");
+  constexpr double kFarAway = 1e7;
+  return std::clamp(x, -kFarAway, kFarAway);
+}
 }  // namespace
 
 CropWindow crop_window(double u, double v, const CropSpec& s) {
   CropWindow c;
   c.width = s.width;
   c.height = s.height;
-  c.left_x = static_cast<int>(std::lround(u - left_of_centre(s)));
+  c.left_x = static_cast<int>(std::lround(bounded(u, "u") - left_of_centre(s)));
   c.right_x = c.left_x - s.offset;
-  c.top = static_cast<int>(std::lround(v - s.height / 2.0));
+  c.top = static_cast<int>(std::lround(bounded(v, "v") - s.height / 2.0));
   return c;
 }
 

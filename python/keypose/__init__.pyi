@@ -17,13 +17,20 @@ class Error(RuntimeError):
     """A bad file, a model that does not fit, no such device: the tool's message."""
 
 class Camera:
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    baseline: float
-    resx: int
-    resy: int
+    @property
+    def fx(self) -> float: ...
+    @property
+    def fy(self) -> float: ...
+    @property
+    def cx(self) -> float: ...
+    @property
+    def cy(self) -> float: ...
+    @property
+    def baseline(self) -> float: ...
+    @property
+    def resx(self) -> int: ...
+    @property
+    def resy(self) -> int: ...
     def __init__(
         self, *, fx: float, fy: float, cx: float, cy: float, baseline: float, resx: int, resy: int
     ) -> None: ...
@@ -38,8 +45,10 @@ class Camera:
     def xyz_to_uvd(self, xyz: npt.ArrayLike) -> Points: ...
 
 class View:
-    camera: Camera
-    world_to_camera: npt.NDArray[np.float64]
+    @property
+    def camera(self) -> Camera: ...
+    @property
+    def world_to_camera(self) -> npt.NDArray[np.float64]: ...
     @property
     def uvd(self) -> Points: ...
     @property
@@ -50,10 +59,14 @@ class View:
     def visible(self) -> npt.NDArray[np.bool_]: ...
 
 class Frame:
-    id: str
-    left_image: Path
-    right_image: Path
-    labelled: bool
+    @property
+    def id(self) -> str: ...
+    @property
+    def left_image(self) -> Path: ...
+    @property
+    def right_image(self) -> Path: ...
+    @property
+    def labelled(self) -> bool: ...
     @property
     def left_labels(self) -> Optional[Path]: ...
     @property
@@ -72,9 +85,12 @@ class Frame:
     def mirrored(self) -> bool: ...
 
 class Sequence:
-    path: Path
-    object: str
-    name: str
+    @property
+    def path(self) -> Path: ...
+    @property
+    def object(self) -> str: ...
+    @property
+    def name(self) -> str: ...
     @property
     def camera(self) -> Camera: ...
     @property
@@ -87,7 +103,8 @@ class Sequence:
     def __len__(self) -> int: ...
 
 class Dataset:
-    problems: list[str]
+    @property
+    def problems(self) -> list[str]: ...
     @property
     def sequences(self) -> list[Sequence]: ...
     @property
@@ -152,7 +169,7 @@ class Predictor:
     def __init__(
         self,
         model_dir: StrPath,
-        device: Optional[str] = None,
+        device: Union[int, str, None] = None,
         cad: Optional[StrPath] = None,
         mirror_average: bool = False,
         check_familiarity: bool = True,

@@ -12,7 +12,7 @@ mkdir -p "$work"
 tool=$(ls "$work"/out/keypose_"$version"_*.deb) dev=$(ls "$work"/out/keypose-dev_"$version"_*.deb)
 # The Python module's package where the build has the module (python/CMakeLists.txt: pybind11-dev).
 python_deb=$(ls "$work"/out/python3-keypose_"$version"_*.deb 2>/dev/null || true)
-if grep -q "^KEYPOSE_PYTHON_INSTALL_DIR" "$build/CMakeCache.txt" && [ -z "$python_deb" ]; then
+if grep -q 'CPACK_COMPONENTS_ALL ".*python' "$build/CPackConfig.cmake" && [ -z "$python_deb" ]; then
   echo "the build has the Python module but cpack made no python3-keypose package"; exit 1
 fi
 for deb in "$tool" "$dev" $python_deb; do

@@ -156,6 +156,16 @@ TEST(Crop, WindowRuleAndEdgeMargin) {
   EXPECT_EQ(s.top, 100 - 40);
 }
 
+// A centre far off the image (a caller's 7.3e9, 1e300) is a crop off the image, never one wrapped
+// back onto it by the conversion to pixels; a centre that is no number is refused by name.
+TEST(Crop, FarCentresStayOffTheImage) {
+  const CropSpec spec;
+  for (const double far : {7.3e9, -7.3e9, 1e300, -1e300, 4.3e9})
+    for (const auto& c : {crop_window(far, 200, spec), crop_window(400, far, spec)})
+      EXPECT_FALSE(crop_problem(c, 756, 424, 0).empty()) << far << ": " << c.left_x << "," << c.top;
+  kp::test::expect_error([&] { crop_window(std::nan(""), 200, spec); }, {"crop centre u is nan, not a finite number"});
+}
+
 // The range of centres whose windows fit, by hand for 180x120 crops 30 px apart in a 756x424
 // image with a 10 px margin: u from 120 + 30 + 10 to 756 - 10 - 180 + 120, v from 70 to 354; its
 // ends fit and a pixel beyond each does not.

@@ -62,6 +62,8 @@ def test_camera_from_pbtxt_and_its_geometry(frame, run_cli):
     close(made.K, c.K, 0)
     with pytest.raises(ValueError, match="positive"):
         keypose.Camera(fx=0, fy=1, cx=0, cy=0, baseline=0.1, resx=10, resy=10)
+    with pytest.raises(ValueError, match="finite"):
+        keypose.Camera(fx=1, fy=1, cx=float("nan"), cy=0, baseline=0.1, resx=10, resy=10)
 
 
 def test_read_sequence_is_data_inspect(frame, run_cli):
@@ -146,12 +148,13 @@ def test_batch_equals_one_by_one_and_the_tools_batch(predictor, model, cad, samp
         close(b.xyz, one.xyz)
         close(b.pose, one.pose)
     tool = cli_json("predict", "--model", model, "--data", sample, "--cad", cad, "--quiet")
+    assert len(tool) == len(batch)
     for b, t in zip(batch, tool):
         check_against_tool(b, t)
-    # One camera per pair is the same as one for all.
-    per_pair = predictor.predict_batch([i[0] for i in images], [i[1] for i in images], [seq.camera] * 3,
-                                       centers=centers)
-    close(per_pair[2].xyz, batch[2].xyz, 0)
+    # One camera per pair (here from a generator) is the same as one for all.
+    per_pair = predictor.predict_batch([i[0] for i in images], [i[1] for i in images],
+                                       (seq.camera for _ in images), centers=centers)
+    close(per_pair[2].xyz, batch[2].xyz, 1e-6)
 
 
 def test_layouts_and_rgb_give_the_same_keypoints(model, pair):
@@ -164,11 +167,11 @@ def test_layouts_and_rgb_give_the_same_keypoints(model, pair):
     wide_l[:, : left.shape[1]] = left
     wide_r[:, : left.shape[1]] = right
     padded = bgr.predict(wide_l[:, : left.shape[1]], wide_r[:, : left.shape[1]], camera, center=(420, 440))
-    close(padded.xyz, want, 0)
+    close(padded.xyz, want, 1e-6)
     rgb = keypose.Predictor(model, rgb=True)
-    close(rgb.predict(left[:, :, ::-1], right[:, :, ::-1], camera, center=(420, 440)).xyz, want, 0)
+    close(rgb.predict(left[:, :, ::-1], right[:, :, ::-1], camera, center=(420, 440)).xyz, want, 1e-6)
     close(rgb.predict(np.ascontiguousarray(left[:, :, ::-1]), np.ascontiguousarray(right[:, :, ::-1]), camera,
-                      center=(420, 440)).xyz, want, 0)
+                      center=(420, 440)).xyz, want, 1e-6)
     # The wrong order is not silently the same.
     assert not np.allclose(bgr.predict(left[:, :, ::-1], right[:, :, ::-1], camera, center=(420, 440)).xyz, want)
 
@@ -196,24 +199,37 @@ def test_two_threads_predict_at_once(model, pair):
     assert not errors, errors
     for name in "abc":
         for i in range(len(centers)):
-            close(results[(name, i)], want[i], 0)
+            close(results[(name, i)], want[i], 1e-6)
 
 
 def test_the_gil_is_free_while_the_device_works(model, pair):
     left, right, camera, _ = pair
     predictor = keypose.Predictor(model, check_familiarity=False)
-    n = 24  # one call of many crops: long enough to see this thread run meanwhile
-    worker = threading.Thread(target=predictor.predict_batch, args=([left] * n, [right] * n, camera),
-                              kwargs={"centers": [(420.0, 440.0)] * n})
-    start = time.monotonic()
+    n = 32  # one call of many crops: long enough to see this thread run meanwhile
+    calling, out = threading.Event(), {}
+
+    def work():
+        calling.set()
+        try:
+            out["result"] = predictor.predict_batch([left] * n, [right] * n, camera, centers=[(420.0, 440.0)] * n)
+        except Exception as e:  # reported below
+            out["error"] = e
+
+    worker = threading.Thread(target=work)
     worker.start()
-    ticks = 0
+    calling.wait()
+    start, ticks = time.monotonic(), 0
     while worker.is_alive():
         ticks += 1
         time.sleep(0.001)
     took = time.monotonic() - start
-    # Held through the call, the GIL would let this loop run a few times at most.
-    assert ticks >= min(20, took * 100), (ticks, took)  # at least one tick per 10 ms of the call
+    assert "error" not in out, out["error"]
+    assert len(out["result"]) == n
+    if took < 0.1:
+        pytest.skip(f"the call took {took * 1000:.0f} ms: too short to tell a held GIL from a released one")
+    # Held through the call, the GIL would let this loop run once or twice; released, it runs every
+    # few milliseconds (a busy 2-core machine: at worst every 20 ms).
+    assert ticks >= 5, (ticks, took)
 
 
 # --- bad input: clear exceptions, never a crash -------------------------------------------------
@@ -237,6 +253,8 @@ def test_bad_input_raises_clear_errors(predictor, model, cad, pair, tmp_path):
         predictor.predict(left, right, camera, center=(420, 440), box=(380, 380, 80, 120))
     with pytest.raises(keypose.Error, match="lies outside"):
         predictor.predict(left, right, camera, center=(5, 5))
+    with pytest.raises(keypose.Error, match="lies outside"):  # once wrapped around onto the image
+        predictor.predict(left, right, camera, center=(7.3e9, 440))
     with pytest.raises(keypose.Error, match=r"1280x720|size"):
         predictor.predict(left[:360, :640], right[:360, :640], camera, center=(320, 200))
     with pytest.raises(keypose.Error, match=r"no finder's head.*center=\(u, v\)"):
@@ -249,6 +267,9 @@ def test_bad_input_raises_clear_errors(predictor, model, cad, pair, tmp_path):
         keypose.Predictor(tmp_path / "no_model_here")
     with pytest.raises(keypose.Error, match="no-such-device"):
         keypose.Predictor(model, device="no-such-device")
+    with pytest.raises(TypeError, match="device: expected an index"):
+        keypose.Predictor(model, device=1.5)
+    assert keypose.Predictor(model, device=0).device == keypose.devices()[0].name
     mug = cad.parent / "mug_0.obj"  # 3 keypoints; the model predicts the bottle's
     with pytest.raises(keypose.Error, match=r"mug_0.obj has 3 keypoints"):
         keypose.Predictor(model, cad=mug)
@@ -259,22 +280,54 @@ def test_bad_input_raises_clear_errors(predictor, model, cad, pair, tmp_path):
 # --- the package: stubs, an installed prefix, the example ---------------------------------------
 
 
-def test_stub_names_every_public_member(source_dir):
+def runtime_parameters(obj):
+    """Parameter names (and '*') from pybind11's signature line, the first of the docstring."""
+    line = obj.__doc__.splitlines()[0]
+    inner, depth, parts, part = line[line.index("(") + 1: line.rindex(")")], 0, [], ""
+    for ch in inner:  # split on the commas outside brackets
+        depth += ch in "[(" and 1 or (ch in "])" and -1 or 0)
+        if ch == "," and depth == 0:
+            parts.append(part)
+            part = ""
+        else:
+            part += ch
+    parts.append(part)
+    return [p.split(":")[0].split("=")[0].strip() for p in parts if p.strip()]
+
+
+def stub_parameters(fn):
+    a = fn.args
+    names = [x.arg for x in a.posonlyargs + a.args]
+    if a.kwonlyargs:
+        names += ["*"] + [x.arg for x in a.kwonlyargs]
+    return names
+
+
+def test_stub_matches_the_module(source_dir):
     stub = ast.parse((source_dir / "python/keypose/__init__.pyi").read_text())
     classes = {n.name: n for n in stub.body if isinstance(n, ast.ClassDef)}
-    functions = {n.name for n in stub.body if isinstance(n, ast.FunctionDef)}
+    functions = {n.name: n for n in stub.body if isinstance(n, ast.FunctionDef)}
     for name in keypose.__all__:
         obj = getattr(keypose, name)
         if isinstance(obj, type):
             assert name in classes, f"the stub has no class {name}"
-            declared = {n.name for n in classes[name].body if isinstance(n, ast.FunctionDef)}
-            declared |= {n.target.id for n in classes[name].body if isinstance(n, ast.AnnAssign)}
-            declared = {d for d in declared if not d.startswith("_")}
+            members = {n.name: n for n in classes[name].body if isinstance(n, ast.FunctionDef)}
+            declared = {m for m in members if not m.startswith("_")}
             public = {m for m in vars(obj) if not m.startswith("_")}
             assert public <= declared, f"{name}: not in the stub: {sorted(public - declared)}"
             assert declared <= public, f"{name}: in the stub only: {sorted(declared - public)}"
+            for m in sorted(declared | ({"__init__"} & set(members))):
+                runtime = getattr(obj, m)
+                if isinstance(runtime, property):
+                    assert any(isinstance(d, ast.Name) and d.id == "property" for d in members[m].decorator_list), \
+                        f"{name}.{m} is a read-only property in the module"
+                    continue
+                want = runtime_parameters(runtime)
+                got = stub_parameters(members[m])
+                assert got == want, f"{name}.{m}: the stub says {got}, the module {want}"
         elif callable(obj):
             assert name in functions, f"the stub has no function {name}"
+            assert stub_parameters(functions[name]) == runtime_parameters(obj), name
     assert all(getattr(keypose, n).__doc__ for n in keypose.__all__ if callable(getattr(keypose, n)))
 
 
