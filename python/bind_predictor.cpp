@@ -140,10 +140,6 @@ py::array_t<double> keypoint_points(const Prediction& p, Eigen::Vector3d Keypoin
   return array_from_points(points);
 }
 
-py::object optional_array(const std::optional<Eigen::MatrixXd>& m) {
-  return m ? py::object(array_from_matrix(*m)) : py::object(py::none());
-}
-
 }  // namespace
 
 void bind_predictor(py::module_& m) {
@@ -170,8 +166,8 @@ void bind_predictor(py::module_& m) {
           "None for the regression head")
       .def_property_readonly(
           "pose",
-          [](const PyPrediction& s) {
-            return optional_array(s.p.pose ? std::optional<Eigen::MatrixXd>(s.p.pose->object_to_camera) : std::nullopt);
+          [](const PyPrediction& s) -> py::object {
+            return s.p.pose ? py::object(array_from_matrix(s.p.pose->object_to_camera)) : py::object(py::none());
           },
           "4x4 object-to-camera transform fitted to the CAD keypoints (Predictor(cad=...)); None without")
       .def_property_readonly(
