@@ -4,6 +4,7 @@
 // of TOD folders, cropped at its labelled centroid (found with --find), at the --center or --box
 // given, or found (a folder of raw pairs: NNNNNN_L.png, NNNNNN_R.png and data_params.pbtxt).
 // A single pair where nothing is found exits with status 3 (kExitNotFound), its JSON saying so.
+#include <algorithm>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -225,30 +226,28 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
             req.center = f->left.kp_target.centroid();
           reqs.push_back(std::move(req));
         }
-        std::vector<PredictRequest> at_centre, to_find;
-        for (std::size_t b = 0; b < count; ++b) (searched[b] ? to_find : at_centre).push_back(reqs[b]);
-        const std::vector<Prediction> centred =
-            at_centre.empty() ? std::vector<Prediction>()
-                              : predictor.predict(at_centre, o->save_tensors.empty() ? nullptr : &tensors);
-        const std::vector<PairFinding> finds =
-            to_find.empty() ? std::vector<PairFinding>() : predictor.find(to_find, o->finder);
-        // The crops' pass, the search pass, and the found objects' crops (one pass for all of them).
-        double batch_ms = centred.empty() ? 0 : centred.front().device_ms;
-        for (const PairFinding& f : finds) batch_ms += f.search.device_ms;
-        for (const PairFinding& f : finds)
-          if (!f.predictions.empty()) {
-            batch_ms += f.predictions.front().device_ms;
-            break;
-          }
-        for (std::size_t b = 0, next_centred = 0, next_found = 0; b < count; ++b) {
+        std::vector<PairOutcome> outcomes =
+            predictor.predict_or_find(reqs, searched, o->finder, o->save_tensors.empty() ? nullptr : &tensors);
+        const std::size_t centred = static_cast<std::size_t>(std::count(searched.begin(), searched.end(), false));
+        // The crops' pass, the search pass, and the found objects' crops (one pass for all of them;
+        // each centred prediction, and each found object's, carries its whole pass's time).
+        double batch_ms = 0, crops_ms = 0, found_ms = 0;
+        for (PairOutcome& out : outcomes) {
+          if (out.at_centre) crops_ms = out.at_centre->device_ms;
+          if (!out.finding) continue;
+          batch_ms += out.finding->search.device_ms;
+          if (!out.finding->predictions.empty()) found_ms = out.finding->predictions.front().device_ms;
+        }
+        batch_ms += crops_ms + found_ms;
+        for (std::size_t b = 0; b < count; ++b) {
           const auto& [s, f] = chosen[first + b];
           const std::string source = s->object + "/" + s->name + "/" + f->id;
-          const PairFinding* finding = searched[b] ? &finds[next_found++] : nullptr;
-          const Prediction* found = finding && !finding->predictions.empty() ? &finding->predictions.front() : nullptr;
-          const Prediction* p = finding ? found : &centred[next_centred++];
+          const PairFinding* finding = outcomes[b].finding ? &*outcomes[b].finding : nullptr;
+          const Prediction* p = outcomes[b].prediction();
+          const Prediction* found = finding ? p : nullptr;
           nlohmann::json j = finding ? finding_json(*finding, o->finder.min_score) : prediction_json(*p);
           j["source"] = source;
-          if (!finding) j["device_ms"] = p->device_ms / static_cast<double>(at_centre.size());  // shared by the pass
+          if (!finding) j["device_ms"] = p->device_ms / static_cast<double>(centred);  // shared by the pass
           if (finding && !found) ++not_found;
           if (f->labelled && p) {
             double err = 0;

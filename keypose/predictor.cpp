@@ -62,4 +62,25 @@ std::vector<PairFinding> Predictor::find(std::span<const PredictRequest> pairs, 
                           familiarity_.check ? &*familiarity_.check : nullptr, mirror_average_);
 }
 
+std::vector<PairOutcome> Predictor::predict_or_find(std::span<const PredictRequest> pairs,
+                                                    const std::vector<bool>& searched, const FindOptions& options,
+                                                    NetworkTensors* tensors) {
+  KP_REQUIRE(searched.size() == pairs.size(), "predict_or_find: ", searched.size(), " search flags for ", pairs.size(),
+             " pairs");
+  std::vector<PredictRequest> at_centre, to_find;
+  for (std::size_t i = 0; i < pairs.size(); ++i) (searched[i] ? to_find : at_centre).push_back(pairs[i]);
+  std::vector<Prediction> centred;
+  std::vector<PairFinding> finds;
+  if (!at_centre.empty()) centred = predict(at_centre, tensors);
+  if (!to_find.empty()) finds = find(to_find, options);
+  std::vector<PairOutcome> out(pairs.size());
+  for (std::size_t i = 0, next_centred = 0, next_found = 0; i < pairs.size(); ++i) {
+    if (searched[i])
+      out[i].finding = std::move(finds[next_found++]);
+    else
+      out[i].at_centre = std::move(centred[next_centred++]);
+  }
+  return out;
+}
+
 }  // namespace kp

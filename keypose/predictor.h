@@ -50,6 +50,17 @@ struct PredictorOptions {
   bool check_familiarity = true;
 };
 
+// One pair's result in a batch of predict_or_find: predicted at its centre, or searched first.
+struct PairOutcome {
+  std::optional<Prediction> at_centre;  // a pair with a centre: its keypoints
+  std::optional<PairFinding> finding;   // a searched pair: the search and the objects found
+  // The keypoints: at the centre, of the first object found, or none (nothing found).
+  Prediction* prediction() {
+    if (at_centre) return &*at_centre;
+    return finding && !finding->predictions.empty() ? &finding->predictions.front() : nullptr;
+  }
+};
+
 class Predictor {
  public:
   // Loads a checkpoint folder of `keypose train` (model.json, model.safetensors). Throws
@@ -73,6 +84,12 @@ class Predictor {
   // Throws for a model without the finder's head (require_finder).
   PairFinding find(const PredictRequest& pair, const FindOptions& options = {});
   std::vector<PairFinding> find(std::span<const PredictRequest> pairs, const FindOptions& options = {});
+
+  // A batch of pairs, each at its request.center or, where searched[i], found first: one forward
+  // pass for the centred pairs (`tensors` as in predict) and one search for the others, the
+  // outcomes in the pairs' order (keypose predict's batch mode, the Python module's batches).
+  std::vector<PairOutcome> predict_or_find(std::span<const PredictRequest> pairs, const std::vector<bool>& searched,
+                                           const FindOptions& options = {}, NetworkTensors* tensors = nullptr);
 
   // Whether the model has the finder's head (trained with loss_find), and the error naming the
   // model and what to do instead when it has not.

@@ -4,6 +4,8 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <algorithm>
+
 #include "core/error.h"
 #include "keypose/predictor.h"
 #include "python/bindings.h"
@@ -91,29 +93,27 @@ FindOptions find_options(bool all, double min_score) {
 // best object; None where none scores min_score), in the pairs' order.
 std::vector<std::optional<PyPrediction>> predict_pairs(PyPredictor& self, const std::vector<Pair>& pairs,
                                                        double min_score) {
-  std::vector<PredictRequest> at_centre, to_find;
-  for (const Pair& p : pairs) (p.searched ? to_find : at_centre).push_back(p.request);
-  if (!to_find.empty()) require_finder(self);
+  std::vector<PredictRequest> requests;
+  std::vector<bool> searched;
+  for (const Pair& p : pairs) {
+    requests.push_back(p.request);
+    searched.push_back(p.searched);
+  }
+  if (std::find(searched.begin(), searched.end(), true) != searched.end()) require_finder(self);
   const FindOptions options = find_options(false, min_score);
-  std::vector<Prediction> centred;
-  std::vector<PairFinding> finds;
+  std::vector<PairOutcome> outcomes;
   {
     const py::gil_scoped_release release;
-    if (!at_centre.empty()) centred = self.predictor->predict(at_centre);
-    if (!to_find.empty()) finds = self.predictor->find(to_find, options);
+    outcomes = self.predictor->predict_or_find(requests, searched, options);
   }
   std::vector<std::optional<PyPrediction>> out;
-  std::size_t next_centred = 0, next_found = 0;
-  for (const Pair& p : pairs) {
-    if (!p.searched) {
-      out.push_back(PyPrediction{std::move(centred[next_centred++]), std::nullopt});
-      continue;
-    }
-    PairFinding& f = finds[next_found++];
-    if (f.predictions.empty())
+  for (PairOutcome& o : outcomes) {
+    Prediction* p = o.prediction();
+    if (!p)
       out.emplace_back();
     else
-      out.push_back(PyPrediction{std::move(f.predictions.front()), f.search.found.front()});
+      out.push_back(
+          PyPrediction{std::move(*p), o.finding ? std::optional(o.finding->search.found.front()) : std::nullopt});
   }
   return out;
 }

@@ -8,6 +8,10 @@
 # readers', synth's and labeling's suites, the fuzz regressions) with the ray tracer uninstrumented.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# ctest runs nproc tests at once, and lavapipe starts a thread per core in each: side by side they
+# thrash (two trainings at 4.7 samples/s each; with one thread in one of them, 6.2 and 5.3). So one
+# lavapipe thread per test unless the caller chose; the demo's test takes every core (its property).
+export LP_NUM_THREADS="${LP_NUM_THREADS:-1}"
 if [ "${1:-}" = "--sanitize" ] || [ "${1:-}" = "--sanitize-subset" ]; then
   mode="$1"
   shift

@@ -314,10 +314,13 @@ add_test(NAME cli.bench_model_profile
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_json.cmake)
 set_tests_properties(cli.bench_model_profile PROPERTIES TIMEOUT 300)
 
-# The demo as a user runs it (the CPU recipe on its corpus, about 15 minutes on 2 cores): it must
-# beat the predict-the-mean baseline on 3D, image and disparity error on the held-out texture and
-# on the held-out instance, and stay near today's numbers (32 and 31 mm, UV 0.73 and 0.70 of the
-# baseline's): held-out MAE at most 60 mm and UV error at most 0.85 of the baseline's on both.
+# The demo as a user runs it, with the recipe's schedule in half its steps (--steps 1200; the
+# user's demo trains 2400): on stop 49's CI machine the full recipe beside the suite ran past 40
+# minutes (training at 4-5 samples/s, a third of earlier machines' speed), so CI gates the same
+# pipeline on half the training. It must beat the predict-the-mean baseline on 3D, image and
+# disparity error on the held-out texture and on the held-out instance, and stay near the numbers
+# of short runs (1600 steps: 42.6 and 34.6 mm, UV 0.62 and 0.65 of the baseline's; 2400: 32 and
+# 31 mm): held-out MAE at most 60 mm and UV error at most 0.85 of the baseline's on both.
 # Mutation: a model five times worse than today's (about 160 mm, still under the baseline's
 # 184 mm) fails the MAE bounds; it passed when only the baseline was asked for.
 # The familiarity check (issue 33): the real frames of the dataset, where the demo's model is worse
@@ -326,14 +329,15 @@ set_tests_properties(cli.bench_model_profile PROPERTIES TIMEOUT 300)
 # familiar (features alone: 0.66-0.68 of their limit).
 add_test(NAME demo.beats_the_baseline
          COMMAND ${CMAKE_COMMAND}
-                 "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${CMAKE_CURRENT_BINARY_DIR}/demo_full;--fresh;--json"
+                 "-DCMD=$<TARGET_FILE:keypose>;demo;--out;${CMAKE_CURRENT_BINARY_DIR}/demo_full;--steps;1200;--fresh;--json"
                  "-DTRUE=heldout_texture.beats_baseline_on.mae_mm;heldout_texture.beats_baseline_on.uv_px;heldout_texture.beats_baseline_on.disparity_px;heldout_instance.beats_baseline_on.mae_mm;heldout_instance.beats_baseline_on.uv_px;heldout_instance.beats_baseline_on.disparity_px;beats_baseline"
                  "-DAT_MOST=heldout_texture.model.mae_mm<=60;heldout_instance.model.mae_mm<=60;heldout_texture.model.uv_px<=0.85*heldout_texture.baseline.uv_px;heldout_instance.model.uv_px<=0.85*heldout_instance.baseline.uv_px;heldout_texture.unfamiliar_share<=0.05;heldout_instance.unfamiliar_share<=0.05"
                  "-DAT_LEAST=real_frames.unfamiliar_share>=1"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_json.cmake)
 # COST: ctest -j starts it first (a fresh clone has no timings of earlier runs; in declaration
-# order it began after 69 others, minutes in), so that the suite ends when it does.
-set_tests_properties(demo.beats_the_baseline PROPERTIES TIMEOUT 2400 LABELS demo COST 100000)
+# order it began after 69 others, minutes in), so that the suite ends when it does. TIMEOUT: room
+# for a machine slower still than stop 49's (FMA peak 54 GFLOP/s against 74-92 on earlier ones).
+set_tests_properties(demo.beats_the_baseline PROPERTIES TIMEOUT 3600 LABELS demo COST 100000)
 
 # The printable board: the picture and its YAML; a name that is not a PNG is refused.
 kp_cli_test(cli.board "1102x866 px at 50 dpi = 559.8 x 439.9 mm, 8 tag36h11 tags" board --out ${CMAKE_CURRENT_BINARY_DIR}/cli_board/board.png --dpi 50)
@@ -365,3 +369,5 @@ foreach(t ${kp_cli_tests})
 endforeach()
 
 kp_test_environment()
+# Every core for the demo's training: scripts/test.sh gives the other tests one lavapipe thread each.
+set_property(TEST demo.beats_the_baseline APPEND PROPERTY ENVIRONMENT_MODIFICATION "LP_NUM_THREADS=unset:")

@@ -2,6 +2,7 @@
 // same FMA chains (so the timing runs real work), and the measurement's plausibility.
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <optional>
 #include <string>
@@ -48,8 +49,8 @@ TEST(FmaPeak, TheKernelComputesItsChains) {
 }
 
 // What the CPU under a software device (lavapipe) can do at most and at least, from its own
-// figures: logical cores, the clock /proc/cpuinfo lists, the widest FMA its flags name (AVX-512:
-// 2 x 16 lanes x 2 flops per cycle; AVX2 + FMA: 2 x 8 x 2; else 2 x 4 x 2).
+// figures: logical cores (or lavapipe's threads, when fewer), the clock /proc/cpuinfo lists, the widest FMA its flags
+// name (AVX-512: 2 x 16 lanes x 2 flops per cycle; AVX2 + FMA: 2 x 8 x 2; else 2 x 4 x 2).
 struct CpuFigures {
   int cores = 0;
   double ghz = 0;
@@ -70,6 +71,9 @@ std::optional<CpuFigures> cpu_figures() {
     }
   }
   if (f.cores == 0 || f.ghz <= 0) return std::nullopt;
+  // lavapipe runs LP_NUM_THREADS threads when it is set (scripts/test.sh sets 1 per test).
+  if (const char* threads = std::getenv("LP_NUM_THREADS"); threads && std::atoi(threads) > 0)
+    f.cores = std::min(f.cores, std::atoi(threads));
   f.flops_per_cycle = avx512 ? 64 : (avx2 && fma) ? 32 : 16;
   return f;
 }

@@ -7,23 +7,27 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "keypose/checkpoint.h"
 #include "keypose/find.h"
+#include "keypose/predictor.h"
 #include "tests/expect_error.h"
 
 namespace kp {
 namespace {
 
 using test::expect_error;
+namespace fs = std::filesystem;
 
 Context& ctx() {
   static Context c(ContextOptions{.poison_new_tensors = true});
   return c;
 }
 
-ModelSpec small_spec() {
+TrainConfig small_config() {
   TrainConfig cfg;
   cfg.model.num_filters = 4;
   cfg.model.use_regress = false;
@@ -32,8 +36,10 @@ ModelSpec small_spec() {
   cfg.model.crop_height = 80;
   cfg.model.crop_offset = 42;
   cfg.model.loss_find = 1;
-  return model_spec(cfg, 2);
+  cfg.model_camera = {378, 212, 200};
+  return cfg;
 }
+ModelSpec small_spec() { return model_spec(small_config(), 2); }
 
 // The finder's map [h, w] of the search image: a Gaussian peak of `height` (sigma 8 px, as
 // trained) at each object's centre (u, v) of the model image (search x = u - offset).
@@ -253,6 +259,51 @@ TEST(Find, AModelFindsTheSpotWhereThePairShowsIt) {
   EXPECT_TRUE(f[1].search.found.empty()) << "score " << f[1].search.best.score;
   EXPECT_TRUE(f[1].predictions.empty());
   EXPECT_GT(f[0].search.device_ms, 0.0);
+}
+
+// A batch that mixes pairs at their centres with searched ones (Predictor::predict_or_find, the
+// tool's batch mode and the Python module's): each outcome is what predict or find gives for that
+// pair alone, in the pairs' order; the flags must match the pairs.
+TEST(Find, AMixedBatchGivesEachPairWhatItsOwnCallGives) {
+  const fs::path dir = fs::temp_directory_path() / "keypose_mixed_batch_model";
+  fs::remove_all(dir);
+  {
+    const TrainConfig cfg = small_config();
+    KeyPoseModel m(ctx(), model_spec(cfg, 2), 1);
+    make_brightness_model(m);
+    save_checkpoint(dir, m, nullptr, Checkpoint{0, cfg, m.spec()});
+  }
+  Predictor predictor(dir, {.check_familiarity = false});
+  const tod::CameraModel camera{675.6, 675.6, 639.5, 359.5, 0.12, 1280, 720};
+  cv::Mat left(720, 1280, CV_8UC3, cv::Scalar(70, 70, 70)), right = left.clone();
+  cv::circle(left, cv::Point(700, 380), 12, cv::Scalar(255, 255, 255), cv::FILLED, cv::LINE_AA);
+  cv::circle(right, cv::Point(640, 380), 12, cv::Scalar(255, 255, 255), cv::FILLED, cv::LINE_AA);
+  const cv::Mat empty(720, 1280, CV_8UC3, cv::Scalar(70, 70, 70));
+  const std::vector<PredictRequest> pairs{{left, right, camera, {690, 390}},
+                                          {left, right, camera, {0, 0}},
+                                          {empty, empty.clone(), camera, {0, 0}},
+                                          {left, right, camera, {720, 370}}};
+  std::vector<PairOutcome> out = predictor.predict_or_find(pairs, {false, true, true, false});
+  ASSERT_EQ(out.size(), 4u);
+  for (std::size_t i : {0u, 3u}) {
+    ASSERT_TRUE(out[i].at_centre && !out[i].finding) << "pair " << i;
+    const Prediction alone = predictor.predict(pairs[i]);
+    ASSERT_EQ(out[i].prediction()->keypoints.size(), alone.keypoints.size());
+    for (std::size_t k = 0; k < alone.keypoints.size(); ++k)
+      EXPECT_LT((out[i].prediction()->keypoints[k].uvd_image - alone.keypoints[k].uvd_image).norm(), 1e-3)
+          << "pair " << i << " keypoint " << k;
+  }
+  ASSERT_TRUE(out[1].finding && !out[1].at_centre);
+  const PairFinding alone = predictor.find(pairs[1]);
+  ASSERT_EQ(out[1].finding->search.found.size(), alone.search.found.size());
+  ASSERT_EQ(alone.search.found.size(), 1u);
+  EXPECT_LT((out[1].finding->search.found[0].center - alone.search.found[0].center).norm(), 1e-3);
+  ASSERT_NE(out[1].prediction(), nullptr);
+  EXPECT_LT((out[1].prediction()->keypoints[0].uvd_image - alone.predictions[0].keypoints[0].uvd_image).norm(), 1e-3);
+  ASSERT_TRUE(out[2].finding);
+  EXPECT_EQ(out[2].prediction(), nullptr) << "the empty pair: nothing found";
+  expect_error([&] { predictor.predict_or_find(pairs, {true, false}); }, {"2 search flags for 4 pairs"});
+  fs::remove_all(dir);
 }
 
 }  // namespace
