@@ -6,7 +6,9 @@
 #include <pybind11/stl/filesystem.h>
 
 #include <cmath>
+#include <optional>
 
+#include "keypose/data/depth_io.h"
 #include "keypose/data/tod_io.h"
 #include "python/bindings.h"
 #include "python/numpy_arrays.h"
@@ -158,6 +160,24 @@ void bind_data(py::module_& m) {
             return py::make_tuple(array_from_image(im.left), array_from_image(im.right));
           },
           py::arg("frame"), "The frame's left and right images as HxWx3 uint8 arrays (BGR), checked against the camera")
+      .def(
+          "load_depth",
+          [](const tod::Sequence& s, const tod::Frame& f, const std::string& source) {
+            const std::optional<tod::DepthSource> which = tod::parse_depth_source(source);
+            if (!which) throw py::value_error("source: expected 'sensor' or 'opaque', got '" + source + "'");
+            cv::Mat depth;
+            {
+              const py::gil_scoped_release release;
+              depth = tod::read_depth(tod::depth_path(s.dir, f.id, *which), s.params.camera.resx, s.params.camera.resy);
+            }
+            return array_from_depth(depth);
+          },
+          py::arg("frame"), py::arg("source") = "sensor",
+          "The frame's depth registered with the left image as an HxW float32 array of metres (0: no return): "
+          "'sensor' (NNNNNN_Dt.exr, the transparent object as a depth camera sees it) or 'opaque' (NNNNNN_Do.exr, "
+          "its opaque twin's), as keypose synth corpus --registered-depth writes them and a densefusion model "
+          "reads them (predict's depth=). Raises keypose.Error naming the file when it is missing or not the "
+          "camera's size.")
       .def("__len__", [](const tod::Sequence& s) { return s.frames.size(); })
       .def("__repr__", [](const tod::Sequence& s) {
         return "<keypose.Sequence " + s.object + "/" + s.name + ", " + std::to_string(s.frames.size()) + " frames>";

@@ -65,6 +65,13 @@ py::array_t<std::uint8_t> array_from_image(const cv::Mat& image) {
   return out;
 }
 
+py::array_t<float> array_from_depth(const cv::Mat& depth) {
+  py::array_t<float> out({depth.rows, depth.cols});
+  for (int y = 0; y < depth.rows; ++y)
+    std::memcpy(out.mutable_data(y), depth.ptr(y), static_cast<std::size_t>(depth.cols) * sizeof(float));
+  return out;
+}
+
 py::array_t<double> array_from_matrix(const Eigen::MatrixXd& m) {
   py::array_t<double> out({m.rows(), m.cols()});
   auto r = out.mutable_unchecked<2>();

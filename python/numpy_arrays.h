@@ -29,6 +29,8 @@ InputImage depth_from_array(const py::handle& value, const std::string& name);
 
 // A copy of an 8-bit BGR image as an HxWx3 uint8 array.
 py::array_t<std::uint8_t> array_from_image(const cv::Mat& image);
+// A copy of a CV_32F depth image as an HxW float32 array.
+py::array_t<float> array_from_depth(const cv::Mat& depth);
 // A copy of a matrix as a row-major float64 array of its shape.
 py::array_t<double> array_from_matrix(const Eigen::MatrixXd& m);
 // Points as an Nx3 float64 array.

@@ -179,8 +179,8 @@ if(KEYPOSE_PYTHON)
   add_test(NAME python.module
            COMMAND ${KEYPOSE_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
                    --basetemp=${CMAKE_CURRENT_BINARY_DIR}/python_tmp ${CMAKE_CURRENT_SOURCE_DIR}/python)
-  set_tests_properties(python.module PROPERTIES FIXTURES_REQUIRED cli_model TIMEOUT 300 ENVIRONMENT
-    "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;KEYPOSE_CLI=$<TARGET_FILE:keypose>;KEYPOSE_TEST_MODEL=${KP_CLI_MODEL};KEYPOSE_SAMPLE=${KP_SAMPLE};KEYPOSE_CAD=${PROJECT_SOURCE_DIR}/tests/data/tod_objects/bottle_0.obj;KEYPOSE_BUILD=${PROJECT_BINARY_DIR}")
+  set_tests_properties(python.module PROPERTIES FIXTURES_REQUIRED "cli_model;cli_densefusion" TIMEOUT 300 ENVIRONMENT
+    "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;KEYPOSE_CLI=$<TARGET_FILE:keypose>;KEYPOSE_TEST_MODEL=${KP_CLI_MODEL};KEYPOSE_DENSEFUSION_WORK=${CMAKE_CURRENT_BINARY_DIR}/densefusion;KEYPOSE_SAMPLE=${KP_SAMPLE};KEYPOSE_CAD=${PROJECT_SOURCE_DIR}/tests/data/tod_objects/bottle_0.obj;KEYPOSE_BUILD=${PROJECT_BINARY_DIR}")
 endif()
 
 # Synthetic scans from the command line.
@@ -213,7 +213,8 @@ set_tests_properties(cli.ablate PROPERTIES FIXTURES_REQUIRED cli_corpus TIMEOUT 
 kp_checked_test(cli.densefusion "densefusion: refused without depth, trained, evaluated, predicted"
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/densefusion.sh $<TARGET_FILE:keypose>
                  ${CMAKE_CURRENT_SOURCE_DIR}/configs/tiny_densefusion.yaml ${KP_SAMPLE} ${CMAKE_CURRENT_BINARY_DIR}/densefusion)
-set_tests_properties(cli.densefusion PROPERTIES TIMEOUT 300)
+# Its folder (the corpus with depth, the model) is also the Python module's DenseFusion fixture.
+set_tests_properties(cli.densefusion PROPERTIES TIMEOUT 300 FIXTURES_SETUP cli_densefusion)
 add_test(NAME cli.eval_split_unknown_set
          COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:keypose>;eval;--model;${CMAKE_CURRENT_BINARY_DIR}/cli_corpus_model/best;--split;${KP_CORPUS}/split.json;--set;test"
                  "-DEXPECT=split.json: no sequences in set 'test'; it has test_instance \\(2\\), test_texture \\(1\\)" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.cmake)

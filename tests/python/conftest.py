@@ -35,6 +35,12 @@ def frame(sample):
 
 
 @pytest.fixture(scope="session")
+def densefusion_work():
+    """cli.densefusion's folder: a corpus with registered depth and a 4-step DenseFusion model."""
+    return _env("KEYPOSE_DENSEFUSION_WORK")
+
+
+@pytest.fixture(scope="session")
 def cad():
     return _env("KEYPOSE_CAD")
 

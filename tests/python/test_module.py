@@ -136,6 +136,45 @@ def test_predict_equals_the_tool(predictor, pair, frame, model, cad, cli_json, p
     assert p.uvd.shape == (predictor.num_keypoints, 3) and p.pose.shape == (4, 4)
 
 
+def test_densefusion_with_the_sequences_depth_equals_the_tool(densefusion_work, cli_json):
+    # The RGB-D baseline: the frame's sensor depth through Sequence.load_depth and predict's
+    # depth=, against `keypose predict --depth` on the same file; one frame of a batch alike.
+    model = densefusion_work / "model"
+    scan = sorted(p.parent for p in (densefusion_work / "corpus").rglob("data_params.pbtxt"))[0]
+    seq = keypose.read_sequence(scan)
+    f = seq.frames[1]
+    depth = seq.load_depth(f)
+    assert depth.dtype == np.float32 and depth.shape == (seq.camera.resy, seq.camera.resx)
+    assert (depth >= 0).all() and (depth > 0).any()
+    opaque = seq.load_depth(f, "opaque")
+    assert not np.array_equal(depth, opaque), "the sensor's depth is not the opaque twin's"
+    left, right = seq.load_images(f)
+    center = tuple(f.left.uvd[:, :2].mean(axis=0))
+    tool = cli_json("predict", "--model", model, "--left", f.left_image, "--right", f.right_image,
+                    "--camera", scan / "data_params.pbtxt", "--center", f"{float(center[0])!r},{float(center[1])!r}",
+                    "--depth", scan / f"{f.id}_Dt.exr")
+    df = keypose.Predictor(model)
+    assert df.network == "densefusion"
+    p = df.predict(left, right, seq.camera, center, depth=depth)
+    close(p.uvd, [k["uvd"] for k in tool["keypoints"]])
+    close(p.xyz, [k["xyz"] for k in tool["keypoints"]])
+    close(p.crop, tool["crop"])
+    batch = df.predict_batch([left, left], [right, right], seq.camera, centers=[center, center],
+                             depths=[opaque, depth])
+    close(batch[1].xyz, p.xyz)
+    assert not np.allclose(batch[0].xyz, p.xyz), "the opaque depth gave the sensor depth's keypoints"
+    with pytest.raises(ValueError, match="needs the depth"):
+        df.predict(left, right, seq.camera, center)
+    with pytest.raises(ValueError, match="source: expected 'sensor' or 'opaque', got 'lidar'"):
+        seq.load_depth(f, "lidar")
+    (scan / f"{f.id}_Do.exr").rename(scan / "moved.exr")
+    try:
+        with pytest.raises(keypose.Error, match=f"{f.id}_Do.exr"):
+            seq.load_depth(f, "opaque")
+    finally:
+        (scan / "moved.exr").rename(scan / f"{f.id}_Do.exr")
+
+
 def test_batch_equals_one_by_one_and_the_tools_batch(predictor, model, cad, sample, cli_json):
     seq = keypose.read_sequence(sample / "bottle_0" / "texture_5_pose_0")
     images = [seq.load_images(f) for f in seq.frames]
