@@ -23,6 +23,11 @@ if [ "${1:-}" = "--sanitize" ] || [ "${1:-}" = "--sanitize-subset" ]; then
   export ASAN_OPTIONS="detect_leaks=1:check_initialization_order=1:strict_init_order=1"
   export LSAN_OPTIONS="suppressions=$PWD/../tests/sanitize/lsan.supp:print_suppressions=0"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+  # The Vulkan loader unloads lavapipe when a context is destroyed, and what the driver keeps for
+  # the process's life (128 bytes in one global, seen 2026-12-21) then reads as leaked from an
+  # unknown module, which no suppression can name. Loaded from the start, it stays reachable.
+  lvp=/usr/lib/x86_64-linux-gnu/libvulkan_lvp.so
+  [ -f "$lvp" ] && export LD_PRELOAD="$lvp${LD_PRELOAD:+:$LD_PRELOAD}"
   exec ctest --output-on-failure -j"$(nproc)" "$@"
 fi
 scripts/setup.sh
