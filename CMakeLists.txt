@@ -30,6 +30,7 @@ if(KEYPOSE_SANITIZE)
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
+include(CompilerCache)
 include(Shaders)
 include(IncludeRoots)
 

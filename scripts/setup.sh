@@ -10,6 +10,8 @@ cd "$(dirname "$0")/.."
 
 PACKAGES=(
   build-essential cmake pkg-config
+  # The compiler cache (cmake/CompilerCache.cmake): a fresh clone rebuilds from the machine's cache.
+  ccache
   libvulkan-dev mesa-vulkan-drivers vulkan-tools glslang-tools spirv-tools
   # The Khronos validation layer (with synchronization validation) that engine.validation runs under.
   vulkan-validationlayers
