@@ -357,11 +357,12 @@ add_test(NAME structure.format COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh -
 # The checked build's CI subset (scripts/test.sh --sanitize -L sanitize): every test of this
 # folder but the full demo, the ablation study (28 child runs of train, eval and predict, each
 # checked by its own tests in the subset; a minute of CI kept), keypose-bench's (the subset builds the
-# keypose tool, not keypose-bench) and the installed package's two (an instrumented library does
-# not link into an uninstrumented program, nor belongs in a package), with the readers', synth's
+# keypose tool, not keypose-bench), the installed package's two (an instrumented library does
+# not link into an uninstrumented program, nor belongs in a package) and the two source checks
+# (scripts, no instrumented code: 47 s of the checked build's CI), with the readers', synth's
 # and labeling's suites (labelled there).
 set(kp_not_sanitized demo.beats_the_baseline cli.bench_rank_without_mpi cli.install_example
-                     cli.debian_package cli.ablate)
+                     cli.debian_package cli.ablate structure.arrows structure.format)
 get_property(kp_cli_tests DIRECTORY PROPERTY TESTS)
 foreach(t ${kp_cli_tests})
   if(NOT t IN_LIST kp_not_sanitized)
