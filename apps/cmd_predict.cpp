@@ -226,13 +226,13 @@ void add_predict_command(CLI::App& app, const GlobalOptions& global) {
             req.center = f->left.kp_target.centroid();
           reqs.push_back(std::move(req));
         }
-        std::vector<PairOutcome> outcomes =
+        const std::vector<PairOutcome> outcomes =
             predictor.predict_or_find(reqs, searched, o->finder, o->save_tensors.empty() ? nullptr : &tensors);
         const std::size_t centred = static_cast<std::size_t>(std::count(searched.begin(), searched.end(), false));
         // The crops' pass, the search pass, and the found objects' crops (one pass for all of them;
         // each centred prediction, and each found object's, carries its whole pass's time).
         double batch_ms = 0, crops_ms = 0, found_ms = 0;
-        for (PairOutcome& out : outcomes) {
+        for (const PairOutcome& out : outcomes) {
           if (out.at_centre) crops_ms = out.at_centre->device_ms;
           if (!out.finding) continue;
           batch_ms += out.finding->search.device_ms;

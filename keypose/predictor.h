@@ -24,6 +24,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "keypose/checkpoint.h"
@@ -55,10 +56,11 @@ struct PairOutcome {
   std::optional<Prediction> at_centre;  // a pair with a centre: its keypoints
   std::optional<PairFinding> finding;   // a searched pair: the search and the objects found
   // The keypoints: at the centre, of the first object found, or none (nothing found).
-  Prediction* prediction() {
+  const Prediction* prediction() const {
     if (at_centre) return &*at_centre;
     return finding && !finding->predictions.empty() ? &finding->predictions.front() : nullptr;
   }
+  Prediction* prediction() { return const_cast<Prediction*>(std::as_const(*this).prediction()); }  // to move from
 };
 
 class Predictor {

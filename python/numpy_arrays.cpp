@@ -4,6 +4,8 @@
 #include <cstring>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 namespace kp::py_module {
 
@@ -19,6 +21,15 @@ std::string describe(const py::handle& value) {
     return s.str();
   }
   return "a " + py::str(value.get_type().attr("__name__")).cast<std::string>();
+}
+
+// A new C-ordered array of `shape` (rows first) holding the Mat's rows, continuous or not.
+template <typename T>
+py::array_t<T> array_from_rows(const cv::Mat& m, std::vector<py::ssize_t> shape) {
+  py::array_t<T> out(std::move(shape));
+  const std::size_t row_bytes = static_cast<std::size_t>(m.cols) * m.elemSize();
+  for (int y = 0; y < m.rows; ++y) std::memcpy(out.mutable_data(y), m.ptr(y), row_bytes);
+  return out;
 }
 
 }  // namespace
@@ -59,17 +70,11 @@ InputImage depth_from_array(const py::handle& value, const std::string& name) {
 }
 
 py::array_t<std::uint8_t> array_from_image(const cv::Mat& image) {
-  py::array_t<std::uint8_t> out({image.rows, image.cols, 3});
-  for (int y = 0; y < image.rows; ++y)
-    std::memcpy(out.mutable_data(y), image.ptr(y), static_cast<std::size_t>(image.cols) * 3);
-  return out;
+  return array_from_rows<std::uint8_t>(image, {image.rows, image.cols, 3});
 }
 
 py::array_t<float> array_from_depth(const cv::Mat& depth) {
-  py::array_t<float> out({depth.rows, depth.cols});
-  for (int y = 0; y < depth.rows; ++y)
-    std::memcpy(out.mutable_data(y), depth.ptr(y), static_cast<std::size_t>(depth.cols) * sizeof(float));
-  return out;
+  return array_from_rows<float>(depth, {depth.rows, depth.cols});
 }
 
 py::array_t<double> array_from_matrix(const Eigen::MatrixXd& m) {
