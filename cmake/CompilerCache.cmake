@@ -7,9 +7,8 @@
 option(KEYPOSE_CCACHE "Compile through ccache when it is installed" ON)
 find_program(KEYPOSE_CCACHE_PROGRAM ccache)
 if(KEYPOSE_CCACHE AND KEYPOSE_CCACHE_PROGRAM)
-  set(kp_launcher ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR} ${KEYPOSE_CCACHE_PROGRAM})
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${kp_launcher})
-  set(CMAKE_C_COMPILER_LAUNCHER ${kp_launcher})
+  # The project compiles C++ only (project(... LANGUAGES CXX)), so there is no C launcher to set.
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR} ${KEYPOSE_CCACHE_PROGRAM})
   add_compile_options(-fdebug-prefix-map=${PROJECT_SOURCE_DIR}=.)
   message(STATUS "KeyPose: compiling through ${KEYPOSE_CCACHE_PROGRAM}")
 endif()
