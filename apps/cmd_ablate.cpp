@@ -120,6 +120,28 @@ nlohmann::json over_seeds(const std::vector<nlohmann::json>& evals) {
   return j;
 }
 
+// For a symmetric base: the mean 3D error of its symmetric keypoints (sym) and of the others, over
+// the seeds, from each evaluation's per-keypoint errors: what the permutation loss's study reads.
+nlohmann::json symmetric_keypoints(const std::vector<nlohmann::json>& evals, const std::vector<int>& sym,
+                                   const std::string& variant) {
+  double on = 0, off = 0;
+  int n_on = 0, n_off = 0;
+  for (const auto& e : evals) {
+    KP_REQUIRE(e.contains("keypoint_mae_mm"), "ablate: ", variant,
+               "'s evaluation has no per-keypoint errors (written by an older keypose): delete its "
+               "runs/*-eval-*.json and run again");
+    const auto& k = e["keypoint_mae_mm"];
+    for (std::size_t i = 0; i < k.size(); ++i) {
+      const bool in = std::find(sym.begin(), sym.end(), static_cast<int>(i)) != sym.end();
+      (in ? on : off) += k[i].get<double>();
+      ++(in ? n_on : n_off);
+    }
+  }
+  nlohmann::json j{{"sym", sym}, {"symmetric_mm", n_on ? on / n_on : 0.0}, {"others_mm", nullptr}};
+  if (n_off) j["others_mm"] = off / n_off;  // null: every keypoint is one of the symmetric ones
+  return j;
+}
+
 std::string markdown(const nlohmann::json& table, const std::vector<std::pair<std::string, std::string>>& sets) {
   std::ostringstream md;
   char cell[96];
@@ -154,6 +176,25 @@ std::string markdown(const nlohmann::json& table, const std::vector<std::pair<st
       md << cell;
     }
     md << "\n";
+    if (table.contains("sym")) {
+      md << "Symmetric keypoints " << table["sym"].dump() << " against the others, mean 3D error (mm), every "
+         << "variant scored in its best order under the symmetry:\n\n| variant | symmetric | others |\n| --- | "
+         << "---: | ---: |\n";
+      for (const auto& v : table["variants"]) {
+        if (!v["sets"].contains(set) || !v["sets"][set].contains("symmetric_keypoints")) continue;
+        const auto& k = v["sets"][set]["symmetric_keypoints"];
+        std::snprintf(cell, sizeof cell, "| %s | %.2f | ", v["name"].get<std::string>().c_str(),
+                      k["symmetric_mm"].get<double>());
+        md << cell;
+        if (k["others_mm"].is_null()) {
+          md << "none |\n";
+        } else {
+          std::snprintf(cell, sizeof cell, "%.2f |\n", k["others_mm"].get<double>());
+          md << cell;
+        }
+      }
+      md << "\n";
+    }
   }
   md << "Each value is the mean over the seeds (their min-max in brackets); the 90th and 99th percentiles of\n"
         "the 3D error show the tail.\n";
@@ -231,6 +272,12 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
     ChildSteps steps("ablate", out, global.device, global.lenient, o->quiet || o->json,
                      static_cast<int>(chosen.size() * (o->seeds.size() * (1 + eval_sets.size()) + 1)), say);
     nlohmann::json table{{"split", split.string()}, {"base_config", fs::absolute(o->config).string()}};
+    // A symmetric base: every variant scored under its symmetry, no_sym too (trained without the
+    // permutation loss, it is still an object either order of whose keypoints is right).
+    const std::vector<int>& sym = base.model.sym;
+    std::string sym_arg;
+    for (int k : sym) sym_arg += (sym_arg.empty() ? "" : ",") + std::to_string(k);
+    if (sym.size() >= 2) table["sym"] = sym;
     std::map<std::string, std::vector<NamedErrors>> curves;  // per set, one per variant
     std::map<std::string, NamedErrors> baselines;
     for (const Variant* v : chosen) {
@@ -259,6 +306,7 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
             eval.insert(eval.end(), {"--data", fs::absolute(o->real).string()});
           else
             eval.insert(eval.end(), {"--set", set});
+          if (sym.size() >= 2) eval.insert(eval.end(), {"--sym", sym_arg});
           std::string lower = title;
           lower[0] = static_cast<char>(std::tolower(lower[0]));
           steps.run("eval-" + run + "-" + set, detail::concat("evaluate ", run, " on the ", lower), eval, {ev});
@@ -277,6 +325,7 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
       }
       for (const auto& [set, title] : eval_sets) {
         row["sets"][set] = over_seeds(evals[set]);
+        if (sym.size() >= 2) row["sets"][set]["symmetric_keypoints"] = symmetric_keypoints(evals[set], sym, v->name);
         NamedErrors pooled{v->name, {}};
         for (const auto& e : evals[set])
           for (double x : e["errors_mm"]) pooled.errors_mm.push_back(x);

@@ -20,6 +20,7 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   struct Options {
     std::string model, json, plot, split, set = "test_texture";
     std::vector<std::string> data, baseline;
+    std::vector<int> sym;
     int batch = 16;
     bool quiet = false, mirror_average = false, no_familiarity_check = false, find = false;
     FindOptions finder;
@@ -38,6 +39,11 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--baseline", o->baseline, "Training folders: also score the predict-the-mean baseline")
       ->check(CLI::ExistingDirectory);
   cmd->add_option("--batch", o->batch, "Batch size")->check(CLI::Range(1, 1024));
+  cmd->add_option("--sym", o->sym,
+                  "Score each frame in its best keypoint order under this symmetry (keypoint indices a turn of the "
+                  "object permutes, as the config's sym) instead of the model's: to score a model trained "
+                  "without the permutation loss as one trained with it")
+      ->delimiter(',');
   cmd->add_flag("--mirror-average", o->mirror_average,
                 "Test-time mirroring: also predict every frame mirrored (left and right swapped and flipped, as "
                 "training mirrors) and average the two predictions; twice the forward passes");
@@ -67,13 +73,21 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     KP_REQUIRE(!o->find || m.info.spec.find_head, "eval --find: the model in ", o->model,
                " has no finder's head (it was trained without loss_find); train one with loss_find and "
                "negative_crops (README, 'Without a box')");
+    // The object's symmetry the scores allow (the model's own unless --sym names another).
+    TrainConfig scoring = m.info.config;
+    if (!o->sym.empty()) {
+      for (int k : o->sym)
+        KP_REQUIRE(k >= 0 && k < m.info.spec.num_kp, "eval --sym: keypoint ", k, " is outside [0, ", m.info.spec.num_kp,
+                   "): the model in ", o->model, " has ", m.info.spec.num_kp, " keypoints");
+      scoring.model.sym = o->sym;
+    }
     const tod::Dataset data = tod::read_dataset(folders);
     for (const auto& p : data.problems) std::fprintf(stderr, "skipped: %s\n", p.c_str());
     Progress progress("eval", o->quiet);
     EvalCrops crops;
     crops.mirror_average = o->mirror_average;
     const EvalReport r = evaluate(
-        ctx, *m.model, data, m.info.config, o->batch,
+        ctx, *m.model, data, scoring, o->batch,
         [&](std::size_t done, std::size_t total) {
           progress.update(static_cast<std::int64_t>(done), static_cast<std::int64_t>(total), "crops");
         },
@@ -86,6 +100,7 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
                         .c_str());
     nlohmann::json j = report_json(r);
     j["mirror_average"] = o->mirror_average;
+    j["scored_sym"] = scoring.model.sym;
     if (!o->no_familiarity_check && m.info.spec.densefusion && !o->quiet)
       std::fprintf(stderr,
                    "note: no familiarity check: it compares KeyPose's trunk layers, and this model is the "
@@ -119,7 +134,7 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
       Progress finding("find", o->quiet);
       std::set<std::string> skip;  // the frames the edge rule left out ("<source>: why")
       for (const std::string& d : r.dropped) skip.insert(d.substr(0, d.find(": ")));
-      const FindReport fr = evaluate_found(ctx, keypose_network(*m.model, "eval --find"), data, m.info.config, o->batch,
+      const FindReport fr = evaluate_found(ctx, keypose_network(*m.model, "eval --find"), data, scoring, o->batch,
                                            o->finder, skip, [&](std::size_t done, std::size_t total) {
                                              finding.update(static_cast<std::int64_t>(done),
                                                             static_cast<std::int64_t>(total), "pairs searched");
@@ -132,7 +147,7 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     std::optional<EvalReport> b;
     if (!baseline.empty()) {
       const tod::Dataset train = tod::read_dataset(baseline);
-      b = evaluate_mean_baseline(train, data, m.info.config, m.info.spec.num_kp);
+      b = evaluate_mean_baseline(train, data, scoring, m.info.spec.num_kp);
       print_report(*b, "\npredict-the-mean baseline:");
       j["baseline"] = report_json(*b);
     }

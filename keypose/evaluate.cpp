@@ -279,9 +279,19 @@ nlohmann::json report_json(const EvalReport& r) {
                           {"p90_mm", m.p90_mm},
                           {"p99_mm", m.p99_mm}};
   };
-  std::vector<double> errors;
-  for (const auto& k : r.keypoints) errors.push_back(k.error_mm);
+  std::vector<double> errors, sums;
+  std::vector<int> counts;
+  for (const auto& k : r.keypoints) {
+    errors.push_back(k.error_mm);
+    const auto i = static_cast<std::size_t>(k.keypoint);
+    if (sums.size() <= i) sums.resize(i + 1), counts.resize(i + 1);
+    sums[i] += k.error_mm;
+    ++counts[i];
+  }
+  std::vector<double> per_keypoint;
+  for (std::size_t i = 0; i < sums.size(); ++i) per_keypoint.push_back(counts[i] ? sums[i] / counts[i] : 0.0);
   nlohmann::json j{{"overall", summary(r.overall)},
+                   {"keypoint_mae_mm", per_keypoint},
                    {"ms_per_sample", r.ms_per_sample},
                    {"dropped", r.dropped},
                    {"errors_mm", errors}};

@@ -80,7 +80,8 @@ EvalReport evaluate(Context& ctx, KeypointNetwork& model, const tod::Dataset& da
 EvalReport evaluate_mean_baseline(const tod::Dataset& train, const tod::Dataset& data, const TrainConfig& config,
                                   int num_kp, const EvalCrops& crops = {});
 
-// The metrics per object and overall, and every keypoint's 3D error (errors_mm, in the order
+// The metrics per object and overall, each labelled keypoint's mean 3D error (keypoint_mae_mm: a
+// symmetric pair's collapse shows there), and every keypoint's 3D error (errors_mm, in the order
 // scored: what an error curve is drawn from).
 nlohmann::json report_json(const EvalReport& r);
 

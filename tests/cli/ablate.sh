@@ -6,7 +6,9 @@
 #     set, the plots exist; no_sym is left out (the tiny base has no symmetric keypoints);
 #  2. a rerun trains and evaluates nothing and writes the same table;
 #  3. other --steps for one variant trains that one again, and only it;
-#  4. an unknown variant, no_sym for a base without symmetric keypoints and a split without a
+#  4. a symmetric base: no_sym trained without the permutation loss, scored under the symmetry, the
+#     symmetric keypoints' errors apart; eval --sym scores no worse than without and is checked;
+#  5. an unknown variant, no_sym for a base without symmetric keypoints and a split without a
 #     held-out set are refused before any training.
 #   ablate.sh KEYPOSE SPLIT CONFIG WORK
 set -uo pipefail
@@ -63,6 +65,47 @@ cmp -s "$work/table.json" "$work/again.json" || fail "the rerun's table differs"
 [ "$(grep -c '^      \$ keypose' "$work/out3")" = 5 ] ||
   fail "--steps 3 for mono: expected its training, 3 evaluations and its overlays to run"
 grep -q '^| mono |' "$work/out3" || fail "the mono table: $(cat "$work/out3")"
+
+# The permutation loss's study on a symmetric base (tiny_sym.yaml beside the tiny config): no_sym
+# trains with sym [0] but is scored, as full, under the base's symmetry; the table gives the
+# symmetric keypoints' error apart, as the evaluations' per-keypoint errors have it.
+"$keypose" ablate --split "$split" --config "$(dirname "$config")/tiny_sym.yaml" --out "$work/sym" --steps 2 \
+  --seeds 1 --variants full,no_sym --no-real --json >"$work/sym.json" 2>"$work/sym.log" ||
+  fail "the symmetric study failed: $(tail -5 "$work/sym.log")"
+python3 - "$work/sym.json" "$work/sym" <<'PY' || exit 1
+import json, os, sys
+t = json.load(open(sys.argv[1])); out = sys.argv[2]
+problems = []
+if [v["name"] for v in t["variants"]] != ["full", "no_sym"]: problems.append(f"variants {[v['name'] for v in t['variants']]}")
+if t.get("sym") != [0, 1]: problems.append(f"the table's sym: {t.get('sym')}")
+if "sym: [0]" not in open(t["variants"][1]["config"]).read(): problems.append("no_sym's config does not train with sym [0]")
+md = open(os.path.join(out, "ablation.md")).read()
+if md.count("Symmetric keypoints [0,1]") != 2: problems.append("ablation.md: no symmetric-keypoint table per set")
+for v in t["variants"]:
+    for s in ("test_texture", "test_instance"):
+        e = json.load(open(os.path.join(out, "runs", f"{v['name']}-seed1-eval-{s}.json")))
+        if e.get("scored_sym") != [0, 1]: problems.append(f"{v['name']} on {s} scored under {e.get('scored_sym')}")
+        k = e["keypoint_mae_mm"]
+        if len(k) != 2 or abs(sum(k) / 2 - e["overall"]["mae_mm"]) > 1e-6 * max(1, e["overall"]["mae_mm"]):
+            problems.append(f"{v['name']} on {s}: per-keypoint errors {k} do not average to {e['overall']['mae_mm']}")
+        got = v["sets"][s]["symmetric_keypoints"]["symmetric_mm"]
+        if abs(got - sum(k) / 2) > 1e-9: problems.append(f"{v['name']} on {s}: symmetric_mm {got}, from the eval {k}")
+        if f"| {v['name']} | {got:.2f} |" not in md: problems.append(f"ablation.md has no row '| {v['name']} | {got:.2f} |'")
+if problems:
+    print("FAILED:", *problems, sep="\n  "); sys.exit(1)
+PY
+# eval --sym: the best order under a symmetry never scores worse than the labelled order; an index
+# outside the model's keypoints is refused, naming it.
+model=$work/sym/runs/no_sym-seed1/best
+"$keypose" eval --model "$model" --split "$split" --json "$work/plain.json" --no-familiarity-check --quiet \
+  >/dev/null 2>&1 || fail "eval of no_sym failed"
+"$keypose" eval --model "$model" --split "$split" --sym 0,1 --json "$work/swapped.json" --no-familiarity-check \
+  --quiet >/dev/null 2>&1 || fail "eval --sym 0,1 failed"
+python3 -c "
+import json, sys; a, b = (json.load(open(f))['overall']['mae_mm'] for f in sys.argv[1:])
+sys.exit(0 if b <= a + 1e-9 else 1)" "$work/plain.json" "$work/swapped.json" || fail "--sym scored worse than none"
+"$keypose" eval --model "$model" --split "$split" --sym 0,5 >"$work/out" 2>&1 && fail "eval --sym 0,5 was not refused"
+grep -q "eval --sym: keypoint 5 is outside \[0, 2)" "$work/out" || fail "the message: $(cat "$work/out")"
 
 "$keypose" ablate --split "$split" --config "$config" --out "$work/bad" --variants teapot >"$work/out" 2>&1 &&
   fail "an unknown variant was not refused"

@@ -128,6 +128,10 @@ TEST(Scorer, Under2cmAndAucMatchHandComputedValues) {
   EXPECT_NEAR(j["overall"]["p90_mm"].get<double>(), 112.5, 1e-3);
   ASSERT_EQ(j["errors_mm"].size(), 4u);
   EXPECT_NEAR(j["errors_mm"][2].get<double>(), 150, 1e-3) << "each keypoint's error, in the order scored";
+  // Per labelled keypoint over the samples: keypoint 0 (10, 150), keypoint 1 (25, 0).
+  ASSERT_EQ(j["keypoint_mae_mm"].size(), 2u);
+  EXPECT_NEAR(j["keypoint_mae_mm"][0].get<double>(), 80, 1e-3);
+  EXPECT_NEAR(j["keypoint_mae_mm"][1].get<double>(), 12.5, 1e-3);
   // Per object: each its own samples.
   ASSERT_EQ(r.objects.size(), 2u);
   EXPECT_NEAR(r.objects.at("bottle_0").mae_mm, 17.5, 1e-3);
