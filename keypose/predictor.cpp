@@ -44,14 +44,13 @@ PairFinding Predictor::find(const PredictRequest& pair, const FindOptions& optio
   return std::move(find(std::span<const PredictRequest>(&pair, 1), options).front());
 }
 
-void Predictor::require_finder() const {
-  KP_REQUIRE(!spec().densefusion, "predict: the model in ", model_dir_.string(),
-             " is the RGB-D baseline (network: densefusion), which has no finder: give the object's --center U,V "
-             "or --box X,Y,W,H");
-  KP_REQUIRE(can_find(), "predict: the model in ", model_dir_.string(),
+void Predictor::require_finder(std::string_view instead) const {
+  KP_REQUIRE(!spec().densefusion, "the model in ", model_dir_.string(),
+             " is the RGB-D baseline (network: densefusion), which has no finder: give the object's ", instead);
+  KP_REQUIRE(can_find(), "the model in ", model_dir_.string(),
              " has no finder's head (it was trained without loss_find), so it cannot find the object itself: give "
-             "the object's --center U,V or --box X,Y,W,H, or train with loss_find and negative_crops (README, "
-             "'Without a box')");
+             "the object's ",
+             instead, ", or train with loss_find and negative_crops (README, 'Without a box')");
 }
 
 std::vector<PairFinding> Predictor::find(std::span<const PredictRequest> pairs, const FindOptions& options) {

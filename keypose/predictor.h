@@ -24,6 +24,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -94,9 +95,10 @@ class Predictor {
                                            const FindOptions& options = {}, NetworkTensors* tensors = nullptr);
 
   // Whether the model has the finder's head (trained with loss_find), and the error naming the
-  // model and what to do instead when it has not.
+  // model and what to do instead when it has not: give a centre or a box as `instead` words it
+  // (the command line's flags by default; the Python module's arguments).
   bool can_find() const { return spec().find_head; }
-  void require_finder() const;
+  void require_finder(std::string_view instead = "--center U,V or --box X,Y,W,H") const;
 
   int num_keypoints() const { return model_.info.spec.num_kp; }
   const ModelSpec& spec() const { return model_.info.spec; }

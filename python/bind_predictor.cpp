@@ -70,15 +70,7 @@ Pair make_pair(const PyPredictor& self, const py::handle& left, const py::handle
   return pair;
 }
 
-void require_finder(const PyPredictor& self) {
-  if (self.predictor->can_find()) return;
-  throw Error(detail::concat(
-      "the model in ", self.model_dir.string(),
-      self.predictor->spec().densefusion
-          ? " is the RGB-D baseline (network: densefusion), which has no finder"
-          : " has no finder's head (it was trained without loss_find), so it cannot find the object itself",
-      ": give the object's center=(u, v) or box=(x, y, w, h)"));
-}
+void require_finder(const PyPredictor& self) { self.predictor->require_finder("center=(u, v) or box=(x, y, w, h)"); }
 
 FindOptions find_options(bool all, double min_score) {
   if (!(min_score >= 0 && min_score <= 1))
