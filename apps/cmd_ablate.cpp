@@ -120,16 +120,18 @@ nlohmann::json over_seeds(const std::vector<nlohmann::json>& evals) {
   return j;
 }
 
-// For a symmetric base: the mean 3D error of its symmetric keypoints (sym) and of the others, over
-// the seeds, from each evaluation's per-keypoint errors: what the permutation loss's study reads.
+// For a symmetric base: the mean 3D error of its symmetric keypoints (sym) and of the others, and
+// how far apart the symmetric ones are predicted against labelled (eval's symmetric_spread; 0:
+// collapsed onto one point), over the seeds: what the permutation loss's study reads.
 nlohmann::json symmetric_keypoints(const std::vector<nlohmann::json>& evals, const std::vector<int>& sym,
                                    const std::string& variant) {
-  double on = 0, off = 0;
+  double on = 0, off = 0, spread = 0;
   int n_on = 0, n_off = 0;
   for (const auto& e : evals) {
-    KP_REQUIRE(e.contains("keypoint_mae_mm"), "ablate: ", variant,
+    KP_REQUIRE(e.contains("keypoint_mae_mm") && e.contains("symmetric_spread"), "ablate: ", variant,
                "'s evaluation has no per-keypoint errors (written by an older keypose): delete its "
                "runs/*-eval-*.json and run again");
+    spread += e["symmetric_spread"].get<double>() / static_cast<double>(evals.size());
     const auto& k = e["keypoint_mae_mm"];
     for (std::size_t i = 0; i < k.size(); ++i) {
       const bool in = std::find(sym.begin(), sym.end(), static_cast<int>(i)) != sym.end();
@@ -137,7 +139,7 @@ nlohmann::json symmetric_keypoints(const std::vector<nlohmann::json>& evals, con
       ++(in ? n_on : n_off);
     }
   }
-  nlohmann::json j{{"sym", sym}, {"symmetric_mm", n_on ? on / n_on : 0.0}, {"others_mm", nullptr}};
+  nlohmann::json j{{"sym", sym}, {"symmetric_mm", n_on ? on / n_on : 0.0}, {"others_mm", nullptr}, {"spread", spread}};
   if (n_off) j["others_mm"] = off / n_off;  // null: every keypoint is one of the symmetric ones
   return j;
 }
@@ -178,8 +180,9 @@ std::string markdown(const nlohmann::json& table, const std::vector<std::pair<st
     md << "\n";
     if (table.contains("sym")) {
       md << "Symmetric keypoints " << table["sym"].dump() << " against the others, mean 3D error (mm), every "
-         << "variant scored in its best order under the symmetry:\n\n| variant | symmetric | others |\n| --- | "
-         << "---: | ---: |\n";
+         << "variant scored in its best order under the symmetry; the spread is their predicted distance apart "
+         << "over the labelled (0: collapsed onto one point):\n\n| variant | symmetric | others | spread |\n| --- "
+         << "| ---: | ---: | ---: |\n";
       for (const auto& v : table["variants"]) {
         if (!v["sets"].contains(set) || !v["sets"][set].contains("symmetric_keypoints")) continue;
         const auto& k = v["sets"][set]["symmetric_keypoints"];
@@ -187,11 +190,13 @@ std::string markdown(const nlohmann::json& table, const std::vector<std::pair<st
                       k["symmetric_mm"].get<double>());
         md << cell;
         if (k["others_mm"].is_null()) {
-          md << "none |\n";
+          md << "none | ";
         } else {
-          std::snprintf(cell, sizeof cell, "%.2f |\n", k["others_mm"].get<double>());
+          std::snprintf(cell, sizeof cell, "%.2f | ", k["others_mm"].get<double>());
           md << cell;
         }
+        std::snprintf(cell, sizeof cell, "%.2f |\n", k["spread"].get<double>());
+        md << cell;
       }
       md << "\n";
     }

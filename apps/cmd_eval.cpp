@@ -101,6 +101,8 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     nlohmann::json j = report_json(r);
     j["mirror_average"] = o->mirror_average;
     j["scored_sym"] = scoring.model.sym;
+    if (scoring.model.sym.size() >= 2 && !r.keypoints.empty())
+      j["symmetric_spread"] = symmetric_spread(r, scoring.model.sym);
     if (!o->no_familiarity_check && m.info.spec.densefusion && !o->quiet)
       std::fprintf(stderr,
                    "note: no familiarity check: it compares KeyPose's trunk layers, and this model is the "

@@ -88,9 +88,11 @@ for v in t["variants"]:
         k = e["keypoint_mae_mm"]
         if len(k) != 2 or abs(sum(k) / 2 - e["overall"]["mae_mm"]) > 1e-6 * max(1, e["overall"]["mae_mm"]):
             problems.append(f"{v['name']} on {s}: per-keypoint errors {k} do not average to {e['overall']['mae_mm']}")
+        if not 0 <= e.get("symmetric_spread", -1) == v["sets"][s]["symmetric_keypoints"]["spread"]:
+            problems.append(f"{v['name']} on {s}: spread {e.get('symmetric_spread')} against the table's")
         got = v["sets"][s]["symmetric_keypoints"]["symmetric_mm"]
         if abs(got - sum(k) / 2) > 1e-9: problems.append(f"{v['name']} on {s}: symmetric_mm {got}, from the eval {k}")
-        if f"| {v['name']} | {got:.2f} |" not in md: problems.append(f"ablation.md has no row '| {v['name']} | {got:.2f} |'")
+        if f"| {v['name']} | {got:.2f} | none | {e['symmetric_spread']:.2f} |" not in md: problems.append(f"ablation.md has no row '| {v['name']} | {got:.2f} |'")
 if problems:
     print("FAILED:", *problems, sep="\n  "); sys.exit(1)
 PY

@@ -6,11 +6,13 @@
 // Mutations that fail here: the 3D error scaled by 1.1 (four tests fail; run by hand); the
 // disparity error taken in normalised units (DepthShift...); the AUC's range 0-20 cm
 // (Under2cmAndAuc...); the best permutation picked by max instead of min (SymmetricPermutation...);
+// the spread's distances taken between the labelled points on both sides (SymmetricSpread...);
 // the baseline's mean taken over the evaluated set instead of the training set (Baseline...).
 #include <gtest/gtest.h>
 
 #include <cmath>
 
+#include "core/error.h"
 #include "keypose/data/loader.h"
 #include "keypose/evaluate.h"
 
@@ -157,6 +159,18 @@ TEST(Scorer, SymmetricPermutationPicksTheBetterOrder) {
   EXPECT_EQ(r.keypoints[0].keypoint, 0);
   EXPECT_NEAR((r.keypoints[0].true_xyz - kOnAxis).norm(), 0, 1e-6) << "sorted by labelled keypoint";
   EXPECT_NEAR((r.keypoints[0].predicted_xyz - Eigen::Vector3d(0, 0, 0.61)).norm(), 0, 1e-6);
+}
+
+// The spread of symmetric keypoints: labelled 2 cm apart in each sample; predicted 2 cm apart in
+// one (swapped, which does not matter) and 0.5 cm in the other: (2 + 0.5) / (2 + 2).
+TEST(Scorer, SymmetricSpreadIsPredictedOverLabelledDistance) {
+  const Eigen::Vector3d a(-0.01, 0, 0.6), b(0.01, 0, 0.6), mid(0, 0, 0.6), d(0.0025, 0, 0);
+  Hand h;
+  h.add("cup_0/a/000001", {kOnAxis, a, b}, {kOnAxis, b, a});
+  h.add("cup_0/a/000002", {kOnAxis, a, b}, {kOnAxis, mid - d, mid + d});
+  const EvalReport r = h.score({{0, 1, 2}, {0, 2, 1}});
+  EXPECT_NEAR(symmetric_spread(r, {1, 2}), 2.5 / 4, 1e-4);
+  EXPECT_THROW(symmetric_spread(r, {1}), Error);
 }
 
 // The baseline predicts the training set's mean crop target. Trained on frame 000001 of the real
