@@ -122,16 +122,19 @@ nlohmann::json over_seeds(const std::vector<nlohmann::json>& evals) {
 
 // For a symmetric base: the mean 3D error of its symmetric keypoints (sym) and of the others, and
 // how far apart the symmetric ones are predicted against labelled (eval's symmetric_spread; 0:
-// collapsed onto one point), over the seeds: what the permutation loss's study reads.
+// collapsed onto one point), over the seeds: what the permutation loss's study reads. Null when
+// the edge rule dropped every frame (the crop does not fit).
 nlohmann::json symmetric_keypoints(const std::vector<nlohmann::json>& evals, const std::vector<int>& sym,
                                    const std::string& variant) {
   double on = 0, off = 0, spread = 0;
-  int n_on = 0, n_off = 0;
+  int n_on = 0, n_off = 0, scored = 0;
   for (const auto& e : evals) {
+    if (e["overall"]["samples"].get<int>() == 0) continue;
     KP_REQUIRE(e.contains("keypoint_mae_mm") && e.contains("symmetric_spread"), "ablate: ", variant,
-               "'s evaluation has no per-keypoint errors (written by an older keypose): delete its "
+               "'s evaluation has no per-keypoint errors or spread (written by an older keypose): delete its "
                "runs/*-eval-*.json and run again");
-    spread += e["symmetric_spread"].get<double>() / static_cast<double>(evals.size());
+    ++scored;
+    spread += e["symmetric_spread"].get<double>();
     const auto& k = e["keypoint_mae_mm"];
     for (std::size_t i = 0; i < k.size(); ++i) {
       const bool in = std::find(sym.begin(), sym.end(), static_cast<int>(i)) != sym.end();
@@ -139,7 +142,8 @@ nlohmann::json symmetric_keypoints(const std::vector<nlohmann::json>& evals, con
       ++(in ? n_on : n_off);
     }
   }
-  nlohmann::json j{{"sym", sym}, {"symmetric_mm", n_on ? on / n_on : 0.0}, {"others_mm", nullptr}, {"spread", spread}};
+  if (!scored) return nullptr;
+  nlohmann::json j{{"sym", sym}, {"symmetric_mm", on / n_on}, {"others_mm", nullptr}, {"spread", spread / scored}};
   if (n_off) j["others_mm"] = off / n_off;  // null: every keypoint is one of the symmetric ones
   return j;
 }
@@ -330,7 +334,9 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
       }
       for (const auto& [set, title] : eval_sets) {
         row["sets"][set] = over_seeds(evals[set]);
-        if (sym.size() >= 2) row["sets"][set]["symmetric_keypoints"] = symmetric_keypoints(evals[set], sym, v->name);
+        if (sym.size() >= 2)
+          if (const auto k = symmetric_keypoints(evals[set], sym, v->name); !k.is_null())
+            row["sets"][set]["symmetric_keypoints"] = k;
         NamedErrors pooled{v->name, {}};
         for (const auto& e : evals[set])
           for (double x : e["errors_mm"]) pooled.errors_mm.push_back(x);

@@ -7,7 +7,8 @@
 #  2. a rerun trains and evaluates nothing and writes the same table;
 #  3. other --steps for one variant trains that one again, and only it;
 #  4. a symmetric base: no_sym trained without the permutation loss, scored under the symmetry, the
-#     symmetric keypoints' errors apart; eval --sym scores no worse than without and is checked;
+#     symmetric keypoints' errors and spread apart (none where a crop fits no frame); eval --sym
+#     scores no worse than without and is checked;
 #  5. an unknown variant, no_sym for a base without symmetric keypoints and a split without a
 #     held-out set are refused before any training.
 #   ablate.sh KEYPOSE SPLIT CONFIG WORK
@@ -68,19 +69,24 @@ grep -q '^| mono |' "$work/out3" || fail "the mono table: $(cat "$work/out3")"
 
 # The permutation loss's study on a symmetric base (tiny_sym.yaml beside the tiny config): no_sym
 # trains with sym [0] but is scored, as full, under the base's symmetry; the table gives the
-# symmetric keypoints' error apart, as the evaluations' per-keypoint errors have it.
+# symmetric keypoints' error and spread apart, as the evaluations have them, and no such row for
+# crop_1.5x on the real frames, whose crops do not fit them.
 "$keypose" ablate --split "$split" --config "$(dirname "$config")/tiny_sym.yaml" --out "$work/sym" --steps 2 \
-  --seeds 1 --variants full,no_sym --no-real --json >"$work/sym.json" 2>"$work/sym.log" ||
+  --seeds 1 --variants full,no_sym,crop_1.5x --json >"$work/sym.json" 2>"$work/sym.log" ||
   fail "the symmetric study failed: $(tail -5 "$work/sym.log")"
 python3 - "$work/sym.json" "$work/sym" <<'PY' || exit 1
 import json, os, sys
 t = json.load(open(sys.argv[1])); out = sys.argv[2]
 problems = []
-if [v["name"] for v in t["variants"]] != ["full", "no_sym"]: problems.append(f"variants {[v['name'] for v in t['variants']]}")
+if [v["name"] for v in t["variants"]] != ["full", "crop_1.5x", "no_sym"]:
+    problems.append(f"variants {[v['name'] for v in t['variants']]}")
+# crop_1.5x's crops do not fit the real frames: no frame scored there, so no symmetric row.
+if "symmetric_keypoints" in t["variants"][1]["sets"]["real"] or t["variants"][1]["sets"]["real"]["frames"] != 0:
+    problems.append(f"crop_1.5x on the real frames: {t['variants'][1]['sets']['real']}")
 if t.get("sym") != [0, 1]: problems.append(f"the table's sym: {t.get('sym')}")
-if "sym: [0]" not in open(t["variants"][1]["config"]).read(): problems.append("no_sym's config does not train with sym [0]")
+if "sym: [0]" not in open(t["variants"][2]["config"]).read(): problems.append("no_sym's config does not train with sym [0]")
 md = open(os.path.join(out, "ablation.md")).read()
-if md.count("Symmetric keypoints [0,1]") != 2: problems.append("ablation.md: no symmetric-keypoint table per set")
+if md.count("Symmetric keypoints [0,1]") != 3: problems.append("ablation.md: no symmetric-keypoint table per set")
 for v in t["variants"]:
     for s in ("test_texture", "test_instance"):
         e = json.load(open(os.path.join(out, "runs", f"{v['name']}-seed1-eval-{s}.json")))
