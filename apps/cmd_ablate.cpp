@@ -67,7 +67,8 @@ void scale_crop(ModelConfig& m, double scale) {
 // crop region"), each from the base config with one part changed.
 const std::vector<Variant>& variants() {
   static const std::vector<Variant> v{
-      {"full", "the base config (ablation_cpu.yaml's: early fusion, integral head, projection loss)",
+      {"full",
+       "the base config unchanged (the default, ablation_cpu.yaml: early fusion, integral head, projection loss)",
        [](TrainConfig&) {}},
       {"mono", "the left image only", [](TrainConfig& c) { c.model.use_stereo = false; }, is_keypose, kKeyPosePart},
       {"late_fusion", "a siamese trunk per image, disparity from the two u values",
