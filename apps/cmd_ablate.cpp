@@ -285,9 +285,10 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
     // A symmetric base: every variant scored under its symmetry, no_sym too (trained without the
     // permutation loss, it is still an object either order of whose keypoints is right).
     const std::vector<int>& sym = base.model.sym;
+    const bool symmetric = sym.size() >= 2;
     std::string sym_arg;
     for (int k : sym) sym_arg += (sym_arg.empty() ? "" : ",") + std::to_string(k);
-    if (sym.size() >= 2) table["sym"] = sym;
+    if (symmetric) table["sym"] = sym;
     std::map<std::string, std::vector<NamedErrors>> curves;  // per set, one per variant
     std::map<std::string, NamedErrors> baselines;
     for (const Variant* v : chosen) {
@@ -316,7 +317,7 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
             eval.insert(eval.end(), {"--data", fs::absolute(o->real).string()});
           else
             eval.insert(eval.end(), {"--set", set});
-          if (sym.size() >= 2) eval.insert(eval.end(), {"--sym", sym_arg});
+          if (symmetric) eval.insert(eval.end(), {"--sym", sym_arg});
           std::string lower = title;
           lower[0] = static_cast<char>(std::tolower(lower[0]));
           steps.run("eval-" + run + "-" + set, detail::concat("evaluate ", run, " on the ", lower), eval, {ev});
@@ -335,7 +336,7 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
       }
       for (const auto& [set, title] : eval_sets) {
         row["sets"][set] = over_seeds(evals[set]);
-        if (sym.size() >= 2)
+        if (symmetric)
           if (const auto k = symmetric_keypoints(evals[set], sym, v->name); !k.is_null())
             row["sets"][set]["symmetric_keypoints"] = k;
         NamedErrors pooled{v->name, {}};

@@ -116,6 +116,14 @@ void finish_report(EvalReport& r) {
   std::map<std::string, std::vector<KeypointResult>> by;
   for (const auto& k : r.keypoints) by[object_of(k.source)].push_back(k);
   for (const auto& [o, ks] : by) r.objects[o] = summarize(ks);
+  std::vector<std::vector<KeypointResult>> by_keypoint;
+  for (const auto& k : r.keypoints) {
+    const auto i = static_cast<std::size_t>(k.keypoint);
+    if (by_keypoint.size() <= i) by_keypoint.resize(i + 1);
+    by_keypoint[i].push_back(k);
+  }
+  r.per_keypoint.clear();
+  for (const auto& ks : by_keypoint) r.per_keypoint.push_back(summarize(ks));
 }
 
 namespace {
@@ -297,17 +305,9 @@ nlohmann::json report_json(const EvalReport& r) {
                           {"p90_mm", m.p90_mm},
                           {"p99_mm", m.p99_mm}};
   };
-  std::vector<double> errors, sums;
-  std::vector<int> counts;
-  for (const auto& k : r.keypoints) {
-    errors.push_back(k.error_mm);
-    const auto i = static_cast<std::size_t>(k.keypoint);
-    if (sums.size() <= i) sums.resize(i + 1), counts.resize(i + 1);
-    sums[i] += k.error_mm;
-    ++counts[i];
-  }
-  std::vector<double> per_keypoint;
-  for (std::size_t i = 0; i < sums.size(); ++i) per_keypoint.push_back(counts[i] ? sums[i] / counts[i] : 0.0);
+  std::vector<double> errors, per_keypoint;
+  for (const auto& k : r.keypoints) errors.push_back(k.error_mm);
+  for (const auto& m : r.per_keypoint) per_keypoint.push_back(m.mae_mm);
   nlohmann::json j{{"overall", summary(r.overall)},
                    {"keypoint_mae_mm", per_keypoint},
                    {"ms_per_sample", r.ms_per_sample},

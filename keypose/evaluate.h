@@ -39,6 +39,7 @@ struct MetricSummary {
 struct EvalReport {
   MetricSummary overall;
   std::map<std::string, MetricSummary> objects;
+  std::vector<MetricSummary> per_keypoint;  // by labelled keypoint (a symmetric pair's collapse shows there)
   std::vector<KeypointResult> keypoints;
   std::vector<std::string> dropped;  // frames the edge rule left out
   // Test-time mirroring: frames whose mirrored crop the edge rule refused, scored on one crop.
