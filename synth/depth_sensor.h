@@ -1,11 +1,13 @@
 // What a depth camera returns, from a rendered first-surface depth: the noise, holes and flying
 // pixels a structured-light or time-of-flight sensor gives, applied to the renderer's depth of
-// the scene (for glass the renderer's `tof` kind already sees through it: the background behind,
-// nothing at grazing angles). The model and its defaults:
+// the scene (for glass the renderer's `tof` kind already sees through it: the optical path along
+// the refracted light to what lies behind, nothing at grazing angles). The model and its defaults:
 //   - range: nothing returned nearer than min_range or farther than max_range;
 //   - edges: where the depth within a 3x3 neighbourhood spans more than edge_jump, a pixel returns
 //     nothing with probability edge_hole, else a "flying pixel" between the near and far surface
-//     (uniformly mixed), as sensors that average over a footprint do;
+//     (uniformly mixed), as sensors that average over a footprint do. Where the depth reads through
+//     a surface (glass), that surface's own edges count too: a footprint on a glass's silhouette
+//     mixes the glass with what lies beside it, as one on an opaque object's does;
 //   - noise: Gaussian along the ray with sd noise_floor + noise_quadratic * z^2 (structured light's
 //     error grows with the square of the distance: 1.9 mm at 0.6 m, 3.5 mm at 1 m with the defaults);
 //   - dropout: each remaining pixel returns nothing with probability dropout (speckle).
@@ -27,6 +29,8 @@ struct DepthSensor {
 };
 
 // depth: CV_32F metres, 0 where nothing was hit; returns the sensor's reading of it (CV_32F, 0 = none).
-cv::Mat sense_depth(const cv::Mat& depth, const DepthSensor& sensor, std::uint64_t seed);
+// surfaces (optional, the same size): the first surfaces' depth where `depth` reads through them
+// (the glass rendered as if opaque), whose edges are edges too; empty: depth's own only.
+cv::Mat sense_depth(const cv::Mat& depth, const DepthSensor& sensor, std::uint64_t seed, const cv::Mat& surfaces = {});
 
 }  // namespace kp::synth

@@ -246,6 +246,28 @@ struct Tracer {
     return albedo * lit;
   }
 
+  // Light meeting the glass surface (world normal n) along d: Snell's law and Schlick's Fresnel term.
+  struct Interface {
+    bool entering, total;  // total: total internal reflection (nothing refracted)
+    V3 nn;                 // the normal on the side the light comes from
+    V3 reflected, refracted;
+    double fresnel;  // the reflected share
+  };
+  Interface interface(const V3& d, const V3& n) const {
+    Interface f;
+    f.entering = d.dot(n) < 0;
+    f.nn = f.entering ? n : V3(-n);
+    const double eta = f.entering ? 1.0 / s.ior : s.ior;
+    const double cosi = -d.dot(f.nn);
+    const double k = 1 - eta * eta * (1 - cosi * cosi);
+    f.total = k < 0;
+    f.reflected = (d + 2 * cosi * f.nn).normalized();
+    if (!f.total) f.refracted = (eta * d + (eta * cosi - std::sqrt(k)) * f.nn).normalized();
+    const double r0 = std::pow((1 - s.ior) / (1 + s.ior), 2);
+    f.fresnel = f.total ? 1.0 : r0 + (1 - r0) * std::pow(1 - (f.entering ? cosi : std::sqrt(k)), 5);
+    return f;
+  }
+
   // Radiance along a world ray; `inside` when the ray starts in the glass.
   V3 trace(const Ray& r, int depth, bool inside) const {
     double t_obj = 1e9;
@@ -269,21 +291,13 @@ struct Tracer {
         const double spec = std::pow(std::max(0.0, refl.dot(light)), 40);
         c = V3(190, 196, 205) * (0.35 + 0.65 * diffuse) + V3::Constant(60 * spec);
       } else {
-        const bool entering = r.d.dot(n) < 0;
-        const V3 nn = entering ? n : V3(-n);
-        const double eta = entering ? 1.0 / s.ior : s.ior;
-        const double cosi = -r.d.dot(nn);
-        const double k = 1 - eta * eta * (1 - cosi * cosi);
-        const V3 refl = r.d + 2 * cosi * nn;
-        const double r0 = std::pow((1 - s.ior) / (1 + s.ior), 2);
-        double fres = k < 0 ? 1.0 : r0 + (1 - r0) * std::pow(1 - (entering ? cosi : std::sqrt(std::max(0.0, k))), 5);
+        const Interface f = interface(r.d, n);
+        const V3& nn = f.nn;
         c = V3::Zero();
-        if (k >= 0) {
-          const V3 refr = eta * r.d + (eta * cosi - std::sqrt(k)) * nn;
-          c += (1 - fres) * trace({p - nn * 2e-5, refr.normalized()}, depth + 1, entering);
-        }
-        if (k < 0 || depth < 2) c += fres * trace({p + nn * 2e-5, refl.normalized()}, depth + 1, !entering && k < 0);
-        if (entering && depth == 0) c += V3::Constant(700 * std::pow(std::max(0.0, refl.normalized().dot(light)), 400));
+        if (!f.total) c += (1 - f.fresnel) * trace({p - nn * 2e-5, f.refracted}, depth + 1, f.entering);
+        if (f.total || depth < 2)
+          c += f.fresnel * trace({p + nn * 2e-5, f.reflected}, depth + 1, !f.entering && f.total);
+        if (f.entering && depth == 0) c += V3::Constant(700 * std::pow(std::max(0.0, f.reflected.dot(light)), 400));
         // A real glass's surfaces scatter some of the bright room's light (front and back wall).
         if (s.haze > 0 && depth < 3) c += s.haze * V3(212, 216, 220).cwiseProduct(s.wall_tint);
       }
@@ -318,6 +332,43 @@ struct Tracer {
     if (object && t_dis < t_obj) object = false;
     const double t = std::min({object ? t_obj : 1e9, t_plane, hit_wall(r, wall), t_dis});
     return t >= 1e9 ? -1 : t;
+  }
+
+  // What a time-of-flight camera measures along a ray that meets the glass: the light's optical
+  // path (each length inside the glass times its index: the light is slower there) along the
+  // refracted path to the first opaque surface, following total internal reflection. -1 where the
+  // glass returns nothing: a grazing first surface (cos < 0.35), or light that stays in the glass.
+  double tof_range(const Ray& r) const {
+    double cos_first = 1;
+    bool object = false;
+    const double first = first_depth(r, false, cos_first, object);
+    if (!object) return first;
+    if (cos_first < 0.35) return -1;
+    Ray ray = r;
+    bool inside = false;
+    double range = 0;
+    for (int bounce = 0; bounce < 16; ++bounce) {
+      double t_obj = 1e9, cos_unused = 1;
+      V3 p_obj;
+      bool unused = false;
+      const bool meets_glass = hit_object(ray, t_obj, p_obj);
+      const double t_opaque = first_depth(ray, true, cos_unused, unused);  // board, walls, clutter
+      const double index = inside ? s.ior : 1.0;
+      // An opaque surface within 0.1 mm past the glass is where the light leaves it (the table under
+      // a glass standing on it: past the glass's bottom the next step would start below the table).
+      if (!meets_glass || (t_opaque > 0 && t_opaque < t_obj + 1e-4))
+        return t_opaque < 0 ? -1 : range + index * t_opaque;
+      range += index * t_obj;
+      const Interface f = interface(ray.d, s.object_to_world.topLeftCorner<3, 3>() * s.shape.normal(p_obj));
+      const V3 p = ray.o + t_obj * ray.d;
+      if (f.total) {
+        ray = {p + f.nn * 2e-5, f.reflected};
+      } else {
+        ray = {p - f.nn * 2e-5, f.refracted};
+        inside = f.entering;
+      }
+    }
+    return -1;
   }
 };
 
@@ -356,9 +407,9 @@ RenderResult render(const Scene& scene, const View& view, const RenderOptions& o
       if (opt.depth != DepthKind::none) {
         double cosv = 1;
         bool object = false;
-        double t = tr.first_depth(ray, false, cosv, object);
-        if (opt.depth == DepthKind::tof && object) t = cosv < 0.35 ? -1 : tr.first_depth(ray, true, cosv, object);
-        out.depth.at<float>(y, x) = t < 0 ? 0.0f : static_cast<float>(t * dc.z() / dc.norm());  // ray length -> z
+        const double t = opt.depth == DepthKind::tof ? tr.tof_range(ray) : tr.first_depth(ray, false, cosv, object);
+        // The range along the pixel's ray -> z, as the sensor converts it (the path's bends unknown to it).
+        out.depth.at<float>(y, x) = t < 0 ? 0.0f : static_cast<float>(t * dc.z() / dc.norm());
       }
     }
   if (opt.image) {

@@ -19,7 +19,7 @@ struct View {
 enum class DepthKind {
   none,
   truth,  // z of the first surface, the object opaque
-  tof,    // a time-of-flight camera on glass: invalid at grazing angles, else the background through it
+  tof,    // a time-of-flight camera: on glass the optical path along the refracted light to what lies behind
 };
 
 struct RenderResult {

@@ -229,7 +229,7 @@ cv::Mat depth_mm(const cv::Mat& depth_m) {
 }
 
 // What a depth camera at `view` measures before its own noise: the object's surface as if it were
-// opaque, and through the glass (the background behind it; nothing at grazing angles).
+// opaque, and through the glass (the optical path to what lies behind it; nothing at grazing angles).
 struct DepthPair {
   cv::Mat opaque, through_glass;  // CV_32F metres, 0 = nothing hit
 };
@@ -527,7 +527,7 @@ int add_registered_depth(const ScanOptions& o) {
     tod::write_depth(tod::depth_path(o.out, id, tod::DepthSource::opaque),
                      sense_depth(d.opaque, o.sensor, o.seed * 7919 + i * 2));
     tod::write_depth(tod::depth_path(o.out, id, tod::DepthSource::sensor),
-                     sense_depth(d.through_glass, o.sensor, o.seed * 7919 + i * 2 + 1));
+                     sense_depth(d.through_glass, o.sensor, o.seed * 7919 + i * 2 + 1, d.opaque));
   });
   return static_cast<int>(todo.size());
 }
