@@ -34,6 +34,21 @@ std::string joined(const std::vector<std::string>& args) {
   return s;
 }
 
+std::string ChildSteps::portable(const std::string& key) const {
+  std::string folder = out_.string();
+  while (folder.size() > 1 && folder.back() == '/') folder.pop_back();
+  std::string s;
+  std::size_t begin = 0;
+  while (begin <= key.size()) {
+    const std::size_t end = std::min(key.find(' ', begin), key.size());
+    std::string word = key.substr(begin, end - begin);
+    if (word == folder || word.rfind(folder + "/", 0) == 0) word = "<out>" + word.substr(folder.size());
+    s += (begin ? " " : "") + word;
+    begin = end + 1;
+  }
+  return s;
+}
+
 ChildSteps::ChildSteps(std::string command, fs::path out, std::string device, bool lenient, bool quiet, int total,
                        std::FILE* say)
     : command_(std::move(command)),
@@ -57,18 +72,20 @@ void ChildSteps::run(const std::string& name, const std::string& title, std::vec
   const fs::path marker = out_ / ".steps" / (name + ".done");
   const fs::path log = out_ / "logs" / (name + ".log");
   const std::string key = joined(args);
+  const auto same = [&](const fs::path& file, const std::string& what) {
+    return fs::exists(file) && portable(read_text(file)) == portable(what);
+  };
   std::fprintf(say_, "\n[%d/%d] %s\n", number_, total_, title.c_str());
   std::fflush(say_);
-  if (!upstream_ran_ && fs::exists(marker) && read_text(marker) == key) {
+  if (!upstream_ran_ && same(marker, key)) {
     std::fprintf(say_, "      reused: finished by an earlier run (delete %s to redo it)\n", marker.string().c_str());
     return;
   }
   fs::remove(marker);
   const fs::path started = out_ / ".steps" / (name + ".started");
   const bool can_resume = !resume.empty() && !upstream_ran_ && !outputs.empty() &&
-                          fs::exists(checkpoint_file(outputs[0], "model.json")) && fs::exists(started) &&
-                          read_text(started) == resume_key;
-  const bool can_continue = continues && !upstream_ran_ && fs::exists(started) && read_text(started) == key;
+                          fs::exists(checkpoint_file(outputs[0], "model.json")) && same(started, resume_key);
+  const bool can_continue = continues && !upstream_ran_ && same(started, key);
   if (!can_resume && !can_continue)
     for (const auto& p : outputs) fs::remove_all(p);
   if (can_continue) std::fprintf(say_, "      continuing the interrupted run\n");
@@ -80,13 +97,13 @@ void ChildSteps::run(const std::string& name, const std::string& title, std::vec
   std::fprintf(say_, "      $ keypose %s\n      log: %s\n", joined(full).c_str(), log.string().c_str());
   std::fflush(say_);
   if (!resume.empty() || continues)
-    write_atomically(started, [&](std::ostream& o) { o << (continues ? key : resume_key); });
+    write_atomically(started, [&](std::ostream& o) { o << portable(continues ? key : resume_key); });
   const int rc = run_logged(exe_, full, log, quiet_);
   if (rc != 0)
     throw Error(detail::concat(command_, " step ", number_, " (", name, ": ", title, ") failed with exit status ", rc,
                                last_error(log), "; its log is ", log.string(), ". Fix the cause and run the ", command_,
                                " again: finished steps are reused."));
-  write_atomically(marker, [&](std::ostream& o) { o << key; });
+  write_atomically(marker, [&](std::ostream& o) { o << portable(key); });
   upstream_ran_ = true;
 }
 

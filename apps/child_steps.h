@@ -15,7 +15,8 @@ std::string joined(const std::vector<std::string>& args);
 
 // The steps in order. A step is reused when its marker holds the same command line and no earlier
 // step of its chain ran in this invocation (an earlier step's new output invalidates everything
-// after it); begin_chain() starts steps that depend on none before them.
+// after it); begin_chain() starts steps that depend on none before them. Paths inside the folder
+// are kept relative to it in the markers, so a moved or renamed folder is still reused.
 class ChildSteps {
  public:
   // `command` names the steps in errors ("demo step 3 ..."). Step lines go to `say` (stderr under
@@ -35,6 +36,9 @@ class ChildSteps {
   void begin_chain() { upstream_ran_ = false; }
 
  private:
+  // The command line with each argument inside the folder written as <out>/...: what a marker holds.
+  std::string portable(const std::string& key) const;
+
   std::string command_;
   std::filesystem::path out_;
   std::string device_;

@@ -4,7 +4,7 @@
 #     held-out texture, the held-out instance and the real frames, its predictions drawn; the table
 #     (JSON on stdout and in ablation.json, Markdown in ablation.md) has every variant under every
 #     set, the plots exist; no_sym is left out (the tiny base has no symmetric keypoints);
-#  2. a rerun trains and evaluates nothing and writes the same table;
+#  2. a rerun, the study folder moved, trains and evaluates nothing and writes the same table;
 #  3. other --steps for one variant trains that one again, and only it;
 #  4. a symmetric base: no_sym trained without the permutation loss, scored under the symmetry, the
 #     symmetric keypoints' errors and spread apart (none where a crop fits no frame); eval --sym
@@ -55,11 +55,13 @@ if problems:
 PY
 [ "$(grep -c '^      \$ keypose train' "$work/log")" = 7 ] || fail "expected 7 trainings: $(grep -c '\$ keypose train' "$work/log")"
 
-"$keypose" ablate --split "$split" --config "$config" --out "$out" --steps 2 --seeds 1 --json \
+mv "$out" "$work/moved"  # a user's study folder moved or renamed: hours of training still reused
+"$keypose" ablate --split "$split" --config "$config" --out "$work/moved" --steps 2 --seeds 1 --json \
   >"$work/again.json" 2>"$work/log2" || fail "the rerun failed: $(tail -5 "$work/log2")"
 [ "$(grep -c 'reused: finished by an earlier run' "$work/log2")" = 35 ] || fail "the rerun did not reuse all 35 steps"
 ! grep -q '\$ keypose' "$work/log2" || fail "the rerun ran: $(grep '\$ keypose' "$work/log2" | head -2)"
-cmp -s "$work/table.json" "$work/again.json" || fail "the rerun's table differs"
+sed "s#$work/moved#$out#g" "$work/again.json" | cmp -s "$work/table.json" - || fail "the rerun's table differs"
+mv "$work/moved" "$out"
 
 "$keypose" ablate --split "$split" --config "$config" --out "$out" --steps 3 --seeds 1 --variants mono --quiet \
   >"$work/out3" 2>&1 || fail "the mono rerun failed: $(tail -5 "$work/out3")"
