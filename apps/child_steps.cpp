@@ -1,6 +1,7 @@
 #include "apps/child_steps.h"
 
 #include <fstream>
+#include <optional>
 
 #include "apps/child_process.h"
 #include "core/atomic_file.h"
@@ -34,17 +35,49 @@ std::string joined(const std::vector<std::string>& args) {
   return s;
 }
 
+namespace {
+
+std::vector<std::string> words(const std::string& line) {
+  std::vector<std::string> w;
+  std::size_t begin = 0;
+  while (begin <= line.size()) {
+    const std::size_t end = std::min(line.find(' ', begin), line.size());
+    w.push_back(line.substr(begin, end - begin));
+    begin = end + 1;
+  }
+  return w;
+}
+
+// A marker written before markers were portable holds the folder's paths where it was then: it
+// matches when one folder in place of every <out> of `portable` gives it.
+bool same_from_earlier_place(const std::string& marker, const std::string& portable) {
+  const std::vector<std::string> m = words(marker), p = words(portable);
+  if (m.size() != p.size()) return false;
+  std::optional<std::string> folder;
+  for (std::size_t i = 0; i < m.size(); ++i) {
+    if (p[i].rfind("<out>", 0) != 0) {
+      if (m[i] != p[i]) return false;
+      continue;
+    }
+    const std::string rest = p[i].substr(5);
+    if (m[i].size() <= rest.size() || m[i].compare(m[i].size() - rest.size(), rest.size(), rest) != 0) return false;
+    const std::string at = m[i].substr(0, m[i].size() - rest.size());
+    if (at.empty() || (folder && *folder != at)) return false;
+    folder = at;
+  }
+  return true;
+}
+
+}  // namespace
+
 std::string ChildSteps::portable(const std::string& key) const {
   std::string folder = out_.string();
   while (folder.size() > 1 && folder.back() == '/') folder.pop_back();
+  std::vector<std::string> w = words(key);
   std::string s;
-  std::size_t begin = 0;
-  while (begin <= key.size()) {
-    const std::size_t end = std::min(key.find(' ', begin), key.size());
-    std::string word = key.substr(begin, end - begin);
-    if (word == folder || word.rfind(folder + "/", 0) == 0) word = "<out>" + word.substr(folder.size());
-    s += (begin ? " " : "") + word;
-    begin = end + 1;
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    if (w[i] == folder || w[i].rfind(folder + "/", 0) == 0) w[i] = "<out>" + w[i].substr(folder.size());
+    s += (i ? " " : "") + w[i];
   }
   return s;
 }
@@ -73,7 +106,9 @@ void ChildSteps::run(const std::string& name, const std::string& title, std::vec
   const fs::path log = out_ / "logs" / (name + ".log");
   const std::string key = joined(args);
   const auto same = [&](const fs::path& file, const std::string& what) {
-    return fs::exists(file) && portable(read_text(file)) == portable(what);
+    if (!fs::exists(file)) return false;
+    const std::string held = portable(read_text(file)), expected = portable(what);
+    return held == expected || same_from_earlier_place(held, expected);
   };
   std::fprintf(say_, "\n[%d/%d] %s\n", number_, total_, title.c_str());
   std::fflush(say_);

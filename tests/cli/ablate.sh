@@ -4,7 +4,8 @@
 #     held-out texture, the held-out instance and the real frames, its predictions drawn; the table
 #     (JSON on stdout and in ablation.json, Markdown in ablation.md) has every variant under every
 #     set, the plots exist; no_sym is left out (the tiny base has no symmetric keypoints);
-#  2. a rerun, the study folder moved, trains and evaluates nothing and writes the same table;
+#  2. a rerun, the study folder moved, trains and evaluates nothing and writes the same table
+#     (one variant's markers written as before they were portable: absolute paths);
 #  3. other --steps for one variant trains that one again, and only it;
 #  4. a symmetric base: no_sym trained without the permutation loss, scored under the symmetry, the
 #     symmetric keypoints' errors and spread apart (none where a crop fits no frame); eval --sym
@@ -55,6 +56,9 @@ if problems:
 PY
 [ "$(grep -c '^      \$ keypose train' "$work/log")" = 7 ] || fail "expected 7 trainings: $(grep -c '\$ keypose train' "$work/log")"
 
+# mono's markers as versions before portable markers wrote them: the folder's absolute paths
+sed -i "s#<out>#$out#g" "$out"/.steps/*-mono-seed1*
+grep -q "$out/runs/mono-seed1" "$out/.steps/train-mono-seed1.done" || fail "mono's marker holds no path inside the folder"
 mv "$out" "$work/moved"  # a user's study folder moved or renamed: hours of training still reused
 "$keypose" ablate --split "$split" --config "$config" --out "$work/moved" --steps 2 --seeds 1 --json \
   >"$work/again.json" 2>"$work/log2" || fail "the rerun failed: $(tail -5 "$work/log2")"
