@@ -27,15 +27,8 @@ std::string read_text(const fs::path& p) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-}  // namespace
-
-std::string joined(const std::vector<std::string>& args) {
-  std::string s;
-  for (const auto& a : args) s += (s.empty() ? "" : " ") + a;
-  return s;
-}
-
-namespace {
+// What a marker writes in place of the folder's own path.
+const std::string kOut = "<out>";
 
 std::vector<std::string> words(const std::string& line) {
   std::vector<std::string> w;
@@ -55,11 +48,11 @@ bool same_from_earlier_place(const std::string& marker, const std::string& porta
   if (m.size() != p.size()) return false;
   std::optional<std::string> folder;
   for (std::size_t i = 0; i < m.size(); ++i) {
-    if (p[i].rfind("<out>", 0) != 0) {
+    if (p[i].rfind(kOut, 0) != 0) {
       if (m[i] != p[i]) return false;
       continue;
     }
-    const std::string rest = p[i].substr(5);
+    const std::string rest = p[i].substr(kOut.size());
     if (m[i].size() <= rest.size() || m[i].compare(m[i].size() - rest.size(), rest.size(), rest) != 0) return false;
     const std::string at = m[i].substr(0, m[i].size() - rest.size());
     if (at.empty() || (folder && *folder != at)) return false;
@@ -70,13 +63,19 @@ bool same_from_earlier_place(const std::string& marker, const std::string& porta
 
 }  // namespace
 
+std::string joined(const std::vector<std::string>& args) {
+  std::string s;
+  for (const auto& a : args) s += (s.empty() ? "" : " ") + a;
+  return s;
+}
+
 std::string ChildSteps::portable(const std::string& key) const {
   std::string folder = out_.string();
   while (folder.size() > 1 && folder.back() == '/') folder.pop_back();
   std::vector<std::string> w = words(key);
   std::string s;
   for (std::size_t i = 0; i < w.size(); ++i) {
-    if (w[i] == folder || w[i].rfind(folder + "/", 0) == 0) w[i] = "<out>" + w[i].substr(folder.size());
+    if (w[i] == folder || w[i].rfind(folder + "/", 0) == 0) w[i] = kOut + w[i].substr(folder.size());
     s += (i ? " " : "") + w[i];
   }
   return s;
