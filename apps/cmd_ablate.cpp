@@ -123,12 +123,14 @@ nlohmann::json over_seeds(const std::vector<nlohmann::json>& evals) {
 
 // For a symmetric base: the mean 3D error of its symmetric keypoints (sym) and of the others, and
 // how far apart the symmetric ones are predicted against labelled (eval's symmetric_spread; 0:
-// collapsed onto one point), over the seeds: what the permutation loss's study reads. Null when
-// the edge rule dropped every frame (the crop does not fit).
+// collapsed onto one point) and, for a pair, the angle between the predicted and the labelled
+// pair in the image (eval's symmetric_by_direction over its samples: 0 when the prediction turns
+// with the object, 45 when blind to its turn), over the seeds: what the permutation loss's study
+// reads. Null when the edge rule dropped every frame (the crop does not fit).
 nlohmann::json symmetric_keypoints(const std::vector<nlohmann::json>& evals, const std::vector<int>& sym,
                                    const std::string& variant) {
-  double on = 0, off = 0, spread = 0;
-  int n_on = 0, n_off = 0, scored = 0;
+  double on = 0, off = 0, spread = 0, turned = 0;
+  int n_on = 0, n_off = 0, scored = 0, n_turned = 0;
   for (const auto& e : evals) {
     if (e["overall"]["samples"].get<int>() == 0) continue;
     KP_REQUIRE(e.contains("keypoint_mae_mm") && e.contains("symmetric_spread"), "ablate: ", variant,
@@ -136,6 +138,16 @@ nlohmann::json symmetric_keypoints(const std::vector<nlohmann::json>& evals, con
                "runs/*-eval-*.json and run again");
     ++scored;
     spread += e["symmetric_spread"].get<double>();
+    if (e.contains("symmetric_by_direction")) {  // a pair (and an evaluation newer than the spread)
+      double sum = 0;
+      int samples = 0;
+      for (const auto& b : e["symmetric_by_direction"]) {
+        const int n = b["samples"].get<int>();
+        if (n) sum += n * b["direction_error_deg"].get<double>();
+        samples += n;
+      }
+      if (samples) turned += sum / samples, ++n_turned;
+    }
     const auto& k = e["keypoint_mae_mm"];
     for (std::size_t i = 0; i < k.size(); ++i) {
       const bool in = std::find(sym.begin(), sym.end(), static_cast<int>(i)) != sym.end();
@@ -144,8 +156,13 @@ nlohmann::json symmetric_keypoints(const std::vector<nlohmann::json>& evals, con
     }
   }
   if (!scored) return nullptr;
-  nlohmann::json j{{"sym", sym}, {"symmetric_mm", on / n_on}, {"others_mm", nullptr}, {"spread", spread / scored}};
+  nlohmann::json j{{"sym", sym},
+                   {"symmetric_mm", on / n_on},
+                   {"others_mm", nullptr},
+                   {"spread", spread / scored},
+                   {"direction_error_deg", nullptr}};
   if (n_off) j["others_mm"] = off / n_off;  // null: every keypoint is one of the symmetric ones
+  if (n_turned == scored) j["direction_error_deg"] = turned / scored;  // null: not a pair, or an older eval
   return j;
 }
 
@@ -186,8 +203,10 @@ std::string markdown(const nlohmann::json& table, const std::vector<std::pair<st
     if (table.contains("sym")) {
       md << "Symmetric keypoints " << table["sym"].dump() << " against the others, mean 3D error (mm), every "
          << "variant scored in its best order under the symmetry; the spread is their predicted distance apart "
-         << "over the labelled (0: collapsed onto one point):\n\n| variant | symmetric | others | spread |\n| --- "
-         << "| ---: | ---: | ---: |\n";
+         << "over the labelled (0: collapsed onto one point); the direction error, for a pair, the angle between "
+         << "the predicted and the labelled pair in the image (0: the prediction turns with the object; 45: blind "
+         << "to its turn):\n\n| variant | symmetric | others | spread | direction error (deg) |\n| --- "
+         << "| ---: | ---: | ---: | ---: |\n";
       for (const auto& v : table["variants"]) {
         if (!v["sets"].contains(set) || !v["sets"][set].contains("symmetric_keypoints")) continue;
         const auto& k = v["sets"][set]["symmetric_keypoints"];
@@ -200,8 +219,14 @@ std::string markdown(const nlohmann::json& table, const std::vector<std::pair<st
           std::snprintf(cell, sizeof cell, "%.2f | ", k["others_mm"].get<double>());
           md << cell;
         }
-        std::snprintf(cell, sizeof cell, "%.2f |\n", k["spread"].get<double>());
+        std::snprintf(cell, sizeof cell, "%.2f | ", k["spread"].get<double>());
         md << cell;
+        if (k["direction_error_deg"].is_null()) {
+          md << "- |\n";
+        } else {
+          std::snprintf(cell, sizeof cell, "%.1f |\n", k["direction_error_deg"].get<double>());
+          md << cell;
+        }
       }
       md << "\n";
     }

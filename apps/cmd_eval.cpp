@@ -12,9 +12,14 @@
 #include "keypose/data/split.h"
 #include "keypose/evaluate.h"
 #include "keypose/evaluate_find.h"
+#include "keypose/evaluate_symmetric.h"
 #include "keypose/familiarity_frames.h"
 
 namespace kp::app {
+
+namespace {
+constexpr int kSymmetricBins = 6;  // 30-degree bins of a symmetric pair's direction in the image
+}  // namespace
 
 void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   struct Options {
@@ -103,6 +108,17 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
     j["scored_sym"] = scoring.model.sym;
     if (scoring.model.sym.size() >= 2 && !r.keypoints.empty())
       j["symmetric_spread"] = symmetric_spread(r, scoring.model.sym);
+    if (scoring.model.sym.size() == 2 && !r.keypoints.empty()) {
+      const auto bins = symmetric_by_direction(r, scoring.model.sym, kSymmetricBins);
+      print_symmetric_bins(bins, scoring.model.sym);
+      for (const auto& b : bins) {
+        nlohmann::json e{{"from_deg", b.from_deg}, {"to_deg", b.to_deg}, {"samples", b.samples}};
+        e["spread"] = b.samples ? nlohmann::json(b.spread) : nlohmann::json();
+        e["pair_mae_mm"] = b.samples ? nlohmann::json(b.pair_mae_mm) : nlohmann::json();
+        e["direction_error_deg"] = b.samples ? nlohmann::json(b.direction_error_deg) : nlohmann::json();
+        j["symmetric_by_direction"].push_back(e);
+      }
+    }
     if (!o->no_familiarity_check && m.info.spec.densefusion && !o->quiet)
       std::fprintf(stderr,
                    "note: no familiarity check: it compares KeyPose's trunk layers, and this model is the "

@@ -35,4 +35,20 @@ void print_find_report(const FindReport& r, double min_score) {
   std::printf("search: %.2f ms device time per frame\n", r.ms_per_frame);
 }
 
+void print_symmetric_bins(const std::vector<SymmetricBin>& bins, const std::vector<int>& sym) {
+  std::printf(
+      "\nsymmetric pair (%d, %d) by its direction in the image (0 deg: side by side, 90: one above the other)\n",
+      sym.at(0), sym.at(1));
+  std::printf("%-12s %8s %8s %16s %22s\n", "direction", "samples", "spread", "pair error (mm)",
+              "direction error (deg)");
+  for (const auto& b : bins) {
+    char range[32];
+    std::snprintf(range, sizeof range, "%.0f-%.0f deg", b.from_deg, b.to_deg);
+    if (b.samples == 0)
+      std::printf("%-12s %8d %8s %16s %22s\n", range, 0, "-", "-", "-");
+    else
+      std::printf("%-12s %8d %8.2f %16.1f %22.1f\n", range, b.samples, b.spread, b.pair_mae_mm, b.direction_error_deg);
+  }
+}
+
 }  // namespace kp::app

@@ -42,7 +42,7 @@ target_link_libraries(keypose_data PUBLIC keypose_core protobuf::libprotobuf ${O
 target_compile_options(keypose_data PRIVATE -Wno-deprecated-declarations)
 
 # The model side: data on the engine (the KeyPose network and training build on this).
-add_library(keypose_model STATIC batch_tensors.cpp checkpoint.cpp conv_bn.cpp densefusion.cpp evaluate.cpp evaluate_find.cpp find.cpp familiarity.cpp familiarity_frames.cpp loss.cpp model.cpp network.cpp predict.cpp predictor.cpp safetensors.cpp
+add_library(keypose_model STATIC batch_tensors.cpp checkpoint.cpp conv_bn.cpp densefusion.cpp evaluate.cpp evaluate_find.cpp evaluate_symmetric.cpp find.cpp familiarity.cpp familiarity_frames.cpp loss.cpp model.cpp network.cpp predict.cpp predictor.cpp safetensors.cpp
             step_memory.cpp trainer.cpp)
 kp_include_root(keypose_model keypose)
 target_link_libraries(keypose_model PUBLIC keypose_data keypose_engine nlohmann_json::nlohmann_json)

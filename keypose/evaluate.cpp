@@ -275,24 +275,6 @@ EvalReport evaluate_mean_baseline(const tod::Dataset& train, const tod::Dataset&
   return r;
 }
 
-double symmetric_spread(const EvalReport& r, const std::vector<int>& sym) {
-  KP_REQUIRE(sym.size() >= 2, "symmetric_spread: sym names ", sym.size(), " keypoints; a spread needs two or more");
-  std::map<int, std::map<int, const KeypointResult*>> by_sample;  // sample -> labelled keypoint -> result
-  for (const auto& k : r.keypoints) by_sample[k.sample][k.keypoint] = &k;
-  double predicted = 0, labelled = 0;
-  for (const auto& [sample, ks] : by_sample)
-    for (std::size_t a = 0; a < sym.size(); ++a)
-      for (std::size_t b = a + 1; b < sym.size(); ++b) {
-        const auto i = ks.find(sym[a]), j = ks.find(sym[b]);
-        KP_REQUIRE(i != ks.end() && j != ks.end(), "symmetric_spread: sample ", sample, " has no keypoint ",
-                   i == ks.end() ? sym[a] : sym[b]);
-        predicted += (i->second->predicted_xyz - j->second->predicted_xyz).norm();
-        labelled += (i->second->true_xyz - j->second->true_xyz).norm();
-      }
-  KP_REQUIRE(labelled > 0, "symmetric_spread: the labelled symmetric keypoints coincide in every sample");
-  return predicted / labelled;
-}
-
 nlohmann::json report_json(const EvalReport& r) {
   auto summary = [](const MetricSummary& m) {
     return nlohmann::json{{"samples", m.samples},

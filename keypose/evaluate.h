@@ -81,12 +81,6 @@ EvalReport evaluate(Context& ctx, KeypointNetwork& model, const tod::Dataset& da
 EvalReport evaluate_mean_baseline(const tod::Dataset& train, const tod::Dataset& data, const TrainConfig& config,
                                   int num_kp, const EvalCrops& crops = {});
 
-// How far apart the predicted symmetric keypoints (sym, two or more) lie against the labelled ones:
-// the summed pairwise 3D distances among them over every sample, predicted over labelled. 1: as
-// far apart as labelled; 0: collapsed onto one point (the paper's symmetric keypoints without the
-// permutation loss fall to the middle). Throws without two keypoints in sym.
-double symmetric_spread(const EvalReport& r, const std::vector<int>& sym);
-
 // The metrics per object and overall, each labelled keypoint's mean 3D error (keypoint_mae_mm: a
 // symmetric pair's collapse shows there), and every keypoint's 3D error (errors_mm, in the order
 // scored: what an error curve is drawn from).

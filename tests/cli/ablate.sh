@@ -104,7 +104,19 @@ for v in t["variants"]:
             problems.append(f"{v['name']} on {s}: spread {e.get('symmetric_spread')} against the table's")
         got = v["sets"][s]["symmetric_keypoints"]["symmetric_mm"]
         if abs(got - sum(k) / 2) > 1e-9: problems.append(f"{v['name']} on {s}: symmetric_mm {got}, from the eval {k}")
-        if f"| {v['name']} | {got:.2f} | none | {e['symmetric_spread']:.2f} |" not in md: problems.append(f"ablation.md has no row '| {v['name']} | {got:.2f} |'")
+        # The pair by its direction in the image: six bins over [0, 180) holding every sample, the
+        # pair's error over them (weighted by samples) the two keypoints' mean error.
+        bins = e.get("symmetric_by_direction", [])
+        n = sum(b["samples"] for b in bins)
+        if len(bins) != 6 or bins[0]["from_deg"] != 0 or bins[-1]["to_deg"] != 180 or n != e["overall"]["samples"]:
+            problems.append(f"{v['name']} on {s}: symmetric_by_direction {bins} against {e['overall']['samples']} samples")
+        elif abs(sum(b["samples"] * (b["pair_mae_mm"] or 0) for b in bins) / n - sum(k) / 2) > 1e-6 * max(1, sum(k)):
+            problems.append(f"{v['name']} on {s}: the bins' pair error does not average to the keypoints' {k}")
+        turned = sum(b["samples"] * (b["direction_error_deg"] or 0) for b in bins) / max(1, n)
+        if not 0 <= turned <= 90 or abs(v["sets"][s]["symmetric_keypoints"]["direction_error_deg"] - turned) > 1e-9:
+            problems.append(f"{v['name']} on {s}: direction error {turned} against the table's")
+        row = f"| {v['name']} | {got:.2f} | none | {e['symmetric_spread']:.2f} | {turned:.1f} |"
+        if row not in md: problems.append(f"ablation.md has no row '{row}'")
 if problems:
     print("FAILED:", *problems, sep="\n  "); sys.exit(1)
 PY

@@ -11,10 +11,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "core/error.h"
 #include "keypose/data/loader.h"
 #include "keypose/evaluate.h"
+#include "keypose/evaluate_symmetric.h"
 
 namespace kp {
 namespace {
@@ -171,6 +173,45 @@ TEST(Scorer, SymmetricSpreadIsPredictedOverLabelledDistance) {
   const EvalReport r = h.score({{0, 1, 2}, {0, 2, 1}});
   EXPECT_NEAR(symmetric_spread(r, {1, 2}), 2.5 / 4, 1e-4);
   EXPECT_THROW(symmetric_spread(r, {1}), Error);
+}
+
+// The pair by its direction in the image: side by side (labelled in either order: 0 and 180
+// degrees fold together) predicted as labelled, one above the other (100 degrees) collapsed onto its
+// middle, one at 135 degrees half as far apart as labelled, one at 60 degrees predicted as far
+// apart but turned to 30. Four 45-degree bins.
+TEST(Scorer, SymmetricPairByDirectionInTheImage) {
+  const double tilt = 10 * std::numbers::pi / 180;
+  const Eigen::Vector3d mid(0, 0, 0.6), x(0.02, 0, 0), y = 0.02 * Eigen::Vector3d(-std::sin(tilt), std::cos(tilt), 0),
+                                                       diag = Eigen::Vector3d(0.02, -0.02, 0) / std::sqrt(2.0);
+  Hand h;
+  h.add("cup_0/a/000001", {kOnAxis, mid - x, mid + x}, {kOnAxis, mid + x, mid - x});
+  h.add("cup_0/a/000002", {kOnAxis, mid + x, mid - x}, {kOnAxis, mid + x, mid - x});
+  h.add("cup_0/a/000003", {kOnAxis, mid - y, mid + y}, {kOnAxis, mid, mid});
+  h.add("cup_0/a/000004", {kOnAxis, mid + diag, mid - diag}, {kOnAxis, mid + diag / 2, mid - diag / 2});
+  auto at = [](double deg) -> Eigen::Vector3d {
+    return 0.02 * Eigen::Vector3d(std::cos(deg * std::numbers::pi / 180), std::sin(deg * std::numbers::pi / 180), 0);
+  };
+  h.add("cup_0/a/000005", {kOnAxis, mid - at(60), mid + at(60)}, {kOnAxis, mid - at(30), mid + at(30)});
+  const EvalReport r = h.score({{0, 1, 2}, {0, 2, 1}});
+  const auto bins = symmetric_by_direction(r, {1, 2}, 4);
+  ASSERT_EQ(bins.size(), 4u);
+  EXPECT_EQ(bins[0].samples, 2);
+  EXPECT_NEAR(bins[0].spread, 1, 1e-4);
+  EXPECT_NEAR(bins[0].pair_mae_mm, 0, 1e-3);
+  EXPECT_NEAR(bins[0].direction_error_deg, 0, 1e-3);
+  EXPECT_EQ(bins[1].samples, 1);
+  EXPECT_NEAR(bins[1].spread, 1, 1e-4);
+  EXPECT_NEAR(bins[1].direction_error_deg, 30, 1e-3) << "turned from 60 to 30 degrees";
+  EXPECT_EQ(bins[2].samples, 1) << "one above the other: 100 degrees";
+  EXPECT_NEAR(bins[2].spread, 0, 1e-4);
+  EXPECT_NEAR(bins[2].pair_mae_mm, 20, 1e-2);
+  EXPECT_EQ(bins[3].samples, 1) << "(u, v) = (+, -) to (-, +) in an image whose v points down: 135 degrees";
+  EXPECT_NEAR(bins[3].spread, 0.5, 1e-4);
+  EXPECT_NEAR(bins[3].pair_mae_mm, 10, 1e-2);
+  EXPECT_NEAR(bins[3].direction_error_deg, 0, 1e-3);
+  EXPECT_NEAR(bins[3].to_deg, 180, 1e-9);
+  EXPECT_THROW(symmetric_by_direction(r, {0, 1, 2}, 4), Error);
+  EXPECT_THROW(symmetric_by_direction(r, {1, 2}, 0), Error);
 }
 
 // The baseline predicts the training set's mean crop target. Trained on frame 000001 of the real
