@@ -368,7 +368,10 @@ void add_ablate_command(CLI::App& app, const GlobalOptions& global) {
         for (const auto& e : evals[set])
           for (double x : e["errors_mm"]) pooled.errors_mm.push_back(x);
         curves[set].push_back(std::move(pooled));
-        if (!table["baseline"].contains(set) && evals[set].front().contains("baseline")) {
+        // The baseline from the first variant that scored the set: one whose crop fits no frame of
+        // it scored the baseline on no frame either.
+        if (!table["baseline"].contains(set) && evals[set].front().contains("baseline") &&
+            evals[set].front()["baseline"]["overall"]["samples"].get<int>() > 0) {
           const auto& b = evals[set].front()["baseline"];
           table["baseline"][set] = b["overall"];
           baselines[set] = {"predict the mean", b["errors_mm"].get<std::vector<double>>()};

@@ -120,6 +120,20 @@ for v in t["variants"]:
 if problems:
     print("FAILED:", *problems, sep="\n  "); sys.exit(1)
 PY
+# A study of crop_1.5x alone (its steps reused): no frame of the real set is scored, so no baseline
+# row of zeros there, and the other sets still have theirs.
+"$keypose" ablate --split "$split" --config "$(dirname "$config")/tiny_sym.yaml" --out "$work/sym" --steps 2 \
+  --seeds 1 --variants crop_1.5x --json >"$work/crop.json" 2>"$work/crop.log" ||
+  fail "the crop_1.5x study failed: $(tail -5 "$work/crop.log")"
+python3 - "$work/crop.json" "$work/sym/ablation.md" <<'PY' || exit 1
+import json, sys
+t = json.load(open(sys.argv[1])); md = open(sys.argv[2]).read()
+if "real" in t["baseline"] or sorted(t["baseline"]) != ["test_instance", "test_texture"]:
+    sys.exit(f"FAILED: the baseline's sets {sorted(t['baseline'])}")
+if "| predict the mean | 0.00 |" in md: sys.exit("FAILED: ablation.md has a baseline row of zeros")
+if md.count("| predict the mean |") != 2: sys.exit(f"FAILED: {md.count('| predict the mean |')} baseline rows")
+PY
+grep -q "reused" "$work/crop.log" || fail "the crop_1.5x study did not reuse its steps: $(tail -3 "$work/crop.log")"
 # eval --sym: the best order under a symmetry never scores worse than the labelled order; an index
 # outside the model's keypoints is refused, naming it.
 model=$work/sym/runs/no_sym-seed1/best
