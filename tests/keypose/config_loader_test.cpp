@@ -42,14 +42,18 @@ TEST(Config, ReferenceConfigsLoad) {
   EXPECT_EQ(trunk_dilations(t.model), (std::vector<int>{1, 1, 2, 4, 8, 16, 32, 1, 2, 4, 8, 16, 32, 1}));
 }
 
-// The shipped recipes load without a warning; the paper's two differ only in width and match the
-// reference's training schedule.
+// Every shipped recipe (configs/*.yaml, the studies' too) loads without a warning; the paper's two
+// differ only in width and match the reference's training schedule.
 TEST(Config, ShippedConfigsLoadCleanly) {
   const std::filesystem::path dir = kData.parent_path().parent_path() / "configs";
-  for (const char* name : {"small_cpu.yaml", "instance_48.yaml", "category_64.yaml"}) {
-    const LoadedConfig c = load_config(dir / name);
-    EXPECT_TRUE(c.warnings.empty()) << name << ": " << c.warnings[0];
+  int loaded = 0;
+  for (const auto& f : std::filesystem::directory_iterator(dir)) {
+    if (f.path().extension() != ".yaml") continue;
+    const LoadedConfig c = load_config(f.path());
+    EXPECT_TRUE(c.warnings.empty()) << f.path() << ": " << c.warnings[0];
+    ++loaded;
   }
+  EXPECT_GE(loaded, 3) << "no shipped configs in " << dir;
   const TrainConfig inst = load_config(dir / "instance_48.yaml").config,
                     cat = load_config(dir / "category_64.yaml").config;
   const TrainConfig ref = load_config(kData / "reference_configs/bottle_0_t5.yaml").config;
