@@ -47,13 +47,12 @@ std::vector<SymmetricBin> symmetric_by_direction(const EvalReport& r, const std:
   KP_REQUIRE(sym.size() == 2, "symmetric_by_direction: sym names ", sym.size(), " keypoints; a pair is two");
   KP_REQUIRE(bins >= 1, "symmetric_by_direction: ", bins, " bins; give one or more");
   std::vector<SymmetricBin> out(static_cast<std::size_t>(bins));
-  std::vector<double> predicted(out.size()), labelled(out.size()), error(out.size());
+  std::vector<double> predicted(out.size()), labelled(out.size()), error(out.size()), turned(out.size());
   const double width = 180.0 / bins;
   for (std::size_t b = 0; b < out.size(); ++b) {
     out[b].from_deg = width * static_cast<double>(b);
     out[b].to_deg = width * static_cast<double>(b + 1);
   }
-  std::vector<double> turned(out.size());
   for (const auto& [sample, ks] : by_sample(r, sym, "symmetric_by_direction")) {
     const KeypointResult &i = *ks.at(sym[0]), &j = *ks.at(sym[1]);
     const double deg = direction_deg(i.true_uvd, j.true_uvd);
