@@ -9,7 +9,9 @@
 # twice the pixels (192x160, the right crop 84 px to the left: the disparities double), dither
 # 10 px (the recipe's 5 at half resolution), and one more dilated layer (32) so that the receptive
 # field (+-64 px) covers the doubled disparity range (+-48 px), as the reference's max_dilation
-# 32. Everything else as ablation_sym_cpu: 16 channels, 2400 steps of 8.
+# 32. Everything else as ablation_sym_cpu: 16 channels, 2400 steps of 8. Measured (seed 1): the
+# full model stayed blind at this resolution too (direction error 39 / 43 degrees, spread 0.63 /
+# 0.61), so the handles' size in pixels was not the cause (BENCHMARKS.md).
 default_file: ablation_sym_cpu
 model_camera: [756, 424, 400]
 model_params:

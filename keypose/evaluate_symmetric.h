@@ -17,10 +17,12 @@ double symmetric_spread(const EvalReport& r, const std::vector<int>& sym);
 // A symmetric pair (sym: exactly two keypoints) by how it lies in the image: the samples binned by
 // the direction of the labelled pair in the model image, folded to [0, 180) degrees since the pair
 // has no order (0: side by side, 90: one above the other), `bins` equal bins. Why: a network must
-// name one of two look-alike keypoints first, and no rule that does so varies continuously all
-// the way round (turning the object a half turn brings the pair back swapped), so a network's rule
-// breaks somewhere on this circle; near its break the network hedges towards the pair's middle,
-// which shows as a bin of low spread and high error.
+// name one of two look-alike keypoints first, a choice that cannot vary continuously all the way
+// round (a half turn brings the pair back swapped). A model that has learnt it turns its pair
+// with the object (a low direction error in every bin); one blind to the object's turn keeps a
+// direction of its own (the error least in one bin, greatest across it, 45 on average) at the
+// same spread in every bin (2/pi under the permutation loss; BENCHMARKS.md, "The paper's
+// ablations"); a break in a learnt choice would show as one bin of low spread and high error.
 struct SymmetricBin {
   double from_deg = 0, to_deg = 0;
   int samples = 0;
