@@ -205,4 +205,28 @@ Loss keypose_loss(Tape& tape, const NetworkOutput& out, const LossTargets& t, co
   return l;
 }
 
+LossTerms terms_at_best_order(std::int64_t perms, const std::vector<float>& per_sample, const std::vector<float>& kp,
+                              const std::vector<float>& proj, const std::vector<float>& prob,
+                              const std::vector<float>& find) {
+  const std::size_t p = static_cast<std::size_t>(perms), rows = per_sample.size();
+  KP_REQUIRE(p >= 1 && rows % p == 0 && kp.size() == rows && proj.size() == rows &&
+                 (prob.empty() || prob.size() == rows) && (find.empty() || find.size() == rows),
+             "loss terms: ", rows, " per-sample values for ", perms, " orders (keypoints ", kp.size(), ", projection ",
+             proj.size(), ", locality ", prob.size(), ", finder ", find.size(), ")");
+  LossTerms t;
+  const std::size_t n = rows / p;
+  if (n == 0) return t;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::size_t b = i * p;
+    for (std::size_t q = i * p + 1; q < (i + 1) * p; ++q)
+      if (per_sample[q] < per_sample[b]) b = q;
+    t.kp += kp[b];
+    t.proj += proj[b];
+    if (!prob.empty()) t.prob += prob[b];
+    if (!find.empty()) t.find += find[b];
+  }
+  for (double* v : {&t.kp, &t.proj, &t.prob, &t.find}) *v /= static_cast<double>(n);
+  return t;
+}
+
 }  // namespace kp

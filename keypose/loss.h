@@ -56,6 +56,18 @@ struct Loss {
 };
 Loss keypose_loss(Tape& tape, const NetworkOutput& out, const LossTargets& t, const LossWeights& w);
 
+// The mean over samples of each unweighted term at the sample's best order (the one `total` takes),
+// from the downloaded [n*P] values (sample-major; prob and find empty where the model has none):
+// what the progress line and the log report. The mean over every order would also count, for a
+// symmetric object, the orders the loss does not take (for the loving cup's swapped handles, a
+// keypoint term 50 times the one trained).
+struct LossTerms {
+  double kp = 0, proj = 0, prob = 0, find = 0;
+};
+LossTerms terms_at_best_order(std::int64_t perms, const std::vector<float>& per_sample, const std::vector<float>& kp,
+                              const std::vector<float>& proj, const std::vector<float>& prob,
+                              const std::vector<float>& find);
+
 // Adds the batch's normalised targets to sum [K * 3] and counts its samples (for mean targets).
 void accumulate_targets(const tod::HostBatch& b, int w, int h, std::vector<double>& sum, std::size_t& count);
 

@@ -45,12 +45,6 @@ int dataset_keypoints(const tod::Dataset& d, const char* what) {
   return k;
 }
 
-double mean(const std::vector<float>& v) {
-  double s = 0;
-  for (float x : v) s += x;
-  return v.empty() ? 0 : s / static_cast<double>(v.size());
-}
-
 // The best checkpoint so far (<out>/best/best.json), if any.
 std::optional<std::pair<std::int64_t, double>> read_best(const fs::path& out) {
   std::ifstream in(checkpoint_file(out / "best", "best.json"));
@@ -296,13 +290,15 @@ TrainResult train(Context& ctx, const TrainConfig& given, const TrainOptions& o,
       const double lr = learning_rate_at(config, step);
       adam.step(static_cast<float>(lr));
       // The step's (last) submit; with ranks, the means over all of them.
-      std::vector<Tensor> terms{loss.total->value, loss.kp->value, loss.proj->value};
+      std::vector<Tensor> terms{loss.total->value, loss.per_sample->value, loss.kp->value, loss.proj->value};
       if (loss.prob) terms.push_back(loss.prob->value);
       if (loss.find) terms.push_back(loss.find->value);
       const auto got = Tensor::download_all(terms);  // one submit, also where memory is not mapped
-      std::vector<float> losses{got[0][0], static_cast<float>(mean(got[1])), static_cast<float>(mean(got[2])),
-                                loss.prob ? static_cast<float>(mean(got[3])) : 0.0f,
-                                loss.find ? static_cast<float>(mean(got.back())) : 0.0f};
+      const LossTerms at_best =
+          terms_at_best_order(targets.perms, got[1], got[2], got[3], loss.prob ? got[4] : std::vector<float>{},
+                              loss.find ? got.back() : std::vector<float>{});
+      std::vector<float> losses{got[0][0], static_cast<float>(at_best.kp), static_cast<float>(at_best.proj),
+                                static_cast<float>(at_best.prob), static_cast<float>(at_best.find)};
       if (ranks > 1) {
         o.group->allreduce_sum(losses);
         for (float& v : losses) v /= static_cast<float>(ranks);

@@ -554,6 +554,40 @@ TEST(Loss, PermutationPicksTheRightOrderOnASymmetricCase) {
   EXPECT_GT(device_loss(s, s.pred, kp_only, nullptr), 0.01);
 }
 
+// The reported terms are those of each sample's best order: weighted, they add up to the total the
+// loss trains (a mean over every order would add the orders it does not take).
+TEST(Loss, ReportedTermsAreThoseOfEachSamplesBestOrder) {
+  LossSetup s = loss_setup(true, {0, 1});
+  Tape tape;
+  const std::vector<float> pf(s.pred.begin(), s.pred.end());
+  KeyPoseModel::Output out;
+  out.uvd = make_var(Tensor::from(ctx(), {4, 3, 3}, pf));
+  out.prob = make_var(Tensor::from(ctx(), {4, 3, 16, 24}, std::vector<float>(s.prob.begin(), s.prob.end())));
+  const LossWeights w{1, 0.5f, 0.1f};
+  const LossTargets t = loss_targets(ctx(), s.batch, s.spec, s.perms);
+  ASSERT_EQ(t.perms, 2);
+  const Loss l = keypose_loss(tape, out, t, w);
+  const std::vector<Tensor> terms{l.total->value, l.per_sample->value, l.kp->value, l.proj->value, l.prob->value};
+  const auto got = Tensor::download_all(terms);
+  const LossTerms at = terms_at_best_order(t.perms, got[1], got[2], got[3], got[4], {});
+  EXPECT_NEAR(w.kp * at.kp + w.proj * at.proj + w.prob * at.prob, got[0][0], 1e-5 * (1 + got[0][0]));
+  double all_orders = 0;
+  for (std::size_t i = 0; i < got[1].size(); ++i) all_orders += got[1][i] / static_cast<double>(got[1].size());
+  EXPECT_GT(all_orders, got[0][0] + 1e-4);  // the case tells the two apart
+
+  // By hand: sample 0 takes its second order, sample 1 its first.
+  const LossTerms h = terms_at_best_order(2, {3, 1, 2, 5}, {10, 20, 30, 40}, {1, 2, 3, 4}, {}, {7, 8, 9, 6});
+  EXPECT_DOUBLE_EQ(h.kp, 25);
+  EXPECT_DOUBLE_EQ(h.proj, 2.5);
+  EXPECT_DOUBLE_EQ(h.prob, 0);
+  EXPECT_DOUBLE_EQ(h.find, 8.5);
+  expect_error(
+      [] {
+        terms_at_best_order(2, {3, 1, 2}, {1, 2, 3}, {1, 2, 3}, {}, {});
+      },
+      {"3 per-sample values", "2 orders"});
+}
+
 TEST(Loss, WeightsRampAsConfigured) {
   ModelConfig m;
   EXPECT_FLOAT_EQ(loss_weights(m, 0).kp, 0.0f);
