@@ -59,8 +59,8 @@ Loss keypose_loss(Tape& tape, const NetworkOutput& out, const LossTargets& t, co
 // The mean over samples of each unweighted term at the sample's best order (the one `total` takes),
 // from the downloaded [n*P] values (sample-major; prob and find empty where the model has none):
 // what the progress line and the log report. The mean over every order would also count, for a
-// symmetric object, the orders the loss does not take (for the loving cup's swapped handles, a
-// keypoint term 50 times the one trained).
+// symmetric object, the orders the loss does not take (for the loving cup, the swapped handles'
+// error: a keypoint term of 0.4 under a total of 0.15).
 struct LossTerms {
   double kp = 0, proj = 0, prob = 0, find = 0;
 };
