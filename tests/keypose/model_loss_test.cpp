@@ -386,9 +386,8 @@ LossSetup loss_setup(bool with_prob, const std::vector<int>& sym) {
   return s;
 }
 
-double device_loss(const LossSetup& s, const std::vector<double>& pred, const LossWeights& w, std::vector<float>* grad,
-                   double dw = 1.0) {
-  Tape tape;
+// The network's outputs of a loss case: the predictions `pred` and the setup's maps.
+KeyPoseModel::Output loss_outputs(const LossSetup& s, const std::vector<double>& pred) {
   const std::vector<float> pf(pred.begin(), pred.end());
   KeyPoseModel::Output out;
   out.uvd = make_var(Tensor::from(ctx(), {4, 3, 3}, pf), true);
@@ -396,6 +395,13 @@ double device_loss(const LossSetup& s, const std::vector<double>& pred, const Lo
     out.prob = make_var(Tensor::from(ctx(), {4, 3, 16, 24}, std::vector<float>(s.prob.begin(), s.prob.end())));
   if (!s.find.empty())
     out.find = make_var(Tensor::from(ctx(), {4, 1, 16, 24}, std::vector<float>(s.find.begin(), s.find.end())), true);
+  return out;
+}
+
+double device_loss(const LossSetup& s, const std::vector<double>& pred, const LossWeights& w, std::vector<float>* grad,
+                   double dw = 1.0) {
+  Tape tape;
+  const KeyPoseModel::Output out = loss_outputs(s, pred);
   const LossTargets t = loss_targets(ctx(), s.batch, s.spec, s.perms, dw);
   const Loss l = keypose_loss(tape, out, t, w);
   if (grad) {
@@ -484,10 +490,8 @@ TEST(Loss, TheFindersTermMatchesTheReferenceAndItsGradient) {
   }
   const LossWeights w{0, 0, 0, 1};
   Tape tape;
-  KeyPoseModel::Output out;
-  out.uvd = make_var(Tensor::from(ctx(), {4, 3, 3}, std::vector<float>(s.pred.begin(), s.pred.end())), true);
-  out.prob = make_var(Tensor::from(ctx(), {4, 3, 16, 24}, std::vector<float>(s.prob.begin(), s.prob.end())));
-  out.find = make_var(Tensor::from(ctx(), {4, 1, 16, 24}, std::vector<float>(s.find.begin(), s.find.end())), true);
+  const KeyPoseModel::Output out = loss_outputs(s, s.pred);
+  ASSERT_TRUE(out.find);
   const Loss l = keypose_loss(tape, out, loss_targets(ctx(), s.batch, s.spec, s.perms), w);
   ASSERT_TRUE(l.find);
   tape.backward(l.total);
@@ -559,14 +563,10 @@ TEST(Loss, PermutationPicksTheRightOrderOnASymmetricCase) {
 TEST(Loss, ReportedTermsAreThoseOfEachSamplesBestOrder) {
   LossSetup s = loss_setup(true, {0, 1});
   Tape tape;
-  const std::vector<float> pf(s.pred.begin(), s.pred.end());
-  KeyPoseModel::Output out;
-  out.uvd = make_var(Tensor::from(ctx(), {4, 3, 3}, pf));
-  out.prob = make_var(Tensor::from(ctx(), {4, 3, 16, 24}, std::vector<float>(s.prob.begin(), s.prob.end())));
   const LossWeights w{1, 0.5f, 0.1f};
   const LossTargets t = loss_targets(ctx(), s.batch, s.spec, s.perms);
   ASSERT_EQ(t.perms, 2);
-  const Loss l = keypose_loss(tape, out, t, w);
+  const Loss l = keypose_loss(tape, loss_outputs(s, s.pred), t, w);
   const std::vector<Tensor> terms{l.total->value, l.per_sample->value, l.kp->value, l.proj->value, l.prob->value};
   const auto got = Tensor::download_all(terms);
   const LossTerms at = terms_at_best_order(t.perms, got[1], got[2], got[3], got[4], {});
